@@ -1,0 +1,213 @@
+//! The command line. Only this module knows the terminal: it parses flags (clap), calls the
+//! library, prints results to stdout and errors to stderr, and maps failures to exit codes.
+//!
+//! Exit codes: 0 success (an infeasible plan is a result, not a failure); 1 internal error;
+//! 2 bad input (world file or command-line value); 3 an output could not be written;
+//! 130 interrupted (SIGINT/SIGTERM).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::world::{Overrides, World, WorldError};
+
+pub mod check;
+pub mod plan;
+pub mod probe;
+pub mod radiomap;
+pub mod run;
+
+/// Exit code of an internal error.
+pub const EXIT_INTERNAL: u8 = 1;
+/// Exit code of bad input: a world file or a command-line value.
+pub const EXIT_INPUT: u8 = 2;
+/// Exit code of an output that could not be written.
+pub const EXIT_OUTPUT: u8 = 3;
+/// Exit code of an interrupted run.
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// A failure the command line reports with a specific exit code.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// A command-line value is not acceptable.
+    #[error("<command line>: {flag}: {problem}")]
+    Usage {
+        /// The flag.
+        flag: String,
+        /// Why.
+        problem: String,
+    },
+    /// An output file could not be written.
+    #[error("{}: cannot write: {reason}", path.display())]
+    Output {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// The run was interrupted.
+    #[error("interrupted: {0}")]
+    Interrupted(String),
+}
+
+/// irsbot: plan energy-efficient robot paths under an IRS-assisted mm-wave QoS constraint,
+/// track them in a physics simulation, and record what really happened.
+#[derive(Debug, Parser)]
+#[command(name = "irsbot", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Validate a world file and print a one-screen summary.
+    Check(check::CheckArgs),
+    /// Build the radio map of a world (exact mean or Monte Carlo), fit eq. snr_max_est to it.
+    Radiomap(radiomap::RadiomapArgs),
+    /// Report the links, LOS state, SNR and rate at one point.
+    Probe(probe::ProbeArgs),
+    /// Plan a trajectory: time-expanded-graph initial path, then Algorithm 1 (SCO).
+    Plan(plan::PlanArgs),
+    /// Run a closed-loop episode: plan, simulate the robot tracking it, record to MCAP.
+    Run(run::RunArgs),
+}
+
+/// Entry point of the binary.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { EXIT_INPUT } else { 0 });
+        }
+    };
+    let result = match &cli.command {
+        Command::Check(a) => check::run(a),
+        Command::Radiomap(a) => radiomap::run(a),
+        Command::Probe(a) => probe::run(a),
+        Command::Plan(a) => plan::run(a),
+        Command::Run(a) => run::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", error_chain(&e));
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}
+
+/// The message of an error and its causes, joined by ": ".
+pub fn error_chain(e: &anyhow::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for cause in e.chain() {
+        let s = cause.to_string();
+        if !parts.iter().any(|p| p.contains(&s)) {
+            parts.push(s);
+        }
+    }
+    parts.join(": ")
+}
+
+/// The exit code for an error (see the module docs).
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    for cause in e.chain() {
+        if cause.downcast_ref::<WorldError>().is_some() {
+            return EXIT_INPUT;
+        }
+        if let Some(c) = cause.downcast_ref::<CliError>() {
+            return match c {
+                CliError::Usage { .. } => EXIT_INPUT,
+                CliError::Output { .. } => EXIT_OUTPUT,
+                CliError::Interrupted(_) => EXIT_INTERRUPTED,
+            };
+        }
+    }
+    EXIT_INTERNAL
+}
+
+/// Reads a world and applies command-line overrides.
+pub fn load_world(path: &Path, overrides: &Overrides) -> anyhow::Result<World> {
+    let world = World::from_file(path)?;
+    Ok(world.with_overrides(overrides)?)
+}
+
+/// Parses `X,Y` (metres) for flags such as `--at`.
+pub fn parse_point(flag: &str, s: &str) -> Result<[f64; 2], CliError> {
+    let usage = |problem: String| CliError::Usage {
+        flag: flag.to_string(),
+        problem,
+    };
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 2 {
+        return Err(usage(format!(
+            "expected two numbers X,Y in metres, got {} value(s) in {s:?}",
+            parts.len()
+        )));
+    }
+    let mut out = [0.0; 2];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        let v: f64 = p
+            .trim()
+            .parse()
+            .map_err(|_| usage(format!("{p:?} is not a number")))?;
+        if !v.is_finite() {
+            return Err(usage(format!("{p:?} is not a finite number")));
+        }
+        *o = v;
+    }
+    Ok(out)
+}
+
+/// Writes `bytes` to `path` atomically: to a temporary file beside it, then renamed into place.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    let err = |reason: String| CliError::Output {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let tmp = temp_path_for(path);
+    std::fs::write(&tmp, bytes).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        err(e.to_string())
+    })?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        err(e.to_string())
+    })
+}
+
+/// The temporary name used while `path` is being written: `.<name>.partial-<pid>` beside it.
+pub fn temp_path_for(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "output".into());
+    let tmp = format!(".{name}.partial-{}", std::process::id());
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.join(tmp),
+        _ => PathBuf::from(tmp),
+    }
+}
+
+/// Prints a value as one JSON object on stdout, refusing NaN or infinite numbers.
+pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
+    // serde_json writes NaN/inf as null; refuse rather than silently emit them.
+    fn finite(v: &serde_json::Value) -> bool {
+        match v {
+            serde_json::Value::Number(n) => n.as_f64().is_none_or(f64::is_finite),
+            serde_json::Value::Array(a) => a.iter().all(finite),
+            serde_json::Value::Object(o) => o.values().all(finite),
+            _ => true,
+        }
+    }
+    anyhow::ensure!(
+        finite(value),
+        "internal error: a result is not a finite number"
+    );
+    println!("{}", serde_json::to_string(value)?);
+    Ok(())
+}

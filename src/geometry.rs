@@ -1,0 +1,387 @@
+//! Geometry of the factory floor: elliptic-cylinder obstacles, their inflated quadratic forms
+//! (constraint Con_Ob of the paper), exact distances, and the 3D line-of-sight test.
+//!
+//! An obstacle is the cylinder over the ellipse {q : (q−q_c)ᵀP⁻¹(q−q_c) ≤ 1} with
+//! P = R(ψ)·diag(a², b²)·R(ψ)ᵀ, from the floor up to its height. The planner keeps the robot
+//! in the inflated region (q−q_c)ᵀP⁻¹(q−q_c) ≥ d_s, i.e. outside the ellipse with semi-axes
+//! √d_s·(a, b).
+//!
+//! The LOS test is exact: the footprint chord of a 3D segment is found by parry2d's ray cast
+//! against a unit ball after the affine map of the ellipse to the unit circle (the map is
+//! affine, so the ray parameter is unchanged), and the height of the segment, affine along it,
+//! is compared with the cylinder height at both ends of the chord.
+
+use nalgebra::{Matrix2, Vector2, Vector3};
+use rapier2d_f64::parry::math::Vector as PVec;
+use rapier2d_f64::parry::query::{Ray, RayCast};
+use rapier2d_f64::parry::shape::Ball;
+
+/// A point or vector on the floor plan (m).
+pub type Vec2 = Vector2<f64>;
+/// A point in 3D (m), z up.
+pub type Vec3 = Vector3<f64>;
+
+/// An obstacle: a cylinder with an elliptic base standing on the floor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EllipticCylinder {
+    /// Centre q_c of the base (m).
+    pub center: Vec2,
+    /// Semi-axes (a, b) (m); a lies along `yaw_rad`.
+    pub semi_axes: [f64; 2],
+    /// Angle of the first semi-axis from +x (rad, counter-clockwise).
+    pub yaw_rad: f64,
+    /// Height (m).
+    pub height_m: f64,
+    /// P⁻¹, cached.
+    p_inv: Matrix2<f64>,
+}
+
+impl EllipticCylinder {
+    /// A cylinder over the ellipse centred at `center` with semi-axes `semi_axes` (a along
+    /// `yaw_rad`), `height_m` tall.
+    pub fn new(center: Vec2, semi_axes: [f64; 2], yaw_rad: f64, height_m: f64) -> Self {
+        let (s, c) = yaw_rad.sin_cos();
+        let r = Matrix2::new(c, -s, s, c);
+        let d = Matrix2::new(
+            1.0 / (semi_axes[0] * semi_axes[0]),
+            0.0,
+            0.0,
+            1.0 / (semi_axes[1] * semi_axes[1]),
+        );
+        let p_inv = r * d * r.transpose();
+        EllipticCylinder {
+            center,
+            semi_axes,
+            yaw_rad,
+            height_m,
+            p_inv,
+        }
+    }
+
+    /// P = R·diag(a², b²)·Rᵀ, the shape matrix of Con_Ob.
+    pub fn p(&self) -> Matrix2<f64> {
+        let (s, c) = self.yaw_rad.sin_cos();
+        let r = Matrix2::new(c, -s, s, c);
+        r * Matrix2::new(
+            self.semi_axes[0].powi(2),
+            0.0,
+            0.0,
+            self.semi_axes[1].powi(2),
+        ) * r.transpose()
+    }
+
+    /// P⁻¹.
+    pub fn p_inv(&self) -> &Matrix2<f64> {
+        &self.p_inv
+    }
+
+    /// f(q) = (q−q_c)ᵀP⁻¹(q−q_c): 1 on the ellipse, < 1 inside.
+    pub fn quad_form(&self, q: Vec2) -> f64 {
+        let e = q - self.center;
+        e.dot(&(self.p_inv * e))
+    }
+
+    /// ∇f(q) = 2P⁻¹(q−q_c) (DESIGN §3.1: the paper's eq. grad_obs lacks the factor 2).
+    pub fn quad_form_gradient(&self, q: Vec2) -> Vec2 {
+        2.0 * (self.p_inv * (q - self.center))
+    }
+
+    /// The point of the segment p0→p1 where f is smallest, as (t, f) with the point
+    /// p0 + t(p1 − p0), t ∈ [0, 1]. f is a quadratic in t, so this is exact.
+    pub fn segment_min_quad_form(&self, p0: Vec2, p1: Vec2) -> (f64, f64) {
+        let d = p1 - p0;
+        let e = p0 - self.center;
+        let pd = self.p_inv * d;
+        let dd = d.dot(&pd);
+        let t = if dd > 0.0 {
+            (-(e.dot(&pd)) / dd).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (t, self.quad_form(p0 + t * d))
+    }
+
+    /// Maps a floor point into the ellipse's own frame (rotated, not scaled).
+    fn to_local(&self, q: Vec2) -> Vec2 {
+        let (s, c) = self.yaw_rad.sin_cos();
+        let e = q - self.center;
+        Vec2::new(c * e.x + s * e.y, -s * e.x + c * e.y)
+    }
+
+    /// Maps a floor point into the frame where the ellipse is the unit circle.
+    fn to_unit(&self, q: Vec2) -> Vec2 {
+        let l = self.to_local(q);
+        Vec2::new(l.x / self.semi_axes[0], l.y / self.semi_axes[1])
+    }
+
+    /// The closest point of the ellipse boundary to `q`, and its Euclidean distance.
+    pub fn closest_boundary_point(&self, q: Vec2) -> (Vec2, f64) {
+        let l = self.to_local(q);
+        let (a, b) = (self.semi_axes[0], self.semi_axes[1]);
+        // Eberly's algorithm wants e0 ≥ e1 and the first quadrant.
+        let swap = b > a;
+        let (e0, e1, y0, y1) = if swap {
+            (b, a, l.y.abs(), l.x.abs())
+        } else {
+            (a, b, l.x.abs(), l.y.abs())
+        };
+        let (x0, x1) = closest_on_ellipse_first_quadrant(e0, e1, y0, y1);
+        let (mut lx, mut ly) = if swap { (x1, x0) } else { (x0, x1) };
+        lx = lx.copysign(l.x);
+        ly = ly.copysign(l.y);
+        let (s, c) = self.yaw_rad.sin_cos();
+        let p = self.center + Vec2::new(c * lx - s * ly, s * lx + c * ly);
+        let d = (p - q).norm();
+        (p, d)
+    }
+
+    /// Signed Euclidean distance from `q` to the ellipse boundary: positive outside,
+    /// negative inside (m).
+    pub fn signed_distance(&self, q: Vec2) -> f64 {
+        let (_, d) = self.closest_boundary_point(q);
+        if self.quad_form(q) < 1.0 {
+            -d
+        } else {
+            d
+        }
+    }
+
+    /// The smallest signed distance from the segment p0→p1 to the ellipse, and where along
+    /// the segment (t ∈ [0, 1]) it is reached. The signed distance to a convex set is convex
+    /// along a line, so a golden-section search finds its minimum (to ~1e-12 of the length).
+    pub fn segment_signed_distance(&self, p0: Vec2, p1: Vec2) -> (f64, f64) {
+        let d = p1 - p0;
+        if d.norm() < 1e-12 {
+            return (0.0, self.signed_distance(p0));
+        }
+        // If the segment enters the ellipse at all, the deepest point is what matters; the
+        // signed distance is convex on the whole line, so one golden-section search suffices.
+        let g = |t: f64| self.signed_distance(p0 + t * d);
+        let (t, v) = golden_min(g, 0.0, 1.0, 80);
+        let (v0, v1) = (g(0.0), g(1.0));
+        if v0 <= v && v0 <= v1 {
+            (0.0, v0)
+        } else if v1 <= v {
+            (1.0, v1)
+        } else {
+            (t, v)
+        }
+    }
+
+    /// Footprint chord of the floor segment p0→p1: the parameters (t_in, t_out) ⊂ [0, 1]
+    /// between which the segment is inside the ellipse, or `None` if it misses it.
+    /// Exact: parry2d's ray cast against the unit ball in the ellipse's unit-circle frame.
+    pub fn chord(&self, p0: Vec2, p1: Vec2) -> Option<(f64, f64)> {
+        let u0 = self.to_unit(p0);
+        let u1 = self.to_unit(p1);
+        let ball = Ball::new(1.0);
+        let fwd = Ray::new(PVec::new(u0.x, u0.y), PVec::new(u1.x - u0.x, u1.y - u0.y));
+        let t_in = ball.cast_local_ray(&fwd, 1.0, true)?;
+        let back = Ray::new(PVec::new(u1.x, u1.y), PVec::new(u0.x - u1.x, u0.y - u1.y));
+        let t_back = ball.cast_local_ray(&back, 1.0, true)?;
+        let t_out = 1.0 - t_back;
+        if t_out < t_in {
+            return None;
+        }
+        Some((t_in, t_out))
+    }
+
+    /// True when the 3D segment a→b passes through the inside of this cylinder, i.e. some
+    /// point of it with positive length lies over the interior of the ellipse at a height
+    /// below `height_m`. A segment that only touches the boundary (tangent) or only runs
+    /// over the top is not blocked.
+    pub fn blocks(&self, a: Vec3, b: Vec3) -> bool {
+        let p0 = Vec2::new(a.x, a.y);
+        let p1 = Vec2::new(b.x, b.y);
+        let horizontal = (p1 - p0).norm();
+        if horizontal < 1e-12 {
+            // Vertical segment: blocked when it stands inside the footprint below the top.
+            return self.quad_form(p0) < 1.0 && a.z.min(b.z) < self.height_m;
+        }
+        match self.chord(p0, p1) {
+            Some((t_in, t_out)) if (t_out - t_in) * horizontal > 1e-9 => {
+                let z = |t: f64| a.z + t * (b.z - a.z);
+                // Height is affine in t: its minimum over the chord is at one of its ends.
+                z(t_in).min(z(t_out)) < self.height_m
+            }
+            _ => false,
+        }
+    }
+
+    /// True when the two ellipses overlap (share interior points). Decided by the signed
+    /// distance from 4096 points of this boundary to the other ellipse, plus containment of
+    /// the centres; the sampled boundary is within a·(1 − cos(π/4096)) < 3e-7·a of the true one.
+    pub fn overlaps(&self, other: &EllipticCylinder) -> bool {
+        if other.quad_form(self.center) < 1.0 || self.quad_form(other.center) < 1.0 {
+            return true;
+        }
+        let n = 4096;
+        (0..n).any(|i| {
+            let th = std::f64::consts::TAU * i as f64 / n as f64;
+            other.quad_form(self.boundary_point(th)) < 1.0
+        })
+    }
+
+    /// The boundary point at parameter angle `theta` (not the polar angle).
+    pub fn boundary_point(&self, theta: f64) -> Vec2 {
+        let (st, ct) = theta.sin_cos();
+        let (s, c) = self.yaw_rad.sin_cos();
+        let lx = self.semi_axes[0] * ct;
+        let ly = self.semi_axes[1] * st;
+        self.center + Vec2::new(c * lx - s * ly, s * lx + c * ly)
+    }
+
+    /// The same obstacle with its semi-axes scaled by `factor` (the inflated ellipse of
+    /// safety d_s has factor √d_s).
+    pub fn scaled(&self, factor: f64) -> EllipticCylinder {
+        EllipticCylinder::new(
+            self.center,
+            [self.semi_axes[0] * factor, self.semi_axes[1] * factor],
+            self.yaw_rad,
+            self.height_m,
+        )
+    }
+
+    /// Axis-aligned bounding box of the footprint: (min, max).
+    pub fn aabb(&self) -> (Vec2, Vec2) {
+        let (s, c) = self.yaw_rad.sin_cos();
+        let (a, b) = (self.semi_axes[0], self.semi_axes[1]);
+        let hx = ((a * c).powi(2) + (b * s).powi(2)).sqrt();
+        let hy = ((a * s).powi(2) + (b * c).powi(2)).sqrt();
+        (
+            self.center - Vec2::new(hx, hy),
+            self.center + Vec2::new(hx, hy),
+        )
+    }
+}
+
+/// True when no obstacle blocks the 3D segment a→b (line of sight).
+pub fn line_of_sight(obstacles: &[EllipticCylinder], a: Vec3, b: Vec3) -> bool {
+    !obstacles.iter().any(|o| o.blocks(a, b))
+}
+
+/// Golden-section minimisation of a unimodal `f` on [lo, hi]: (argmin, min).
+fn golden_min(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, iters: usize) -> (f64, f64) {
+    let r = (5f64.sqrt() - 1.0) / 2.0;
+    let mut x1 = hi - r * (hi - lo);
+    let mut x2 = lo + r * (hi - lo);
+    let mut f1 = f(x1);
+    let mut f2 = f(x2);
+    for _ in 0..iters {
+        if f1 <= f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - r * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + r * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    if f1 <= f2 {
+        (x1, f1)
+    } else {
+        (x2, f2)
+    }
+}
+
+/// Closest point of the ellipse (x/e0)² + (x/e1)² = 1, e0 ≥ e1 > 0, to (y0, y1) with y0, y1 ≥ 0
+/// (D. Eberly, "Distance from a point to an ellipse", robust bisection form).
+fn closest_on_ellipse_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {
+    if y1 > 0.0 {
+        if y0 > 0.0 {
+            let z0 = y0 / e0;
+            let z1 = y1 / e1;
+            let g = z0 * z0 + z1 * z1 - 1.0;
+            if g != 0.0 {
+                let r0 = (e0 / e1) * (e0 / e1);
+                let sbar = ellipse_root(r0, z0, z1, g);
+                (r0 * y0 / (sbar + r0), y1 / (sbar + 1.0))
+            } else {
+                (y0, y1)
+            }
+        } else {
+            (0.0, e1)
+        }
+    } else {
+        let numer0 = e0 * y0;
+        let denom0 = e0 * e0 - e1 * e1;
+        if numer0 < denom0 {
+            let xde0 = numer0 / denom0;
+            (e0 * xde0, e1 * (1.0 - xde0 * xde0).max(0.0).sqrt())
+        } else {
+            (e0, 0.0)
+        }
+    }
+}
+
+fn ellipse_root(r0: f64, z0: f64, z1: f64, g: f64) -> f64 {
+    let n0 = r0 * z0;
+    let mut s0 = z1 - 1.0;
+    let mut s1 = if g < 0.0 {
+        0.0
+    } else {
+        (n0 * n0 + z1 * z1).sqrt() - 1.0
+    };
+    let mut s = 0.0;
+    for _ in 0..200 {
+        s = 0.5 * (s0 + s1);
+        if s == s0 || s == s1 {
+            break;
+        }
+        let ratio0 = n0 / (s + r0);
+        let ratio1 = z1 / (s + 1.0);
+        let g = ratio0 * ratio0 + ratio1 * ratio1 - 1.0;
+        if g > 0.0 {
+            s0 = s;
+        } else if g < 0.0 {
+            s1 = s;
+        } else {
+            break;
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn o1() -> EllipticCylinder {
+        EllipticCylinder::new(Vec2::new(25.0, 19.0), [3.0, 2.0], 0.0, 2.0)
+    }
+
+    #[test]
+    fn quad_form_is_one_on_the_boundary() {
+        let o = EllipticCylinder::new(Vec2::new(1.0, -2.0), [3.0, 2.0], 0.7, 2.0);
+        for i in 0..64 {
+            let p = o.boundary_point(i as f64 * 0.1);
+            assert!((o.quad_form(p) - 1.0).abs() < 1e-12);
+            assert!(o.signed_distance(p).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn distances_on_axes_are_exact() {
+        let o = o1();
+        assert!((o.signed_distance(Vec2::new(30.0, 19.0)) - 2.0).abs() < 1e-12);
+        assert!((o.signed_distance(Vec2::new(25.0, 22.0)) - 1.0).abs() < 1e-12);
+        assert!((o.signed_distance(Vec2::new(25.0, 19.0)) + 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn chord_of_a_horizontal_line_through_the_centre() {
+        let o = o1();
+        let (t0, t1) = o
+            .chord(Vec2::new(20.0, 19.0), Vec2::new(30.0, 19.0))
+            .unwrap();
+        assert!((t0 - 0.2).abs() < 1e-12 && (t1 - 0.8).abs() < 1e-12);
+        assert!(o
+            .chord(Vec2::new(20.0, 21.5), Vec2::new(30.0, 21.5))
+            .is_none());
+    }
+}

@@ -1,0 +1,1 @@
+//! MCAP recording of episodes with Foxglove's well-known schemas (DESIGN §5).
