@@ -1,0 +1,577 @@
+//! One closed-loop episode: the robot starts at rest at q_0 and tracks the waypoints for K
+//! slots in rapier2d; the drive's energy, the realised radio and the collisions are measured
+//! every physics step, and emitted to an observer (telemetry, slots, collisions).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use super::motor::{DcDrive, DriveError, DriveOutput};
+use super::physics::{Contact, PhysicsScene};
+use super::tracker::{Reference, Tracker, TrackerGains};
+use crate::geometry::Vec2;
+use crate::radio::{paper_average_rate_bps, FadingStats, LosState, RadioEnv};
+use crate::world::World;
+
+/// A slot whose plan moves less than this is a waiting slot (m).
+pub const WAITING_SLOT_M: f64 = 1e-3;
+
+/// Below this speed the robot counts as at rest for the drive's stiction deadband (m/s).
+pub const STICTION_SPEED_MPS: f64 = 1e-3;
+
+/// Options of an episode beyond the world file.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeOptions {
+    /// Seed of the fading draws (slot k uses ChaCha8 stream k of this seed).
+    pub seed: u64,
+    /// Tracking-controller gains.
+    pub gains: TrackerGains,
+    /// Checked every step: when set, the episode stops with [`SimError::Interrupted`].
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+/// Why an episode could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// No drive reproduces the world's energy model.
+    #[error(transparent)]
+    Drive(#[from] DriveError),
+    /// The waypoints are unusable.
+    #[error("waypoints: {0}")]
+    Waypoints(String),
+    /// The interrupt flag was raised.
+    #[error("the episode was interrupted at t = {t_s:.3} s")]
+    Interrupted {
+        /// Simulation time reached (s).
+        t_s: f64,
+    },
+}
+
+/// What an observer learns before the first step.
+#[derive(Debug, Clone, Copy)]
+pub struct EpisodeStart<'a> {
+    /// The world.
+    pub world: &'a World,
+    /// The waypoints being tracked.
+    pub waypoints: &'a [Vec2],
+    /// The drive derived from the energy model.
+    pub drive: &'a DcDrive,
+    /// The obstacle polygons the physics uses.
+    pub polygons: &'a [Vec<Vec2>],
+    /// Physics steps of the episode.
+    pub steps: usize,
+}
+
+/// A telemetry sample (at `sim.telemetry_hz`, and at every slot time).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Telemetry {
+    /// Simulation time (s).
+    pub t_s: f64,
+    /// Current slot k (the fading block in use).
+    pub slot: usize,
+    /// Robot position x (m).
+    pub x_m: f64,
+    /// Robot position y (m).
+    pub y_m: f64,
+    /// Reference position x (m).
+    pub ref_x_m: f64,
+    /// Reference position y (m).
+    pub ref_y_m: f64,
+    /// Speed (m/s).
+    pub speed_mps: f64,
+    /// Reference speed (m/s).
+    pub ref_speed_mps: f64,
+    /// Heading of the velocity (rad).
+    pub heading_rad: f64,
+    /// Motor voltage (V).
+    pub voltage_v: f64,
+    /// Motor current (A).
+    pub current_a: f64,
+    /// Electrical input power V·i + P0 (W).
+    pub power_w: f64,
+    /// The planned power of eq. en_mot for the current slot (W).
+    pub power_planned_w: f64,
+    /// Realised energy so far (J).
+    pub energy_j: f64,
+    /// Planned energy so far (J; linear within a slot).
+    pub energy_planned_j: f64,
+    /// Realised SNR* with the slot's fading draw (dB).
+    pub snr_db: f64,
+    /// Realised rate (bit/s).
+    pub rate_bps: f64,
+    /// Running paper average of the slot rates so far (bit/s).
+    pub avg_rate_bps: f64,
+    /// r_min (bit/s).
+    pub rate_min_bps: f64,
+    /// LOS robot→AP.
+    pub los_ap: bool,
+    /// LOS robot→IRS.
+    pub los_irs: bool,
+    /// Clearance to the nearest true ellipse minus the robot radius (m; NaN-free: the room
+    /// diagonal when there are no obstacles).
+    pub clearance_m: f64,
+    /// Distance to the reference position (m).
+    pub tracking_error_m: f64,
+    /// True when the drive limits cut the commanded force.
+    pub saturated: bool,
+}
+
+/// The realised radio at a slot time k·slot_s.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct SlotSample {
+    /// k.
+    pub k: usize,
+    /// k·slot_s (s).
+    pub t_s: f64,
+    /// Robot position (m).
+    pub position: [f64; 2],
+    /// Waypoint q_k (m).
+    pub waypoint: [f64; 2],
+    /// LOS state from the simulated position.
+    pub los_ap: bool,
+    /// LOS robot→IRS.
+    pub los_irs: bool,
+    /// SNR* of this slot's fading draw, linear.
+    pub snr: f64,
+    /// Rate of this slot's draw (bit/s).
+    pub rate_bps: f64,
+    /// Rate of the exact mean map at the position (bit/s).
+    pub map_rate_bps: f64,
+    /// Realised energy of slot k−1→k (J; 0 for k = 0).
+    pub energy_j: f64,
+    /// Planned energy of slot k−1→k, eq. en_mot (J; 0 for k = 0).
+    pub energy_planned_j: f64,
+    /// True when the plan does not move in slot k−1→k.
+    pub waiting: bool,
+}
+
+/// One contact of the robot with an obstacle polygon or a wall (from first to last step of
+/// true contact).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct CollisionRecord {
+    /// What was touched.
+    pub contact: Contact,
+    /// Time of the first step in contact (s).
+    pub start_s: f64,
+    /// Time of the first step out of contact again (s), if it ended.
+    pub end_s: Option<f64>,
+    /// Deepest penetration during the contact (m).
+    pub max_depth_m: f64,
+}
+
+/// Receives what an episode does, as it happens. All methods default to doing nothing.
+pub trait EpisodeObserver {
+    /// Before the first step.
+    fn start(&mut self, _start: &EpisodeStart<'_>) {}
+    /// A telemetry sample.
+    fn telemetry(&mut self, _t: &Telemetry) {}
+    /// A slot sample (after the telemetry sample of the same time).
+    fn slot(&mut self, _s: &SlotSample) {}
+    /// A contact began (`end_s` is None) or ended.
+    fn collision(&mut self, _c: &CollisionRecord, _t_s: f64) {}
+    /// After the last step.
+    fn finish(&mut self, _e: &Episode) {}
+}
+
+/// An observer that ignores everything.
+impl EpisodeObserver for () {}
+
+/// What happened in an episode. Collisions and a missed QoS are results, not errors.
+#[derive(Debug, Clone, Serialize)]
+pub struct Episode {
+    /// Physics step (s).
+    pub step_s: f64,
+    /// Physics steps taken.
+    pub sim_steps: usize,
+    /// Slot length (s).
+    pub slot_s: f64,
+    /// Realised energy ∫(V·i + P0) dt (J).
+    pub energy_realised_j: f64,
+    /// Planned energy of the waypoints, eq. en_mot (J).
+    pub energy_planned_j: f64,
+    /// Energy the drive fed back while braking, ∫min(V·i, 0) dt (J, ≤ 0; included above).
+    pub energy_regenerated_j: f64,
+    /// Number of waiting slots in the plan.
+    pub waiting_slots: usize,
+    /// Realised energy of the waiting slots (J).
+    pub energy_waiting_realised_j: f64,
+    /// Planned energy of the waiting slots, c3·slot_s each (J).
+    pub energy_waiting_planned_j: f64,
+    /// The drive's electronics power P0 (W).
+    pub electronics_power_w: f64,
+    /// Paper average (eq. avg_rate) of the realised slot rates (bit/s).
+    pub avg_rate_bps_realised: f64,
+    /// Paper average of the exact-mean-map rates along the realised path (bit/s).
+    pub avg_rate_bps_map: f64,
+    /// r_min (bit/s).
+    pub rate_min_bps: f64,
+    /// Realised average rate ≥ r_min.
+    pub qos_met: bool,
+    /// Every contact, in time order.
+    pub collisions: Vec<CollisionRecord>,
+    /// Contacts with obstacles.
+    pub obstacle_collisions: usize,
+    /// Contacts with walls.
+    pub wall_collisions: usize,
+    /// Time of the first contact (s).
+    pub first_collision_s: Option<f64>,
+    /// Deepest penetration over the episode (m; 0 without contact).
+    pub deepest_penetration_m: f64,
+    /// Minimum over the steps of (signed distance to the nearest true ellipse − radius) (m);
+    /// None without obstacles.
+    pub min_clearance_m: Option<f64>,
+    /// When the minimum clearance was reached (s).
+    pub min_clearance_s: Option<f64>,
+    /// RMS over the steps of the distance to the reference position (m).
+    pub rms_tracking_error_m: f64,
+    /// Maximum of that distance (m).
+    pub max_tracking_error_m: f64,
+    /// Maximum distance to q_k at the slot times k·slot_s (m).
+    pub max_waypoint_error_m: f64,
+    /// Distance from the final position to the last waypoint (m).
+    pub final_error_m: f64,
+    /// Steps in which the drive limits cut the force.
+    pub saturated_steps: usize,
+    /// The slot samples k = 0..K.
+    pub slots: Vec<SlotSample>,
+    /// The drive used.
+    #[serde(skip)]
+    pub drive: DcDrive,
+}
+
+impl Episode {
+    /// Total number of contacts.
+    pub fn collision_count(&self) -> usize {
+        self.collisions.len()
+    }
+
+    /// Realised minus planned energy (J).
+    pub fn energy_gap_j(&self) -> f64 {
+        self.energy_realised_j - self.energy_planned_j
+    }
+
+    /// The part of the gap from the waiting slots (J): realised minus planned energy there.
+    pub fn energy_gap_waiting_j(&self) -> f64 {
+        self.energy_waiting_realised_j - self.energy_waiting_planned_j
+    }
+}
+
+/// Runs one episode of `world` tracking `waypoints` (q_0..q_K at times k·`world.mission.slot_s`)
+/// and reports to `observer`. The robot starts at rest at q_0.
+pub fn run_episode(
+    world: &World,
+    waypoints: &[Vec2],
+    opts: &EpisodeOptions,
+    observer: &mut dyn EpisodeObserver,
+) -> Result<Episode, SimError> {
+    if waypoints.len() < 2 {
+        return Err(SimError::Waypoints(format!(
+            "need at least 2 waypoints, got {}",
+            waypoints.len()
+        )));
+    }
+    if waypoints
+        .iter()
+        .any(|q| !(q.x.is_finite() && q.y.is_finite()))
+    {
+        return Err(SimError::Waypoints("a waypoint is not finite".into()));
+    }
+    let slot_s = world.mission.slot_s;
+    let dt = world.sim.step_s;
+    let drive = DcDrive::from_energy_model(&world.robot.energy, &world.robot.drive)?;
+    let reference = Reference::new(waypoints, slot_s);
+    let k_slots = reference.slots();
+    let steps = (reference.duration_s() / dt).round() as usize;
+    let slot_step = |k: usize| ((k as f64 * slot_s) / dt).round() as usize;
+    let tel_every = ((1.0 / (world.sim.telemetry_hz * dt)).round() as usize).max(1);
+
+    let mut scene = PhysicsScene::new(world, waypoints[0]);
+    let mass = scene.mass_kg();
+    let tracker = Tracker::new(
+        opts.gains,
+        mass,
+        drive.coulomb_friction_n,
+        drive.viscous_friction_nspm,
+    );
+    let env = RadioEnv::new(world);
+    let energy_model = world.robot.energy;
+    let planned_slot: Vec<f64> = waypoints
+        .windows(2)
+        .map(|w| energy_model.slot_energy_j((w[1] - w[0]).norm(), slot_s))
+        .collect();
+    let radius = world.robot.radius_m;
+    let room_diag = (world.room_m[0].powi(2) + world.room_m[1].powi(2)).sqrt();
+
+    observer.start(&EpisodeStart {
+        world,
+        waypoints,
+        drive: &drive,
+        polygons: scene.polygons(),
+        steps,
+    });
+
+    let draw = |k: usize| {
+        let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+        rng.set_stream(k as u64);
+        FadingStats::draw(&mut rng, env.m, env.n)
+    };
+    let mut fading = draw(0);
+    let mut fading_slot = 0usize;
+
+    let mut energy = 0.0;
+    let mut regen = 0.0;
+    let mut energy_at_slot = 0.0;
+    let mut slots: Vec<SlotSample> = Vec::with_capacity(k_slots + 1);
+    let mut slot_rates: Vec<f64> = Vec::with_capacity(k_slots + 1);
+    let mut map_rates: Vec<f64> = Vec::with_capacity(k_slots + 1);
+    let mut collisions: Vec<CollisionRecord> = Vec::new();
+    let mut active: Vec<(Contact, usize)> = Vec::new();
+    let mut min_clear: Option<(f64, f64)> = None;
+    let mut err_sq = 0.0;
+    let mut err_max: f64 = 0.0;
+    let mut wp_err_max: f64 = 0.0;
+    let mut saturated_steps = 0usize;
+    let mut last_out = DriveOutput {
+        power_w: drive.electronics_power_w,
+        ..DriveOutput::default()
+    };
+    let mut next_slot = 0usize;
+
+    for n in 0..=steps {
+        let t = n as f64 * dt;
+        let q = scene.position();
+        let v = scene.velocity();
+        let (q_ref, v_ref) = reference.at(t);
+
+        // Measurements of the state after n steps.
+        let err = (q - q_ref).norm();
+        err_sq += err * err;
+        err_max = err_max.max(err);
+        let clearance = world
+            .obstacles
+            .iter()
+            .map(|o| o.signed_distance(q) - radius)
+            .fold(None, |m: Option<f64>, c| Some(m.map_or(c, |m| m.min(c))));
+        if let Some(c) = clearance {
+            if min_clear.is_none_or(|(m, _)| c < m) {
+                min_clear = Some((c, t));
+            }
+        }
+
+        let is_slot = next_slot <= k_slots && n == slot_step(next_slot);
+        let block = ((t / slot_s + 1e-9).floor() as usize).min(k_slots);
+        if block != fading_slot {
+            fading = draw(block);
+            fading_slot = block;
+        }
+        if is_slot || n % tel_every == 0 || n == steps {
+            let link = env.link(q);
+            let snr = env.snr(&link, &fading);
+            let rate = env.rate_bps(snr);
+            if is_slot {
+                let k = next_slot;
+                let map_rate = env.mean_map_rate_bps(q);
+                slot_rates.push(rate);
+                map_rates.push(map_rate);
+                let (e_slot, e_plan, waiting) = if k == 0 {
+                    (0.0, 0.0, false)
+                } else {
+                    (
+                        energy - energy_at_slot,
+                        planned_slot[k - 1],
+                        (waypoints[k] - waypoints[k - 1]).norm() < WAITING_SLOT_M,
+                    )
+                };
+                energy_at_slot = energy;
+                wp_err_max = wp_err_max.max((q - waypoints[k]).norm());
+                slots.push(SlotSample {
+                    k,
+                    t_s: t,
+                    position: [q.x, q.y],
+                    waypoint: [waypoints[k].x, waypoints[k].y],
+                    los_ap: link.los.ap,
+                    los_irs: link.los.irs,
+                    snr,
+                    rate_bps: rate,
+                    map_rate_bps: map_rate,
+                    energy_j: e_slot,
+                    energy_planned_j: e_plan,
+                    waiting,
+                });
+            }
+            let cur = (t / slot_s).floor() as usize;
+            let full: f64 = planned_slot[..cur.min(k_slots)].iter().sum();
+            let (partial, p_plan) = if cur < k_slots {
+                let u = t / slot_s - cur as f64;
+                (planned_slot[cur] * u, planned_slot[cur] / slot_s)
+            } else {
+                (0.0, 0.0)
+            };
+            let tel = Telemetry {
+                t_s: t,
+                slot: block,
+                x_m: q.x,
+                y_m: q.y,
+                ref_x_m: q_ref.x,
+                ref_y_m: q_ref.y,
+                speed_mps: v.norm(),
+                ref_speed_mps: v_ref.norm(),
+                heading_rad: if v.norm() > 1e-9 { v.y.atan2(v.x) } else { 0.0 },
+                voltage_v: last_out.voltage_v,
+                current_a: last_out.current_a,
+                power_w: last_out.power_w,
+                power_planned_w: p_plan,
+                energy_j: energy,
+                energy_planned_j: full + partial,
+                snr_db: 10.0 * snr.max(1e-30).log10(),
+                rate_bps: rate,
+                avg_rate_bps: paper_average_rate_bps(&slot_rates),
+                rate_min_bps: world.mission.rate_min_bps,
+                los_ap: link.los.ap,
+                los_irs: link.los.irs,
+                clearance_m: clearance.unwrap_or(room_diag),
+                tracking_error_m: err,
+                saturated: last_out.saturated,
+            };
+            observer.telemetry(&tel);
+            if is_slot {
+                if let Some(s) = slots.last() {
+                    observer.slot(s);
+                }
+            }
+        }
+        if is_slot {
+            next_slot += 1;
+        }
+        if n == steps {
+            break;
+        }
+        if let Some(flag) = &opts.interrupt {
+            if flag.load(Ordering::Relaxed) {
+                return Err(SimError::Interrupted { t_s: t });
+            }
+        }
+
+        // Control: the tracker's force, through the drive, along its direction.
+        let f_cmd = tracker.force(q_ref, v_ref, q, v);
+        let mut f_mag = f_cmd.norm();
+        // Nearly at rest, a force near or below the Coulomb friction moves the robot only by a
+        // creep toward the breakaway point; the drive does not spend current on it (a 10%
+        // margin keeps the PD loop from hovering at f_c), so a settled robot draws only P0.
+        if v.norm() < STICTION_SPEED_MPS && f_mag <= 1.1 * drive.coulomb_friction_n {
+            f_mag = 0.0;
+        }
+        let dir = if f_cmd.norm() > 1e-12 {
+            f_cmd / f_cmd.norm()
+        } else {
+            Vec2::zeros()
+        };
+        let out = drive.command(f_mag, v.dot(&dir));
+        if out.saturated {
+            saturated_steps += 1;
+        }
+        let f_drive = dir * out.force_n;
+        // Friction (Coulomb + viscous) opposes the motion; discretised so that it can stop the
+        // robot but never push it backwards (stiction at rest, exact at constant speed).
+        let v_pred = v + f_drive * (dt / mass);
+        let sp = v_pred.norm();
+        let f_fric = if sp > 1e-12 {
+            let mag = drive.friction_n(v.norm()).min(mass * sp / dt);
+            -v_pred * (mag / sp)
+        } else {
+            Vec2::zeros()
+        };
+        energy += out.power_w * dt;
+        regen += (out.power_w - drive.electronics_power_w).min(0.0) * dt;
+        last_out = out;
+
+        let touching = scene.step(f_drive + f_fric);
+        let t1 = (n + 1) as f64 * dt;
+        // Contacts that ended.
+        let mut i = 0;
+        while i < active.len() {
+            let (c, idx) = active[i];
+            if touching.iter().any(|(w, _)| *w == c) {
+                i += 1;
+            } else {
+                collisions[idx].end_s = Some(t1);
+                observer.collision(&collisions[idx], t1);
+                active.swap_remove(i);
+            }
+        }
+        for (c, depth) in touching {
+            match active.iter().find(|(w, _)| *w == c) {
+                Some(&(_, idx)) => {
+                    let r = &mut collisions[idx];
+                    r.max_depth_m = r.max_depth_m.max(depth);
+                }
+                None => {
+                    collisions.push(CollisionRecord {
+                        contact: c,
+                        start_s: t1,
+                        end_s: None,
+                        max_depth_m: depth,
+                    });
+                    active.push((c, collisions.len() - 1));
+                    if let Some(r) = collisions.last() {
+                        observer.collision(r, t1);
+                    }
+                }
+            }
+        }
+        active.sort_by_key(|(c, _)| *c);
+    }
+
+    let avg_real = paper_average_rate_bps(&slot_rates);
+    let waiting: Vec<&SlotSample> = slots.iter().filter(|s| s.waiting).collect();
+    let final_pos = scene.position();
+    let episode = Episode {
+        step_s: dt,
+        sim_steps: steps,
+        slot_s,
+        energy_realised_j: energy,
+        energy_planned_j: planned_slot.iter().sum(),
+        energy_regenerated_j: regen,
+        waiting_slots: waiting.len(),
+        energy_waiting_realised_j: waiting.iter().map(|s| s.energy_j).sum(),
+        energy_waiting_planned_j: waiting.iter().map(|s| s.energy_planned_j).sum(),
+        electronics_power_w: drive.electronics_power_w,
+        avg_rate_bps_realised: avg_real,
+        avg_rate_bps_map: paper_average_rate_bps(&map_rates),
+        rate_min_bps: world.mission.rate_min_bps,
+        qos_met: avg_real >= world.mission.rate_min_bps,
+        obstacle_collisions: collisions
+            .iter()
+            .filter(|c| matches!(c.contact, Contact::Obstacle(_)))
+            .count(),
+        wall_collisions: collisions
+            .iter()
+            .filter(|c| matches!(c.contact, Contact::Wall(_)))
+            .count(),
+        first_collision_s: collisions.first().map(|c| c.start_s),
+        deepest_penetration_m: collisions.iter().map(|c| c.max_depth_m).fold(0.0, f64::max),
+        collisions,
+        min_clearance_m: min_clear.map(|(c, _)| c),
+        min_clearance_s: min_clear.map(|(_, t)| t),
+        rms_tracking_error_m: (err_sq / (steps + 1) as f64).sqrt(),
+        max_tracking_error_m: err_max,
+        max_waypoint_error_m: wp_err_max,
+        final_error_m: (final_pos - waypoints[k_slots]).norm(),
+        saturated_steps,
+        slots,
+        drive,
+    };
+    observer.finish(&episode);
+    Ok(episode)
+}
+
+/// The LOS state of a slot sample.
+pub fn slot_los(s: &SlotSample) -> LosState {
+    LosState {
+        ap: s.los_ap,
+        irs: s.los_irs,
+    }
+}

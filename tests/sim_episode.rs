@@ -1,0 +1,151 @@
+//! Closed-loop episodes on plain waypoints: the DC-motor energy, tracking, collisions and
+//! determinism of `sim::run_episode`.
+
+use irsbot::geometry::Vec2;
+use irsbot::sim::{run_episode, Contact, Episode, EpisodeOptions};
+use irsbot::world::World;
+
+fn paper() -> World {
+    World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).expect("paper")
+}
+
+/// The paper world with the slots, start and goal of `wps`.
+fn paper_for(wps: &[Vec2]) -> World {
+    let w = paper();
+    let mut file = w.file.clone();
+    file.mission.timeslots = (wps.len() - 1) as i64;
+    file.robot.start_m = [wps[0].x, wps[0].y];
+    let g = wps[wps.len() - 1];
+    file.robot.goal_m = [g.x, g.y];
+    let text = toml::to_string(&file).expect("serialise");
+    World::from_str_named(&text, std::path::Path::new("paper-k.toml")).expect("valid")
+}
+
+fn line(a: Vec2, b: Vec2, k: usize) -> Vec<Vec2> {
+    (0..=k)
+        .map(|i| a + (b - a) * (i as f64 / k as f64))
+        .collect()
+}
+
+fn run(world: &World, wps: &[Vec2]) -> Episode {
+    run_episode(world, wps, &EpisodeOptions::default(), &mut ()).expect("episode")
+}
+
+#[test]
+fn constant_speed_power_matches_the_energy_model() {
+    // y = 15 is clear of every obstacle of the paper world; 2 m/s for 20 slots.
+    let wps = line(Vec2::new(5.0, 15.0), Vec2::new(45.0, 15.0), 20);
+    let world = paper_for(&wps);
+    let ep = run(&world, &wps);
+    assert_eq!(ep.collision_count(), 0);
+    let e = world.robot.energy;
+    let v = 2.0;
+    // After the start transient (ω_n = 8 rad/s: e^-8t is 1e-14 by slot 5) the speed is
+    // constant and the drive power is the model's.
+    for s in &ep.slots[6..20] {
+        let p = s.energy_j / ep.slot_s;
+        let rel = (p - e.power_w(v)).abs() / e.power_w(v);
+        assert!(rel < 1e-3, "slot {}: {p} W vs {} W", s.k, e.power_w(v));
+    }
+    // The start from rest to 2 m/s saturates the drive for a moment.
+    assert!(ep.max_tracking_error_m < 0.3, "{}", ep.max_tracking_error_m);
+    // After the transient the robot is on the reference.
+    for s in &ep.slots[6..] {
+        let d = Vec2::new(s.position[0] - s.waypoint[0], s.position[1] - s.waypoint[1]);
+        assert!(d.norm() < 1e-3, "slot {} off by {}", s.k, d.norm());
+    }
+}
+
+#[test]
+fn speeding_up_costs_at_least_the_kinetic_energy() {
+    // 1 m/s for 8 slots, then 3 m/s for 8: the realised energy exceeds the plan by at least
+    // the extra kinetic energy ½m(v2² − v1²) of the step (plus ½m·v1² of the start).
+    let mut wps = line(Vec2::new(5.0, 15.0), Vec2::new(13.0, 15.0), 8);
+    wps.extend(
+        line(Vec2::new(13.0, 15.0), Vec2::new(37.0, 15.0), 8)
+            .into_iter()
+            .skip(1),
+    );
+    let world = paper_for(&wps);
+    let ep = run(&world, &wps);
+    let m = world.robot.mass_kg;
+    let e = world.robot.energy;
+    // Window around the step: slots 8..11 (the step happens at t = 8 s).
+    let realised: f64 = ep.slots[8..12].iter().map(|s| s.energy_j).sum();
+    let planned: f64 = ep.slots[8..12].iter().map(|s| s.energy_planned_j).sum();
+    let ke = 0.5 * m * (9.0 - 1.0);
+    let extra = realised - planned;
+    assert!(extra > ke, "extra {extra} J vs ½mΔv² = {ke} J");
+    // The copper loss of the acceleration is bounded by α·(F_max² − F_ss²)·t_acc with
+    // F_max the 100 N current limit over at most 1 s.
+    let d = ep.drive;
+    let bound = ke + d.alpha() * (100.0f64.powi(2)) * 1.0 + 0.05 * e.power_w(3.0);
+    assert!(extra < bound, "extra {extra} J above {bound} J");
+}
+
+#[test]
+fn waiting_slots_cost_only_the_electronics_power() {
+    let a = Vec2::new(5.0, 15.0);
+    let mut wps = line(a, Vec2::new(9.0, 15.0), 4);
+    wps.extend(std::iter::repeat_n(Vec2::new(9.0, 15.0), 6));
+    let world = paper_for(&wps);
+    let ep = run(&world, &wps);
+    assert_eq!(ep.waiting_slots, 6);
+    // The last 4 waiting slots: the robot has settled (stiction), the drive draws P0.
+    for s in &ep.slots[7..] {
+        assert!(s.waiting);
+        let p = s.energy_j / ep.slot_s;
+        assert!(
+            (p - ep.electronics_power_w).abs() < 1e-9 * ep.electronics_power_w + 1e-9,
+            "slot {}: {p} W",
+            s.k
+        );
+    }
+    assert!(ep.energy_gap_waiting_j() < 0.0);
+}
+
+#[test]
+fn a_straight_line_through_an_obstacle_collides() {
+    // O1 is centred at (25, 19) with semi-axes (3, 2): the robot front reaches x = 22 at
+    // t ≈ (22 − 0.25 − 20)/1 = 1.75 s.
+    let wps = line(Vec2::new(20.0, 19.0), Vec2::new(30.0, 19.0), 10);
+    let world = paper_for(&wps);
+    let ep = run(&world, &wps);
+    assert!(ep.obstacle_collisions >= 1);
+    assert_eq!(ep.collisions[0].contact, Contact::Obstacle(0));
+    let t0 = ep.first_collision_s.expect("collision");
+    assert!((t0 - 1.75).abs() < 0.15, "first contact at {t0}");
+    assert!(ep.deepest_penetration_m > 0.0 && ep.deepest_penetration_m < 0.05);
+    // The polygon is within 5 mm of the ellipse: the robot stopped at it.
+    let c = ep.min_clearance_m.expect("obstacles");
+    assert!(c < 0.01 && c > -0.02, "min clearance {c}");
+}
+
+#[test]
+fn same_seed_same_episode_bit_for_bit() {
+    let wps = line(Vec2::new(20.0, 14.0), Vec2::new(30.0, 16.0), 10);
+    let world = paper_for(&wps);
+    let opts = EpisodeOptions {
+        seed: 7,
+        ..Default::default()
+    };
+    let a = run_episode(&world, &wps, &opts, &mut ()).expect("a");
+    let b = run_episode(&world, &wps, &opts, &mut ()).expect("b");
+    assert_eq!(a.energy_realised_j.to_bits(), b.energy_realised_j.to_bits());
+    for (x, y) in a.slots.iter().zip(&b.slots) {
+        assert_eq!(x.rate_bps.to_bits(), y.rate_bps.to_bits());
+        assert_eq!(x.position[0].to_bits(), y.position[0].to_bits());
+    }
+    let c = run_episode(
+        &world,
+        &wps,
+        &EpisodeOptions {
+            seed: 8,
+            ..Default::default()
+        },
+        &mut (),
+    )
+    .expect("c");
+    assert_ne!(a.avg_rate_bps_realised, c.avg_rate_bps_realised);
+    assert_eq!(a.energy_realised_j.to_bits(), c.energy_realised_j.to_bits());
+}
