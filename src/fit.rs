@@ -50,3 +50,652 @@ impl SnrModel {
         (k * di, k * da)
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// The fit (DESIGN §2): nonlinear least squares by variable projection.
+// ---------------------------------------------------------------------------------------------
+
+use rayon::prelude::*;
+
+use crate::radiomap::RadioMap;
+use crate::world::{FitDomain, World};
+
+/// Bounds of the exponents ν̂, μ̂ during the fit (DESIGN §2: with M small the IRS terms are
+/// unidentifiable, and an unbounded fit runs off to huge exponents).
+pub const EXPONENT_BOUNDS: (f64, f64) = (0.0, 10.0);
+
+/// 10/ln 10: dB per neper of power.
+const DB_PER_LN: f64 = 10.0 / std::f64::consts::LN_10;
+
+/// Cells summed per parallel chunk; the chunks are summed in order, so sums do not depend on
+/// the thread count.
+const CHUNK: usize = 4096;
+
+/// Largest number of samples the coarse (ν, μ) grid search looks at (a regular subsample of
+/// the map); the refinement uses every sample.
+const COARSE_SAMPLES: usize = 2000;
+
+/// The result of fitting eq. snr_max_est to a radio map.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FitReport {
+    /// The fitted model.
+    pub model: SnrModel,
+    /// Domain in which the residuals were minimised.
+    pub domain: FitDomain,
+    /// Number of cells fitted (the free cells of the map).
+    pub cells: usize,
+    /// RMS of 10·log10(model) − 10·log10(map) over the fitted cells (dB).
+    pub rms_db: f64,
+    /// Mean of 10·log10(model) − 10·log10(map) (dB): the bias of the model.
+    pub mean_db: f64,
+    /// Largest |10·log10(model) − 10·log10(map)| (dB).
+    pub max_abs_db: f64,
+    /// RMS of the relative residual (model − map)/map in linear SNR.
+    pub rms_rel: f64,
+    /// RMS of B·log2(1 + model) − B·log2(1 + map) (bit/s).
+    pub rms_rate_bps: f64,
+    /// Mean of B·log2(1 + model) − B·log2(1 + map) (bit/s).
+    pub mean_rate_bps: f64,
+    /// Residual sum of squares in the fit domain, divided by the number of cells.
+    pub objective: f64,
+    /// Model evaluations over the samples the fit used (a measure of its work).
+    pub evaluations: usize,
+}
+
+/// One sample to fit: distances and the map's SNR divided by p_t/σ² (so the unknowns are
+/// Â, B̂, Ĉ without the link-budget factor).
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    ln_di: f64,
+    ln_da: f64,
+    y: f64,
+}
+
+/// Fits eq. snr_max_est to the free cells of `map` (cells whose centre is outside every
+/// obstacle footprint) in `domain`, with the link budget p_t/σ² and bandwidth of `world`.
+///
+/// Nonlinear least squares by variable projection (DESIGN §2): given (ν, μ) the model is
+/// linear in (A, B, C) ≥ 0, solved exactly as a non-negative least-squares problem (linear
+/// domain: relative residuals (model − map)/map) or by projected Gauss–Newton from that
+/// solution (dB domain: residuals 10·log10(model) − 10·log10(map)); (ν, μ) is searched on a
+/// grid over [0, 10]², and the best starts are refined jointly in all five parameters by a
+/// bounded Levenberg–Marquardt. With M = 0 only Ĉ and μ̂ are fitted (Â = B̂ = ν̂ = 0).
+///
+/// A map without a free cell with positive finite SNR gives a zero model and `cells = 0`.
+pub fn fit_map(world: &World, map: &RadioMap, domain: FitDomain) -> FitReport {
+    let snr_scale = world.radio.snr_scale();
+    let points: Vec<(f64, f64, f64)> = (0..map.len())
+        .filter(|&i| map.free[i])
+        .map(|i| {
+            let (di, da) = map.distances_m[i];
+            (di, da, map.snr_mean[i])
+        })
+        .collect();
+    fit_points(
+        &points,
+        map.irs_elements > 0,
+        snr_scale,
+        world.radio.bandwidth_hz,
+        domain,
+    )
+}
+
+/// Fits eq. snr_max_est to samples (d_i, d_a, SNR) (m, m, linear SNR), as [`fit_map`] does.
+/// `with_irs = false` fits only Ĉ and μ̂. Samples whose SNR or distances are not positive and
+/// finite are ignored.
+pub fn fit_points(
+    points: &[(f64, f64, f64)],
+    with_irs: bool,
+    snr_scale: f64,
+    bandwidth_hz: f64,
+    domain: FitDomain,
+) -> FitReport {
+    let samples: Vec<Sample> = points
+        .iter()
+        .filter(|(di, da, s)| {
+            [*di, *da, *s].iter().all(|v| v.is_finite() && *v > 0.0) && s / snr_scale > 0.0
+        })
+        .map(|&(di, da, s)| Sample {
+            ln_di: di.ln(),
+            ln_da: da.ln(),
+            y: s / snr_scale,
+        })
+        .collect();
+    let mut model = SnrModel {
+        a: 0.0,
+        b: 0.0,
+        c: 0.0,
+        nu: 0.0,
+        mu: 0.0,
+        snr_scale,
+        bandwidth_hz,
+    };
+    if samples.is_empty() {
+        return FitReport {
+            model,
+            domain,
+            cells: 0,
+            rms_db: 0.0,
+            mean_db: 0.0,
+            max_abs_db: 0.0,
+            rms_rel: 0.0,
+            rms_rate_bps: 0.0,
+            mean_rate_bps: 0.0,
+            objective: 0.0,
+            evaluations: 0,
+        };
+    }
+    let problem = Problem { with_irs, domain };
+    let mut evaluations = 0usize;
+
+    // Coarse grid over (ν, μ) on a regular subsample, with the exact inner solve.
+    let stride = samples.len().div_ceil(COARSE_SAMPLES).max(1);
+    let coarse: Vec<Sample> = samples.iter().step_by(stride).copied().collect();
+    let steps = 11;
+    let (lo, hi) = EXPONENT_BOUNDS;
+    let grid: Vec<f64> = (0..steps)
+        .map(|k| lo + (hi - lo) * k as f64 / (steps - 1) as f64)
+        .collect();
+    let nus: Vec<f64> = if with_irs { grid.clone() } else { vec![0.0] };
+    let mut starts: Vec<(f64, [f64; 5])> = Vec::new();
+    for &nu in &nus {
+        for &mu in &grid {
+            let (abc, cost, ev) = problem.inner(&coarse, nu, mu);
+            evaluations += ev * coarse.len();
+            starts.push((cost, [abc[0], abc[1], abc[2], nu, mu]));
+        }
+    }
+    starts.sort_by(|a, b| a.0.total_cmp(&b.0));
+
+    // Refine the best few starts jointly on the subsample, then the best on every sample.
+    let mut best: Option<(f64, [f64; 5])> = None;
+    for &(_, x0) in starts.iter().take(4) {
+        let (x, cost, ev) = problem.refine(&coarse, x0);
+        evaluations += ev * coarse.len();
+        if best.as_ref().is_none_or(|b| cost < b.0) {
+            best = Some((cost, x));
+        }
+    }
+    if let Some((_, x0)) = best {
+        if coarse.len() < samples.len() {
+            let (x, cost, ev) = problem.refine(&samples, x0);
+            evaluations += ev * samples.len();
+            best = Some((cost, x));
+        } else {
+            best = Some((problem.cost(&samples, &x0), x0));
+        }
+    }
+    let (cost, x) = best.unwrap_or((f64::INFINITY, [0.0; 5]));
+    model.a = x[0];
+    model.b = x[1];
+    model.c = x[2];
+    model.nu = x[3];
+    model.mu = x[4];
+    let mut report = metrics(&model, points, snr_scale);
+    report.domain = domain;
+    report.objective = cost / samples.len() as f64;
+    report.evaluations = evaluations;
+    report
+}
+
+/// The fit errors of `model` against samples (d_i, d_a, SNR), linear SNR.
+fn metrics(model: &SnrModel, points: &[(f64, f64, f64)], snr_scale: f64) -> FitReport {
+    let mut n = 0usize;
+    let (mut s_db, mut s_db2, mut max_db, mut s_rel2, mut s_r, mut s_r2) =
+        (0.0, 0.0, 0.0f64, 0.0, 0.0, 0.0);
+    for &(di, da, s) in points {
+        if !([di, da, s].iter().all(|v| v.is_finite() && *v > 0.0) && s / snr_scale > 0.0) {
+            continue;
+        }
+        let m = model.snr(di, da);
+        let e_db = 10.0 * (m / s).log10();
+        let e_rel = (m - s) / s;
+        let e_r = model.rate_bps(di, da) - crate::radio::rate_bps(model.bandwidth_hz, s);
+        n += 1;
+        s_db += e_db;
+        s_db2 += e_db * e_db;
+        max_db = max_db.max(e_db.abs());
+        s_rel2 += e_rel * e_rel;
+        s_r += e_r;
+        s_r2 += e_r * e_r;
+    }
+    let nf = n.max(1) as f64;
+    FitReport {
+        model: *model,
+        domain: FitDomain::Db,
+        cells: n,
+        rms_db: (s_db2 / nf).sqrt(),
+        mean_db: s_db / nf,
+        max_abs_db: max_db,
+        rms_rel: (s_rel2 / nf).sqrt(),
+        rms_rate_bps: (s_r2 / nf).sqrt(),
+        mean_rate_bps: s_r / nf,
+        objective: 0.0,
+        evaluations: 0,
+    }
+}
+
+/// The least-squares problem: which parameters are free and in which domain.
+struct Problem {
+    with_irs: bool,
+    domain: FitDomain,
+}
+
+/// Normal equations of one linearisation: JᵀJ (k × k, row-major), Jᵀr and rᵀr.
+#[derive(Debug, Clone)]
+struct Normal {
+    k: usize,
+    jtj: Vec<f64>,
+    jtr: Vec<f64>,
+    cost: f64,
+}
+
+impl Normal {
+    fn zero(k: usize) -> Normal {
+        Normal {
+            k,
+            jtj: vec![0.0; k * k],
+            jtr: vec![0.0; k],
+            cost: 0.0,
+        }
+    }
+
+    fn add(&mut self, o: &Normal) {
+        for (a, b) in self.jtj.iter_mut().zip(&o.jtj) {
+            *a += b;
+        }
+        for (a, b) in self.jtr.iter_mut().zip(&o.jtr) {
+            *a += b;
+        }
+        self.cost += o.cost;
+    }
+
+    fn push(&mut self, j: &[f64], r: f64) {
+        let k = self.k;
+        for a in 0..k {
+            self.jtr[a] += j[a] * r;
+            for b in a..k {
+                self.jtj[a * k + b] += j[a] * j[b];
+            }
+        }
+        self.cost += r * r;
+    }
+
+    fn symmetrise(&mut self) {
+        let k = self.k;
+        for a in 0..k {
+            for b in 0..a {
+                self.jtj[a * k + b] = self.jtj[b * k + a];
+            }
+        }
+    }
+}
+
+impl Problem {
+    /// Residual and its gradient with respect to (A, B, C, ν, μ) of one sample.
+    #[inline]
+    fn residual(&self, s: &Sample, x: &[f64; 5]) -> (f64, [f64; 5]) {
+        let gi = (-x[3] * s.ln_di).exp();
+        let ga = (-x[4] * s.ln_da).exp();
+        let gc = (gi * ga).sqrt();
+        let m = x[0] * gi + x[1] * gc + x[2] * ga;
+        let dm = [
+            gi,
+            gc,
+            ga,
+            -s.ln_di * (x[0] * gi + 0.5 * x[1] * gc),
+            -s.ln_da * (x[2] * ga + 0.5 * x[1] * gc),
+        ];
+        match self.domain {
+            FitDomain::Linear => {
+                let inv = 1.0 / s.y;
+                (m * inv - 1.0, dm.map(|d| d * inv))
+            }
+            FitDomain::Db => {
+                if m > 0.0 {
+                    let inv = 1.0 / m;
+                    (DB_PER_LN * (m / s.y).ln(), dm.map(|d| DB_PER_LN * d * inv))
+                } else {
+                    (f64::INFINITY, [0.0; 5])
+                }
+            }
+        }
+    }
+
+    /// The indices of the parameters that are free: (A, B, C) or (A, B, C, ν, μ), without
+    /// the IRS ones when M = 0.
+    fn vars(&self, with_exponents: bool) -> Vec<usize> {
+        let mut v: Vec<usize> = if self.with_irs {
+            vec![0, 1, 2]
+        } else {
+            vec![2]
+        };
+        if with_exponents {
+            if self.with_irs {
+                v.push(3);
+            }
+            v.push(4);
+        }
+        v
+    }
+
+    /// Normal equations over `samples` at `x` for the parameters `vars`, summed in fixed
+    /// chunks (deterministic whatever the thread count).
+    fn normal(&self, samples: &[Sample], x: &[f64; 5], vars: &[usize]) -> Normal {
+        let k = vars.len();
+        let parts: Vec<Normal> = samples
+            .par_chunks(CHUNK)
+            .map(|chunk| {
+                let mut n = Normal::zero(k);
+                let mut j = vec![0.0; k];
+                for s in chunk {
+                    let (r, g) = self.residual(s, x);
+                    for (jj, &v) in j.iter_mut().zip(vars) {
+                        *jj = g[v];
+                    }
+                    n.push(&j, r);
+                }
+                n
+            })
+            .collect();
+        let mut total = Normal::zero(k);
+        for p in &parts {
+            total.add(p);
+        }
+        total.symmetrise();
+        total
+    }
+
+    /// Residual sum of squares at `x`.
+    fn cost(&self, samples: &[Sample], x: &[f64; 5]) -> f64 {
+        let parts: Vec<f64> = samples
+            .par_chunks(CHUNK)
+            .map(|chunk| {
+                chunk
+                    .iter()
+                    .map(|s| {
+                        let r = self.residual(s, x).0;
+                        r * r
+                    })
+                    .sum::<f64>()
+            })
+            .collect();
+        parts.iter().sum()
+    }
+
+    /// Bounds of parameter `v`.
+    fn bounds(v: usize) -> (f64, f64) {
+        if v >= 3 {
+            EXPONENT_BOUNDS
+        } else {
+            (0.0, f64::INFINITY)
+        }
+    }
+
+    /// The inner problem of variable projection: the best (A, B, C) ≥ 0 for fixed (ν, μ),
+    /// its residual sum of squares, and the number of passes over the samples.
+    fn inner(&self, samples: &[Sample], nu: f64, mu: f64) -> ([f64; 3], f64, usize) {
+        // The linear-domain problem is linear least squares: one exact box-QP step from 0.
+        let lin = Problem {
+            with_irs: self.with_irs,
+            domain: FitDomain::Linear,
+        };
+        let vars = self.vars(false);
+        let x0 = [0.0, 0.0, 0.0, nu, mu];
+        let n = lin.normal(samples, &x0, &vars);
+        let d = box_qp(&n, &x0, &vars, 0.0);
+        let mut x = x0;
+        for (&v, dv) in vars.iter().zip(&d) {
+            x[v] = (x0[v] + dv).max(0.0);
+        }
+        let mut passes = 1;
+        if x[..3].iter().all(|&c| c == 0.0) {
+            // Degenerate (should not happen with positive data): start from Ĉ alone.
+            x[2] = 1.0;
+        }
+        if self.domain == FitDomain::Db {
+            let (xr, _, p) = self.levenberg_marquardt(samples, x, &vars, 10);
+            x = xr;
+            passes += p;
+        }
+        let cost = self.cost(samples, &x);
+        ([x[0], x[1], x[2]], cost, passes + 1)
+    }
+
+    /// Joint refinement in all free parameters (bounded Levenberg–Marquardt).
+    fn refine(&self, samples: &[Sample], x: [f64; 5]) -> ([f64; 5], f64, usize) {
+        let vars = self.vars(true);
+        self.levenberg_marquardt(samples, x, &vars, 100)
+    }
+
+    /// Bounded Levenberg–Marquardt with Marquardt's diagonal scaling; each step solves the
+    /// damped, box-constrained Gauss–Newton subproblem exactly ([`box_qp`]).
+    fn levenberg_marquardt(
+        &self,
+        samples: &[Sample],
+        mut x: [f64; 5],
+        vars: &[usize],
+        max_iter: usize,
+    ) -> ([f64; 5], f64, usize) {
+        let mut passes = 0;
+        let mut lambda = 1e-3;
+        let mut n = self.normal(samples, &x, vars);
+        passes += 1;
+        let mut cost = n.cost;
+        for _ in 0..max_iter {
+            if !cost.is_finite() || cost == 0.0 {
+                break;
+            }
+            let d = box_qp(&n, &x, vars, lambda);
+            let mut xn = x;
+            for (&v, dv) in vars.iter().zip(&d) {
+                let (lo, hi) = Self::bounds(v);
+                xn[v] = (x[v] + dv).clamp(lo, hi);
+            }
+            let moved = vars
+                .iter()
+                .any(|&v| (xn[v] - x[v]).abs() > 1e-15 * x[v].abs().max(1e-300));
+            if !moved {
+                break;
+            }
+            let cn = self.cost(samples, &xn);
+            passes += 1;
+            if cn < cost {
+                let rel = (cost - cn) / cost;
+                x = xn;
+                cost = cn;
+                lambda = (lambda / 3.0).max(1e-12);
+                n = self.normal(samples, &x, vars);
+                passes += 1;
+                if rel < 1e-12 {
+                    break;
+                }
+            } else {
+                lambda *= 4.0;
+                if lambda > 1e12 {
+                    break;
+                }
+            }
+        }
+        (x, cost, passes)
+    }
+}
+
+/// Solves the damped, box-constrained Gauss–Newton subproblem
+/// min_δ ‖Jδ + r‖² + λ·Σ_j (JᵀJ)_jj δ_j²  s.t.  lo ≤ x + δ ≤ hi
+/// exactly, by enumerating which variables sit at which bound (at most 3⁵ small systems):
+/// the problem is a strictly convex QP, so the best feasible stationary point of all active
+/// sets is its minimum. The variables are equilibrated by √(JᵀJ)_jj first.
+fn box_qp(n: &Normal, x: &[f64; 5], vars: &[usize], lambda: f64) -> Vec<f64> {
+    let k = n.k;
+    let scale: Vec<f64> = (0..k)
+        .map(|a| {
+            let d = n.jtj[a * k + a];
+            if d > 0.0 {
+                1.0 / d.sqrt()
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    // Scaled problem: δ = S u; H = S JᵀJ S + λ diag(S JᵀJ S) (+ tiny ridge), g = S Jᵀr.
+    let mut h = vec![0.0; k * k];
+    for a in 0..k {
+        for b in 0..k {
+            h[a * k + b] = scale[a] * n.jtj[a * k + b] * scale[b];
+        }
+    }
+    for a in 0..k {
+        let d = h[a * k + a];
+        h[a * k + a] = d * (1.0 + lambda) + 1e-14;
+    }
+    let g: Vec<f64> = (0..k).map(|a| scale[a] * n.jtr[a]).collect();
+    // Bounds on u.
+    let bounds: Vec<(f64, f64)> = (0..k)
+        .map(|a| {
+            let (lo, hi) = Problem::bounds(vars[a]);
+            ((lo - x[vars[a]]) / scale[a], (hi - x[vars[a]]) / scale[a])
+        })
+        .collect();
+    let q = |u: &[f64]| -> f64 {
+        let mut v = 0.0;
+        for a in 0..k {
+            v += 2.0 * g[a] * u[a];
+            for b in 0..k {
+                v += u[a] * h[a * k + b] * u[b];
+            }
+        }
+        v
+    };
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    let combos = 3usize.pow(k as u32);
+    for code in 0..combos {
+        // state per variable: 0 free, 1 at lower bound, 2 at upper bound.
+        let mut state = vec![0u8; k];
+        let mut c = code;
+        let mut ok = true;
+        for s in state.iter_mut() {
+            *s = (c % 3) as u8;
+            c /= 3;
+        }
+        let mut u = vec![0.0; k];
+        for a in 0..k {
+            match state[a] {
+                1 => u[a] = bounds[a].0,
+                2 => u[a] = bounds[a].1,
+                _ => {}
+            }
+            if !u[a].is_finite() {
+                ok = false;
+            }
+        }
+        if !ok {
+            continue;
+        }
+        let free: Vec<usize> = (0..k).filter(|&a| state[a] == 0).collect();
+        if !free.is_empty() {
+            let f = free.len();
+            let mut m = nalgebra::DMatrix::<f64>::zeros(f, f);
+            let mut rhs = nalgebra::DVector::<f64>::zeros(f);
+            for (i, &a) in free.iter().enumerate() {
+                let mut r = -g[a];
+                for b in 0..k {
+                    if state[b] != 0 {
+                        r -= h[a * k + b] * u[b];
+                    }
+                }
+                rhs[i] = r;
+                for (j, &b) in free.iter().enumerate() {
+                    m[(i, j)] = h[a * k + b];
+                }
+            }
+            let Some(ch) = m.cholesky() else { continue };
+            let sol = ch.solve(&rhs);
+            for (i, &a) in free.iter().enumerate() {
+                u[a] = sol[i];
+                let tol = 1e-12 * (1.0 + u[a].abs());
+                if !(u[a] >= bounds[a].0 - tol && u[a] <= bounds[a].1 + tol && u[a].is_finite()) {
+                    ok = false;
+                }
+            }
+            if !ok {
+                continue;
+            }
+        }
+        let v = q(&u);
+        if best.as_ref().is_none_or(|b| v < b.0) {
+            best = Some((v, u));
+        }
+    }
+    let u = best.map(|b| b.1).unwrap_or_else(|| vec![0.0; k]);
+    (0..k).map(|a| u[a] * scale[a]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn synthetic(model: &SnrModel) -> Vec<(f64, f64, f64)> {
+        // Distances of a 50 × 30 room with the AP at (25, 30, 5) and the IRS at (25, 0, 2.5).
+        let mut pts = Vec::new();
+        for ix in 0..50 {
+            for iy in 0..30 {
+                let (x, y) = (ix as f64 + 0.5, iy as f64 + 0.5);
+                let di = ((x - 25.0f64).powi(2) + y.powi(2) + 4.0).sqrt();
+                let da = ((x - 25.0f64).powi(2) + (y - 30.0).powi(2) + 20.25).sqrt();
+                pts.push((di, da, model.snr(di, da)));
+            }
+        }
+        pts
+    }
+
+    fn assert_recovers(truth: SnrModel, with_irs: bool, domain: FitDomain) {
+        let pts = synthetic(&truth);
+        let r = fit_points(&pts, with_irs, truth.snr_scale, truth.bandwidth_hz, domain);
+        let m = r.model;
+        for (got, want, name) in [
+            (m.a, truth.a, "a"),
+            (m.b, truth.b, "b"),
+            (m.c, truth.c, "c"),
+            (m.nu, truth.nu, "nu"),
+            (m.mu, truth.mu, "mu"),
+        ] {
+            let rel = (got - want).abs() / want.abs().max(1e-300);
+            assert!(
+                got == want || rel < 1e-6,
+                "{domain:?}: {name} = {got:e}, want {want:e} (rel {rel:e})"
+            );
+        }
+        assert!(r.rms_db < 1e-6, "rms_db {}", r.rms_db);
+    }
+
+    #[test]
+    fn recovers_known_parameters_in_both_domains() {
+        let truth = SnrModel {
+            a: 3.0e-9,
+            b: 4.0e-8,
+            c: 1.6e-6,
+            nu: 2.3,
+            mu: 3.1,
+            snr_scale: 1e10,
+            bandwidth_hz: 2e8,
+        };
+        assert_recovers(truth, true, FitDomain::Db);
+        assert_recovers(truth, true, FitDomain::Linear);
+    }
+
+    #[test]
+    fn recovers_direct_only_model_for_m_zero() {
+        let truth = SnrModel {
+            a: 0.0,
+            b: 0.0,
+            c: 2.5e-6,
+            nu: 0.0,
+            mu: 2.7,
+            snr_scale: 1e10,
+            bandwidth_hz: 2e8,
+        };
+        assert_recovers(truth, false, FitDomain::Db);
+        assert_recovers(truth, false, FitDomain::Linear);
+    }
+}

@@ -4,8 +4,10 @@
 //! Cell (ix, iy) covers [ix·r, (ix+1)·r) × [iy·r, (iy+1)·r) and is evaluated at its centre;
 //! cells are stored row-major, index = iy·nx + ix.
 
-use crate::geometry::Vec2;
-use crate::radio::LosClass;
+use rayon::prelude::*;
+
+use crate::geometry::{EllipticCylinder, Vec2, Vec3};
+use crate::radio::{Link, LosClass, LosState, RadioEnv};
 use crate::world::World;
 
 /// How a map's SNR values were obtained.
@@ -91,9 +93,149 @@ impl RadioMap {
     }
 }
 
+/// The LOS test of one map, made cheap: per obstacle its footprint AABB (slightly enlarged)
+/// and height, so that a ray whose footprint misses the box, or that runs above the obstacle's
+/// height over the whole box, skips the exact test of [`EllipticCylinder::blocks`]. The
+/// skip is exact: the footprint chord lies inside the box and the ray height is affine along
+/// it, so its minimum over the chord is at least its minimum over the box's clip.
+#[derive(Debug, Clone)]
+pub struct FastLos {
+    boxes: Vec<(Vec2, Vec2, f64)>,
+    obstacles: Vec<EllipticCylinder>,
+}
+
+impl FastLos {
+    /// The LOS test of `obstacles`.
+    pub fn new(obstacles: &[EllipticCylinder]) -> FastLos {
+        let margin = Vec2::new(1e-6, 1e-6);
+        FastLos {
+            boxes: obstacles
+                .iter()
+                .map(|o| {
+                    let (lo, hi) = o.aabb();
+                    (lo - margin, hi + margin, o.height_m)
+                })
+                .collect(),
+            obstacles: obstacles.to_vec(),
+        }
+    }
+
+    /// True when no obstacle blocks the 3D segment a→b: the same answer as
+    /// [`crate::geometry::line_of_sight`].
+    pub fn clear(&self, a: Vec3, b: Vec3) -> bool {
+        for (o, &(lo, hi, h)) in self.obstacles.iter().zip(&self.boxes) {
+            if a.z >= h && b.z >= h {
+                continue;
+            }
+            let Some((t0, t1)) = clip_segment_to_box(a, b, lo, hi) else {
+                continue;
+            };
+            let z0 = a.z + t0 * (b.z - a.z);
+            let z1 = a.z + t1 * (b.z - a.z);
+            if z0.min(z1) >= h {
+                continue;
+            }
+            if o.blocks(a, b) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// LOS state of a robot antenna at `r` towards the AP at `ap` and the IRS at `irs`.
+    pub fn state(&self, r: Vec3, ap: Vec3, irs: Vec3) -> LosState {
+        LosState {
+            ap: self.clear(r, ap),
+            irs: self.clear(r, irs),
+        }
+    }
+}
+
+/// Liang–Barsky clip of the floor projection of a→b to the box [lo, hi]: the parameter range
+/// (t0, t1) ⊂ [0, 1] inside the box, or `None`.
+fn clip_segment_to_box(a: Vec3, b: Vec3, lo: Vec2, hi: Vec2) -> Option<(f64, f64)> {
+    let mut t0 = 0.0f64;
+    let mut t1 = 1.0f64;
+    for (p, d, l, h) in [(a.x, b.x - a.x, lo.x, hi.x), (a.y, b.y - a.y, lo.y, hi.y)] {
+        if d == 0.0 {
+            if p < l || p > h {
+                return None;
+            }
+        } else {
+            let (mut ta, mut tb) = ((l - p) / d, (h - p) / d);
+            if ta > tb {
+                std::mem::swap(&mut ta, &mut tb);
+            }
+            t0 = t0.max(ta);
+            t1 = t1.min(tb);
+            if t0 > t1 {
+                return None;
+            }
+        }
+    }
+    Some((t0, t1))
+}
+
+/// Per-cell geometry of a map: LOS class, free flag, distances and the link of each cell.
+struct CellGeometry {
+    class: Vec<LosClass>,
+    free: Vec<bool>,
+    distances_m: Vec<(f64, f64)>,
+    links: Vec<Link>,
+}
+
+fn cell_geometry(world: &World, env: &RadioEnv, nx: usize, ny: usize) -> CellGeometry {
+    let r = world.radio_map.resolution_m;
+    let fast = FastLos::new(env.obstacles());
+    let rows: Vec<Vec<(Link, bool)>> = (0..ny)
+        .into_par_iter()
+        .map(|iy| {
+            let y = (iy as f64 + 0.5) * r;
+            (0..nx)
+                .map(|ix| {
+                    let q = Vec2::new((ix as f64 + 0.5) * r, y);
+                    let los = fast.state(Vec3::new(q.x, q.y, env.z_r), env.ap, env.irs);
+                    let link = env.link_with(q, los);
+                    let free = env.obstacles().iter().all(|o| o.quad_form(q) >= 1.0);
+                    (link, free)
+                })
+                .collect()
+        })
+        .collect();
+    let n = nx * ny;
+    let mut g = CellGeometry {
+        class: Vec::with_capacity(n),
+        free: Vec::with_capacity(n),
+        distances_m: Vec::with_capacity(n),
+        links: Vec::with_capacity(n),
+    };
+    for (link, free) in rows.into_iter().flatten() {
+        g.class.push(LosClass::of(link.los));
+        g.free.push(free);
+        g.distances_m.push((link.d_i_m, link.d_a_m));
+        g.links.push(link);
+    }
+    g
+}
+
 /// The exact map of `world` (with its own number of IRS elements): LOS class and closed-form
-/// E[SNR*] per cell, in parallel (rayon), identical whatever the thread count.
+/// E[SNR*] per cell (DESIGN §2, the mean of eq. snr_max), in parallel over rows (rayon),
+/// identical whatever the thread count (each cell is computed on its own).
 pub fn build_exact(world: &World) -> RadioMap {
-    let _ = world;
-    todo!("radiomap::build_exact")
+    let env = RadioEnv::new(world);
+    let (nx, ny) = world.map_cells();
+    let g = cell_geometry(world, &env, nx, ny);
+    let snr_mean = g.links.par_iter().map(|l| env.mean_snr(l)).collect();
+    RadioMap {
+        resolution_m: world.radio_map.resolution_m,
+        nx,
+        ny,
+        irs_elements: env.m,
+        method: MapMethod::Exact,
+        class: g.class,
+        snr_mean,
+        snr_std_err: None,
+        free: g.free,
+        distances_m: g.distances_m,
+    }
 }

@@ -1,0 +1,55 @@
+//! The exact radio map: every cell agrees with [`RadioEnv`] evaluated at its centre.
+use irsbot::geometry::Vec2;
+use irsbot::radio::{LosClass, RadioEnv};
+use irsbot::radiomap::build_exact;
+use irsbot::world::World;
+
+fn paper_at(resolution: f64) -> World {
+    let text = std::fs::read_to_string("worlds/paper.toml").expect("paper world");
+    let text = text.replace(
+        "resolution_m = 0.1",
+        &format!("resolution_m = {resolution}"),
+    );
+    World::from_str_named(&text, std::path::Path::new("worlds/paper.toml")).expect("valid")
+}
+
+#[test]
+fn exact_map_matches_radio_env_at_every_cell() {
+    let w = paper_at(0.2);
+    let env = RadioEnv::new(&w);
+    let map = build_exact(&w);
+    assert_eq!((map.nx, map.ny), (250, 150));
+    for i in 0..map.len() {
+        let q = map.cell_center(i);
+        let l = env.link(q);
+        assert_eq!(map.class[i], LosClass::of(l.los), "cell {i} at {q:?}");
+        assert_eq!(map.snr_mean[i].to_bits(), env.mean_snr(&l).to_bits());
+        assert_eq!(map.distances_m[i], (l.d_i_m, l.d_a_m));
+        let free = w.obstacles.iter().all(|o| o.quad_form(q) >= 1.0);
+        assert_eq!(map.free[i], free);
+    }
+    // All four classes occur in the paper layout.
+    for c in LosClass::ALL {
+        assert!(map.class.contains(&c), "{c:?} missing");
+    }
+    assert_eq!(map.index_of(Vec2::new(0.1, 0.1)), Some(0));
+}
+
+#[test]
+fn db_fit_of_paper_map_is_unbiased_and_bounded() {
+    // In the dB domain, scaling (A, B, C) by one factor shifts every residual by the same
+    // amount, so at the least-squares optimum the mean residual is zero.
+    let w = paper_at(0.25);
+    let map = build_exact(&w);
+    let r = irsbot::fit::fit_map(&w, &map, irsbot::world::FitDomain::Db);
+    assert_eq!(r.cells, map.free.iter().filter(|f| **f).count());
+    assert!(r.mean_db.abs() < 1e-6, "mean {}", r.mean_db);
+    assert!(r.rms_db > 0.0 && r.rms_db.is_finite());
+    let m = r.model;
+    assert!(m.a >= 0.0 && m.b >= 0.0 && m.c >= 0.0);
+    assert!((0.0..=10.0).contains(&m.nu) && (0.0..=10.0).contains(&m.mu));
+    // The linear fit minimises relative residuals; its dB error is no smaller.
+    let l = irsbot::fit::fit_map(&w, &map, irsbot::world::FitDomain::Linear);
+    assert!(l.rms_db >= r.rms_db - 1e-9);
+    assert!(r.rms_rel >= l.rms_rel - 1e-9);
+}
