@@ -4,10 +4,14 @@
 //! Cell (ix, iy) covers [ix·r, (ix+1)·r) × [iy·r, (iy+1)·r) and is evaluated at its centre;
 //! cells are stored row-major, index = iy·nx + ix.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::geometry::{EllipticCylinder, Vec2, Vec3};
-use crate::radio::{Link, LosClass, LosState, RadioEnv};
+use crate::radio::{FadingStats, Link, LosClass, LosState, RadioEnv};
 use crate::world::World;
 
 /// How a map's SNR values were obtained.
@@ -237,5 +241,120 @@ pub fn build_exact(world: &World) -> RadioMap {
         snr_std_err: None,
         free: g.free,
         distances_m: g.distances_m,
+    }
+}
+
+/// A progress observer: called with (cells done, cells in all) from any worker thread.
+pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
+
+/// The Monte Carlo map of `world` (the paper's method): per cell, the sample mean of SNR*
+/// (eq. snr_max) over `realizations` fading draws and its standard error. Each draw samples
+/// only the statistics SNR* depends on ([`FadingStats::draw`]). Cell `i` draws from
+/// `ChaCha8Rng::seed_from_u64(seed)` on stream `i`, so the map is bit-identical whatever the
+/// number of threads. `realizations = 0` is treated as 1. `progress`, if given, is called
+/// after each row.
+pub fn build_monte_carlo(
+    world: &World,
+    realizations: usize,
+    seed: u64,
+    progress: Option<Progress<'_>>,
+) -> RadioMap {
+    let realizations = realizations.max(1);
+    let env = RadioEnv::new(world);
+    let (nx, ny) = world.map_cells();
+    let g = cell_geometry(world, &env, nx, ny);
+    let done = AtomicUsize::new(0);
+    let total = nx * ny;
+    let rows: Vec<Vec<(f64, f64)>> = g
+        .links
+        .par_chunks(nx.max(1))
+        .enumerate()
+        .map(|(iy, row)| {
+            let out: Vec<(f64, f64)> = row
+                .iter()
+                .enumerate()
+                .map(|(ix, link)| {
+                    monte_carlo_cell(&env, link, realizations, seed, (iy * nx + ix) as u64)
+                })
+                .collect();
+            let d = done.fetch_add(row.len(), Ordering::Relaxed) + row.len();
+            if let Some(p) = progress {
+                p(d, total);
+            }
+            out
+        })
+        .collect();
+    let (snr_mean, std_err): (Vec<f64>, Vec<f64>) = rows.into_iter().flatten().unzip();
+    RadioMap {
+        resolution_m: world.radio_map.resolution_m,
+        nx,
+        ny,
+        irs_elements: env.m,
+        method: MapMethod::MonteCarlo { realizations, seed },
+        class: g.class,
+        snr_mean,
+        snr_std_err: Some(std_err),
+        free: g.free,
+        distances_m: g.distances_m,
+    }
+}
+
+/// The random generator of cell `cell` of a Monte Carlo map seeded by `seed`.
+pub fn cell_rng(seed: u64, cell: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(cell);
+    rng
+}
+
+/// Sample mean of SNR* over `n` draws at one link, and its standard error (Welford).
+fn monte_carlo_cell(env: &RadioEnv, link: &Link, n: usize, seed: u64, cell: u64) -> (f64, f64) {
+    let mut rng = cell_rng(seed, cell);
+    // SNR* is linear in (‖h̃_r‖₁², ‖h̃_r‖₁·|b̃ᵀh̃_d|, ‖h̃_d‖²): take its three coefficients once.
+    let k = snr_coefficients(env, link);
+    let (mut mean, mut m2) = (0.0f64, 0.0f64);
+    for j in 0..n {
+        let f = FadingStats::draw(&mut rng, env.m, env.n);
+        let s = k[0] * f.hr_l1 * f.hr_l1 + k[1] * f.hr_l1 * f.proj_abs + k[2] * f.hd_norm2;
+        let delta = s - mean;
+        mean += delta / (j + 1) as f64;
+        m2 += delta * (s - mean);
+    }
+    let var = if n > 1 { m2 / (n - 1) as f64 } else { 0.0 };
+    (mean, (var / n as f64).sqrt())
+}
+
+/// The coefficients (k₁, k₂, k₃) with SNR* = k₁‖h̃_r‖₁² + k₂‖h̃_r‖₁|b̃ᵀh̃_d| + k₃‖h̃_d‖² at a
+/// link (eq. snr_max), read off [`RadioEnv::snr`], which is linear in these statistics.
+pub fn snr_coefficients(env: &RadioEnv, link: &Link) -> [f64; 3] {
+    let at = |hr_l1: f64, proj_abs: f64, hd_norm2: f64| {
+        env.snr(
+            link,
+            &FadingStats {
+                hr_l1,
+                proj_abs,
+                hd_norm2,
+            },
+        )
+    };
+    let k1 = at(1.0, 0.0, 0.0);
+    [k1, at(1.0, 1.0, 0.0) - k1, at(0.0, 0.0, 1.0)]
+}
+
+impl RadioMap {
+    /// Fraction of the free cells in each LOS class, in [`LosClass::ALL`] order.
+    pub fn los_fraction(&self) -> [f64; 4] {
+        let mut counts = [0usize; 4];
+        for (c, f) in self.class.iter().zip(&self.free) {
+            if *f {
+                counts[*c as usize] += 1;
+            }
+        }
+        let n = counts.iter().sum::<usize>().max(1) as f64;
+        counts.map(|c| c as f64 / n)
+    }
+
+    /// Number of free cells.
+    pub fn free_cells(&self) -> usize {
+        self.free.iter().filter(|f| **f).count()
     }
 }
