@@ -1,5 +1,18 @@
 //! `irsbot radiomap`: build and fit the radio map.
 use std::path::PathBuf;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::CliError;
+use crate::figures::{draw_map_png, PathOverlay};
+use crate::fit::{fit_map, FitReport};
+use crate::radio::LosClass;
+use crate::radiomap::{build_exact, build_monte_carlo, MapMethod, RadioMap};
+use crate::world::{linear_to_db, FitDomain, Overrides, World};
+
+/// Largest `--monte-carlo N` accepted (the world file's own limit).
+pub const MAX_MONTE_CARLO: i64 = 100_000_000;
 
 /// Flags of `irsbot radiomap`.
 #[derive(Debug, clap::Args)]
@@ -12,6 +25,12 @@ pub struct RadiomapArgs {
     /// Build the map by Monte Carlo with N fading draws per cell instead of the exact mean.
     #[arg(long, allow_hyphen_values = true)]
     pub monte_carlo: Option<i64>,
+    /// Seed of the Monte Carlo map (overrides `radio_map.seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Fit domain, `db` or `linear` (overrides `radio_map.fit_domain`).
+    #[arg(long, value_parser = parse_domain)]
+    pub fit_domain: Option<FitDomain>,
     /// Draw the map with LOS shading and the obstacles to this PNG file.
     #[arg(long)]
     pub png: Option<PathBuf>,
@@ -20,7 +39,218 @@ pub struct RadiomapArgs {
     pub json: bool,
 }
 
+fn parse_domain(s: &str) -> Result<FitDomain, String> {
+    match s {
+        "db" => Ok(FitDomain::Db),
+        "linear" => Ok(FitDomain::Linear),
+        _ => Err(format!("expected `db` or `linear`, got {s:?}")),
+    }
+}
+
+/// The name of a fit domain as written in world files.
+pub fn domain_name(d: FitDomain) -> &'static str {
+    match d {
+        FitDomain::Db => "db",
+        FitDomain::Linear => "linear",
+    }
+}
+
+/// The fit as the JSON object of `irsbot radiomap --json`.
+pub fn fit_json(r: &FitReport) -> serde_json::Value {
+    serde_json::json!({
+        "a": r.model.a,
+        "b": r.model.b,
+        "c": r.model.c,
+        "nu": r.model.nu,
+        "mu": r.model.mu,
+        "domain": domain_name(r.domain),
+        "cells": r.cells,
+        "rms_db": r.rms_db,
+        "mean_db": r.mean_db,
+        "max_abs_db": r.max_abs_db,
+        "rms_rel": r.rms_rel,
+        "rms_rate_bps": r.rms_rate_bps,
+        "mean_rate_bps": r.mean_rate_bps,
+    })
+}
+
+/// Builds the map the flags ask for, with a progress bar on stderr for Monte Carlo.
+fn build(world: &World, monte_carlo: Option<usize>, seed: u64) -> RadioMap {
+    match monte_carlo {
+        None => build_exact(world),
+        Some(n) => {
+            let (nx, ny) = world.map_cells();
+            let bar = ProgressBar::new((nx * ny) as u64);
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{msg} [{bar:40}] {pos}/{len} cells, {elapsed} elapsed, ETA {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            bar.set_message(format!("Monte Carlo map, {n} draws per cell"));
+            let cb = |done: usize, _total: usize| bar.set_position(done as u64);
+            let map = build_monte_carlo(world, n, seed, Some(&cb));
+            bar.finish_and_clear();
+            map
+        }
+    }
+}
+
 /// Runs `irsbot radiomap`.
-pub fn run(_args: &RadiomapArgs) -> anyhow::Result<()> {
-    anyhow::bail!("irsbot radiomap is not implemented yet")
+pub fn run(args: &RadiomapArgs) -> anyhow::Result<()> {
+    let overrides = Overrides {
+        irs_elements: args.irs_elements,
+        ..Default::default()
+    };
+    let monte_carlo = match args.monte_carlo {
+        None => None,
+        Some(n) if (1..=MAX_MONTE_CARLO).contains(&n) => Some(n as usize),
+        Some(n) => {
+            return Err(CliError::Usage {
+                flag: "--monte-carlo".into(),
+                problem: format!("must be an integer from 1 to {MAX_MONTE_CARLO}, got {n}"),
+            }
+            .into())
+        }
+    };
+    let world = super::load_world(&args.world, &overrides)?;
+    let seed = args.seed.unwrap_or(world.radio_map.seed);
+    let domain = args.fit_domain.unwrap_or(world.radio_map.fit_domain);
+
+    let t0 = Instant::now();
+    let map = build(&world, monte_carlo, seed);
+    let map_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t1 = Instant::now();
+    let fit = fit_map(&world, &map, domain);
+    let fit_ms = t1.elapsed().as_secs_f64() * 1e3;
+    let elapsed_ms = t0.elapsed().as_secs_f64() * 1e3;
+
+    if let Some(png) = &args.png {
+        let method = match map.method {
+            MapMethod::Exact => "exact mean".to_string(),
+            MapMethod::MonteCarlo { realizations, .. } => {
+                format!("Monte Carlo, {realizations} draws")
+            }
+        };
+        let title = format!(
+            "{}: mean SNR*, M = {} ({method})",
+            world.name, map.irs_elements
+        );
+        let straight = [world.robot.start_m, world.robot.goal_m];
+        let overlays = [PathOverlay {
+            label: "straight start-goal line",
+            points: &straight,
+            color: (255, 255, 255),
+        }];
+        draw_map_png(&world, &map, &overlays, &title, png)?;
+    }
+
+    let frac = map.los_fraction();
+    let env = crate::radio::RadioEnv::new(&world);
+    let (snr_min, snr_max) = map
+        .snr_mean
+        .iter()
+        .zip(&map.free)
+        .filter(|(_, f)| **f)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (s, _)| {
+            (lo.min(*s), hi.max(*s))
+        });
+    let mean_se_rel = map.snr_std_err.as_ref().map(|se| {
+        let (mut s, mut n) = (0.0, 0usize);
+        for i in 0..map.len() {
+            if map.free[i] {
+                s += se[i] / map.snr_mean[i];
+                n += 1;
+            }
+        }
+        s / n.max(1) as f64
+    });
+
+    if args.json {
+        let mut los = serde_json::Map::new();
+        for c in LosClass::ALL {
+            los.insert(c.name().into(), frac[c as usize].into());
+        }
+        let mut v = serde_json::json!({
+            "world": world.name,
+            "irs_elements": map.irs_elements,
+            "method": match map.method { MapMethod::Exact => "exact", MapMethod::MonteCarlo { .. } => "monte_carlo" },
+            "cells": map.len(),
+            "grid": [map.nx, map.ny],
+            "resolution_m": map.resolution_m,
+            "free_cells": map.free_cells(),
+            "fit": fit_json(&fit),
+            "los_fraction": los,
+            "snr_min_db": linear_to_db(snr_min),
+            "snr_max_db": linear_to_db(snr_max),
+            "rate_max_bps": env.rate_bps(snr_max),
+            "map_ms": map_ms,
+            "fit_ms": fit_ms,
+            "elapsed_ms": elapsed_ms,
+        });
+        if let MapMethod::MonteCarlo { realizations, seed } = map.method {
+            v["realizations"] = realizations.into();
+            v["seed"] = seed.into();
+            v["mean_rel_std_err"] = mean_se_rel.unwrap_or(0.0).into();
+        }
+        if let Some(p) = &args.png {
+            v["png"] = p.display().to_string().into();
+        }
+        return super::print_json(&v);
+    }
+
+    println!(
+        "radio map of {:?}, M = {}: {} × {} cells of {} m ({} free), {}",
+        world.name,
+        map.irs_elements,
+        map.nx,
+        map.ny,
+        map.resolution_m,
+        map.free_cells(),
+        match map.method {
+            MapMethod::Exact => "exact mean".to_string(),
+            MapMethod::MonteCarlo { realizations, seed } => format!(
+                "Monte Carlo, {realizations} draws per cell, seed {seed}, mean relative standard error {:.2e}",
+                mean_se_rel.unwrap_or(0.0)
+            ),
+        }
+    );
+    println!(
+        "  LOS classes  los {:.1}%  nlos_ap {:.1}%  nlos_irs {:.1}%  nlos_both {:.1}% (of free cells)",
+        100.0 * frac[0],
+        100.0 * frac[1],
+        100.0 * frac[2],
+        100.0 * frac[3]
+    );
+    println!(
+        "  mean SNR     {:.1} .. {:.1} dB, best rate {:.3} Gbit/s",
+        linear_to_db(snr_min),
+        linear_to_db(snr_max),
+        env.rate_bps(snr_max) / 1e9
+    );
+    let m = &fit.model;
+    println!(
+        "  fit ({} domain, {} cells): A = {:.4e}, B = {:.4e}, C = {:.4e}, ν = {:.4}, μ = {:.4}",
+        domain_name(fit.domain),
+        fit.cells,
+        m.a,
+        m.b,
+        m.c,
+        m.nu,
+        m.mu
+    );
+    println!(
+        "  fit error    RMS {:.2} dB, mean {:+.2} dB, max {:.1} dB; rate RMS {:.3} Gbit/s, mean {:+.3} Gbit/s",
+        fit.rms_db,
+        fit.mean_db,
+        fit.max_abs_db,
+        fit.rms_rate_bps / 1e9,
+        fit.mean_rate_bps / 1e9
+    );
+    println!("  time         map {map_ms:.0} ms, fit {fit_ms:.0} ms");
+    if let Some(p) = &args.png {
+        println!("  figure       {}", p.display());
+    }
+    Ok(())
 }
