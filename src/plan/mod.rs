@@ -7,6 +7,9 @@ use crate::fit::SnrModel;
 use crate::geometry::Vec2;
 use crate::world::World;
 
+pub mod graph;
+pub mod sco;
+
 /// How the obstacle constraint Con_Ob is linearised in P4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -95,8 +98,288 @@ pub struct Plan {
     pub avg_rate_bps_map: f64,
 }
 
-/// Plans a trajectory for `world` with the fitted model `model`.
+/// Relative tolerance of the post-solve checks (solver accuracy is ~1e-8).
+pub const CHECK_REL_TOL: f64 = 1e-6;
+
+/// Average rate of a path by the fitted model, eq. avg_rate2: (1/K)·Σ_{k=0..K} r*(d_i,k, d_a,k)
+/// (bit/s).
+pub fn model_average_rate_bps(world: &World, model: &SnrModel, waypoints: &[Vec2]) -> f64 {
+    let rates: Vec<f64> = waypoints
+        .iter()
+        .map(|&q| {
+            let (di, da) = sco::link_distances(world, q);
+            model.rate_bps(di, da)
+        })
+        .collect();
+    crate::radio::paper_average_rate_bps(&rates)
+}
+
+/// Average rate of a path on the exact mean radio map: the paper's average (eq. avg_rate)
+/// of `RadioEnv::mean_map_rate_bps` at the waypoints (bit/s).
+pub fn map_average_rate_bps(world: &World, waypoints: &[Vec2]) -> f64 {
+    let env = crate::radio::RadioEnv::new(world);
+    let rates: Vec<f64> = waypoints
+        .iter()
+        .map(|&q| env.mean_map_rate_bps(q))
+        .collect();
+    crate::radio::paper_average_rate_bps(&rates)
+}
+
+/// Every way `waypoints` violates P3's constraints (empty when feasible), with the relative
+/// tolerance [`CHECK_REL_TOL`]: K+1 points, the fixed ends (Con_Traj), D_max (Con_Dist),
+/// r̄* ≥ r_min by the fitted model (con_Rate3), the room, and Con_Ob at every waypoint (and, in
+/// [`ObstacleMode::Segments`], along every segment, exactly).
+pub fn violations(
+    world: &World,
+    model: &SnrModel,
+    waypoints: &[Vec2],
+    mode: ObstacleMode,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let k = world.mission.timeslots;
+    if waypoints.len() != k + 1 {
+        out.push(format!(
+            "{} waypoints, expected K+1 = {}",
+            waypoints.len(),
+            k + 1
+        ));
+        return out;
+    }
+    let tol_m = 1e-6;
+    if (waypoints[0] - world.robot.start_m).norm() > tol_m {
+        out.push("q_0 is not the start".into());
+    }
+    if (waypoints[k] - world.robot.goal_m).norm() > tol_m {
+        out.push("q_K is not the goal".into());
+    }
+    let d_max = world.d_max_m();
+    for (j, w) in waypoints.windows(2).enumerate() {
+        let l = (w[1] - w[0]).norm();
+        if l > d_max * (1.0 + CHECK_REL_TOL) + 1e-9 {
+            out.push(format!(
+                "slot {}: moves {l:.6} m > D_max = {d_max:.6} m",
+                j + 1
+            ));
+        }
+    }
+    let r = world.robot.radius_m;
+    for (j, q) in waypoints.iter().enumerate() {
+        if q.x < r - tol_m
+            || q.y < r - tol_m
+            || q.x > world.room_m[0] - r + tol_m
+            || q.y > world.room_m[1] - r + tol_m
+        {
+            out.push(format!(
+                "q_{j} = ({:.3}, {:.3}) is not the robot radius inside the room",
+                q.x, q.y
+            ));
+        }
+    }
+    let ds = world.planner.safety;
+    let f_tol = ds * (1.0 - CHECK_REL_TOL);
+    for (oi, o) in world.obstacles.iter().enumerate() {
+        for (j, &q) in waypoints.iter().enumerate() {
+            let f = o.quad_form(q);
+            if f < f_tol {
+                out.push(format!(
+                    "q_{j} is inside inflated obstacle {} (f = {f:.6} < d_s = {ds})",
+                    oi + 1
+                ));
+            }
+        }
+        if mode == ObstacleMode::Segments {
+            for (j, w) in waypoints.windows(2).enumerate() {
+                let (_, f) = o.segment_min_quad_form(w[0], w[1]);
+                if f < f_tol {
+                    out.push(format!(
+                        "segment {} cuts inflated obstacle {} (min f = {f:.6} < d_s = {ds})",
+                        j + 1,
+                        oi + 1
+                    ));
+                }
+            }
+        }
+    }
+    let rate = model_average_rate_bps(world, model, waypoints);
+    let r_min = world.mission.rate_min_bps;
+    if rate < r_min * (1.0 - CHECK_REL_TOL) {
+        out.push(format!(
+            "model average rate {:.6} Gbit/s < r_min = {:.6} Gbit/s",
+            rate / 1e9,
+            r_min / 1e9
+        ));
+    }
+    out
+}
+
+fn iterate(world: &World, model: &SnrModel, waypoints: Vec<Vec2>, solve_ms: f64) -> Iterate {
+    Iterate {
+        energy_j: world
+            .robot
+            .energy
+            .path_energy_j(&waypoints, world.mission.slot_s),
+        avg_rate_bps: model_average_rate_bps(world, model, &waypoints),
+        solve_ms,
+        waypoints,
+    }
+}
+
+/// Plans a trajectory for `world` with the fitted model `model`: problem P3 by Algorithm 1.
+///
+/// 1. Initial solutions on the time-expanded graph ([`graph::TimeGraph`]): ME (least energy,
+///    eq. en_mot) and, if ME misses r_min by the model, MR (largest summed exact mean map
+///    rate, `RadioEnv::mean_map_rate_bps` at the graph nodes). Neither meeting r_min gives
+///    [`PlanStatus::Infeasible`] with the best path and rate found.
+/// 2. SCO: P4 ([`sco::solve_p4`]) around the previous iterate until
+///    |E_j − E_{j−1}|/E_{j−1} ≤ ε (DESIGN §3.6) or N_it iterations. Every new iterate is
+///    checked against P3's constraints ([`violations`]); a failed solve or a rejected iterate
+///    ends the loop with [`PlanStatus::SolverFailed`], the last feasible iterate kept.
+///
+/// Infeasibility and solver trouble are data in the [`Plan`], never panics or errors.
+/// `Plan.waypoints` has K+1 points (slot times k·Δt), except when no graph path exists at
+/// all (start or goal blocked, goal out of reach), when it is empty.
 pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
-    let _ = (world, model, opts);
-    todo!("plan::plan")
+    let r_min = world.mission.rate_min_bps;
+    let mut result = Plan {
+        feasible: false,
+        initial: None,
+        status: PlanStatus::Infeasible,
+        message: String::new(),
+        iterations: Vec::new(),
+        waypoints: Vec::new(),
+        me_path: None,
+        mr_path: None,
+        energy_j: 0.0,
+        avg_rate_bps_model: 0.0,
+        avg_rate_bps_map: 0.0,
+    };
+    let g = match graph::TimeGraph::build(world) {
+        Ok(g) => g,
+        Err(e) => {
+            result.message = format!("no initial path: {e}");
+            return result;
+        }
+    };
+    let me = g.min_energy(world);
+    let me_rate = me.as_ref().map(|p| model_average_rate_bps(world, model, p));
+    result.me_path = me.clone();
+    let mut start: Option<(Initial, Vec<Vec2>)> = None;
+    let mut best: Option<(f64, Vec<Vec2>)> = None;
+    if let (Some(p), Some(r)) = (me, me_rate) {
+        if r >= r_min {
+            start = Some((Initial::Me, p));
+        } else {
+            best = Some((r, p));
+        }
+    }
+    if start.is_none() {
+        let env = crate::radio::RadioEnv::new(world);
+        let node_rate: Vec<f64> = g.nodes.iter().map(|&q| env.mean_map_rate_bps(q)).collect();
+        let mr = g.max_rate(&node_rate);
+        result.mr_path = mr.clone();
+        if let Some(p) = mr {
+            let r = model_average_rate_bps(world, model, &p);
+            if r >= r_min {
+                start = Some((Initial::Mr, p));
+            } else if best.as_ref().is_none_or(|(b, _)| r > *b) {
+                best = Some((r, p));
+            }
+        }
+    }
+    let Some((initial, q0)) = start else {
+        let (rate, path) = best.unwrap_or((0.0, Vec::new()));
+        result.message = format!(
+            "infeasible: no initial path meets r_min = {:.3} Gbit/s by the fitted model; \
+             the best found averages {:.3} Gbit/s",
+            r_min / 1e9,
+            rate / 1e9
+        );
+        if !path.is_empty() {
+            let it = iterate(world, model, path, 0.0);
+            result.energy_j = it.energy_j;
+            result.avg_rate_bps_model = it.avg_rate_bps;
+            result.avg_rate_bps_map = map_average_rate_bps(world, &it.waypoints);
+            result.waypoints = it.waypoints.clone();
+            result.iterations.push(it);
+        }
+        return result;
+    };
+    result.feasible = true;
+    result.initial = Some(initial);
+    result.iterations.push(iterate(world, model, q0, 0.0));
+    let (status, message) = sco_loop(world, model, opts, &mut result.iterations);
+    result.status = status;
+    result.message = message;
+    let last = result
+        .iterations
+        .last()
+        .expect("the initial iterate was pushed above");
+    result.waypoints = last.waypoints.clone();
+    result.energy_j = last.energy_j;
+    result.avg_rate_bps_model = last.avg_rate_bps;
+    result.avg_rate_bps_map = map_average_rate_bps(world, &result.waypoints);
+    result
+}
+
+/// Algorithm 1's SCO loop from `iters[0]`, appending accepted iterates.
+fn sco_loop(
+    world: &World,
+    model: &SnrModel,
+    opts: &PlanOptions,
+    iters: &mut Vec<Iterate>,
+) -> (PlanStatus, String) {
+    let k = world.mission.timeslots;
+    let max_it = world.planner.max_iterations;
+    let tol = world.planner.tolerance;
+    let trust = world.planner.trust_region_m;
+    if k < 2 {
+        return (
+            PlanStatus::Converged,
+            "K = 1: the straight start-goal segment is the only path".into(),
+        );
+    }
+    for j in 1..=max_it {
+        let prev = &iters[iters.len() - 1];
+        let sol = sco::solve_p4(world, model, &prev.waypoints, opts.obstacles, trust);
+        let accepted = matches!(sol.status, clarabel::solver::SolverStatus::Solved)
+            || matches!(sol.status, clarabel::solver::SolverStatus::AlmostSolved);
+        if !accepted || sol.waypoints.is_empty() {
+            return (
+                PlanStatus::SolverFailed,
+                format!(
+                    "P4 at iteration {j}: clarabel returned {:?}; kept iterate {}",
+                    sol.status,
+                    iters.len() - 1
+                ),
+            );
+        }
+        let v = violations(world, model, &sol.waypoints, opts.obstacles);
+        if !v.is_empty() {
+            return (
+                PlanStatus::SolverFailed,
+                format!(
+                    "P4 at iteration {j} ({:?}) gave an iterate that breaks P3 ({}); kept \
+                     iterate {}",
+                    sol.status,
+                    v.join("; "),
+                    iters.len() - 1
+                ),
+            );
+        }
+        let e_prev = prev.energy_j;
+        let it = iterate(world, model, sol.waypoints, sol.solve_ms);
+        let e_new = it.energy_j;
+        iters.push(it);
+        let rel = (e_new - e_prev).abs() / e_prev.abs().max(f64::MIN_POSITIVE);
+        if rel <= tol {
+            return (
+                PlanStatus::Converged,
+                format!("converged after {j} iteration(s): |ΔE|/E = {rel:.2e} ≤ {tol}"),
+            );
+        }
+    }
+    (
+        PlanStatus::MaxIterations,
+        format!("stopped at N_it = {max_it} iterations without meeting the tolerance {tol}"),
+    )
 }

@@ -1,0 +1,343 @@
+//! Problem P4 on clarabel: one convex step of Algorithm 1 around the previous iterate.
+//!
+//! Variables x = [q_1..q_{K−1} (x, y interleaved), s_1..s_K, t_a,k, t_i,k], the ends
+//! q_0 = q_s and q_K = q_d substituted as constants. clarabel minimises ½xᵀPx + cᵀx subject to
+//! Ax + s = b, s in a product of cones, listed in row order:
+//!
+//! * objective (eq. en_mot, P4's objective): Σ_k c1‖Δq_k‖²/Δt in P (upper triangle only),
+//!   c2·s_k linear, with the epigraphs s_k ≥ ‖Δq_k‖ (SOC, k = 1..K);
+//! * Con_Dist4: s_k ≤ D_max (non-negative rows);
+//! * con_Rate4 (eq. avg_rate_appx with each partial paired with its own distance, DESIGN §3.3):
+//!   r̄*_app ≥ r_min ⇔ Σ_k (w_a,k t_a,k + w_i,k t_i,k) ≤ Σ_k (r_k⁰ + w_a,k d_a,k⁰ + w_i,k d_i,k⁰)
+//!   − K·r_min, w = −∂r*/∂d ≥ 0, with t_a,k ≥ ‖(q_k − q_a, z_a − z_r)‖ and
+//!   t_i,k ≥ ‖(q_k − q_i, z_i − z_r)‖ (SOC); the fixed ends contribute constants;
+//! * Con_Trust: ‖q_k − q_{j−1,k}‖ ≤ T (SOC);
+//! * Con_Ob4, linearised with the gradient 2P⁻¹(q − q_c) (DESIGN §3.1): in
+//!   [`ObstacleMode::Segments`] at the point p* of each previous segment where f is smallest,
+//!   imposed on both ends of the new segment (DESIGN §3.2); in [`ObstacleMode::Waypoints`] at
+//!   each previous waypoint, on that waypoint (the paper's form). Only obstacles the segment
+//!   (or waypoint) could reach within the trust region get a row;
+//! * the room: T-near walls keep waypoints the robot radius inside (non-negative rows).
+//!
+//! Every constraint is satisfied by the previous iterate when it is feasible for P3 (the
+//! tangent of a convex function is exact at its point; p* is a minimiser along the old
+//! segment), so the previous iterate is feasible for P4 and the energy cannot increase
+//! (Theorem 1).
+
+#![allow(clippy::needless_range_loop)] // index maths over k mirrors the paper
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+use super::ObstacleMode;
+use crate::fit::SnrModel;
+use crate::geometry::Vec2;
+use crate::world::World;
+
+/// The result of one P4 solve.
+#[derive(Debug, Clone)]
+pub struct P4Solution {
+    /// The clarabel status.
+    pub status: SolverStatus,
+    /// The new waypoints q_0..q_K (ends fixed), present when the solver returned a point.
+    pub waypoints: Vec<Vec2>,
+    /// Wall-clock time of setup + solve (ms).
+    pub solve_ms: f64,
+    /// Number of variables and constraint rows.
+    pub size: (usize, usize),
+}
+
+/// Distances (d_i, d_a) of a robot antenna at `q` to the IRS and the AP (3D, m).
+pub fn link_distances(world: &World, q: Vec2) -> (f64, f64) {
+    let z = world.robot.antenna_height_m;
+    (
+        world.irs.site.distance_m(q, z),
+        world.access_point.site.distance_m(q, z),
+    )
+}
+
+/// A lower bound of the Euclidean distance (m) from any point where f ≥ `f_val` to the
+/// inflated ellipse f ≤ d_s: (√f − √d_s)·b_min (the homothetic ellipses are b_min-balls apart
+/// per unit of scale).
+fn reach_bound(f_val: f64, safety: f64, semi_axes: [f64; 2]) -> f64 {
+    (f_val.max(0.0).sqrt() - safety.sqrt()) * semi_axes[0].min(semi_axes[1])
+}
+
+/// Sparse problem data under construction.
+struct Builder {
+    ri: Vec<usize>,
+    ci: Vec<usize>,
+    v: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl Builder {
+    fn row(&mut self, entries: &[(usize, f64)], b: f64) {
+        let r = self.b.len();
+        for &(c, v) in entries {
+            if v != 0.0 {
+                self.ri.push(r);
+                self.ci.push(c);
+                self.v.push(v);
+            }
+        }
+        self.b.push(b);
+    }
+}
+
+/// Builds and solves P4 around `prev` (q_0..q_K, K ≥ 2) for `world` and `model`, with trust
+/// region `trust_m`.
+pub fn solve_p4(
+    world: &World,
+    model: &SnrModel,
+    prev: &[Vec2],
+    mode: ObstacleMode,
+    trust_m: f64,
+) -> P4Solution {
+    let t0 = std::time::Instant::now();
+    let k_slots = prev.len() - 1;
+    let nin = k_slots - 1; // interior waypoints q_1..q_{K−1}
+    let nq = 2 * nin;
+    let xi = |k: usize| 2 * (k - 1); // column of x_k (k = 1..K−1); y_k is xi + 1
+    let is_var = |k: usize| k >= 1 && k < k_slots;
+    let s_col = |k: usize| nq + (k - 1); // k = 1..K
+    let dt = world.mission.slot_s;
+    let e = world.robot.energy;
+    let d_max = world.d_max_m();
+    let ds = world.planner.safety;
+    let zr = world.robot.antenna_height_m;
+    let ap = world.access_point.site;
+    let irs = world.irs.site;
+
+    // Rate weights at the previous iterate (eq. grad_rate, paired per DESIGN §3.3).
+    let mut rate_const = -(k_slots as f64) * world.mission.rate_min_bps;
+    let mut w_a = vec![0.0; k_slots + 1];
+    let mut w_i = vec![0.0; k_slots + 1];
+    for (k, &q) in prev.iter().enumerate() {
+        let (di, da) = link_distances(world, q);
+        let r0 = model.rate_bps(di, da);
+        if is_var(k) {
+            let (gi, ga) = model.rate_gradient(di, da);
+            w_i[k] = (-gi).max(0.0);
+            w_a[k] = (-ga).max(0.0);
+            rate_const += r0 + w_i[k] * di + w_a[k] * da;
+        } else {
+            rate_const += r0;
+        }
+    }
+    // Distance epigraph variables only where their weight is positive.
+    let mut ncols = nq + k_slots;
+    let mut ta_col = vec![usize::MAX; k_slots + 1];
+    let mut ti_col = vec![usize::MAX; k_slots + 1];
+    for k in 1..k_slots {
+        if w_a[k] > 0.0 {
+            ta_col[k] = ncols;
+            ncols += 1;
+        }
+        if w_i[k] > 0.0 {
+            ti_col[k] = ncols;
+            ncols += 1;
+        }
+    }
+    let rate_row_needed = (1..k_slots).any(|k| w_a[k] > 0.0 || w_i[k] > 0.0);
+
+    // Objective: ½xᵀPx with P = (2c1/Δt)·LᵀL per coordinate (upper triangle), c.
+    let a2 = 2.0 * e.c1 / dt;
+    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+    let mut c = vec![0.0; ncols];
+    for k in 1..k_slots {
+        for d in 0..2 {
+            pi.push(xi(k) + d);
+            pj.push(xi(k) + d);
+            pv.push(2.0 * a2);
+            if k + 1 < k_slots {
+                pi.push(xi(k) + d);
+                pj.push(xi(k + 1) + d);
+                pv.push(-a2);
+            }
+        }
+    }
+    if nin >= 1 {
+        let (q0, qk) = (prev[0], prev[k_slots]);
+        c[xi(1)] -= a2 * q0.x;
+        c[xi(1) + 1] -= a2 * q0.y;
+        c[xi(k_slots - 1)] -= a2 * qk.x;
+        c[xi(k_slots - 1) + 1] -= a2 * qk.y;
+    }
+    for k in 1..=k_slots {
+        c[s_col(k)] = e.c2;
+    }
+    let p_mat = CscMatrix::new_from_triplets(ncols, ncols, pi, pj, pv);
+
+    let mut bld = Builder {
+        ri: Vec::new(),
+        ci: Vec::new(),
+        v: Vec::new(),
+        b: Vec::new(),
+    };
+    // ---- non-negative rows ----
+    for k in 1..=k_slots {
+        bld.row(&[(s_col(k), 1.0)], d_max);
+    }
+    if rate_row_needed {
+        let scale = 1.0 / world.radio.bandwidth_hz;
+        let mut ent = Vec::new();
+        for k in 1..k_slots {
+            if ta_col[k] != usize::MAX {
+                ent.push((ta_col[k], w_a[k] * scale));
+            }
+            if ti_col[k] != usize::MAX {
+                ent.push((ti_col[k], w_i[k] * scale));
+            }
+        }
+        bld.row(&ent, rate_const * scale);
+    }
+    let reach = 1.05 * trust_m + 1e-3;
+    // Half-plane g·q ≥ h (unit g) on variable waypoint k: −g·q_k ≤ −h.
+    let half_plane = |bld: &mut Builder, k: usize, g: Vec2, h: f64| {
+        if is_var(k) {
+            bld.row(&[(xi(k), -g.x), (xi(k) + 1, -g.y)], -h);
+        }
+    };
+    for o in &world.obstacles {
+        match mode {
+            ObstacleMode::Segments => {
+                for k in 1..=k_slots {
+                    let (p0, p1) = (prev[k - 1], prev[k]);
+                    let (t, f) = o.segment_min_quad_form(p0, p1);
+                    if reach_bound(f, ds, o.semi_axes) > reach {
+                        continue;
+                    }
+                    let p = p0 + t * (p1 - p0);
+                    let g = o.quad_form_gradient(p);
+                    let gn = g.norm();
+                    if gn <= 0.0 {
+                        continue;
+                    }
+                    // f(p) + g·(q − p) ≥ d_s  ⇔  ĝ·q ≥ (d_s − f(p) + g·p)/‖g‖.
+                    let h = (ds - f + g.dot(&p)) / gn;
+                    let gu = g / gn;
+                    half_plane(&mut bld, k - 1, gu, h);
+                    half_plane(&mut bld, k, gu, h);
+                }
+            }
+            ObstacleMode::Waypoints => {
+                for k in 1..k_slots {
+                    let p = prev[k];
+                    let f = o.quad_form(p);
+                    if reach_bound(f, ds, o.semi_axes) > reach {
+                        continue;
+                    }
+                    let g = o.quad_form_gradient(p);
+                    let gn = g.norm();
+                    if gn <= 0.0 {
+                        continue;
+                    }
+                    let h = (ds - f + g.dot(&p)) / gn;
+                    half_plane(&mut bld, k, g / gn, h);
+                }
+            }
+        }
+    }
+    let r = world.robot.radius_m;
+    let (w, d) = (world.room_m[0], world.room_m[1]);
+    for k in 1..k_slots {
+        let p = prev[k];
+        if p.x - r <= reach {
+            bld.row(&[(xi(k), -1.0)], -r);
+        }
+        if w - r - p.x <= reach {
+            bld.row(&[(xi(k), 1.0)], w - r);
+        }
+        if p.y - r <= reach {
+            bld.row(&[(xi(k) + 1, -1.0)], -r);
+        }
+        if d - r - p.y <= reach {
+            bld.row(&[(xi(k) + 1, 1.0)], d - r);
+        }
+    }
+    let n_nonneg = bld.b.len();
+    let mut cones: Vec<SupportedConeT<f64>> = vec![SupportedConeT::NonnegativeConeT(n_nonneg)];
+    // ---- second-order cones ----
+    // s_k ≥ ‖q_k − q_{k−1}‖: the slack is (s_k, Δx, Δy) = b − A x.
+    for k in 1..=k_slots {
+        bld.row(&[(s_col(k), -1.0)], 0.0);
+        for dd in 0..2 {
+            let mut ent = Vec::new();
+            let mut b = 0.0;
+            if is_var(k) {
+                ent.push((xi(k) + dd, -1.0));
+            } else {
+                b += prev[k][dd];
+            }
+            if is_var(k - 1) {
+                ent.push((xi(k - 1) + dd, 1.0));
+            } else {
+                b -= prev[k - 1][dd];
+            }
+            bld.row(&ent, b);
+        }
+        cones.push(SupportedConeT::SecondOrderConeT(3));
+    }
+    // Trust region ‖q_k − q_{j−1,k}‖ ≤ T.
+    for k in 1..k_slots {
+        bld.row(&[], trust_m);
+        bld.row(&[(xi(k), -1.0)], -prev[k].x);
+        bld.row(&[(xi(k) + 1, -1.0)], -prev[k].y);
+        cones.push(SupportedConeT::SecondOrderConeT(3));
+    }
+    // Distance epigraphs t ≥ ‖(q_k − q_site, z_site − z_r)‖.
+    for k in 1..k_slots {
+        for (col, site) in [(ta_col[k], ap), (ti_col[k], irs)] {
+            if col == usize::MAX {
+                continue;
+            }
+            bld.row(&[(col, -1.0)], 0.0);
+            bld.row(&[(xi(k), -1.0)], -site.position_m.x);
+            bld.row(&[(xi(k) + 1, -1.0)], -site.position_m.y);
+            bld.row(&[], site.height_m - zr);
+            cones.push(SupportedConeT::SecondOrderConeT(4));
+        }
+    }
+    let nrows = bld.b.len();
+    let a_mat = CscMatrix::new_from_triplets(nrows, ncols, bld.ri, bld.ci, bld.v);
+
+    let settings = match DefaultSettingsBuilder::default().verbose(false).build() {
+        Ok(s) => s,
+        Err(_) => {
+            return P4Solution {
+                status: SolverStatus::NumericalError,
+                waypoints: Vec::new(),
+                solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+                size: (ncols, nrows),
+            }
+        }
+    };
+    let mut solver = match DefaultSolver::new(&p_mat, &c, &a_mat, &bld.b, &cones, settings) {
+        Ok(s) => s,
+        Err(_) => {
+            return P4Solution {
+                status: SolverStatus::NumericalError,
+                waypoints: Vec::new(),
+                solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+                size: (ncols, nrows),
+            }
+        }
+    };
+    solver.solve();
+    let status = solver.solution.status;
+    let x = &solver.solution.x;
+    let mut wp = prev.to_vec();
+    for k in 1..k_slots {
+        wp[k] = Vec2::new(x[xi(k)], x[xi(k) + 1]);
+    }
+    let ok = wp.iter().all(|p| p.x.is_finite() && p.y.is_finite());
+    P4Solution {
+        status,
+        waypoints: if ok { wp } else { Vec::new() },
+        solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+        size: (ncols, nrows),
+    }
+}
