@@ -3,7 +3,6 @@
 //! every physics step, and emitted to an observer (telemetry, slots, collisions).
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -29,8 +28,9 @@ pub struct EpisodeOptions {
     pub seed: u64,
     /// Tracking-controller gains.
     pub gains: TrackerGains,
-    /// Checked every step: when set, the episode stops with [`SimError::Interrupted`].
-    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Checked every step: when set, the episode stops with [`SimError::Interrupted`] (a
+    /// static, so a signal handler can raise it).
+    pub interrupt: Option<&'static AtomicBool>,
 }
 
 /// Why an episode could not run.
@@ -449,7 +449,7 @@ pub fn run_episode(
         if n == steps {
             break;
         }
-        if let Some(flag) = &opts.interrupt {
+        if let Some(flag) = opts.interrupt {
             if flag.load(Ordering::Relaxed) {
                 return Err(SimError::Interrupted { t_s: t });
             }
