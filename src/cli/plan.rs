@@ -1,5 +1,18 @@
 //! `irsbot plan`: plan a trajectory.
+//!
+//! Builds the exact radio map of the world, fits eq. snr_max_est to it (in the world's
+//! `radio_map.fit_domain`), and runs the planner ([`crate::plan::plan`]) on the fitted model.
+//! An infeasible plan is a result (exit 0), reported with the best rate found.
 use std::path::PathBuf;
+use std::time::Instant;
+
+use crate::figures::{draw_map_png, PathOverlay};
+use crate::fit::fit_map;
+use crate::plan::{plan, ObstacleMode, PlanOptions};
+use crate::radiomap::build_exact;
+use crate::world::Overrides;
+
+use super::CliError;
 
 /// Flags of `irsbot plan`.
 #[derive(Debug, clap::Args)]
@@ -12,12 +25,175 @@ pub struct PlanArgs {
     /// Minimum average rate r_min in Gbit/s (overrides the world).
     #[arg(long, allow_hyphen_values = true)]
     pub rmin_gbps: Option<f64>,
+    /// Obstacle linearisation in P4: segment-safe half-planes (default) or the paper's
+    /// waypoint-only form.
+    #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
+    pub obstacles: ObstacleMode,
+    /// Draw the map with LOS shading, the obstacles, the initial path and the plan to this PNG.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
 }
 
+fn xy(points: &[crate::geometry::Vec2]) -> Vec<[f64; 2]> {
+    points.iter().map(|p| [p.x, p.y]).collect()
+}
+
 /// Runs `irsbot plan`.
-pub fn run(_args: &PlanArgs) -> anyhow::Result<()> {
-    anyhow::bail!("irsbot plan is not implemented yet")
+pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
+    let t_all = Instant::now();
+    let overrides = Overrides {
+        irs_elements: args.irs_elements,
+        rate_min_gbps: args.rmin_gbps,
+        seed: None,
+    };
+    let w = super::load_world(&args.world, &overrides)?;
+    let t = Instant::now();
+    let map = build_exact(&w);
+    let map_ms = t.elapsed().as_secs_f64() * 1e3;
+    let t = Instant::now();
+    let fit = fit_map(&w, &map, w.radio_map.fit_domain);
+    let fit_ms = t.elapsed().as_secs_f64() * 1e3;
+    let opts = PlanOptions {
+        obstacles: args.obstacles,
+    };
+    let t = Instant::now();
+    let p = plan(&w, &fit.model, &opts);
+    let plan_ms = t.elapsed().as_secs_f64() * 1e3;
+
+    if let Some(png) = &args.png {
+        let initial_label = match p.initial {
+            Some(crate::plan::Initial::Me) => "initial (ME)",
+            Some(crate::plan::Initial::Mr) => "initial (MR)",
+            None => "best initial path (infeasible)",
+        };
+        let initial: &[crate::geometry::Vec2] = p
+            .iterations
+            .first()
+            .map(|i| i.waypoints.as_slice())
+            .unwrap_or(&[]);
+        let mut overlays = vec![PathOverlay {
+            label: initial_label,
+            points: initial,
+            color: (230, 120, 20),
+        }];
+        if p.feasible {
+            overlays.push(PathOverlay {
+                label: "plan (Algorithm 1)",
+                points: &p.waypoints,
+                color: (200, 0, 40),
+            });
+        }
+        let title = format!(
+            "{}: M = {}, r_min = {:.2} Gbit/s, {:?}",
+            w.name,
+            w.irs.elements,
+            w.mission.rate_min_bps / 1e9,
+            p.status
+        );
+        draw_map_png(&w, &map, &overlays, &title, png).map_err(|e| CliError::Output {
+            path: png.clone(),
+            reason: super::error_chain(&e),
+        })?;
+    }
+    let elapsed_ms = t_all.elapsed().as_secs_f64() * 1e3;
+
+    if args.json {
+        let iterations: Vec<serde_json::Value> = p
+            .iterations
+            .iter()
+            .map(|i| {
+                serde_json::json!({
+                    "energy_j": i.energy_j,
+                    "avg_rate_bps": i.avg_rate_bps,
+                    "solve_ms": i.solve_ms,
+                })
+            })
+            .collect();
+        let v = serde_json::json!({
+            "world": w.name,
+            "irs_elements": w.irs.elements,
+            "rate_min_bps": w.mission.rate_min_bps,
+            "obstacles": opts.obstacles,
+            "feasible": p.feasible,
+            "initial": p.initial,
+            "status": p.status,
+            "message": p.message,
+            "iterations": iterations,
+            "energy_j": p.energy_j,
+            "avg_rate_bps_model": p.avg_rate_bps_model,
+            "avg_rate_bps_map": p.avg_rate_bps_map,
+            "waypoints": xy(&p.waypoints),
+            "initial_waypoints": p.iterations.first().map(|i| xy(&i.waypoints)),
+            "fit": {
+                "domain": fit.domain,
+                "model": fit.model,
+                "rms_db": fit.rms_db,
+                "mean_db": fit.mean_db,
+            },
+            "map_ms": map_ms,
+            "fit_ms": fit_ms,
+            "plan_ms": plan_ms,
+            "elapsed_ms": elapsed_ms,
+        });
+        return super::print_json(&v);
+    }
+
+    let gbps = |r: f64| r / 1e9;
+    println!(
+        "plan {:?} ({}): M = {}, r_min = {:.3} Gbit/s, obstacles {:?}",
+        w.name,
+        w.source.display(),
+        w.irs.elements,
+        gbps(w.mission.rate_min_bps),
+        opts.obstacles
+    );
+    println!(
+        "  fit         {:?} domain, RMS {:.2} dB, bias {:+.2} dB (map {:.0} ms, fit {:.0} ms)",
+        fit.domain, fit.rms_db, fit.mean_db, map_ms, fit_ms
+    );
+    let initial = match p.initial {
+        Some(crate::plan::Initial::Me) => "ME",
+        Some(crate::plan::Initial::Mr) => "MR",
+        None => "none",
+    };
+    println!(
+        "  result      {} — initial {initial}, status {:?}",
+        if p.feasible { "feasible" } else { "INFEASIBLE" },
+        p.status
+    );
+    println!("  why         {}", p.message);
+    if !p.iterations.is_empty() {
+        println!("  iterations  j   energy (J)   model rate (Gbit/s)   P4 solve (ms)");
+        for (j, it) in p.iterations.iter().enumerate() {
+            println!(
+                "              {j:<3} {:>10.2}   {:>8.4}              {:>8.2}",
+                it.energy_j,
+                gbps(it.avg_rate_bps),
+                it.solve_ms
+            );
+        }
+    }
+    println!(
+        "  final       energy {:.2} J, average rate {:.4} Gbit/s by the model, {:.4} Gbit/s on the exact map",
+        p.energy_j,
+        gbps(p.avg_rate_bps_model),
+        gbps(p.avg_rate_bps_map)
+    );
+    if p.feasible && p.avg_rate_bps_map < w.mission.rate_min_bps {
+        println!(
+            "  note        the exact map rate misses r_min by {:.4} Gbit/s (the fitted model is blind to LOS/NLOS)",
+            gbps(w.mission.rate_min_bps - p.avg_rate_bps_map)
+        );
+    }
+    println!(
+        "  time        plan {plan_ms:.1} ms, total {elapsed_ms:.0} ms; {} waypoints",
+        p.waypoints.len()
+    );
+    if let Some(png) = &args.png {
+        println!("  figure      {}", png.display());
+    }
+    Ok(())
 }

@@ -51,8 +51,6 @@ pub struct TimeGraph {
 pub enum GraphError {
     /// The start or the goal is inside an inflated ellipse or outside the room.
     EndNotFree(&'static str),
-    /// The goal cannot be reached from the start in K slots on the graph.
-    Unreachable,
 }
 
 impl std::fmt::Display for GraphError {
@@ -61,10 +59,6 @@ impl std::fmt::Display for GraphError {
             GraphError::EndNotFree(w) => write!(
                 f,
                 "the {w} is inside an inflated obstacle (Con_Ob) or outside the room"
-            ),
-            GraphError::Unreachable => write!(
-                f,
-                "the goal cannot be reached from the start within K slots on the time-expanded graph"
             ),
         }
     }
@@ -76,17 +70,6 @@ pub fn segment_clear(world: &World, p0: Vec2, p1: Vec2) -> bool {
         .obstacles
         .iter()
         .all(|o| o.segment_min_quad_form(p0, p1).1 >= world.planner.safety)
-}
-
-/// Lower bound of the Euclidean distance from `q` to every inflated ellipse (m): ‖q − q_c‖
-/// minus the largest inflated semi-axis, over the obstacles.
-fn clearance_lower_bound(world: &World, q: Vec2) -> f64 {
-    let s = world.planner.safety.sqrt();
-    world
-        .obstacles
-        .iter()
-        .map(|o| (q - o.center).norm() - s * o.semi_axes[0].max(o.semi_axes[1]))
-        .fold(f64::INFINITY, f64::min)
 }
 
 impl TimeGraph {
@@ -139,10 +122,32 @@ impl TimeGraph {
         nodes.push(start);
         let goal_id = nodes.len();
         nodes.push(goal);
-        let near_obstacle: Vec<bool> = nodes
+        // Per node, the obstacles a segment of length ≤ reach from it could touch (a bit
+        // mask; with more than 64 obstacles every node checks them all).
+        let sq = world.planner.safety.sqrt();
+        let many = world.obstacles.len() > 64;
+        let near: Vec<u64> = nodes
             .iter()
-            .map(|&q| clearance_lower_bound(world, q) < reach + 1e-9)
+            .map(|&q| {
+                if many {
+                    return u64::MAX;
+                }
+                let mut mask = 0u64;
+                for (i, o) in world.obstacles.iter().enumerate() {
+                    let r_out = sq * o.semi_axes[0].max(o.semi_axes[1]);
+                    if (q - o.center).norm() - r_out < reach + 1e-9 {
+                        mask |= 1 << i;
+                    }
+                }
+                mask
+            })
             .collect();
+        let clear = |p: Vec2, q: Vec2, mask: u64| {
+            world.obstacles.iter().enumerate().all(|(i, o)| {
+                (!many && mask & (1 << i) == 0)
+                    || o.segment_min_quad_form(p, q).1 >= world.planner.safety
+            })
+        };
 
         // The stencil of grid offsets within reach.
         let rr = (reach / h).floor() as i64;
@@ -167,7 +172,7 @@ impl TimeGraph {
             if l > reach + 1e-12 {
                 return;
             }
-            if i != j && (near_obstacle[i] || near_obstacle[j]) && !segment_clear(world, p, q) {
+            if i != j && near[i] != 0 && !clear(p, q, near[i]) {
                 return;
             }
             adj.push(j as u32);
@@ -198,7 +203,7 @@ impl TimeGraph {
             offs.push(adj.len() as u32);
         }
 
-        let g = TimeGraph {
+        Ok(TimeGraph {
             nodes,
             start: start_id,
             goal: goal_id,
@@ -207,12 +212,7 @@ impl TimeGraph {
             len,
             step_slots,
             step_reach_m: reach,
-        };
-        let hg = g.hops_from(goal_id);
-        if hg[start_id] as usize > k_graph {
-            return Err(GraphError::Unreachable);
-        }
-        Ok(g)
+        })
     }
 
     /// Number of graph steps K' (= K unless coarsened).
@@ -234,43 +234,33 @@ impl TimeGraph {
             .map(|(&j, &l)| (j as usize, l as f64))
     }
 
-    /// Hop distances from `src` (BFS; the graph is undirected). u32::MAX where unreachable.
-    fn hops_from(&self, src: usize) -> Vec<u32> {
-        let mut dist = vec![u32::MAX; self.nodes.len()];
-        let mut queue = std::collections::VecDeque::new();
-        dist[src] = 0;
-        queue.push_back(src);
-        while let Some(u) = queue.pop_front() {
-            let du = dist[u];
-            for (v, _) in self.neighbours(u) {
-                if dist[v] == u32::MAX {
-                    dist[v] = du + 1;
-                    queue.push_back(v);
-                }
-            }
-        }
-        dist
-    }
-
     /// Exact dynamic programming over the layers: maximises Σ_j gain(j, u, v, L) over the
-    /// graph steps j = 1..K' of a walk start → goal of exactly K' steps, where the step j goes
-    /// from u to v along an edge of length L. Returns the node sequence (K'+1 nodes).
-    fn best_walk(&self, gain: impl Fn(usize, usize, usize, f64) -> f64) -> Option<Vec<usize>> {
+    /// graph steps j = 1..K' of a walk start → goal of exactly K' steps among the nodes with
+    /// `keep[v]`, where step j goes from u to v along an edge of length L. A node is only
+    /// relaxed in layer j if it is within j steps of the start and K' − j steps of the goal
+    /// (Euclidean, so the pruning is exact). Returns the walk (K'+1 nodes) and its value.
+    fn best_walk(
+        &self,
+        keep: &[bool],
+        gain: impl Fn(usize, usize, usize, f64) -> f64,
+    ) -> Option<(Vec<usize>, f64)> {
         let n = self.nodes.len();
         let kg = self.steps();
-        let hs = self.hops_from(self.start);
-        let hg = self.hops_from(self.goal);
+        let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
+        let reach = self.step_reach_m * (1.0 + 1e-9) + 1e-9;
+        let ds: Vec<f64> = self.nodes.iter().map(|q| (q - qs).norm() / reach).collect();
+        let dg: Vec<f64> = self.nodes.iter().map(|q| (q - qg).norm() / reach).collect();
         let mut val = vec![f64::NEG_INFINITY; n];
         val[self.start] = 0.0;
-        // parent[j][v]: the predecessor of v at layer j (layers 1..=K').
+        // parent[j−1][v]: the predecessor of v at layer j.
         let mut parent: Vec<Vec<u32>> = Vec::with_capacity(kg);
-        let active: Vec<u32> = (0..n as u32).collect();
+        let mut next = vec![f64::NEG_INFINITY; n];
         for j in 1..=kg {
-            let mut next = vec![f64::NEG_INFINITY; n];
             let mut par = vec![NONE; n];
-            for &v in &active {
-                let v = v as usize;
-                if hs[v] as usize > j || hg[v] as usize > kg - j {
+            let (jf, rest) = (j as f64, (kg - j) as f64);
+            for v in 0..n {
+                next[v] = f64::NEG_INFINITY;
+                if !keep[v] || ds[v] > jf || dg[v] > rest {
                     continue;
                 }
                 let mut best = f64::NEG_INFINITY;
@@ -289,10 +279,11 @@ impl TimeGraph {
                 next[v] = best;
                 par[v] = arg;
             }
-            val = next;
+            std::mem::swap(&mut val, &mut next);
             parent.push(par);
         }
-        if val[self.goal] == f64::NEG_INFINITY {
+        let total = val[self.goal];
+        if total == f64::NEG_INFINITY {
             return None;
         }
         let mut walk = vec![self.goal; kg + 1];
@@ -305,7 +296,7 @@ impl TimeGraph {
             v = u as usize;
             walk[j - 1] = v;
         }
-        Some(walk)
+        Some((walk, total))
     }
 
     /// Expands a walk of graph nodes into the K+1 waypoints q_0..q_K (equal sub-segments per
@@ -328,23 +319,55 @@ impl TimeGraph {
 
     /// ME: the walk of least motion energy, eq. en_mot (each graph edge charged the energy of
     /// its n sub-slots, n·e(L/n)). Returns q_0..q_K.
+    ///
+    /// Exact, with pruning: a walk through v has motion energy at least
+    /// φ(‖v − q_s‖ + ‖q_d − v‖), φ(L) = c1L²/(KΔt) + c2L (Jensen over the K slots and
+    /// Cauchy–Schwarz over the split at v). The DP is first run on the nodes of the ellipse
+    /// ‖v − q_s‖ + ‖q_d − v‖ ≤ α‖q_d − q_s‖; a walk it finds with energy ≤ φ(α‖q_d − q_s‖) is
+    /// optimal on the whole graph (every node of a cheaper walk lies in the ellipse).
+    /// Otherwise α grows until the ellipse holds every node.
     pub fn min_energy(&self, world: &World) -> Option<Vec<Vec2>> {
         let e = world.robot.energy;
         let dt = world.mission.slot_s;
-        let walk = self.best_walk(|j, _, _, l| {
+        let k_total: usize = self.step_slots.iter().sum();
+        let phi = |l: f64| e.c1 * l * l / (k_total as f64 * dt) + e.c2 * l;
+        let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
+        let dsg = (qg - qs).norm();
+        let sums: Vec<f64> = self
+            .nodes
+            .iter()
+            .map(|q| (q - qs).norm() + (qg - q).norm())
+            .collect();
+        let widest = sums.iter().cloned().fold(0.0f64, f64::max);
+        let gain = |j: usize, _: usize, _: usize, l: f64| {
             let n = self.step_slots[j - 1] as f64;
             -(e.c1 * l * l / (n * dt) + e.c2 * l)
-        })?;
-        Some(self.waypoints(&walk))
+        };
+        let mut slack = 0.05;
+        loop {
+            let limit = dsg * (1.0 + slack);
+            let all = limit >= widest;
+            let keep: Vec<bool> = sums.iter().map(|&s| all || s <= limit).collect();
+            let found = self.best_walk(&keep, gain);
+            match found {
+                Some((walk, v)) if all || -v <= phi(limit) * (1.0 + 1e-12) + 1e-9 => {
+                    return Some(self.waypoints(&walk));
+                }
+                _ if all => return None,
+                _ => slack *= 2.0,
+            }
+        }
     }
 
     /// MR: the walk of largest summed rate, `node_rate[v]` per slot spent reaching node v
     /// (the start's own rate is common to every walk). Returns q_0..q_K.
     pub fn max_rate(&self, node_rate: &[f64]) -> Option<Vec<Vec2>> {
-        // Rates are ~1e9; a tiny energy tie-breaker (per metre, far below one bit/s) keeps
-        // the walk from wandering when rates tie.
-        let walk =
-            self.best_walk(|j, _, v, l| self.step_slots[j - 1] as f64 * node_rate[v] - 1e-3 * l)?;
+        let keep = vec![true; self.nodes.len()];
+        // Rates are ~1e9 bit/s; a tiny length penalty (far below one bit/s per metre) breaks
+        // ties between equal-rate walks towards the shorter one.
+        let (walk, _) = self.best_walk(&keep, |j, _, v, l| {
+            self.step_slots[j - 1] as f64 * node_rate[v] - 1e-3 * l
+        })?;
         Some(self.waypoints(&walk))
     }
 }

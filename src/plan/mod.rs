@@ -212,6 +212,22 @@ pub fn violations(
     out
 }
 
+/// The exact mean map rate B·log2(1 + E[SNR*]) at each of `nodes` ("the radio map" evaluated
+/// at the graph nodes; the LOS test is exact, with the radio map's fast box prefilter).
+pub fn node_map_rates(world: &World, nodes: &[Vec2]) -> Vec<f64> {
+    let env = crate::radio::RadioEnv::new(world);
+    let los = crate::radiomap::FastLos::new(&world.obstacles);
+    let z = world.robot.antenna_height_m;
+    nodes
+        .iter()
+        .map(|&q| {
+            let r = crate::geometry::Vec3::new(q.x, q.y, z);
+            let state = los.state(r, env.ap, env.irs);
+            env.rate_bps(env.mean_snr(&env.link_with(q, state)))
+        })
+        .collect()
+}
+
 fn iterate(world: &World, model: &SnrModel, waypoints: Vec<Vec2>, solve_ms: f64) -> Iterate {
     Iterate {
         energy_j: world
@@ -261,6 +277,12 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
         }
     };
     let me = g.min_energy(world);
+    if me.is_none() {
+        result.message = "no initial path: the goal cannot be reached from the start within \
+                          K slots on the time-expanded graph"
+            .into();
+        return result;
+    }
     let me_rate = me.as_ref().map(|p| model_average_rate_bps(world, model, p));
     result.me_path = me.clone();
     let mut start: Option<(Initial, Vec<Vec2>)> = None;
@@ -273,8 +295,7 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
         }
     }
     if start.is_none() {
-        let env = crate::radio::RadioEnv::new(world);
-        let node_rate: Vec<f64> = g.nodes.iter().map(|&q| env.mean_map_rate_bps(q)).collect();
+        let node_rate = node_map_rates(world, &g.nodes);
         let mr = g.max_rate(&node_rate);
         result.mr_path = mr.clone();
         if let Some(p) = mr {

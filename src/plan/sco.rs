@@ -33,7 +33,7 @@ use clarabel::solver::{
 
 use super::ObstacleMode;
 use crate::fit::SnrModel;
-use crate::geometry::Vec2;
+use crate::geometry::{EllipticCylinder, Vec2};
 use crate::world::World;
 
 /// The result of one P4 solve.
@@ -63,6 +63,20 @@ pub fn link_distances(world: &World, q: Vec2) -> (f64, f64) {
 /// per unit of scale).
 fn reach_bound(f_val: f64, safety: f64, semi_axes: [f64; 2]) -> f64 {
     (f_val.max(0.0).sqrt() - safety.sqrt()) * semi_axes[0].min(semi_axes[1])
+}
+
+/// The linearised obstacle constraint of eq. grad_obs / Con_Ob4 at the point `p`, with the
+/// correct gradient ∇f(p) = 2P⁻¹(p − q_c) (DESIGN §3.1): f(p) + ∇f(p)ᵀ(q − p) ≥ d_s, returned
+/// normalised as (ĝ, h) meaning ĝ·q ≥ h with ‖ĝ‖ = 1. f is convex, so every q of the
+/// half-plane has f(q) ≥ d_s. `None` at the centre (no direction).
+pub fn obstacle_half_plane(o: &EllipticCylinder, p: Vec2, safety: f64) -> Option<(Vec2, f64)> {
+    let f = o.quad_form(p);
+    let g = o.quad_form_gradient(p);
+    let gn = g.norm();
+    if gn.is_nan() || gn <= 0.0 {
+        return None;
+    }
+    Some((g / gn, (safety - f + g.dot(&p)) / gn))
 }
 
 /// Sparse problem data under construction.
@@ -210,15 +224,9 @@ pub fn solve_p4(
                     if reach_bound(f, ds, o.semi_axes) > reach {
                         continue;
                     }
-                    let p = p0 + t * (p1 - p0);
-                    let g = o.quad_form_gradient(p);
-                    let gn = g.norm();
-                    if gn <= 0.0 {
+                    let Some((gu, h)) = obstacle_half_plane(o, p0 + t * (p1 - p0), ds) else {
                         continue;
-                    }
-                    // f(p) + g·(q − p) ≥ d_s  ⇔  ĝ·q ≥ (d_s − f(p) + g·p)/‖g‖.
-                    let h = (ds - f + g.dot(&p)) / gn;
-                    let gu = g / gn;
+                    };
                     half_plane(&mut bld, k - 1, gu, h);
                     half_plane(&mut bld, k, gu, h);
                 }
@@ -230,13 +238,9 @@ pub fn solve_p4(
                     if reach_bound(f, ds, o.semi_axes) > reach {
                         continue;
                     }
-                    let g = o.quad_form_gradient(p);
-                    let gn = g.norm();
-                    if gn <= 0.0 {
-                        continue;
+                    if let Some((gu, h)) = obstacle_half_plane(o, p, ds) {
+                        half_plane(&mut bld, k, gu, h);
                     }
-                    let h = (ds - f + g.dot(&p)) / gn;
-                    half_plane(&mut bld, k, g / gn, h);
                 }
             }
         }

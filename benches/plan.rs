@@ -1,0 +1,72 @@
+//! Criterion benchmarks of the planner (issue 3 §5): one P4 solve, the time-expanded graph,
+//! and the whole plan on the paper world for K = 30, 100 and 300 (slot_s scaled so the
+//! deadline K·Δt is the same). The radio map and the fit are built once outside the timings
+//! (their own cost is the `map_and_fit` benchmark).
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use irsbot::fit::{fit_map, SnrModel};
+use irsbot::plan::{graph::TimeGraph, plan, sco::solve_p4, ObstacleMode, PlanOptions};
+use irsbot::radiomap::build_exact;
+use irsbot::world::World;
+
+fn paper() -> World {
+    World::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds/paper.toml"))
+        .expect("paper world")
+}
+
+fn with_k(w: &World, k: i64) -> World {
+    let mut f = w.file.clone();
+    let deadline = f.mission.timeslots as f64 * f.mission.slot_s;
+    f.mission.timeslots = k;
+    f.mission.slot_s = deadline / k as f64;
+    World::from_parts(f, String::new(), w.source.clone()).expect("scaled world")
+}
+
+fn model(w: &World) -> SnrModel {
+    fit_map(w, &build_exact(w), w.radio_map.fit_domain).model
+}
+
+fn benches(c: &mut Criterion) {
+    let w = paper();
+    let m = model(&w);
+    let mut g = c.benchmark_group("plan");
+    g.sample_size(20);
+    g.bench_function("map_and_fit", |b| {
+        b.iter(|| black_box(model(black_box(&w))))
+    });
+    g.sample_size(50);
+    g.bench_function("graph_build_k30", |b| {
+        b.iter(|| black_box(TimeGraph::build(black_box(&w)).ok()))
+    });
+    let tg = TimeGraph::build(&w).expect("graph");
+    g.bench_function("graph_me_dp_k30", |b| {
+        b.iter(|| black_box(tg.min_energy(black_box(&w))))
+    });
+    let me = tg.min_energy(&w).expect("ME path");
+    g.bench_function("p4_solve_k30", |b| {
+        b.iter(|| {
+            black_box(solve_p4(
+                &w,
+                &m,
+                black_box(&me),
+                ObstacleMode::Segments,
+                w.planner.trust_region_m,
+            ))
+        })
+    });
+    for k in [30, 100, 300] {
+        let wk = with_k(&w, k);
+        if k == 300 {
+            g.sample_size(10);
+        }
+        g.bench_function(format!("plan_k{k}"), |b| {
+            b.iter(|| black_box(plan(black_box(&wk), &m, &PlanOptions::default())))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(planner, benches);
+criterion_main!(planner);
