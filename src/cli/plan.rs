@@ -151,8 +151,12 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         opts.obstacles
     );
     println!(
-        "  fit         {:?} domain, RMS {:.2} dB, bias {:+.2} dB (map {:.0} ms, fit {:.0} ms)",
-        fit.domain, fit.rms_db, fit.mean_db, map_ms, fit_ms
+        "  fit         {} domain, RMS {:.2} dB, bias {:+.2} dB (map {:.0} ms, fit {:.0} ms)",
+        format!("{:?}", fit.domain).to_lowercase(),
+        fit.rms_db,
+        fit.mean_db,
+        map_ms,
+        fit_ms
     );
     let initial = match p.initial {
         Some(crate::plan::Initial::Me) => "ME",

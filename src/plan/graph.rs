@@ -162,26 +162,23 @@ impl TimeGraph {
         }
 
         let ends = [start_id, goal_id];
-        let mut offs: Vec<u32> = Vec::with_capacity(nodes.len() + 1);
-        let mut adj: Vec<u32> = Vec::with_capacity(nodes.len() * stencil.len());
-        let mut len: Vec<f32> = Vec::with_capacity(nodes.len() * stencil.len());
-        offs.push(0);
-        let push_edge = |adj: &mut Vec<u32>, len: &mut Vec<f32>, i: usize, j: usize| {
-            let (p, q) = (nodes[i], nodes[j]);
-            let l = (q - p).norm();
-            if l > reach + 1e-12 {
-                return;
-            }
-            if i != j && near[i] != 0 && !clear(p, q, near[i]) {
-                return;
-            }
-            adj.push(j as u32);
-            len.push(l as f32);
-        };
-        for i in 0..nodes.len() {
+        // One node's neighbour list (itself included), in a fixed order.
+        let edges_of = |i: usize, out: &mut Vec<(u32, f32)>| {
+            let p = nodes[i];
+            let mut push = |j: usize| {
+                let q = nodes[j];
+                let l = (q - p).norm();
+                if l > reach + 1e-12 {
+                    return;
+                }
+                if i != j && near[i] != 0 && !clear(p, q, near[i]) {
+                    return;
+                }
+                out.push((j as u32, l as f32));
+            };
             if i < n_grid {
-                let ix = ((nodes[i].x / h) - 0.5).round() as i64;
-                let iy = ((nodes[i].y / h) - 0.5).round() as i64;
+                let ix = ((p.x / h) - 0.5).round() as i64;
+                let iy = ((p.y / h) - 0.5).round() as i64;
                 for &(dx, dy, _) in &stencil {
                     let (jx, jy) = (ix + dx, iy + dy);
                     if jx < 0 || jy < 0 || jx >= nx as i64 || jy >= ny as i64 {
@@ -189,18 +186,45 @@ impl TimeGraph {
                     }
                     let j = cell[jy as usize * nx + jx as usize];
                     if j != NONE {
-                        push_edge(&mut adj, &mut len, i, j as usize);
+                        push(j as usize);
                     }
                 }
                 for &e in &ends {
-                    push_edge(&mut adj, &mut len, i, e);
+                    push(e);
                 }
             } else {
                 for j in 0..nodes.len() {
-                    push_edge(&mut adj, &mut len, i, j);
+                    push(j);
                 }
             }
-            offs.push(adj.len() as u32);
+        };
+        // Built in parallel by chunks of nodes, concatenated in node order (deterministic).
+        use rayon::prelude::*;
+        let chunks: Vec<(Vec<u32>, Vec<(u32, f32)>)> = (0..nodes.len())
+            .collect::<Vec<_>>()
+            .par_chunks(512)
+            .map(|ids| {
+                let mut counts = Vec::with_capacity(ids.len());
+                let mut out = Vec::with_capacity(ids.len() * stencil.len());
+                for &i in ids {
+                    edges_of(i, &mut out);
+                    counts.push(out.len() as u32);
+                }
+                (counts, out)
+            })
+            .collect();
+        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
+        let mut offs: Vec<u32> = Vec::with_capacity(nodes.len() + 1);
+        let mut adj: Vec<u32> = Vec::with_capacity(total);
+        let mut len: Vec<f32> = Vec::with_capacity(total);
+        offs.push(0);
+        for (counts, out) in chunks {
+            let base = adj.len() as u32;
+            offs.extend(counts.iter().map(|c| base + c));
+            for (j, l) in out {
+                adj.push(j);
+                len.push(l);
+            }
         }
 
         Ok(TimeGraph {
@@ -225,25 +249,23 @@ impl TimeGraph {
         self.adj.len()
     }
 
-    /// Neighbours of node `i` with the edge lengths.
-    fn neighbours(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let (a, b) = (self.offs[i] as usize, self.offs[i + 1] as usize);
-        self.adj[a..b]
-            .iter()
-            .zip(&self.len[a..b])
-            .map(|(&j, &l)| (j as usize, l as f64))
-    }
-
-    /// Exact dynamic programming over the layers: maximises Σ_j gain(j, u, v, L) over the
-    /// graph steps j = 1..K' of a walk start → goal of exactly K' steps among the nodes with
-    /// `keep[v]`, where step j goes from u to v along an edge of length L. A node is only
-    /// relaxed in layer j if it is within j steps of the start and K' − j steps of the goal
-    /// (Euclidean, so the pruning is exact). Returns the walk (K'+1 nodes) and its value.
+    /// Exact dynamic programming over the layers: maximises Σ_j [n_j·reward[v] − (a/n_j)·L²
+    /// − b·L] over the graph steps j = 1..K' of a walk start → goal of exactly K' steps among
+    /// the nodes with `keep[v]`, where step j (spanning n_j slots) goes from u to v along an
+    /// edge of length L. A node is only relaxed in layer j if it is within j steps of the
+    /// start and K' − j steps of the goal (Euclidean, so the pruning is exact). Each layer is
+    /// computed in parallel (rayon) node by node; every node's value is computed in the same
+    /// order whatever the thread count, so the result is deterministic. Returns the walk
+    /// (K'+1 nodes) and its value.
     fn best_walk(
         &self,
         keep: &[bool],
-        gain: impl Fn(usize, usize, usize, f64) -> f64,
+        reward: Option<&[f64]>,
+        a: f64,
+        b: f64,
     ) -> Option<(Vec<usize>, f64)> {
+        use rayon::prelude::*;
+        const CHUNK: usize = 256;
         let n = self.nodes.len();
         let kg = self.steps();
         let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
@@ -258,27 +280,36 @@ impl TimeGraph {
         for j in 1..=kg {
             let mut par = vec![NONE; n];
             let (jf, rest) = (j as f64, (kg - j) as f64);
-            for v in 0..n {
-                next[v] = f64::NEG_INFINITY;
-                if !keep[v] || ds[v] > jf || dg[v] > rest {
-                    continue;
-                }
-                let mut best = f64::NEG_INFINITY;
-                let mut arg = NONE;
-                for (u, l) in self.neighbours(v) {
-                    let vu = val[u];
-                    if vu == f64::NEG_INFINITY {
-                        continue;
+            let nj = self.step_slots[j - 1] as f64;
+            let aj = a / nj;
+            let prev = &val;
+            next.par_chunks_mut(CHUNK)
+                .zip(par.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, (nx, pa))| {
+                    for (o, (slot, pslot)) in nx.iter_mut().zip(pa.iter_mut()).enumerate() {
+                        let v = c * CHUNK + o;
+                        *slot = f64::NEG_INFINITY;
+                        if !keep[v] || ds[v] > jf || dg[v] > rest {
+                            continue;
+                        }
+                        let (lo, hi) = (self.offs[v] as usize, self.offs[v + 1] as usize);
+                        let mut best = f64::NEG_INFINITY;
+                        let mut arg = NONE;
+                        for (&u, &l) in self.adj[lo..hi].iter().zip(&self.len[lo..hi]) {
+                            let l = l as f64;
+                            let cand = prev[u as usize] - (aj * l + b) * l;
+                            if cand > best {
+                                best = cand;
+                                arg = u;
+                            }
+                        }
+                        if arg != NONE {
+                            *slot = best + reward.map_or(0.0, |r| nj * r[v]);
+                            *pslot = arg;
+                        }
                     }
-                    let c = vu + gain(j, u, v, l);
-                    if c > best {
-                        best = c;
-                        arg = u as u32;
-                    }
-                }
-                next[v] = best;
-                par[v] = arg;
-            }
+                });
             std::mem::swap(&mut val, &mut next);
             parent.push(par);
         }
@@ -339,16 +370,12 @@ impl TimeGraph {
             .map(|q| (q - qs).norm() + (qg - q).norm())
             .collect();
         let widest = sums.iter().cloned().fold(0.0f64, f64::max);
-        let gain = |j: usize, _: usize, _: usize, l: f64| {
-            let n = self.step_slots[j - 1] as f64;
-            -(e.c1 * l * l / (n * dt) + e.c2 * l)
-        };
         let mut slack = 0.05;
         loop {
             let limit = dsg * (1.0 + slack);
             let all = limit >= widest;
             let keep: Vec<bool> = sums.iter().map(|&s| all || s <= limit).collect();
-            let found = self.best_walk(&keep, gain);
+            let found = self.best_walk(&keep, None, e.c1 / dt, e.c2);
             match found {
                 Some((walk, v)) if all || -v <= phi(limit) * (1.0 + 1e-12) + 1e-9 => {
                     return Some(self.waypoints(&walk));
@@ -365,9 +392,7 @@ impl TimeGraph {
         let keep = vec![true; self.nodes.len()];
         // Rates are ~1e9 bit/s; a tiny length penalty (far below one bit/s per metre) breaks
         // ties between equal-rate walks towards the shorter one.
-        let (walk, _) = self.best_walk(&keep, |j, _, v, l| {
-            self.step_slots[j - 1] as f64 * node_rate[v] - 1e-3 * l
-        })?;
+        let (walk, _) = self.best_walk(&keep, Some(node_rate), 0.0, 1e-3)?;
         Some(self.waypoints(&walk))
     }
 }
