@@ -158,9 +158,9 @@ pub fn run(args: &RadiomapArgs) -> anyhow::Result<()> {
         });
     let mean_se_rel = map.snr_std_err.as_ref().map(|se| {
         let (mut s, mut n) = (0.0, 0usize);
-        for i in 0..map.len() {
-            if map.free[i] {
-                s += se[i] / map.snr_mean[i];
+        for ((e, m), f) in se.iter().zip(&map.snr_mean).zip(&map.free) {
+            if *f {
+                s += e / m;
                 n += 1;
             }
         }
