@@ -53,3 +53,44 @@ fn db_fit_of_paper_map_is_unbiased_and_bounded() {
     assert!(l.rms_db >= r.rms_db - 1e-9);
     assert!(r.rms_rel >= l.rms_rel - 1e-9);
 }
+
+mod fast_los {
+    use irsbot::geometry::{line_of_sight, EllipticCylinder, Vec2, Vec3};
+    use irsbot::radiomap::FastLos;
+    use proptest::prelude::*;
+
+    fn obstacle() -> impl Strategy<Value = EllipticCylinder> {
+        (
+            0.0..20.0f64,
+            0.0..20.0f64,
+            0.2..4.0f64,
+            0.2..4.0f64,
+            -3.2..3.2f64,
+            0.1..4.0f64,
+        )
+            .prop_map(|(x, y, a, b, yaw, h)| EllipticCylinder::new(Vec2::new(x, y), [a, b], yaw, h))
+    }
+
+    fn point() -> impl Strategy<Value = Vec3> {
+        (-1.0..21.0f64, -1.0..21.0f64, 0.0..5.0f64).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+        /// The prefiltered test gives exactly the answer of the plain test.
+        #[test]
+        fn fast_los_equals_line_of_sight(
+            obs in prop::collection::vec(obstacle(), 0..8),
+            a in point(),
+            b in point(),
+            axis_aligned in any::<bool>(),
+        ) {
+            // Axis-aligned and vertical segments exercise the slab test's degenerate branches.
+            let b = if axis_aligned { Vec3::new(a.x, b.y, b.z) } else { b };
+            let fast = FastLos::new(&obs);
+            prop_assert_eq!(fast.clear(a, b), line_of_sight(&obs, a, b));
+            let up = Vec3::new(a.x, a.y, a.z + 1.0);
+            prop_assert_eq!(fast.clear(a, up), line_of_sight(&obs, a, up));
+        }
+    }
+}
