@@ -22,6 +22,10 @@
 use crate::geometry::Vec2;
 use crate::world::World;
 
+/// One chunk of the parallel build: cumulative counts per node and the (neighbour, length)
+/// entries.
+type ChunkEdges = (Vec<u32>, Vec<(u32, f32)>);
+
 /// A node index that means "none".
 const NONE: u32 = u32::MAX;
 
@@ -200,7 +204,7 @@ impl TimeGraph {
         };
         // Built in parallel by chunks of nodes, concatenated in node order (deterministic).
         use rayon::prelude::*;
-        let chunks: Vec<(Vec<u32>, Vec<(u32, f32)>)> = (0..nodes.len())
+        let chunks: Vec<ChunkEdges> = (0..nodes.len())
             .collect::<Vec<_>>()
             .par_chunks(512)
             .map(|ids| {
