@@ -1,0 +1,75 @@
+//! `irsbot plan` end to end: the JSON object of issue 3 §4, the PNG, and infeasibility as a
+//! result (exit 0), on the paper world.
+use std::process::Command;
+
+fn irsbot(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_irsbot"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("runs irsbot");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn plan_json_has_the_issue_fields_and_a_png_is_written() {
+    let png = std::env::temp_dir().join(format!("irsbot-plan-{}.png", std::process::id()));
+    let png_s = png.to_string_lossy().into_owned();
+    let (code, out, err) = irsbot(&["plan", "worlds/paper.toml", "--json", "--png", &png_s]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
+    assert_eq!(v["feasible"], true);
+    assert!(v["initial"] == "ME" || v["initial"] == "MR");
+    assert!(v["status"] == "converged" || v["status"] == "max_iterations");
+    let its = v["iterations"].as_array().expect("iterations");
+    assert!(its.len() >= 2);
+    for it in its {
+        for k in ["energy_j", "avg_rate_bps", "solve_ms"] {
+            assert!(it[k].is_f64(), "{k}");
+        }
+    }
+    let wps = v["waypoints"].as_array().expect("waypoints");
+    assert_eq!(wps.len(), 31);
+    assert_eq!(wps[0], serde_json::json!([9.5, 15.5]));
+    assert_eq!(wps[30], serde_json::json!([40.5, 14.5]));
+    assert!(v["avg_rate_bps_model"].as_f64().expect("model rate") >= 1.5e9 * (1.0 - 1e-6));
+    for k in ["energy_j", "avg_rate_bps_map", "elapsed_ms"] {
+        assert!(v[k].is_f64(), "{k}");
+    }
+    let bytes = std::fs::read(&png).expect("the PNG exists");
+    assert_eq!(&bytes[1..4], b"PNG");
+    let _ = std::fs::remove_file(&png);
+}
+
+#[test]
+fn unreachable_rate_is_a_result_not_a_failure() {
+    let (code, out, err) = irsbot(&["plan", "worlds/paper.toml", "--rmin-gbps", "40", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).expect("JSON");
+    assert_eq!(v["feasible"], false);
+    assert_eq!(v["status"], "infeasible");
+    assert!(v["initial"].is_null());
+    assert!(v["avg_rate_bps_model"].as_f64().expect("best rate") > 0.0);
+    let (code, out, _) = irsbot(&["plan", "worlds/paper.toml", "--rmin-gbps", "40"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("INFEASIBLE"), "{out}");
+}
+
+#[test]
+fn bad_flags_are_input_errors() {
+    let (code, _, err) = irsbot(&["plan", "worlds/paper.toml", "--rmin-gbps", "-1"]);
+    assert_eq!(code, 2, "{err}");
+    let (code, _, _) = irsbot(&["plan", "worlds/paper.toml", "--obstacles", "nowhere"]);
+    assert_eq!(code, 2);
+    let (code, _, _) = irsbot(&[
+        "plan",
+        "worlds/paper.toml",
+        "--png",
+        "/nonexistent-dir/x.png",
+    ]);
+    assert_eq!(code, 3);
+}
