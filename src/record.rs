@@ -178,7 +178,7 @@ fn json_schema(title: &str, fields: &[(&str, &str)]) -> Vec<u8> {
 }
 
 /// Field names and JSON types of [`Telemetry`].
-const TELEMETRY_FIELDS: &[(&str, &str)] = &[
+pub const TELEMETRY_FIELDS: &[(&str, &str)] = &[
     ("t_s", "number"),
     ("slot", "integer"),
     ("x_m", "number"),
@@ -206,7 +206,7 @@ const TELEMETRY_FIELDS: &[(&str, &str)] = &[
 ];
 
 /// Field names and JSON types of [`SlotSample`] (positions are [x, y] arrays).
-const SLOT_FIELDS: &[(&str, &str)] = &[
+pub const SLOT_FIELDS: &[(&str, &str)] = &[
     ("k", "integer"),
     ("t_s", "number"),
     ("position", "array"),

@@ -151,3 +151,60 @@ fn an_interrupted_episode_leaves_no_file() {
     assert!(!path.exists());
     assert!(!temp_path_for(&path).exists());
 }
+
+#[test]
+fn schemas_and_layout_match_the_recorded_fields() {
+    let path = out("layout.mcap");
+    record(&path, 1);
+    let bytes = std::fs::read(&path).expect("read");
+    let mut tel_keys = None;
+    let mut topics_seen = std::collections::BTreeSet::new();
+    for m in mcap::MessageStream::new(&bytes).expect("mcap") {
+        let m = m.expect("message");
+        topics_seen.insert(m.channel.topic.clone());
+        if m.channel.topic == topics::TELEMETRY && tel_keys.is_none() {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
+            let keys: std::collections::BTreeSet<String> =
+                v.as_object().expect("object").keys().cloned().collect();
+            tel_keys = Some(keys);
+        }
+    }
+    let tel_keys = tel_keys.expect("telemetry");
+    // The jsonschema lists exactly the fields of the messages.
+    let schema: std::collections::BTreeSet<String> = irsbot::record::TELEMETRY_FIELDS
+        .iter()
+        .map(|(k, _)| k.to_string())
+        .collect();
+    assert_eq!(schema, tel_keys);
+    // The shipped layout plots only recorded fields and shows only recorded topics.
+    let layout: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/foxglove/irsbot-layout.json"
+        ))
+        .expect("layout"),
+    )
+    .expect("layout json");
+    let mut plotted = 0;
+    for (id, cfg) in layout["configById"].as_object().expect("configById") {
+        if id.starts_with("Plot!") {
+            for p in cfg["paths"].as_array().expect("paths") {
+                let v = p["value"].as_str().expect("path");
+                let field = v.strip_prefix("/telemetry.").expect("a telemetry path");
+                assert!(tel_keys.contains(field), "layout plots unknown field {field}");
+                plotted += 1;
+            }
+        }
+        if id.starts_with("3D!") {
+            for t in cfg["topics"].as_object().expect("topics").keys() {
+                // Maps and plan come from the pipeline, not from a bare episode.
+                let maps = [topics::RADIO_MAP, topics::LOS_MAP, topics::PLAN];
+                assert!(topics_seen.contains(t) || maps.contains(&t.as_str()), "{t}");
+            }
+        }
+        if id.starts_with("RosOut!") {
+            assert_eq!(cfg["topicToRender"], topics::EVENTS);
+        }
+    }
+    assert!(plotted >= 8);
+}
