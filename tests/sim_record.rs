@@ -191,7 +191,10 @@ fn schemas_and_layout_match_the_recorded_fields() {
             for p in cfg["paths"].as_array().expect("paths") {
                 let v = p["value"].as_str().expect("path");
                 let field = v.strip_prefix("/telemetry.").expect("a telemetry path");
-                assert!(tel_keys.contains(field), "layout plots unknown field {field}");
+                assert!(
+                    tel_keys.contains(field),
+                    "layout plots unknown field {field}"
+                );
                 plotted += 1;
             }
         }

@@ -1,0 +1,96 @@
+//! Closed-loop episodes on the paper world: the whole `irsbot run` pipeline (exact map, fit,
+//! plan, simulation, recording), the episode alone (with and without recording), and one
+//! physics step of the rapier2d scene.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use irsbot::cli::run::plan_and_run;
+use irsbot::fit::fit_map;
+use irsbot::geometry::Vec2;
+use irsbot::plan::{plan, PlanOptions};
+use irsbot::radiomap::build_exact;
+use irsbot::record::Recorder;
+use irsbot::sim::{run_episode, EpisodeOptions, PhysicsScene};
+use irsbot::world::World;
+
+fn paper() -> World {
+    World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).expect("paper")
+}
+
+fn bench(c: &mut Criterion) {
+    let world = paper();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-episode");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let out = dir.join("paper.mcap");
+
+    let mut g = c.benchmark_group("episode");
+    g.sample_size(10);
+    g.bench_function("paper_pipeline_map_fit_plan_sim_record", |b| {
+        b.iter(|| {
+            let _ = std::fs::remove_file(&out);
+            black_box(plan_and_run(&world, &PlanOptions::default(), Some(&out)).expect("run"))
+        })
+    });
+
+    let map = build_exact(&world);
+    let fit = fit_map(&world, &map, world.radio_map.fit_domain);
+    let the_plan = plan(&world, &fit.model, &PlanOptions::default());
+    assert!(the_plan.feasible);
+    g.bench_function("paper_plan_only", |b| {
+        b.iter(|| black_box(plan(&world, &fit.model, &PlanOptions::default())))
+    });
+    g.bench_function("paper_sim_and_record", |b| {
+        b.iter(|| {
+            let _ = std::fs::remove_file(&out);
+            let mut rec = Recorder::create(&out).expect("recorder");
+            rec.write_maps(&map);
+            rec.write_plan(&the_plan, 0.05);
+            let ep = run_episode(
+                &world,
+                &the_plan.waypoints,
+                &EpisodeOptions::default(),
+                &mut rec,
+            )
+            .expect("episode");
+            rec.finish().expect("finish");
+            black_box(ep)
+        })
+    });
+    g.sample_size(20);
+    g.bench_function("paper_sim_only", |b| {
+        b.iter(|| {
+            black_box(
+                run_episode(
+                    &world,
+                    &the_plan.waypoints,
+                    &EpisodeOptions::default(),
+                    &mut (),
+                )
+                .expect("episode"),
+            )
+        })
+    });
+    g.finish();
+
+    // The physics step alone: 1000 steps (5 s) of a fresh scene with a constant 30 N push
+    // along y = 15.5 (free of obstacles); divide by 1000 for one step.
+    let mut g = c.benchmark_group("physics");
+    g.bench_function("paper_1000_steps", |b| {
+        b.iter_batched(
+            || PhysicsScene::new(&world, Vec2::new(9.5, 15.5)),
+            |mut scene| {
+                for _ in 0..1000 {
+                    black_box(scene.step(Vec2::new(30.0, 0.0)));
+                }
+                scene
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
