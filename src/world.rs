@@ -611,11 +611,17 @@ impl World {
                 }
                 None => (None, None),
             };
+            let mut message = e.message().trim().to_string();
+            if let Some(field) = line.and_then(|l| field_at_line(text, l)) {
+                if !message.contains(&field) {
+                    message = format!("field `{field}`: {message}");
+                }
+            }
             WorldError::Parse {
                 file: path.to_path_buf(),
                 line,
                 column,
-                message: e.message().trim().to_string(),
+                message,
             }
         })?;
         World::from_parts(file, text.to_string(), path.to_path_buf())
@@ -856,6 +862,39 @@ pub fn locate_field(text: &str, path: &str) -> Option<(usize, usize)> {
             if full == path {
                 return Some((n + 1, indent + 1));
             }
+        }
+    }
+    None
+}
+
+/// The dotted path of the key or table written on 1-based `line` (the inverse of
+/// [`locate_field`]), e.g. `robot.mass_kg` or `obstacle[1]`.
+pub fn field_at_line(text: &str, line: usize) -> Option<String> {
+    let mut table = String::new();
+    let mut counts: std::collections::HashMap<String, usize> = Default::default();
+    for (n, raw) in text.lines().enumerate() {
+        let l = raw.trim_start();
+        let here = n + 1 == line;
+        if let Some(rest) = l.strip_prefix("[[") {
+            let name = rest.split("]]").next()?.trim().to_string();
+            let i = counts.entry(name.clone()).or_insert(0);
+            table = format!("{name}[{i}]");
+            *i += 1;
+        } else if let Some(rest) = l.strip_prefix('[') {
+            table = rest.split(']').next()?.trim().to_string();
+        } else if here {
+            let key = l.split('=').next()?.trim().trim_matches('"');
+            if key.is_empty() || key.starts_with('#') {
+                return (!table.is_empty()).then(|| table.clone());
+            }
+            return Some(if table.is_empty() {
+                key.to_string()
+            } else {
+                format!("{table}.{key}")
+            });
+        }
+        if here {
+            return (!table.is_empty()).then(|| table.clone());
         }
     }
     None
