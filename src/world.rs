@@ -1214,6 +1214,11 @@ impl Validator<'_> {
             let at = |name: &str| format!("obstacle[{i}].{name}");
             for (field, q) in [("robot.start_m", start), ("robot.goal_m", goal)] {
                 let fq = o.quad_form(q);
+                if fq < 1.0 {
+                    return Err(
+                        self.err(field, format!("({}, {}) is inside obstacle[{i}]", q.x, q.y))
+                    );
+                }
                 if fq < ds {
                     return Err(self.err(
                         field,

@@ -93,7 +93,7 @@ const BAD: &[(&str, &str, &str, &str)] = &[
         "start_m = [9.5, 15.5]",
         "start_m = [25.0, 19.0]",
         "robot.start_m",
-        "inflated",
+        "inside obstacle[0]",
     ),
     // Outside the ellipse (f = 1.21) but inside the inflated margin (d_s = 1.35).
     (
