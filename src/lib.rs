@@ -20,4 +20,5 @@ pub mod radio;
 pub mod radiomap;
 pub mod record;
 pub mod sim;
+pub mod sweep;
 pub mod world;
