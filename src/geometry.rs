@@ -212,6 +212,11 @@ impl EllipticCylinder {
     /// distance from 4096 points of this boundary to the other ellipse, plus containment of
     /// the centres; the sampled boundary is within a·(1 − cos(π/4096)) < 3e-7·a of the true one.
     pub fn overlaps(&self, other: &EllipticCylinder) -> bool {
+        let (lo_a, hi_a) = self.aabb();
+        let (lo_b, hi_b) = other.aabb();
+        if lo_a.x > hi_b.x || lo_b.x > hi_a.x || lo_a.y > hi_b.y || lo_b.y > hi_a.y {
+            return false;
+        }
         if other.quad_form(self.center) < 1.0 || self.quad_form(other.center) < 1.0 {
             return true;
         }

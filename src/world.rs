@@ -816,7 +816,10 @@ fn v2(a: [f64; 2]) -> Vec2 {
 
 /// 1-based line and column of byte offset `at` in `text`.
 fn line_col(text: &str, at: usize) -> (usize, usize) {
-    let at = at.min(text.len());
+    let mut at = at.min(text.len());
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
     let before = &text[..at];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |s| s.chars().count()) + 1;
@@ -1102,7 +1105,14 @@ impl Validator<'_> {
         let mi = &f.mission;
         let k = self.int_range("mission.timeslots", mi.timeslots, 1, MAX_TIMESLOTS as i64)?;
         let slot = self.positive("mission.slot_s", mi.slot_s)?;
-        self.non_negative("mission.rate_min_gbps", mi.rate_min_gbps)?;
+        let rmin = self.non_negative("mission.rate_min_gbps", mi.rate_min_gbps)?;
+        if rmin > 1e6 {
+            // Found by tests/fuzz_world.rs: 1e308 Gbit/s overflowed to an infinite bit/s.
+            return Err(self.err(
+                "mission.rate_min_gbps",
+                format!("{rmin} Gbit/s is not a rate (at most 1e6)"),
+            ));
+        }
         let reach = k as f64 * v_max * slot;
         let dist = (goal - start).norm();
         if dist > reach {
