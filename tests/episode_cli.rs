@@ -90,7 +90,15 @@ fn run_paper_text_summary() {
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = String::from_utf8_lossy(&o.stdout);
-    for word in ["energy", "planned", "realised", "waiting", "QoS", "collisions", "tracking"] {
+    for word in [
+        "energy",
+        "planned",
+        "realised",
+        "waiting",
+        "QoS",
+        "collisions",
+        "tracking",
+    ] {
         assert!(s.contains(word), "summary lacks {word}:\n{s}");
     }
     assert!(path.exists());
@@ -100,7 +108,14 @@ fn run_paper_text_summary() {
 fn an_infeasible_plan_is_not_an_error() {
     let path = out("never.mcap");
     let o = bin()
-        .args(["run", "worlds/paper.toml", "--rmin-gbps", "5", "--json", "--out"])
+        .args([
+            "run",
+            "worlds/paper.toml",
+            "--rmin-gbps",
+            "5",
+            "--json",
+            "--out",
+        ])
         .arg(&path)
         .output()
         .expect("run");

@@ -23,8 +23,8 @@ fn out(name: &str) -> PathBuf {
 /// The paper world with a 10-slot mission from (20, 14) to (30, 16), which passes between O1
 /// and O2 (LOS changes on the way).
 fn world_and_line() -> (World, Vec<Vec2>) {
-    let w = World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml"))
-        .expect("paper");
+    let w =
+        World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).expect("paper");
     let mut file = w.file.clone();
     file.mission.timeslots = 10;
     file.robot.start_m = [20.0, 14.0];
@@ -64,7 +64,11 @@ fn recording_reads_back() {
     let mut logs: Vec<Log> = Vec::new();
     for m in mcap::MessageStream::new(&bytes).expect("mcap") {
         let m = m.expect("message");
-        assert!(m.log_time >= last_time, "log time went back on {}", m.channel.topic);
+        assert!(
+            m.log_time >= last_time,
+            "log time went back on {}",
+            m.channel.topic
+        );
         last_time = m.log_time;
         let topic = m.channel.topic.clone();
         *count.entry(topic.clone()).or_default() += 1;

@@ -17,6 +17,7 @@ pub mod plan;
 pub mod probe;
 pub mod radiomap;
 pub mod run;
+pub mod sweep;
 
 /// Exit code of an internal error.
 pub const EXIT_INTERNAL: u8 = 1;
@@ -74,6 +75,10 @@ pub enum Command {
     Plan(plan::PlanArgs),
     /// Run a closed-loop episode: plan, simulate the robot tracking it, record to MCAP.
     Run(run::RunArgs),
+    /// Run every combination of M × r_min × seed as an episode (parallel, resumable, shardable).
+    Sweep(sweep::SweepArgs),
+    /// Concatenate sweep shards and check that every combination is there exactly once.
+    Merge(sweep::MergeArgs),
 }
 
 /// Entry point of the binary.
@@ -91,6 +96,8 @@ pub fn main() -> ExitCode {
         Command::Probe(a) => probe::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Run(a) => run::run(a),
+        Command::Sweep(a) => sweep::run(a),
+        Command::Merge(a) => sweep::merge(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -40,7 +40,7 @@ pub struct RunArgs {
 }
 
 /// Raised by SIGINT/SIGTERM; the episode loop and the stages check it.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+pub(crate) static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 #[cfg(unix)]
 extern "C" fn on_signal(_sig: libc::c_int) {
@@ -49,7 +49,7 @@ extern "C" fn on_signal(_sig: libc::c_int) {
 }
 
 /// Installs the SIGINT/SIGTERM handler that raises [`INTERRUPTED`].
-fn install_signal_handler() {
+pub(crate) fn install_signal_handler() {
     #[cfg(unix)]
     {
         let handler = on_signal as extern "C" fn(libc::c_int);
@@ -195,7 +195,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
 }
 
-fn summary_json(
+pub(crate) fn summary_json(
     world: &World,
     p: &Plan,
     outcome: Option<&(Episode, PathBuf, usize)>,
