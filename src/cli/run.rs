@@ -26,7 +26,7 @@ pub struct RunArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub rmin_gbps: Option<f64>,
     /// Seed of the fading draws (overrides the world).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub seed: Option<u64>,
     /// Obstacle linearisation of the planner (segments: DESIGN §3.2; waypoints: the paper's).
     #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
@@ -138,7 +138,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             .out
             .clone()
             .unwrap_or_else(|| default_recording_path(&world));
-        if let Some(dir) = path.parent() {
+        // Only the default `recordings/` folder is created; a mistyped --out directory is an
+        // error rather than a new folder somewhere.
+        if let Some(dir) = path.parent().filter(|_| args.out.is_none()) {
             if !dir.as_os_str().is_empty() && !dir.exists() {
                 std::fs::create_dir_all(dir).map_err(|e| CliError::Output {
                     path: path.clone(),
