@@ -611,11 +611,17 @@ impl World {
                 }
                 None => (None, None),
             };
+            let mut message = e.message().trim().to_string();
+            if let Some(field) = line.and_then(|l| field_at_line(text, l)) {
+                if !message.contains(&field) {
+                    message = format!("field `{field}`: {message}");
+                }
+            }
             WorldError::Parse {
                 file: path.to_path_buf(),
                 line,
                 column,
-                message: e.message().trim().to_string(),
+                message,
             }
         })?;
         World::from_parts(file, text.to_string(), path.to_path_buf())
@@ -810,7 +816,10 @@ fn v2(a: [f64; 2]) -> Vec2 {
 
 /// 1-based line and column of byte offset `at` in `text`.
 fn line_col(text: &str, at: usize) -> (usize, usize) {
-    let at = at.min(text.len());
+    let mut at = at.min(text.len());
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
     let before = &text[..at];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |s| s.chars().count()) + 1;
@@ -856,6 +865,39 @@ pub fn locate_field(text: &str, path: &str) -> Option<(usize, usize)> {
             if full == path {
                 return Some((n + 1, indent + 1));
             }
+        }
+    }
+    None
+}
+
+/// The dotted path of the key or table written on 1-based `line` (the inverse of
+/// [`locate_field`]), e.g. `robot.mass_kg` or `obstacle[1]`.
+pub fn field_at_line(text: &str, line: usize) -> Option<String> {
+    let mut table = String::new();
+    let mut counts: std::collections::HashMap<String, usize> = Default::default();
+    for (n, raw) in text.lines().enumerate() {
+        let l = raw.trim_start();
+        let here = n + 1 == line;
+        if let Some(rest) = l.strip_prefix("[[") {
+            let name = rest.split("]]").next()?.trim().to_string();
+            let i = counts.entry(name.clone()).or_insert(0);
+            table = format!("{name}[{i}]");
+            *i += 1;
+        } else if let Some(rest) = l.strip_prefix('[') {
+            table = rest.split(']').next()?.trim().to_string();
+        } else if here {
+            let key = l.split('=').next()?.trim().trim_matches('"');
+            if key.is_empty() || key.starts_with('#') {
+                return (!table.is_empty()).then(|| table.clone());
+            }
+            return Some(if table.is_empty() {
+                key.to_string()
+            } else {
+                format!("{table}.{key}")
+            });
+        }
+        if here {
+            return (!table.is_empty()).then(|| table.clone());
         }
     }
     None
@@ -1063,7 +1105,14 @@ impl Validator<'_> {
         let mi = &f.mission;
         let k = self.int_range("mission.timeslots", mi.timeslots, 1, MAX_TIMESLOTS as i64)?;
         let slot = self.positive("mission.slot_s", mi.slot_s)?;
-        self.non_negative("mission.rate_min_gbps", mi.rate_min_gbps)?;
+        let rmin = self.non_negative("mission.rate_min_gbps", mi.rate_min_gbps)?;
+        if rmin > 1e6 {
+            // Found by tests/fuzz_world.rs: 1e308 Gbit/s overflowed to an infinite bit/s.
+            return Err(self.err(
+                "mission.rate_min_gbps",
+                format!("{rmin} Gbit/s is not a rate (at most 1e6)"),
+            ));
+        }
         let reach = k as f64 * v_max * slot;
         let dist = (goal - start).norm();
         if dist > reach {
@@ -1175,6 +1224,11 @@ impl Validator<'_> {
             let at = |name: &str| format!("obstacle[{i}].{name}");
             for (field, q) in [("robot.start_m", start), ("robot.goal_m", goal)] {
                 let fq = o.quad_form(q);
+                if fq < 1.0 {
+                    return Err(
+                        self.err(field, format!("({}, {}) is inside obstacle[{i}]", q.x, q.y))
+                    );
+                }
                 if fq < ds {
                     return Err(self.err(
                         field,

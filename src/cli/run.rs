@@ -26,7 +26,7 @@ pub struct RunArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub rmin_gbps: Option<f64>,
     /// Seed of the fading draws (overrides the world).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub seed: Option<u64>,
     /// Obstacle linearisation of the planner (segments: DESIGN §3.2; waypoints: the paper's).
     #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
@@ -40,7 +40,7 @@ pub struct RunArgs {
 }
 
 /// Raised by SIGINT/SIGTERM; the episode loop and the stages check it.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+pub(crate) static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 #[cfg(unix)]
 extern "C" fn on_signal(_sig: libc::c_int) {
@@ -49,7 +49,7 @@ extern "C" fn on_signal(_sig: libc::c_int) {
 }
 
 /// Installs the SIGINT/SIGTERM handler that raises [`INTERRUPTED`].
-fn install_signal_handler() {
+pub(crate) fn install_signal_handler() {
     #[cfg(unix)]
     {
         let handler = on_signal as extern "C" fn(libc::c_int);
@@ -138,7 +138,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             .out
             .clone()
             .unwrap_or_else(|| default_recording_path(&world));
-        if let Some(dir) = path.parent() {
+        // Only the default `recordings/` folder is created; a mistyped --out directory is an
+        // error rather than a new folder somewhere.
+        if let Some(dir) = path.parent().filter(|_| args.out.is_none()) {
             if !dir.as_os_str().is_empty() && !dir.exists() {
                 std::fs::create_dir_all(dir).map_err(|e| CliError::Output {
                     path: path.clone(),
@@ -195,7 +197,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
 }
 
-fn summary_json(
+pub(crate) fn summary_json(
     world: &World,
     p: &Plan,
     outcome: Option<&(Episode, PathBuf, usize)>,
