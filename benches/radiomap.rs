@@ -1,0 +1,92 @@
+//! Radio-map benchmarks (issue 2, item 8):
+//! - the exact 500 × 300 map of the paper world (LOS classes and closed-form mean SNR*);
+//! - the Monte Carlo map's fading realisations per second on one core, next to drawing the
+//!   same random variates alone (same generator, same per-cell streams), so the overhead of
+//!   the map (SNR* per draw, running mean and variance, LOS and distances per cell) shows;
+//! - the fit of eq. snr_max_est to the exact map in both domains.
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use irsbot::fit::fit_map;
+use irsbot::radio::FadingStats;
+use irsbot::radiomap::{build_exact, build_monte_carlo, cell_rng};
+use irsbot::world::{FitDomain, Overrides, World};
+
+fn paper(resolution: f64, m: i64) -> World {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds/paper.toml");
+    let text = std::fs::read_to_string(&path).expect("paper world");
+    let text = text.replace(
+        "resolution_m = 0.1",
+        &format!("resolution_m = {resolution}"),
+    );
+    World::from_str_named(&text, &path)
+        .expect("valid")
+        .with_overrides(&Overrides {
+            irs_elements: Some(m),
+            ..Default::default()
+        })
+        .expect("valid")
+}
+
+fn exact(c: &mut Criterion) {
+    let w = paper(0.1, 64);
+    let mut g = c.benchmark_group("exact_map");
+    g.throughput(Throughput::Elements(150_000));
+    g.bench_function("paper_500x300_m64", |b| {
+        b.iter(|| black_box(build_exact(&w)))
+    });
+    g.finish();
+}
+
+fn monte_carlo(c: &mut Criterion) {
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    for m in [16i64, 64, 128] {
+        // 10 × 6 cells of 5 m, 500 draws each: 30 000 realisations per iteration.
+        let w = paper(5.0, m);
+        let (nx, ny) = w.map_cells();
+        let cells = nx * ny;
+        let draws = 500usize;
+        let n = w.access_point.antennas;
+        let mut g = c.benchmark_group(format!("monte_carlo_m{m}"));
+        g.throughput(Throughput::Elements((cells * draws) as u64));
+        g.sample_size(30);
+        g.bench_function("map_one_core", |b| {
+            b.iter(|| one.install(|| black_box(build_monte_carlo(&w, draws, 7, None))))
+        });
+        g.bench_function("draws_alone_one_core", |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for cell in 0..cells as u64 {
+                    let mut rng = cell_rng(7, cell);
+                    for _ in 0..draws {
+                        let f = FadingStats::draw(&mut rng, m as usize, n);
+                        acc += f.hr_l1 + f.proj_abs + f.hd_norm2;
+                    }
+                }
+                black_box(acc)
+            })
+        });
+        g.finish();
+    }
+}
+
+fn fit(c: &mut Criterion) {
+    let w = paper(0.1, 64);
+    let map = build_exact(&w);
+    let mut g = c.benchmark_group("fit_paper_500x300_m64");
+    g.sample_size(10);
+    g.bench_function("db", |b| {
+        b.iter(|| black_box(fit_map(&w, &map, FitDomain::Db)))
+    });
+    g.bench_function("linear", |b| {
+        b.iter(|| black_box(fit_map(&w, &map, FitDomain::Linear)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, exact, monte_carlo, fit);
+criterion_main!(benches);
