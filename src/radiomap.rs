@@ -180,46 +180,58 @@ fn clip_segment_to_box(a: Vec3, b: Vec3, lo: Vec2, hi: Vec2) -> Option<(f64, f64
     Some((t0, t1))
 }
 
-/// Per-cell geometry of a map: LOS class, free flag, distances and the link of each cell.
-struct CellGeometry {
+/// The per-cell arrays of a map: LOS class, free flag, distances, SNR and its standard error.
+struct Cells {
     class: Vec<LosClass>,
     free: Vec<bool>,
     distances_m: Vec<(f64, f64)>,
-    links: Vec<Link>,
+    snr: Vec<f64>,
+    std_err: Vec<f64>,
 }
 
-fn cell_geometry(world: &World, env: &RadioEnv, nx: usize, ny: usize) -> CellGeometry {
+/// Fills the per-cell arrays in parallel, one row per task: the LOS state of the cell centre
+/// (by [`FastLos`]), its link ([`RadioEnv::link_with`]), whether it is outside every obstacle
+/// footprint, and `(snr, std_err) = value(cell index, link)`. Each cell is computed on its own,
+/// so the result does not depend on the thread count. `row_done(cells)` is called after each
+/// row.
+fn fill_cells(
+    world: &World,
+    env: &RadioEnv,
+    value: impl Fn(usize, &Link) -> (f64, f64) + Sync,
+    row_done: impl Fn(usize) + Sync,
+) -> Cells {
+    let (nx, ny) = world.map_cells();
     let r = world.radio_map.resolution_m;
     let fast = FastLos::new(env.obstacles());
-    let rows: Vec<Vec<(Link, bool)>> = (0..ny)
-        .into_par_iter()
-        .map(|iy| {
-            let y = (iy as f64 + 0.5) * r;
-            (0..nx)
-                .map(|ix| {
-                    let q = Vec2::new((ix as f64 + 0.5) * r, y);
-                    let los = fast.state(Vec3::new(q.x, q.y, env.z_r), env.ap, env.irs);
-                    let link = env.link_with(q, los);
-                    let free = env.obstacles().iter().all(|o| o.quad_form(q) >= 1.0);
-                    (link, free)
-                })
-                .collect()
-        })
-        .collect();
     let n = nx * ny;
-    let mut g = CellGeometry {
-        class: Vec::with_capacity(n),
-        free: Vec::with_capacity(n),
-        distances_m: Vec::with_capacity(n),
-        links: Vec::with_capacity(n),
+    let mut c = Cells {
+        class: vec![LosClass::Los; n],
+        free: vec![false; n],
+        distances_m: vec![(0.0, 0.0); n],
+        snr: vec![0.0; n],
+        std_err: vec![0.0; n],
     };
-    for (link, free) in rows.into_iter().flatten() {
-        g.class.push(LosClass::of(link.los));
-        g.free.push(free);
-        g.distances_m.push((link.d_i_m, link.d_a_m));
-        g.links.push(link);
-    }
-    g
+    c.class
+        .par_chunks_mut(nx)
+        .zip(c.free.par_chunks_mut(nx))
+        .zip(c.distances_m.par_chunks_mut(nx))
+        .zip(c.snr.par_chunks_mut(nx))
+        .zip(c.std_err.par_chunks_mut(nx))
+        .enumerate()
+        .for_each(|(iy, ((((class, free), dist), snr), se))| {
+            let y = (iy as f64 + 0.5) * r;
+            for ix in 0..nx {
+                let q = Vec2::new((ix as f64 + 0.5) * r, y);
+                let los = fast.state(Vec3::new(q.x, q.y, env.z_r), env.ap, env.irs);
+                let link = env.link_with(q, los);
+                class[ix] = LosClass::of(los);
+                free[ix] = env.obstacles().iter().all(|o| o.quad_form(q) >= 1.0);
+                dist[ix] = (link.d_i_m, link.d_a_m);
+                (snr[ix], se[ix]) = value(iy * nx + ix, &link);
+            }
+            row_done(nx);
+        });
+    c
 }
 
 /// The exact map of `world` (with its own number of IRS elements): LOS class and closed-form
@@ -228,19 +240,18 @@ fn cell_geometry(world: &World, env: &RadioEnv, nx: usize, ny: usize) -> CellGeo
 pub fn build_exact(world: &World) -> RadioMap {
     let env = RadioEnv::new(world);
     let (nx, ny) = world.map_cells();
-    let g = cell_geometry(world, &env, nx, ny);
-    let snr_mean = g.links.par_iter().map(|l| env.mean_snr(l)).collect();
+    let c = fill_cells(world, &env, |_, l| (env.mean_snr(l), 0.0), |_| {});
     RadioMap {
         resolution_m: world.radio_map.resolution_m,
         nx,
         ny,
         irs_elements: env.m,
         method: MapMethod::Exact,
-        class: g.class,
-        snr_mean,
+        class: c.class,
+        snr_mean: c.snr,
         snr_std_err: None,
-        free: g.free,
-        distances_m: g.distances_m,
+        free: c.free,
+        distances_m: c.distances_m,
     }
 }
 
@@ -262,40 +273,30 @@ pub fn build_monte_carlo(
     let realizations = realizations.max(1);
     let env = RadioEnv::new(world);
     let (nx, ny) = world.map_cells();
-    let g = cell_geometry(world, &env, nx, ny);
     let done = AtomicUsize::new(0);
     let total = nx * ny;
-    let rows: Vec<Vec<(f64, f64)>> = g
-        .links
-        .par_chunks(nx.max(1))
-        .enumerate()
-        .map(|(iy, row)| {
-            let out: Vec<(f64, f64)> = row
-                .iter()
-                .enumerate()
-                .map(|(ix, link)| {
-                    monte_carlo_cell(&env, link, realizations, seed, (iy * nx + ix) as u64)
-                })
-                .collect();
-            let d = done.fetch_add(row.len(), Ordering::Relaxed) + row.len();
+    let c = fill_cells(
+        world,
+        &env,
+        |cell, link| monte_carlo_cell(&env, link, realizations, seed, cell as u64),
+        |cells| {
+            let d = done.fetch_add(cells, Ordering::Relaxed) + cells;
             if let Some(p) = progress {
                 p(d, total);
             }
-            out
-        })
-        .collect();
-    let (snr_mean, std_err): (Vec<f64>, Vec<f64>) = rows.into_iter().flatten().unzip();
+        },
+    );
     RadioMap {
         resolution_m: world.radio_map.resolution_m,
         nx,
         ny,
         irs_elements: env.m,
         method: MapMethod::MonteCarlo { realizations, seed },
-        class: g.class,
-        snr_mean,
-        snr_std_err: Some(std_err),
-        free: g.free,
-        distances_m: g.distances_m,
+        class: c.class,
+        snr_mean: c.snr,
+        snr_std_err: Some(c.std_err),
+        free: c.free,
+        distances_m: c.distances_m,
     }
 }
 
