@@ -21,6 +21,11 @@ fn with_k(w: &World, k: i64) -> World {
     let deadline = f.mission.timeslots as f64 * f.mission.slot_s;
     f.mission.timeslots = k;
     f.mission.slot_s = deadline / k as f64;
+    // The world validator wants the graph grid no coarser than D_max (0.3 m at K = 300).
+    f.planner.graph_resolution_m = f
+        .planner
+        .graph_resolution_m
+        .min(f.robot.v_max_mps * f.mission.slot_s);
     World::from_parts(f, String::new(), w.source.clone()).expect("scaled world")
 }
 

@@ -255,7 +255,7 @@ impl TimeGraph {
 
     /// Exact dynamic programming over the layers: maximises Σ_j [n_j·reward[v] − (a/n_j)·L²
     /// − b·L] over the graph steps j = 1..K' of a walk start → goal of exactly K' steps among
-    /// the nodes with `keep[v]`, where step j (spanning n_j slots) goes from u to v along an
+    /// the nodes v with `keep(j, v)` in layer j, where step j (spanning n_j slots) goes from u to v along an
     /// edge of length L. A node is only relaxed in layer j if it is within j steps of the
     /// start and K' − j steps of the goal (Euclidean, so the pruning is exact). Each layer is
     /// computed in parallel (rayon) node by node; every node's value is computed in the same
@@ -263,7 +263,7 @@ impl TimeGraph {
     /// (K'+1 nodes) and its value.
     fn best_walk(
         &self,
-        keep: &[bool],
+        keep: impl Fn(usize, usize) -> bool + Sync,
         reward: Option<&[f64]>,
         a: f64,
         b: f64,
@@ -294,7 +294,7 @@ impl TimeGraph {
                     for (o, (slot, pslot)) in nx.iter_mut().zip(pa.iter_mut()).enumerate() {
                         let v = c * CHUNK + o;
                         *slot = f64::NEG_INFINITY;
-                        if !keep[v] || ds[v] > jf || dg[v] > rest {
+                        if ds[v] > jf || dg[v] > rest || !keep(j, v) {
                             continue;
                         }
                         let (lo, hi) = (self.offs[v] as usize, self.offs[v + 1] as usize);
@@ -355,12 +355,12 @@ impl TimeGraph {
     /// ME: the walk of least motion energy, eq. en_mot (each graph edge charged the energy of
     /// its n sub-slots, n·e(L/n)). Returns q_0..q_K.
     ///
-    /// Exact, with pruning: a walk through v has motion energy at least
-    /// φ(‖v − q_s‖ + ‖q_d − v‖), φ(L) = c1L²/(KΔt) + c2L (Jensen over the K slots and
-    /// Cauchy–Schwarz over the split at v). The DP is first run on the nodes of the ellipse
-    /// ‖v − q_s‖ + ‖q_d − v‖ ≤ α‖q_d − q_s‖; a walk it finds with energy ≤ φ(α‖q_d − q_s‖) is
-    /// optimal on the whole graph (every node of a cheaper walk lies in the ellipse).
-    /// Otherwise α grows until the ellipse holds every node.
+    /// Exact, with pruning: a walk at node v after k of the K slots has motion energy at
+    /// least LB_k(v) = c1/Δt·(‖v − q_s‖²/k + ‖q_d − v‖²/(K − k)) + c2·(‖v − q_s‖ + ‖q_d − v‖)
+    /// (Jensen on each side of v). With U = φ(α‖q_d − q_s‖), φ(L) = c1L²/(KΔt) + c2L (the
+    /// energy of a straight walk α times longer), the DP is first run on the nodes with
+    /// LB_k(v) ≤ U; a walk it finds with energy ≤ U is optimal on the whole graph (every node of
+    /// a walk cheaper than U passes the test). Otherwise α grows until no node is pruned.
     pub fn min_energy(&self, world: &World) -> Option<Vec<Vec2>> {
         let e = world.robot.energy;
         let dt = world.mission.slot_s;
@@ -368,35 +368,63 @@ impl TimeGraph {
         let phi = |l: f64| e.c1 * l * l / (k_total as f64 * dt) + e.c2 * l;
         let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
         let dsg = (qg - qs).norm();
-        let sums: Vec<f64> = self
-            .nodes
-            .iter()
-            .map(|q| (q - qs).norm() + (qg - q).norm())
-            .collect();
-        let widest = sums.iter().cloned().fold(0.0f64, f64::max);
+        let a: Vec<f64> = self.nodes.iter().map(|q| (q - qs).norm()).collect();
+        let b: Vec<f64> = self.nodes.iter().map(|q| (qg - q).norm()).collect();
+        let widest = a.iter().zip(&b).map(|(x, y)| x + y).fold(0.0f64, f64::max);
+        // Slots elapsed before layer j, for the per-layer bound.
+        let mut elapsed = vec![0usize; self.steps() + 1];
+        for j in 1..=self.steps() {
+            elapsed[j] = elapsed[j - 1] + self.step_slots[j - 1];
+        }
+        // Lower bound of the motion energy of any walk at v after k of the K slots:
+        // c1/Δt·(a²/k + b²/(K−k)) + c2·(a + b) (Jensen on each side of v).
+        let lb = |j: usize, v: usize| {
+            let k = elapsed[j] as f64;
+            let rest = k_total as f64 - k;
+            let side = |d: f64, n: f64| {
+                if n > 0.0 {
+                    d * d / n
+                } else if d > 1e-12 {
+                    f64::INFINITY
+                } else {
+                    0.0
+                }
+            };
+            e.c1 / dt * (side(a[v], k) + side(b[v], rest)) + e.c2 * (a[v] + b[v])
+        };
         let mut slack = 0.05;
         loop {
             let limit = dsg * (1.0 + slack);
             let all = limit >= widest;
-            let keep: Vec<bool> = sums.iter().map(|&s| all || s <= limit).collect();
-            let found = self.best_walk(&keep, None, e.c1 / dt, e.c2);
+            let u = phi(limit) * (1.0 + 1e-12) + 1e-9;
+            let found = if all {
+                self.best_walk(|_, _| true, None, e.c1 / dt, e.c2)
+            } else {
+                self.best_walk(|j, v| lb(j, v) <= u, None, e.c1 / dt, e.c2)
+            };
             match found {
-                Some((walk, v)) if all || -v <= phi(limit) * (1.0 + 1e-12) + 1e-9 => {
-                    return Some(self.waypoints(&walk));
-                }
+                Some((walk, v)) if all || -v <= u => return Some(self.waypoints(&walk)),
                 _ if all => return None,
                 _ => slack *= 2.0,
             }
         }
     }
 
+    /// ME without the energy-bound pruning: the plain layered DP over every node. The
+    /// reference [`TimeGraph::min_energy`] is tested against (slower; same optimum).
+    pub fn min_energy_exhaustive(&self, world: &World) -> Option<Vec<Vec2>> {
+        let e = world.robot.energy;
+        let dt = world.mission.slot_s;
+        let (walk, _) = self.best_walk(|_, _| true, None, e.c1 / dt, e.c2)?;
+        Some(self.waypoints(&walk))
+    }
+
     /// MR: the walk of largest summed rate, `node_rate[v]` per slot spent reaching node v
     /// (the start's own rate is common to every walk). Returns q_0..q_K.
     pub fn max_rate(&self, node_rate: &[f64]) -> Option<Vec<Vec2>> {
-        let keep = vec![true; self.nodes.len()];
         // Rates are ~1e9 bit/s; a tiny length penalty (far below one bit/s per metre) breaks
         // ties between equal-rate walks towards the shorter one.
-        let (walk, _) = self.best_walk(&keep, Some(node_rate), 0.0, 1e-3)?;
+        let (walk, _) = self.best_walk(|_, _| true, Some(node_rate), 0.0, 1e-3)?;
         Some(self.waypoints(&walk))
     }
 }
