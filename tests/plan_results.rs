@@ -86,3 +86,53 @@ fn results_table() {
         }
     }
 }
+
+/// Deepest entry (m, negative inside) of any segment into any inflated ellipse.
+fn worst_cut(w: &World, p: &[Vec2]) -> f64 {
+    let s = w.planner.safety.sqrt();
+    w.obstacles
+        .iter()
+        .flat_map(|o| {
+            let inflated = o.scaled(s);
+            p.windows(2)
+                .map(move |seg| inflated.segment_signed_distance(seg[0], seg[1]).1)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+#[ignore = "slow: compares the two obstacle forms; prints a docs/planner.md table"]
+fn obstacle_mode_table() {
+    use irsbot::plan::ObstacleMode;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    println!("| world | M | r_min | obstacles | status | iterations | E (J) | deepest segment entry (m) |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for (name, m, r) in [
+        ("regression/corner_cut", 64i64, 0.1),
+        ("paper", 64, 1.5),
+        ("paper-calibrated", 0, 2.0),
+        ("paper-calibrated", 128, 2.5),
+    ] {
+        let Ok(base) = World::from_file(root.join(format!("worlds/{name}.toml"))) else {
+            continue;
+        };
+        let w = base
+            .with_overrides(&Overrides {
+                irs_elements: Some(m),
+                rate_min_gbps: Some(r),
+                seed: None,
+            })
+            .expect("overrides");
+        let fit = fit_map(&w, &build_exact(&w), w.radio_map.fit_domain);
+        for mode in [ObstacleMode::Segments, ObstacleMode::Waypoints] {
+            let p = plan(&w, &fit.model, &PlanOptions { obstacles: mode });
+            println!(
+                "| {name} | {m} | {r} | {mode:?} | {:?} | {} | {:.1} | {:.3} |",
+                p.status,
+                p.iterations.len().saturating_sub(1),
+                p.energy_j,
+                worst_cut(&w, &p.waypoints).min(0.0)
+            );
+        }
+    }
+}

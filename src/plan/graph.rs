@@ -169,9 +169,10 @@ impl TimeGraph {
         // One node's neighbour list (itself included), in a fixed order.
         let edges_of = |i: usize, out: &mut Vec<(u32, f32)>| {
             let p = nodes[i];
-            let mut push = |j: usize| {
+            // `known`: the edge length when it comes from the stencil (grid to grid).
+            let mut push = |j: usize, known: Option<f64>| {
                 let q = nodes[j];
-                let l = (q - p).norm();
+                let l = known.unwrap_or_else(|| (q - p).norm());
                 if l > reach + 1e-12 {
                     return;
                 }
@@ -183,22 +184,22 @@ impl TimeGraph {
             if i < n_grid {
                 let ix = ((p.x / h) - 0.5).round() as i64;
                 let iy = ((p.y / h) - 0.5).round() as i64;
-                for &(dx, dy, _) in &stencil {
+                for &(dx, dy, l) in &stencil {
                     let (jx, jy) = (ix + dx, iy + dy);
                     if jx < 0 || jy < 0 || jx >= nx as i64 || jy >= ny as i64 {
                         continue;
                     }
                     let j = cell[jy as usize * nx + jx as usize];
                     if j != NONE {
-                        push(j as usize);
+                        push(j as usize, Some(l));
                     }
                 }
                 for &e in &ends {
-                    push(e);
+                    push(e, None);
                 }
             } else {
                 for j in 0..nodes.len() {
-                    push(j);
+                    push(j, None);
                 }
             }
         };
