@@ -1,6 +1,7 @@
 //! Criterion benchmarks of the planner (issue 3 §5): one P4 solve, the time-expanded graph,
 //! and the whole plan on the paper world for K = 30, 100 and 300 (slot_s scaled so the
-//! deadline K·Δt is the same). The radio map and the fit are built once outside the timings
+//! deadline K·Δt is the same; `paper.toml` at 1.5 Gbit/s starts from MR), and the whole plan on
+//! `paper-calibrated.toml` (starts from ME). The radio map and the fit are built once outside the timings
 //! (their own cost is the `map_and_fit` benchmark).
 use std::hint::black_box;
 use std::path::Path;
@@ -11,9 +12,9 @@ use irsbot::plan::{graph::TimeGraph, plan, sco::solve_p4, ObstacleMode, PlanOpti
 use irsbot::radiomap::build_exact;
 use irsbot::world::World;
 
-fn paper() -> World {
-    World::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds/paper.toml"))
-        .expect("paper world")
+fn load(name: &str) -> World {
+    World::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("worlds/{name}.toml")))
+        .expect("world")
 }
 
 fn with_k(w: &World, k: i64) -> World {
@@ -34,7 +35,7 @@ fn model(w: &World) -> SnrModel {
 }
 
 fn benches(c: &mut Criterion) {
-    let w = paper();
+    let w = load("paper");
     let m = model(&w);
     let mut g = c.benchmark_group("plan");
     g.sample_size(20);
@@ -70,6 +71,13 @@ fn benches(c: &mut Criterion) {
             b.iter(|| black_box(plan(black_box(&wk), &m, &PlanOptions::default())))
         });
     }
+    // The calibrated world as written (M = 64, r_min = 2 Gbit/s): ME is accepted.
+    let wc = load("paper-calibrated");
+    let mc = model(&wc);
+    g.sample_size(50);
+    g.bench_function("plan_k30_calibrated_me", |b| {
+        b.iter(|| black_box(plan(black_box(&wc), &mc, &PlanOptions::default())))
+    });
     g.finish();
 }
 

@@ -1,0 +1,65 @@
+//! CPU-time profile of the planner's stages on the paper world (K = 30), for
+//! `docs/bench-plan.md`. Ignored: it measures, it does not assert. CPU time (from
+//! /proc/self/stat, 10 ms ticks, averaged over 60 runs) is robust to a loaded machine, unlike
+//! wall time. Run single-threaded for per-stage costs:
+//!
+//! ```text
+//! RAYON_NUM_THREADS=1 cargo test --release --test plan_cpu_profile -- --ignored --nocapture
+//! ```
+mod plan_common;
+
+use irsbot::plan::{graph::TimeGraph, node_map_rates, plan, sco, ObstacleMode, PlanOptions};
+
+#[cfg(target_os = "linux")]
+fn cpu_ms() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let f: Vec<&str> = s
+        .rsplit(')')
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect();
+    let tick = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) * 10.0
+}
+
+#[cfg(not(target_os = "linux"))]
+fn cpu_ms() -> f64 {
+    0.0
+}
+
+fn per<T>(n: usize, mut f: impl FnMut() -> T) -> f64 {
+    let t = cpu_ms();
+    for _ in 0..n {
+        std::hint::black_box(f());
+    }
+    (cpu_ms() - t) / n as f64
+}
+
+#[test]
+#[ignore = "measures CPU time per planner stage; prints, does not assert"]
+fn cpu_profile() {
+    let w = plan_common::paper();
+    let map = irsbot::radiomap::build_exact(&w);
+    let m = irsbot::fit::fit_map(&w, &map, w.radio_map.fit_domain).model;
+    let g = TimeGraph::build(&w).expect("graph");
+    let r = node_map_rates(&w, &g.nodes);
+    let mr = g.max_rate(&r).expect("MR");
+    let n = 60;
+    println!(
+        "CPU ms per call: graph build {:.1}, ME DP {:.1}, node rates {:.1}, MR DP {:.1}, \
+         one P4 {:.2}, whole plan {:.1}",
+        per(n, || TimeGraph::build(&w).ok()),
+        per(n, || g.min_energy(&w)),
+        per(n, || node_map_rates(&w, &g.nodes)),
+        per(n, || g.max_rate(&r)),
+        per(n, || sco::solve_p4(
+            &w,
+            &m,
+            &mr,
+            ObstacleMode::Segments,
+            1.0
+        )),
+        per(n, || plan(&w, &m, &PlanOptions::default())),
+    );
+}
