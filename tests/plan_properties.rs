@@ -255,3 +255,26 @@ fn rate_tangent_with_correct_pairing_is_a_lower_bound_and_the_swapped_one_is_not
         "the swapped pairing failed only {swapped_fails}/{n} times"
     );
 }
+
+#[test]
+fn plans_are_bit_identical_across_runs_and_thread_counts() {
+    let w = edited(&paper(), |f| f.mission.rate_min_gbps = 1.5);
+    let m = los_model(&w);
+    let bits = |p: &Plan| -> Vec<u64> {
+        p.waypoints
+            .iter()
+            .flat_map(|q| [q.x.to_bits(), q.y.to_bits()])
+            .chain(p.iterations.iter().map(|i| i.energy_j.to_bits()))
+            .collect()
+    };
+    let a = plan(&w, &m, &PlanOptions::default());
+    let b = plan(&w, &m, &PlanOptions::default());
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool")
+        .install(|| plan(&w, &m, &PlanOptions::default()));
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(bits(&a), bits(&one));
+    assert_eq!(a.initial, one.initial);
+}
