@@ -135,3 +135,16 @@ fn bad_flags_are_input_errors() {
         .expect("run");
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn an_infeasible_plan_says_why_in_text() {
+    let o = bin()
+        .args(["run", "worlds/paper.toml", "--rmin-gbps", "5"])
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(s.contains("INFEASIBLE"), "{s}");
+    assert!(s.contains("skipped"), "{s}");
+    assert!(s.contains("nothing recorded"), "{s}");
+}
