@@ -302,12 +302,12 @@ impl TimeGraph {
                         let mut best = f64::NEG_INFINITY;
                         let mut arg = NONE;
                         for (&u, &l) in self.adj[lo..hi].iter().zip(&self.len[lo..hi]) {
-                            let l = l as f64;
+                            let l = f64::from(l);
                             let cand = prev[u as usize] - (aj * l + b) * l;
-                            if cand > best {
-                                best = cand;
-                                arg = u;
-                            }
+                            // Branch-free select (the comparison is unpredictable).
+                            let better = cand > best;
+                            best = if better { cand } else { best };
+                            arg = if better { u } else { arg };
                         }
                         if arg != NONE {
                             *slot = best + reward.map_or(0.0, |r| nj * r[v]);
