@@ -278,3 +278,21 @@ fn plans_are_bit_identical_across_runs_and_thread_counts() {
     assert_eq!(bits(&a), bits(&one));
     assert_eq!(a.initial, one.initial);
 }
+
+#[test]
+fn tiny_horizons_work() {
+    // K = 1 (no free waypoint: P4 has no variables) and K = 2 (one).
+    for k in [1i64, 2, 3] {
+        let w = edited(&paper(), |f| {
+            f.mission.timeslots = k;
+            f.robot.start_m = [9.5, 15.5];
+            f.robot.goal_m = [11.5, 15.0];
+            f.mission.rate_min_gbps = 0.1;
+        });
+        let m = los_model(&w);
+        let p = plan(&w, &m, &PlanOptions::default());
+        assert!(p.feasible, "K = {k}: {}", p.message);
+        assert_eq!(p.waypoints.len(), k as usize + 1);
+        check_all_iterates(&w, &p, ObstacleMode::Segments);
+    }
+}
