@@ -72,3 +72,15 @@ fn me_walk_is_not_beaten_by_the_straight_line_bound() {
     assert!(got >= bound * (1.0 - 1e-12));
     assert!(got <= bound * 1.02, "{got} vs {bound}");
 }
+
+#[test]
+fn a_fine_grid_is_coarsened_to_keep_memory_bounded() {
+    // 0.1 m over 50 × 30 m with D_max = 3 m would need ~4·10⁸ neighbour entries.
+    let w = edited(&paper(), |f| f.planner.graph_resolution_m = 0.1);
+    let g = TimeGraph::build(&w).expect("graph");
+    assert!(g.resolution_m > 0.1);
+    assert!((g.edge_count() as f64) <= irsbot::plan::graph::MAX_EDGE_ENTRIES);
+    let m = plan_common::los_model(&w);
+    let p = irsbot::plan::plan(&w, &m, &irsbot::plan::PlanOptions::default());
+    assert!(p.message.contains("coarsened"), "{}", p.message);
+}

@@ -26,6 +26,9 @@ use crate::world::World;
 /// entries.
 type ChunkEdges = (Vec<u32>, Vec<(u32, f32)>);
 
+/// Largest number of neighbour entries the graph may hold (8 bytes each: 160 MB).
+pub const MAX_EDGE_ENTRIES: f64 = 2.0e7;
+
 /// A node index that means "none".
 const NONE: u32 = u32::MAX;
 
@@ -48,6 +51,9 @@ pub struct TimeGraph {
     pub step_slots: Vec<usize>,
     /// D_max of one graph step (m).
     pub step_reach_m: f64,
+    /// Grid spacing used (m): `planner.graph_resolution_m`, or coarser when the neighbour
+    /// lists would exceed [`MAX_EDGE_ENTRIES`].
+    pub resolution_m: f64,
 }
 
 /// Why no graph could be built.
@@ -94,18 +100,28 @@ impl TimeGraph {
             return Err(GraphError::EndNotFree("goal"));
         }
 
-        // Time coarsening (module docs).
-        let want = 2.0 * std::f64::consts::SQRT_2 * h;
-        let mut m = if d_max >= want {
-            1
-        } else {
-            (want / d_max).ceil() as usize
+        // Time coarsening (module docs), and a memory cap: the neighbour lists hold about
+        // cells·π(reach/h)² entries; beyond MAX_EDGE_ENTRIES the grid is coarsened.
+        let mut h = h;
+        let (step_slots, reach) = loop {
+            let want = 2.0 * std::f64::consts::SQRT_2 * h;
+            let m = if d_max >= want {
+                1
+            } else {
+                (want / d_max).ceil() as usize
+            }
+            .clamp(1, k_slots.max(1));
+            let k_graph = (k_slots / m).max(1);
+            let extra = k_slots - k_graph * m;
+            let reach = m as f64 * d_max;
+            let entries = (w / h) * (d / h) * std::f64::consts::PI * (reach / h + 1.0).powi(2);
+            if entries > MAX_EDGE_ENTRIES {
+                h *= (entries / MAX_EDGE_ENTRIES).powf(0.25).max(1.05);
+                continue;
+            }
+            let slots: Vec<usize> = (0..k_graph).map(|j| m + usize::from(j < extra)).collect();
+            break (slots, reach);
         };
-        m = m.clamp(1, k_slots.max(1));
-        let k_graph = (k_slots / m).max(1);
-        let extra = k_slots - k_graph * m;
-        let step_slots: Vec<usize> = (0..k_graph).map(|j| m + usize::from(j < extra)).collect();
-        let reach = m as f64 * d_max;
 
         // Grid nodes.
         let nx = (w / h).floor().max(0.0) as usize;
@@ -241,6 +257,7 @@ impl TimeGraph {
             len,
             step_slots,
             step_reach_m: reach,
+            resolution_m: h,
         })
     }
 

@@ -276,6 +276,16 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
             return result;
         }
     };
+    let coarse_note = if g.resolution_m > world.planner.graph_resolution_m * (1.0 + 1e-12) {
+        format!(
+            " (graph grid coarsened from {} m to {:.3} m to keep the neighbour lists under {:.0e} entries)",
+            world.planner.graph_resolution_m,
+            g.resolution_m,
+            graph::MAX_EDGE_ENTRIES
+        )
+    } else {
+        String::new()
+    };
     let me = g.min_energy(world);
     if me.is_none() {
         result.message = "no initial path: the goal cannot be reached from the start within \
@@ -314,7 +324,7 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
              the best found averages {:.3} Gbit/s",
             r_min / 1e9,
             rate / 1e9
-        );
+        ) + &coarse_note;
         if !path.is_empty() {
             let it = iterate(world, model, path, 0.0);
             result.energy_j = it.energy_j;
@@ -330,7 +340,7 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
     result.iterations.push(iterate(world, model, q0, 0.0));
     let (status, message) = sco_loop(world, model, opts, &mut result.iterations);
     result.status = status;
-    result.message = message;
+    result.message = message + &coarse_note;
     let last = result
         .iterations
         .last()
