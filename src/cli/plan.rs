@@ -98,6 +98,10 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             reason: super::error_chain(&e),
         })?;
     }
+    let initial_map_rate = p
+        .iterations
+        .first()
+        .map(|i| crate::plan::map_average_rate_bps(&w, &i.waypoints));
     let elapsed_ms = t_all.elapsed().as_secs_f64() * 1e3;
 
     if args.json {
@@ -127,6 +131,8 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "avg_rate_bps_map": p.avg_rate_bps_map,
             "waypoints": xy(&p.waypoints),
             "initial_waypoints": p.iterations.first().map(|i| xy(&i.waypoints)),
+            "initial_avg_rate_bps_model": p.iterations.first().map(|i| i.avg_rate_bps),
+            "initial_avg_rate_bps_map": initial_map_rate,
             "fit": {
                 "domain": fit.domain,
                 "model": fit.model,
@@ -169,6 +175,14 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         p.status
     );
     println!("  why         {}", p.message);
+    if let (Some(first), Some(map_rate)) = (p.iterations.first(), initial_map_rate) {
+        println!(
+            "  initial     energy {:.2} J, average rate {:.4} Gbit/s by the model, {:.4} Gbit/s on the exact map",
+            first.energy_j,
+            gbps(first.avg_rate_bps),
+            gbps(map_rate)
+        );
+    }
     if !p.iterations.is_empty() {
         println!("  iterations  j   energy (J)   model rate (Gbit/s)   P4 solve (ms)");
         for (j, it) in p.iterations.iter().enumerate() {
