@@ -43,13 +43,20 @@ fn benches(c: &mut Criterion) {
         b.iter(|| black_box(model(black_box(&w))))
     });
     g.sample_size(50);
-    g.bench_function("graph_build_k30", |b| {
-        b.iter(|| black_box(TimeGraph::build(black_box(&w)).ok()))
+    g.bench_function("graph_build_all_edges_k30", |b| {
+        b.iter(|| {
+            let mut tg = TimeGraph::build(black_box(&w)).expect("graph");
+            tg.build_all_edges();
+            black_box(tg.edge_count())
+        })
     });
-    let tg = TimeGraph::build(&w).expect("graph");
-    g.bench_function("graph_me_dp_k30", |b| {
-        b.iter(|| black_box(tg.min_energy(black_box(&w))))
+    g.bench_function("graph_build_and_me_k30", |b| {
+        b.iter(|| {
+            let mut tg = TimeGraph::build(black_box(&w)).expect("graph");
+            black_box(tg.min_energy(&w))
+        })
     });
+    let mut tg = TimeGraph::build(&w).expect("graph");
     let me = tg.min_energy(&w).expect("ME path");
     g.bench_function("p4_solve_k30", |b| {
         b.iter(|| {

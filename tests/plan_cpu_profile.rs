@@ -42,15 +42,22 @@ fn cpu_profile() {
     let w = plan_common::paper();
     let map = irsbot::radiomap::build_exact(&w);
     let m = irsbot::fit::fit_map(&w, &map, w.radio_map.fit_domain).model;
-    let g = TimeGraph::build(&w).expect("graph");
+    let mut g = TimeGraph::build(&w).expect("graph");
     let r = node_map_rates(&w, &g.nodes);
     let mr = g.max_rate(&r).expect("MR");
     let n = 60;
     println!(
-        "CPU ms per call: graph build {:.1}, ME DP {:.1}, node rates {:.1}, MR DP {:.1}, \
+        "CPU ms per call: graph build (all edges) {:.1}, graph + ME (lazy edges) {:.1}, node rates {:.1}, MR DP {:.1}, \
          one P4 {:.2}, whole plan {:.1}",
-        per(n, || TimeGraph::build(&w).ok()),
-        per(n, || g.min_energy(&w)),
+        per(n, || {
+            let mut t = TimeGraph::build(&w).expect("graph");
+            t.build_all_edges();
+            t.edge_count()
+        }),
+        per(n, || {
+            let mut t = TimeGraph::build(&w).expect("graph");
+            t.min_energy(&w)
+        }),
         per(n, || node_map_rates(&w, &g.nodes)),
         per(n, || g.max_rate(&r)),
         per(n, || sco::solve_p4(

@@ -25,7 +25,7 @@ fn pruned_me_equals_the_exhaustive_dp() {
         f.mission.slot_s = 0.3;
     });
     for w in [paper(), world("worlds/regression/corner_cut.toml"), scaled] {
-        let g = TimeGraph::build(&w).expect("graph");
+        let mut g = TimeGraph::build(&w).expect("graph");
         let fast = g.min_energy(&w).expect("ME");
         let slow = g.min_energy_exhaustive(&w).expect("ME");
         let e = |p: &[irsbot::geometry::Vec2]| w.robot.energy.path_energy_j(p, w.mission.slot_s);
@@ -51,7 +51,7 @@ fn long_horizons_are_coarsened_and_still_valid() {
         f.mission.slot_s = 0.1;
         f.planner.graph_resolution_m = 0.3;
     });
-    let g = TimeGraph::build(&w).expect("graph");
+    let mut g = TimeGraph::build(&w).expect("graph");
     assert!(g.steps() < 300);
     assert_eq!(g.step_slots.iter().sum::<usize>(), 300);
     check_path(&w, &g.min_energy(&w).expect("ME"));
@@ -62,7 +62,7 @@ fn me_walk_is_not_beaten_by_the_straight_line_bound() {
     // φ(L) = c1L²/(KΔt) + c2L with L = ‖q_d − q_s‖ is a lower bound of any walk's motion
     // energy; with no obstacles the ME walk is within the grid's discretisation of it.
     let w = edited(&paper(), |f| f.obstacles.clear());
-    let g = TimeGraph::build(&w).expect("graph");
+    let mut g = TimeGraph::build(&w).expect("graph");
     let p = g.min_energy(&w).expect("ME");
     let e = w.robot.energy;
     let k = w.mission.timeslots as f64;
@@ -77,8 +77,9 @@ fn me_walk_is_not_beaten_by_the_straight_line_bound() {
 fn a_fine_grid_is_coarsened_to_keep_memory_bounded() {
     // 0.1 m over 50 × 30 m with D_max = 3 m would need ~4·10⁸ neighbour entries.
     let w = edited(&paper(), |f| f.planner.graph_resolution_m = 0.1);
-    let g = TimeGraph::build(&w).expect("graph");
+    let mut g = TimeGraph::build(&w).expect("graph");
     assert!(g.resolution_m > 0.1);
+    g.build_all_edges();
     assert!((g.edge_count() as f64) <= irsbot::plan::graph::MAX_EDGE_ENTRIES);
     let m = plan_common::los_model(&w);
     let p = irsbot::plan::plan(&w, &m, &irsbot::plan::PlanOptions::default());

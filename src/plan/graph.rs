@@ -41,12 +41,24 @@ pub struct TimeGraph {
     pub start: usize,
     /// Index of the goal node.
     pub goal: usize,
-    /// CSR offsets into `adj`: the neighbours of node i are `adj[offs[i]..offs[i+1]]`.
-    offs: Vec<u32>,
+    /// Per node, (offset, count) of its neighbour list in `adj`/`len`; count = `NONE` until
+    /// the list is built (lists are built on demand: ME needs only the nodes it can use).
+    rows: Vec<(u32, u32)>,
     /// Neighbour indices, each node itself included (waiting).
     adj: Vec<u32>,
     /// Edge lengths (m), parallel to `adj`.
     len: Vec<f32>,
+    /// What building a list needs: the grid map cell → node (or `NONE`), its size, the
+    /// number of grid nodes, the stencil of offsets within reach, per-node obstacle masks,
+    /// the obstacles and d_s.
+    cell: Vec<u32>,
+    nx: usize,
+    ny: usize,
+    n_grid: usize,
+    stencil: Vec<(i64, i64, f64)>,
+    near: Vec<u64>,
+    obstacles: Vec<crate::geometry::EllipticCylinder>,
+    safety: f64,
     /// Slots per graph step (1 unless coarsened), one entry per graph step.
     pub step_slots: Vec<usize>,
     /// D_max of one graph step (m).
@@ -162,13 +174,6 @@ impl TimeGraph {
                 mask
             })
             .collect();
-        let clear = |p: Vec2, q: Vec2, mask: u64| {
-            world.obstacles.iter().enumerate().all(|(i, o)| {
-                (!many && mask & (1 << i) == 0)
-                    || o.segment_min_quad_form(p, q).1 >= world.planner.safety
-            })
-        };
-
         // The stencil of grid offsets within reach.
         let rr = (reach / h).floor() as i64;
         let mut stencil: Vec<(i64, i64, f64)> = Vec::new();
@@ -181,84 +186,119 @@ impl TimeGraph {
             }
         }
 
-        let ends = [start_id, goal_id];
-        // One node's neighbour list (itself included), in a fixed order.
-        let edges_of = |i: usize, out: &mut Vec<(u32, f32)>| {
-            let p = nodes[i];
-            // `known`: the edge length when it comes from the stencil (grid to grid).
-            let mut push = |j: usize, known: Option<f64>| {
-                let q = nodes[j];
-                let l = known.unwrap_or_else(|| (q - p).norm());
-                if l > reach + 1e-12 {
-                    return;
+        let n = nodes.len();
+        Ok(TimeGraph {
+            nodes,
+            start: start_id,
+            goal: goal_id,
+            rows: vec![(0, NONE); n],
+            adj: Vec::new(),
+            len: Vec::new(),
+            step_slots,
+            step_reach_m: reach,
+            resolution_m: h,
+            cell,
+            nx,
+            ny,
+            n_grid,
+            stencil,
+            near,
+            obstacles: world.obstacles.clone(),
+            safety: world.planner.safety,
+        })
+    }
+
+    /// True when the segment p→q is clear of the obstacles in `mask`.
+    fn clear(&self, p: Vec2, q: Vec2, mask: u64) -> bool {
+        let many = self.obstacles.len() > 64;
+        self.obstacles.iter().enumerate().all(|(i, o)| {
+            (!many && mask & (1 << i) == 0) || o.segment_min_quad_form(p, q).1 >= self.safety
+        })
+    }
+
+    /// Node i's neighbour list (itself included), in a fixed order, appended to `out`.
+    fn edges_of(&self, i: usize, out: &mut Vec<(u32, f32)>) {
+        let p = self.nodes[i];
+        let reach = self.step_reach_m;
+        let h = self.resolution_m;
+        let mask = self.near[i];
+        // `known`: the edge length when it comes from the stencil (grid to grid).
+        let mut push = |j: usize, known: Option<f64>| {
+            let q = self.nodes[j];
+            let l = known.unwrap_or_else(|| (q - p).norm());
+            if l > reach + 1e-12 {
+                return;
+            }
+            if i != j && mask != 0 && !self.clear(p, q, mask) {
+                return;
+            }
+            out.push((j as u32, l as f32));
+        };
+        if i < self.n_grid {
+            let ix = ((p.x / h) - 0.5).round() as i64;
+            let iy = ((p.y / h) - 0.5).round() as i64;
+            for &(dx, dy, l) in &self.stencil {
+                let (jx, jy) = (ix + dx, iy + dy);
+                if jx < 0 || jy < 0 || jx >= self.nx as i64 || jy >= self.ny as i64 {
+                    continue;
                 }
-                if i != j && near[i] != 0 && !clear(p, q, near[i]) {
-                    return;
-                }
-                out.push((j as u32, l as f32));
-            };
-            if i < n_grid {
-                let ix = ((p.x / h) - 0.5).round() as i64;
-                let iy = ((p.y / h) - 0.5).round() as i64;
-                for &(dx, dy, l) in &stencil {
-                    let (jx, jy) = (ix + dx, iy + dy);
-                    if jx < 0 || jy < 0 || jx >= nx as i64 || jy >= ny as i64 {
-                        continue;
-                    }
-                    let j = cell[jy as usize * nx + jx as usize];
-                    if j != NONE {
-                        push(j as usize, Some(l));
-                    }
-                }
-                for &e in &ends {
-                    push(e, None);
-                }
-            } else {
-                for j in 0..nodes.len() {
-                    push(j, None);
+                let j = self.cell[jy as usize * self.nx + jx as usize];
+                if j != NONE {
+                    push(j as usize, Some(l));
                 }
             }
-        };
-        // Built in parallel by chunks of nodes, concatenated in node order (deterministic).
+            for e in [self.start, self.goal] {
+                push(e, None);
+            }
+        } else {
+            for j in 0..self.nodes.len() {
+                push(j, None);
+            }
+        }
+    }
+
+    /// Builds the neighbour lists of the nodes with `want(v)` that are not built yet, in
+    /// parallel by chunks, appended in node order (deterministic).
+    fn ensure_rows(&mut self, want: impl Fn(usize) -> bool + Sync) {
         use rayon::prelude::*;
-        let chunks: Vec<ChunkEdges> = (0..nodes.len())
-            .collect::<Vec<_>>()
+        let missing: Vec<usize> = (0..self.nodes.len())
+            .filter(|&v| self.rows[v].1 == NONE && want(v))
+            .collect();
+        if missing.is_empty() {
+            return;
+        }
+        let this = &*self;
+        let chunks: Vec<ChunkEdges> = missing
             .par_chunks(512)
             .map(|ids| {
                 let mut counts = Vec::with_capacity(ids.len());
-                let mut out = Vec::with_capacity(ids.len() * stencil.len());
+                let mut out = Vec::with_capacity(ids.len() * this.stencil.len());
                 for &i in ids {
-                    edges_of(i, &mut out);
+                    this.edges_of(i, &mut out);
                     counts.push(out.len() as u32);
                 }
                 (counts, out)
             })
             .collect();
-        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
-        let mut offs: Vec<u32> = Vec::with_capacity(nodes.len() + 1);
-        let mut adj: Vec<u32> = Vec::with_capacity(total);
-        let mut len: Vec<f32> = Vec::with_capacity(total);
-        offs.push(0);
+        let mut k = 0;
         for (counts, out) in chunks {
-            let base = adj.len() as u32;
-            offs.extend(counts.iter().map(|c| base + c));
+            let base = self.adj.len() as u32;
+            let mut prev = 0u32;
+            for c in counts {
+                self.rows[missing[k]] = (base + prev, c - prev);
+                prev = c;
+                k += 1;
+            }
             for (j, l) in out {
-                adj.push(j);
-                len.push(l);
+                self.adj.push(j);
+                self.len.push(l);
             }
         }
+    }
 
-        Ok(TimeGraph {
-            nodes,
-            start: start_id,
-            goal: goal_id,
-            offs,
-            adj,
-            len,
-            step_slots,
-            step_reach_m: reach,
-            resolution_m: h,
-        })
+    /// Builds every node's neighbour list (MR and the exhaustive ME need them all).
+    pub fn build_all_edges(&mut self) {
+        self.ensure_rows(|_| true);
     }
 
     /// Number of graph steps K' (= K unless coarsened).
@@ -266,7 +306,7 @@ impl TimeGraph {
         self.step_slots.len()
     }
 
-    /// Number of neighbour entries (edges, waiting included) stored.
+    /// Number of neighbour entries (edges, waiting included) built so far.
     pub fn edge_count(&self) -> usize {
         self.adj.len()
     }
@@ -315,7 +355,12 @@ impl TimeGraph {
                         if ds[v] > jf || dg[v] > rest || !keep(j, v) {
                             continue;
                         }
-                        let (lo, hi) = (self.offs[v] as usize, self.offs[v + 1] as usize);
+                        let (lo, cnt) = self.rows[v];
+                        debug_assert!(cnt != NONE, "neighbour list of an admitted node not built");
+                        if cnt == NONE {
+                            continue;
+                        }
+                        let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
                         let mut best = f64::NEG_INFINITY;
                         let mut arg = NONE;
                         for (&u, &l) in self.adj[lo..hi].iter().zip(&self.len[lo..hi]) {
@@ -379,7 +424,7 @@ impl TimeGraph {
     /// energy of a straight walk α times longer), the DP is first run on the nodes with
     /// LB_k(v) ≤ U; a walk it finds with energy ≤ U is optimal on the whole graph (every node of
     /// a walk cheaper than U passes the test). Otherwise α grows until no node is pruned.
-    pub fn min_energy(&self, world: &World) -> Option<Vec<Vec2>> {
+    pub fn min_energy(&mut self, world: &World) -> Option<Vec<Vec2>> {
         let e = world.robot.energy;
         let dt = world.mission.slot_s;
         let k_total: usize = self.step_slots.iter().sum();
@@ -416,8 +461,11 @@ impl TimeGraph {
             let all = limit >= widest;
             let u = phi(limit) * (1.0 + 1e-12) + 1e-9;
             let found = if all {
+                self.build_all_edges();
                 self.best_walk(|_, _| true, None, e.c1 / dt, e.c2)
             } else {
+                let steps = self.steps();
+                self.ensure_rows(|v| (1..=steps).any(|j| lb(j, v) <= u));
                 self.best_walk(|j, v| lb(j, v) <= u, None, e.c1 / dt, e.c2)
             };
             match found {
@@ -430,7 +478,8 @@ impl TimeGraph {
 
     /// ME without the energy-bound pruning: the plain layered DP over every node. The
     /// reference [`TimeGraph::min_energy`] is tested against (slower; same optimum).
-    pub fn min_energy_exhaustive(&self, world: &World) -> Option<Vec<Vec2>> {
+    pub fn min_energy_exhaustive(&mut self, world: &World) -> Option<Vec<Vec2>> {
+        self.build_all_edges();
         let e = world.robot.energy;
         let dt = world.mission.slot_s;
         let (walk, _) = self.best_walk(|_, _| true, None, e.c1 / dt, e.c2)?;
@@ -439,7 +488,8 @@ impl TimeGraph {
 
     /// MR: the walk of largest summed rate, `node_rate[v]` per slot spent reaching node v
     /// (the start's own rate is common to every walk). Returns q_0..q_K.
-    pub fn max_rate(&self, node_rate: &[f64]) -> Option<Vec<Vec2>> {
+    pub fn max_rate(&mut self, node_rate: &[f64]) -> Option<Vec<Vec2>> {
+        self.build_all_edges();
         // Rates are ~1e9 bit/s; a tiny length penalty (far below one bit/s per metre) breaks
         // ties between equal-rate walks towards the shorter one.
         let (walk, _) = self.best_walk(|_, _| true, Some(node_rate), 0.0, 1e-3)?;

@@ -269,7 +269,7 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
         avg_rate_bps_model: 0.0,
         avg_rate_bps_map: 0.0,
     };
-    let g = match graph::TimeGraph::build(world) {
+    let mut g = match graph::TimeGraph::build(world) {
         Ok(g) => g,
         Err(e) => {
             result.message = format!("no initial path: {e}");
