@@ -3,11 +3,12 @@
 //! Positions: the centres of the cells of a grid of spacing `planner.graph_resolution_m` that
 //! lie outside every inflated ellipse and at least the robot radius inside the walls, plus the
 //! start and the goal. Edges: positions at most D_max' apart whose straight segment is clear of
-//! every inflated ellipse (exactly: [`EllipticCylinder::segment_min_quad_form`]); staying in
+//! every inflated ellipse (exactly: [`crate::geometry::EllipticCylinder::segment_min_quad_form`]); staying in
 //! place is an edge. The graph is the same in every timeslot, so each node's neighbour list is
-//! built once and the K+1 layers are never materialised: the layered DAG is solved exactly by
+//! built once, on demand (ME needs only the nodes its energy bound admits), and the K+1 layers
+//! are never materialised: the layered DAG is solved exactly by
 //! dynamic programming over the layers, pruned to the nodes that can be reached from the start
-//! in k steps and can still reach the goal in the remaining steps (hop distances by BFS).
+//! in k steps and can still reach the goal in the remaining steps (Euclidean, so exact).
 //!
 //! **Time coarsening.** When D_max is small against the grid (long horizons: K = 300 with the
 //! paper's deadline gives D_max = 0.3 m on a 0.5 m grid, and the graph would have no edges),
