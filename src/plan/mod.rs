@@ -212,7 +212,7 @@ pub fn violations(
     out
 }
 
-/// The exact mean map rate B·log2(1 + E[SNR*]) at each of `nodes` ("the radio map" evaluated
+/// The exact mean map rate B·log2(1 + E\[SNR*\]) at each of `nodes` ("the radio map" evaluated
 /// at the graph nodes; the LOS test is exact, with the radio map's fast box prefilter).
 pub fn node_map_rates(world: &World, nodes: &[Vec2]) -> Vec<f64> {
     let env = crate::radio::RadioEnv::new(world);
