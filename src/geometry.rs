@@ -102,21 +102,21 @@ impl EllipticCylinder {
     }
 
     /// Maps a floor point into the ellipse's own frame (rotated, not scaled).
-    fn to_local(&self, q: Vec2) -> Vec2 {
+    fn local_coords(&self, q: Vec2) -> Vec2 {
         let (s, c) = self.yaw_rad.sin_cos();
         let e = q - self.center;
         Vec2::new(c * e.x + s * e.y, -s * e.x + c * e.y)
     }
 
     /// Maps a floor point into the frame where the ellipse is the unit circle.
-    fn to_unit(&self, q: Vec2) -> Vec2 {
-        let l = self.to_local(q);
+    fn unit_coords(&self, q: Vec2) -> Vec2 {
+        let l = self.local_coords(q);
         Vec2::new(l.x / self.semi_axes[0], l.y / self.semi_axes[1])
     }
 
     /// The closest point of the ellipse boundary to `q`, and its Euclidean distance.
     pub fn closest_boundary_point(&self, q: Vec2) -> (Vec2, f64) {
-        let l = self.to_local(q);
+        let l = self.local_coords(q);
         let (a, b) = (self.semi_axes[0], self.semi_axes[1]);
         // Eberly's algorithm wants e0 ≥ e1 and the first quadrant.
         let swap = b > a;
@@ -172,8 +172,8 @@ impl EllipticCylinder {
     /// between which the segment is inside the ellipse, or `None` if it misses it.
     /// Exact: parry2d's ray cast against the unit ball in the ellipse's unit-circle frame.
     pub fn chord(&self, p0: Vec2, p1: Vec2) -> Option<(f64, f64)> {
-        let u0 = self.to_unit(p0);
-        let u1 = self.to_unit(p1);
+        let u0 = self.unit_coords(p0);
+        let u1 = self.unit_coords(p1);
         let ball = Ball::new(1.0);
         let fwd = Ray::new(PVec::new(u0.x, u0.y), PVec::new(u1.x - u0.x, u1.y - u0.y));
         let t_in = ball.cast_local_ray(&fwd, 1.0, true)?;

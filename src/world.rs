@@ -362,6 +362,11 @@ pub struct World {
     pub sim: SimSettings,
     /// Obstacles.
     pub obstacles: Vec<EllipticCylinder>,
+    /// The obstacles as the planner sees them: each scaled about its centre so that the
+    /// planner's constraint (q−q_c)ᵀP⁻¹(q−q_c) ≥ d_s keeps the robot's *disc* clear, not just
+    /// its centre. See [`planning_obstacle`]. For obstacles whose smaller semi-axis is at least
+    /// r/(√d_s − 1) (all of the paper's) this is the obstacle itself, bit for bit.
+    pub planning_obstacles: Vec<EllipticCylinder>,
     /// The file as written (kept to report field locations and to re-validate overrides).
     pub file: WorldFile,
     text: String,
@@ -716,6 +721,10 @@ impl World {
                 telemetry_hz: f.sim.telemetry_hz,
                 seed: f.sim.seed,
             },
+            planning_obstacles: obstacles
+                .iter()
+                .map(|o| planning_obstacle(o, f.robot.radius_m, f.planner.safety))
+                .collect(),
             obstacles,
             file,
             text,
@@ -782,9 +791,10 @@ impl World {
         q.x >= 0.0 && q.y >= 0.0 && q.x <= self.room_m[0] && q.y <= self.room_m[1]
     }
 
-    /// True when `q` is outside every inflated ellipse, (q−q_c)ᵀP⁻¹(q−q_c) ≥ d_s (Con_Ob).
+    /// True when `q` is outside every inflated planning ellipse, (q−q_c)ᵀP⁻¹(q−q_c) ≥ d_s
+    /// (Con_Ob), i.e. the robot's disc centred at `q` keeps clear of every obstacle.
     pub fn is_free(&self, q: Vec2) -> bool {
-        self.obstacles
+        self.planning_obstacles
             .iter()
             .all(|o| o.quad_form(q) >= self.planner.safety)
     }
@@ -796,6 +806,27 @@ impl World {
             (self.room_m[0] / r).round().max(1.0) as usize,
             (self.room_m[1] / r).round().max(1.0) as usize,
         )
+    }
+}
+
+/// The obstacle the planner uses for `o`, for a robot of radius `r` and safety d_s.
+///
+/// The paper's constraint (q−q_c)ᵀP⁻¹(q−q_c) ≥ d_s keeps the robot's centre outside the
+/// ellipse scaled by √d_s. For a disc robot that is enough only when the scaled ellipse contains
+/// the obstacle grown by r (its Minkowski sum with the disc). A uniform scaling by s contains it
+/// iff (s − 1)·h(u) ≥ r for every support value h(u) of the ellipse, whose least value is its
+/// smaller semi-axis b; so s = 1 + r/b suffices. The planner therefore uses the factor
+/// max(√d_s, 1 + r/b): this returns `o` scaled by max(1, (1 + r/b)/√d_s), so that the usual
+/// constraint with d_s on it has the effective factor. Obstacles large enough for √d_s to win
+/// (b ≥ r/(√d_s − 1)) are returned unchanged.
+pub fn planning_obstacle(o: &EllipticCylinder, r: f64, safety: f64) -> EllipticCylinder {
+    let b = o.semi_axes[0].min(o.semi_axes[1]);
+    let need = 1.0 + r / b;
+    let have = safety.sqrt();
+    if need > have {
+        o.scaled(need / have)
+    } else {
+        *o
     }
 }
 
@@ -1085,7 +1116,7 @@ impl Validator<'_> {
         let m = &f.radio_map;
         let res = self.positive("radio_map.resolution_m", m.resolution_m)?;
         let cells = (w / res).round() * (h / res).round();
-        if !(cells <= MAX_MAP_CELLS) {
+        if !cells.is_finite() || cells > MAX_MAP_CELLS {
             return Err(self.err(
                 "radio_map.resolution_m",
                 format!(
@@ -1139,7 +1170,7 @@ impl Validator<'_> {
         self.positive("planner.tolerance", p.tolerance)?;
         let g = self.positive("planner.graph_resolution_m", p.graph_resolution_m)?;
         let nodes = (w / g + 1.0) * (h / g + 1.0);
-        if !(nodes <= MAX_GRAPH_NODES) {
+        if !nodes.is_finite() || nodes > MAX_GRAPH_NODES {
             return Err(self.err(
                 "planner.graph_resolution_m",
                 format!(
@@ -1222,13 +1253,15 @@ impl Validator<'_> {
         }
         for (i, o) in built.iter().enumerate() {
             let at = |name: &str| format!("obstacle[{i}].{name}");
+            let po = planning_obstacle(o, radius, ds);
             for (field, q) in [("robot.start_m", start), ("robot.goal_m", goal)] {
-                let fq = o.quad_form(q);
-                if fq < 1.0 {
+                if o.quad_form(q) < 1.0 {
                     return Err(
                         self.err(field, format!("({}, {}) is inside obstacle[{i}]", q.x, q.y))
                     );
                 }
+                // The planner's view: the obstacle grown for the robot's disc, then inflated.
+                let fq = po.quad_form(q);
                 if fq < ds {
                     return Err(self.err(
                         field,

@@ -42,7 +42,9 @@ fn every_shipped_world_is_valid() {
         };
         for e in entries {
             let p = e.unwrap().path();
-            if p.extension().is_some_and(|x| x == "toml") {
+            if p.extension().is_some_and(|x| x == "toml")
+                && !p.to_string_lossy().ends_with(".expect.toml")
+            {
                 World::from_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
                 n += 1;
             }

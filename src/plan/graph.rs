@@ -90,7 +90,7 @@ impl std::fmt::Display for GraphError {
 /// True when the segment p0→p1 stays outside every inflated ellipse (f ≥ d_s all along).
 pub fn segment_clear(world: &World, p0: Vec2, p1: Vec2) -> bool {
     world
-        .obstacles
+        .planning_obstacles
         .iter()
         .all(|o| o.segment_min_quad_form(p0, p1).1 >= world.planner.safety)
 }
@@ -158,7 +158,7 @@ impl TimeGraph {
         // Per node, the obstacles a segment of length ≤ reach from it could touch (a bit
         // mask; with more than 64 obstacles every node checks them all).
         let sq = world.planner.safety.sqrt();
-        let many = world.obstacles.len() > 64;
+        let many = world.planning_obstacles.len() > 64;
         let near: Vec<u64> = nodes
             .iter()
             .map(|&q| {
@@ -166,7 +166,7 @@ impl TimeGraph {
                     return u64::MAX;
                 }
                 let mut mask = 0u64;
-                for (i, o) in world.obstacles.iter().enumerate() {
+                for (i, o) in world.planning_obstacles.iter().enumerate() {
                     let r_out = sq * o.semi_axes[0].max(o.semi_axes[1]);
                     if (q - o.center).norm() - r_out < reach + 1e-9 {
                         mask |= 1 << i;
@@ -204,7 +204,7 @@ impl TimeGraph {
             n_grid,
             stencil,
             near,
-            obstacles: world.obstacles.clone(),
+            obstacles: world.planning_obstacles.clone(),
             safety: world.planner.safety,
         })
     }

@@ -177,7 +177,7 @@ pub fn violations(
     }
     let ds = world.planner.safety;
     let f_tol = ds * (1.0 - CHECK_REL_TOL);
-    for (oi, o) in world.obstacles.iter().enumerate() {
+    for (oi, o) in world.planning_obstacles.iter().enumerate() {
         for (j, &q) in waypoints.iter().enumerate() {
             let f = o.quad_form(q);
             if f < f_tol {

@@ -215,7 +215,7 @@ pub fn solve_p4(
             bld.row(&[(xi(k), -g.x), (xi(k) + 1, -g.y)], -h);
         }
     };
-    for o in &world.obstacles {
+    for o in &world.planning_obstacles {
         match mode {
             ObstacleMode::Segments => {
                 for k in 1..=k_slots {
