@@ -97,15 +97,93 @@ impl RadioMap {
     }
 }
 
-/// The LOS test of one map, made cheap: per obstacle its footprint AABB (slightly enlarged)
-/// and height, so that a ray whose footprint misses the box, or that runs above the obstacle's
-/// height over the whole box, skips the exact test of [`EllipticCylinder::blocks`]. The
-/// skip is exact: the footprint chord lies inside the box and the ray height is affine along
-/// it, so its minimum over the chord is at least its minimum over the box's clip.
+/// The LOS test of one map, made cheap, with exactly the answers of
+/// [`crate::geometry::line_of_sight`]. Per obstacle:
+/// 1. a ray whose floor projection misses the (slightly enlarged) footprint AABB, or that runs
+///    above the obstacle's height over the whole box, is skipped (exact: the chord lies inside
+///    the box and the ray height is affine along it);
+/// 2. otherwise the footprint chord is solved in closed form in the ellipse's unit-circle frame;
+///    when the answer is clear by a margin (1e-7 in the unit frame and in height, far above
+///    rounding), it is taken;
+/// 3. only near a tangent, a chord end at the segment ends, or a chord end at the height of
+///    the top, does it call the exact [`EllipticCylinder::blocks`] (parry2d's ray cast).
 #[derive(Debug, Clone)]
 pub struct FastLos {
-    boxes: Vec<(Vec2, Vec2, f64)>,
-    obstacles: Vec<EllipticCylinder>,
+    prepared: Vec<Prepared>,
+}
+
+/// One obstacle, prepared for [`FastLos`].
+#[derive(Debug, Clone)]
+struct Prepared {
+    lo: Vec2,
+    hi: Vec2,
+    /// (cos ψ, sin ψ) of the yaw.
+    cs: (f64, f64),
+    /// (1/a, 1/b).
+    inv_axes: (f64, f64),
+    obstacle: EllipticCylinder,
+}
+
+/// The decision margin of [`FastLos`] (unit-frame distance and metres of height).
+const FAST_LOS_MARGIN: f64 = 1e-7;
+
+impl Prepared {
+    fn to_unit(&self, x: f64, y: f64) -> (f64, f64) {
+        let (c, s) = self.cs;
+        let (ex, ey) = (x - self.obstacle.center.x, y - self.obstacle.center.y);
+        (
+            (c * ex + s * ey) * self.inv_axes.0,
+            (-s * ex + c * ey) * self.inv_axes.1,
+        )
+    }
+
+    /// Some(blocked) when the closed form decides by the margin, None when it is too close.
+    fn decide(&self, a: Vec3, b: Vec3) -> Option<bool> {
+        let h = self.obstacle.height_m;
+        let horizontal = ((b.x - a.x).powi(2) + (b.y - a.y).powi(2)).sqrt();
+        if horizontal < 1e-6 {
+            return None;
+        }
+        let u0 = self.to_unit(a.x, a.y);
+        let u1 = self.to_unit(b.x, b.y);
+        let d = (u1.0 - u0.0, u1.1 - u0.1);
+        let aa = d.0 * d.0 + d.1 * d.1;
+        let bb = u0.0 * d.0 + u0.1 * d.1;
+        let cc = u0.0 * u0.0 + u0.1 * u0.1 - 1.0;
+        let disc = bb * bb - aa * cc;
+        // min over the line of |u|² is 1 − disc/aa.
+        let gap = -disc / aa;
+        if gap > 4.0 * FAST_LOS_MARGIN {
+            return Some(false);
+        }
+        if gap > -4.0 * FAST_LOS_MARGIN {
+            return None;
+        }
+        let sq = disc.sqrt();
+        let (t1, t2) = ((-bb - sq) / aa, (-bb + sq) / aa);
+        let e = FAST_LOS_MARGIN / aa.sqrt();
+        if t2 < -e || t1 > 1.0 + e {
+            return Some(false);
+        }
+        if (t1 - 0.0).abs() <= e || (t1 - 1.0).abs() <= e || t2.abs() <= e || (t2 - 1.0).abs() <= e
+        {
+            return None;
+        }
+        let (ti, to) = (t1.max(0.0), t2.min(1.0));
+        if (to - ti) * horizontal <= 1e-9 + 2.0 * e * horizontal {
+            return None;
+        }
+        let dz = b.z - a.z;
+        let zmin = (a.z + ti * dz).min(a.z + to * dz);
+        let mz = FAST_LOS_MARGIN + dz.abs() * e;
+        if zmin >= h + mz {
+            Some(false)
+        } else if zmin < h - mz {
+            Some(true)
+        } else {
+            None
+        }
+    }
 }
 
 impl FastLos {
@@ -113,25 +191,34 @@ impl FastLos {
     pub fn new(obstacles: &[EllipticCylinder]) -> FastLos {
         let margin = Vec2::new(1e-6, 1e-6);
         FastLos {
-            boxes: obstacles
+            prepared: obstacles
                 .iter()
                 .map(|o| {
                     let (lo, hi) = o.aabb();
-                    (lo - margin, hi + margin, o.height_m)
+                    let (s, c) = o.yaw_rad.sin_cos();
+                    Prepared {
+                        lo: lo - margin,
+                        hi: hi + margin,
+                        cs: (c, s),
+                        inv_axes: (1.0 / o.semi_axes[0], 1.0 / o.semi_axes[1]),
+                        obstacle: *o,
+                    }
                 })
                 .collect(),
-            obstacles: obstacles.to_vec(),
         }
     }
 
     /// True when no obstacle blocks the 3D segment a→b: the same answer as
     /// [`crate::geometry::line_of_sight`].
     pub fn clear(&self, a: Vec3, b: Vec3) -> bool {
-        for (o, &(lo, hi, h)) in self.obstacles.iter().zip(&self.boxes) {
+        let inv = |d: f64| if d == 0.0 { f64::INFINITY } else { 1.0 / d };
+        let inv = (inv(b.x - a.x), inv(b.y - a.y));
+        for p in &self.prepared {
+            let h = p.obstacle.height_m;
             if a.z >= h && b.z >= h {
                 continue;
             }
-            let Some((t0, t1)) = clip_segment_to_box(a, b, lo, hi) else {
+            let Some((t0, t1)) = clip_segment_to_box(a, inv, p.lo, p.hi) else {
                 continue;
             };
             let z0 = a.z + t0 * (b.z - a.z);
@@ -139,7 +226,11 @@ impl FastLos {
             if z0.min(z1) >= h {
                 continue;
             }
-            if o.blocks(a, b) {
+            let blocked = match p.decide(a, b) {
+                Some(v) => v,
+                None => p.obstacle.blocks(a, b),
+            };
+            if blocked {
                 return false;
             }
         }
@@ -156,17 +247,18 @@ impl FastLos {
 }
 
 /// Liang–Barsky clip of the floor projection of a→b to the box [lo, hi]: the parameter range
-/// (t0, t1) ⊂ [0, 1] inside the box, or `None`.
-fn clip_segment_to_box(a: Vec3, b: Vec3, lo: Vec2, hi: Vec2) -> Option<(f64, f64)> {
+/// (t0, t1) ⊂ [0, 1] inside the box, or `None`. `inv` holds 1/(b.x − a.x), 1/(b.y − a.y)
+/// (infinite for a zero component).
+fn clip_segment_to_box(a: Vec3, inv: (f64, f64), lo: Vec2, hi: Vec2) -> Option<(f64, f64)> {
     let mut t0 = 0.0f64;
     let mut t1 = 1.0f64;
-    for (p, d, l, h) in [(a.x, b.x - a.x, lo.x, hi.x), (a.y, b.y - a.y, lo.y, hi.y)] {
-        if d == 0.0 {
+    for (p, inv_d, l, h) in [(a.x, inv.0, lo.x, hi.x), (a.y, inv.1, lo.y, hi.y)] {
+        if inv_d.is_infinite() {
             if p < l || p > h {
                 return None;
             }
         } else {
-            let (mut ta, mut tb) = ((l - p) / d, (h - p) / d);
+            let (mut ta, mut tb) = ((l - p) * inv_d, (h - p) * inv_d);
             if ta > tb {
                 std::mem::swap(&mut ta, &mut tb);
             }

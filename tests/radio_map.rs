@@ -15,10 +15,10 @@ fn paper_at(resolution: f64) -> World {
 
 #[test]
 fn exact_map_matches_radio_env_at_every_cell() {
-    let w = paper_at(0.2);
+    let w = paper_at(0.1);
     let env = RadioEnv::new(&w);
     let map = build_exact(&w);
-    assert_eq!((map.nx, map.ny), (250, 150));
+    assert_eq!((map.nx, map.ny), (500, 300));
     for i in 0..map.len() {
         let q = map.cell_center(i);
         let l = env.link(q);
@@ -32,7 +32,8 @@ fn exact_map_matches_radio_env_at_every_cell() {
     for c in LosClass::ALL {
         assert!(map.class.contains(&c), "{c:?} missing");
     }
-    assert_eq!(map.index_of(Vec2::new(0.1, 0.1)), Some(0));
+    assert_eq!(map.index_of(Vec2::new(0.05, 0.05)), Some(0));
+    assert_eq!(map.index_of(Vec2::new(0.15, 0.15)), Some(501));
 }
 
 #[test]

@@ -55,8 +55,9 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
         .map(|(i, _)| i + 1)
         .collect();
     // The fitted model needs the map of the whole room.
-    let map = build_exact(&world);
-    let fit = fit_map(&world, &map, world.radio_map.fit_domain);
+    let fit = super::radiomap::with_spinner("building and fitting the radio map", || {
+        fit_map(&world, &build_exact(&world), world.radio_map.fit_domain)
+    });
     let snr_fit = fit.model.snr(link.d_i_m, link.d_a_m);
     let class = LosClass::of(link.los);
     if args.json {

@@ -74,6 +74,16 @@ pub fn fit_json(r: &FitReport) -> serde_json::Value {
     })
 }
 
+/// Runs `f` with a spinner on stderr (shown only on a terminal) saying `what`.
+pub fn with_spinner<T>(what: &str, f: impl FnOnce() -> T) -> T {
+    let bar = ProgressBar::new_spinner();
+    bar.set_message(what.to_string());
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    let out = f();
+    bar.finish_and_clear();
+    out
+}
+
 /// Builds the map the flags ask for, with a progress bar on stderr for Monte Carlo.
 fn build(world: &World, monte_carlo: Option<usize>, seed: u64) -> RadioMap {
     match monte_carlo {
@@ -122,7 +132,7 @@ pub fn run(args: &RadiomapArgs) -> anyhow::Result<()> {
     let map = build(&world, monte_carlo, seed);
     let map_ms = t0.elapsed().as_secs_f64() * 1e3;
     let t1 = Instant::now();
-    let fit = fit_map(&world, &map, domain);
+    let fit = with_spinner("fitting eq. snr_max_est", || fit_map(&world, &map, domain));
     let fit_ms = t1.elapsed().as_secs_f64() * 1e3;
     let elapsed_ms = t0.elapsed().as_secs_f64() * 1e3;
 
