@@ -1,0 +1,431 @@
+//! The time-expanded graph of the initial solutions (paper §IV, "as done in MAPP").
+//!
+//! Positions: the centres of the cells of a grid of spacing `planner.graph_resolution_m` that
+//! lie outside every inflated ellipse and at least the robot radius inside the walls, plus the
+//! start and the goal. Edges: positions at most D_max' apart whose straight segment is clear of
+//! every inflated ellipse (exactly: [`EllipticCylinder::segment_min_quad_form`]); staying in
+//! place is an edge. The graph is the same in every timeslot, so each node's neighbour list is
+//! built once and the K+1 layers are never materialised: the layered DAG is solved exactly by
+//! dynamic programming over the layers, pruned to the nodes that can be reached from the start
+//! in k steps and can still reach the goal in the remaining steps (hop distances by BFS).
+//!
+//! **Time coarsening.** When D_max is small against the grid (long horizons: K = 300 with the
+//! paper's deadline gives D_max = 0.3 m on a 0.5 m grid, and the graph would have no edges),
+//! one graph step spans `m` slots, m the smallest integer with m·D_max ≥ 2√2·resolution.
+//! The K slots are split into K' = ⌊K/m⌋ graph steps (the first K mod m of them span m + 1
+//! slots), and every graph edge is cut into equal sub-segments, one per slot, so each slot
+//! still moves at most D_max along a clear segment. ME then charges each edge the exact energy
+//! of its n sub-slots, n·e(L/n); MR counts the rate of a graph node once per slot spent
+//! reaching it (the rate along the sub-segments is not evaluated). With m = 1 (the paper's
+//! K = 30 world) the graph is exactly the paper's.
+
+use crate::geometry::Vec2;
+use crate::world::World;
+
+/// One chunk of the parallel build: cumulative counts per node and the (neighbour, length)
+/// entries.
+type ChunkEdges = (Vec<u32>, Vec<(u32, f32)>);
+
+/// A node index that means "none".
+const NONE: u32 = u32::MAX;
+
+/// The graph: positions and, per position, its clear neighbours (CSR).
+#[derive(Debug, Clone)]
+pub struct TimeGraph {
+    /// Node positions (m). The start is node `start`, the goal node `goal`.
+    pub nodes: Vec<Vec2>,
+    /// Index of the start node.
+    pub start: usize,
+    /// Index of the goal node.
+    pub goal: usize,
+    /// CSR offsets into `adj`: the neighbours of node i are `adj[offs[i]..offs[i+1]]`.
+    offs: Vec<u32>,
+    /// Neighbour indices, each node itself included (waiting).
+    adj: Vec<u32>,
+    /// Edge lengths (m), parallel to `adj`.
+    len: Vec<f32>,
+    /// Slots per graph step (1 unless coarsened), one entry per graph step.
+    pub step_slots: Vec<usize>,
+    /// D_max of one graph step (m).
+    pub step_reach_m: f64,
+}
+
+/// Why no graph could be built.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GraphError {
+    /// The start or the goal is inside an inflated ellipse or outside the room.
+    EndNotFree(&'static str),
+}
+
+impl std::fmt::Display for GraphError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GraphError::EndNotFree(w) => write!(
+                f,
+                "the {w} is inside an inflated obstacle (Con_Ob) or outside the room"
+            ),
+        }
+    }
+}
+
+/// True when the segment p0→p1 stays outside every inflated ellipse (f ≥ d_s all along).
+pub fn segment_clear(world: &World, p0: Vec2, p1: Vec2) -> bool {
+    world
+        .obstacles
+        .iter()
+        .all(|o| o.segment_min_quad_form(p0, p1).1 >= world.planner.safety)
+}
+
+impl TimeGraph {
+    /// Builds the graph of `world` (see the module docs).
+    pub fn build(world: &World) -> Result<TimeGraph, GraphError> {
+        let k_slots = world.mission.timeslots;
+        let d_max = world.d_max_m();
+        let h = world.planner.graph_resolution_m;
+        let r = world.robot.radius_m;
+        let (w, d) = (world.room_m[0], world.room_m[1]);
+        let inside = |q: Vec2| q.x >= r && q.y >= r && q.x <= w - r && q.y <= d - r;
+        let start = world.robot.start_m;
+        let goal = world.robot.goal_m;
+        if !(inside(start) && world.is_free(start)) {
+            return Err(GraphError::EndNotFree("start"));
+        }
+        if !(inside(goal) && world.is_free(goal)) {
+            return Err(GraphError::EndNotFree("goal"));
+        }
+
+        // Time coarsening (module docs).
+        let want = 2.0 * std::f64::consts::SQRT_2 * h;
+        let mut m = if d_max >= want {
+            1
+        } else {
+            (want / d_max).ceil() as usize
+        };
+        m = m.clamp(1, k_slots.max(1));
+        let k_graph = (k_slots / m).max(1);
+        let extra = k_slots - k_graph * m;
+        let step_slots: Vec<usize> = (0..k_graph).map(|j| m + usize::from(j < extra)).collect();
+        let reach = m as f64 * d_max;
+
+        // Grid nodes.
+        let nx = (w / h).floor().max(0.0) as usize;
+        let ny = (d / h).floor().max(0.0) as usize;
+        let mut cell: Vec<u32> = vec![NONE; nx * ny];
+        let mut nodes: Vec<Vec2> = Vec::new();
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let q = Vec2::new((ix as f64 + 0.5) * h, (iy as f64 + 0.5) * h);
+                if inside(q) && world.is_free(q) {
+                    cell[iy * nx + ix] = nodes.len() as u32;
+                    nodes.push(q);
+                }
+            }
+        }
+        let n_grid = nodes.len();
+        let start_id = nodes.len();
+        nodes.push(start);
+        let goal_id = nodes.len();
+        nodes.push(goal);
+        // Per node, the obstacles a segment of length ≤ reach from it could touch (a bit
+        // mask; with more than 64 obstacles every node checks them all).
+        let sq = world.planner.safety.sqrt();
+        let many = world.obstacles.len() > 64;
+        let near: Vec<u64> = nodes
+            .iter()
+            .map(|&q| {
+                if many {
+                    return u64::MAX;
+                }
+                let mut mask = 0u64;
+                for (i, o) in world.obstacles.iter().enumerate() {
+                    let r_out = sq * o.semi_axes[0].max(o.semi_axes[1]);
+                    if (q - o.center).norm() - r_out < reach + 1e-9 {
+                        mask |= 1 << i;
+                    }
+                }
+                mask
+            })
+            .collect();
+        let clear = |p: Vec2, q: Vec2, mask: u64| {
+            world.obstacles.iter().enumerate().all(|(i, o)| {
+                (!many && mask & (1 << i) == 0)
+                    || o.segment_min_quad_form(p, q).1 >= world.planner.safety
+            })
+        };
+
+        // The stencil of grid offsets within reach.
+        let rr = (reach / h).floor() as i64;
+        let mut stencil: Vec<(i64, i64, f64)> = Vec::new();
+        for dy in -rr..=rr {
+            for dx in -rr..=rr {
+                let l = h * ((dx * dx + dy * dy) as f64).sqrt();
+                if l <= reach + 1e-12 {
+                    stencil.push((dx, dy, l));
+                }
+            }
+        }
+
+        let ends = [start_id, goal_id];
+        // One node's neighbour list (itself included), in a fixed order.
+        let edges_of = |i: usize, out: &mut Vec<(u32, f32)>| {
+            let p = nodes[i];
+            // `known`: the edge length when it comes from the stencil (grid to grid).
+            let mut push = |j: usize, known: Option<f64>| {
+                let q = nodes[j];
+                let l = known.unwrap_or_else(|| (q - p).norm());
+                if l > reach + 1e-12 {
+                    return;
+                }
+                if i != j && near[i] != 0 && !clear(p, q, near[i]) {
+                    return;
+                }
+                out.push((j as u32, l as f32));
+            };
+            if i < n_grid {
+                let ix = ((p.x / h) - 0.5).round() as i64;
+                let iy = ((p.y / h) - 0.5).round() as i64;
+                for &(dx, dy, l) in &stencil {
+                    let (jx, jy) = (ix + dx, iy + dy);
+                    if jx < 0 || jy < 0 || jx >= nx as i64 || jy >= ny as i64 {
+                        continue;
+                    }
+                    let j = cell[jy as usize * nx + jx as usize];
+                    if j != NONE {
+                        push(j as usize, Some(l));
+                    }
+                }
+                for &e in &ends {
+                    push(e, None);
+                }
+            } else {
+                for j in 0..nodes.len() {
+                    push(j, None);
+                }
+            }
+        };
+        // Built in parallel by chunks of nodes, concatenated in node order (deterministic).
+        use rayon::prelude::*;
+        let chunks: Vec<ChunkEdges> = (0..nodes.len())
+            .collect::<Vec<_>>()
+            .par_chunks(512)
+            .map(|ids| {
+                let mut counts = Vec::with_capacity(ids.len());
+                let mut out = Vec::with_capacity(ids.len() * stencil.len());
+                for &i in ids {
+                    edges_of(i, &mut out);
+                    counts.push(out.len() as u32);
+                }
+                (counts, out)
+            })
+            .collect();
+        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
+        let mut offs: Vec<u32> = Vec::with_capacity(nodes.len() + 1);
+        let mut adj: Vec<u32> = Vec::with_capacity(total);
+        let mut len: Vec<f32> = Vec::with_capacity(total);
+        offs.push(0);
+        for (counts, out) in chunks {
+            let base = adj.len() as u32;
+            offs.extend(counts.iter().map(|c| base + c));
+            for (j, l) in out {
+                adj.push(j);
+                len.push(l);
+            }
+        }
+
+        Ok(TimeGraph {
+            nodes,
+            start: start_id,
+            goal: goal_id,
+            offs,
+            adj,
+            len,
+            step_slots,
+            step_reach_m: reach,
+        })
+    }
+
+    /// Number of graph steps K' (= K unless coarsened).
+    pub fn steps(&self) -> usize {
+        self.step_slots.len()
+    }
+
+    /// Number of neighbour entries (edges, waiting included) stored.
+    pub fn edge_count(&self) -> usize {
+        self.adj.len()
+    }
+
+    /// Exact dynamic programming over the layers: maximises Σ_j [n_j·reward[v] − (a/n_j)·L²
+    /// − b·L] over the graph steps j = 1..K' of a walk start → goal of exactly K' steps among
+    /// the nodes v with `keep(j, v)` in layer j, where step j (spanning n_j slots) goes from u to v along an
+    /// edge of length L. A node is only relaxed in layer j if it is within j steps of the
+    /// start and K' − j steps of the goal (Euclidean, so the pruning is exact). Each layer is
+    /// computed in parallel (rayon) node by node; every node's value is computed in the same
+    /// order whatever the thread count, so the result is deterministic. Returns the walk
+    /// (K'+1 nodes) and its value.
+    fn best_walk(
+        &self,
+        keep: impl Fn(usize, usize) -> bool + Sync,
+        reward: Option<&[f64]>,
+        a: f64,
+        b: f64,
+    ) -> Option<(Vec<usize>, f64)> {
+        use rayon::prelude::*;
+        const CHUNK: usize = 256;
+        let n = self.nodes.len();
+        let kg = self.steps();
+        let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
+        let reach = self.step_reach_m * (1.0 + 1e-9) + 1e-9;
+        let ds: Vec<f64> = self.nodes.iter().map(|q| (q - qs).norm() / reach).collect();
+        let dg: Vec<f64> = self.nodes.iter().map(|q| (q - qg).norm() / reach).collect();
+        let mut val = vec![f64::NEG_INFINITY; n];
+        val[self.start] = 0.0;
+        // parent[j−1][v]: the predecessor of v at layer j.
+        let mut parent: Vec<Vec<u32>> = Vec::with_capacity(kg);
+        let mut next = vec![f64::NEG_INFINITY; n];
+        for j in 1..=kg {
+            let mut par = vec![NONE; n];
+            let (jf, rest) = (j as f64, (kg - j) as f64);
+            let nj = self.step_slots[j - 1] as f64;
+            let aj = a / nj;
+            let prev = &val;
+            next.par_chunks_mut(CHUNK)
+                .zip(par.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, (nx, pa))| {
+                    for (o, (slot, pslot)) in nx.iter_mut().zip(pa.iter_mut()).enumerate() {
+                        let v = c * CHUNK + o;
+                        *slot = f64::NEG_INFINITY;
+                        if ds[v] > jf || dg[v] > rest || !keep(j, v) {
+                            continue;
+                        }
+                        let (lo, hi) = (self.offs[v] as usize, self.offs[v + 1] as usize);
+                        let mut best = f64::NEG_INFINITY;
+                        let mut arg = NONE;
+                        for (&u, &l) in self.adj[lo..hi].iter().zip(&self.len[lo..hi]) {
+                            let l = l as f64;
+                            let cand = prev[u as usize] - (aj * l + b) * l;
+                            if cand > best {
+                                best = cand;
+                                arg = u;
+                            }
+                        }
+                        if arg != NONE {
+                            *slot = best + reward.map_or(0.0, |r| nj * r[v]);
+                            *pslot = arg;
+                        }
+                    }
+                });
+            std::mem::swap(&mut val, &mut next);
+            parent.push(par);
+        }
+        let total = val[self.goal];
+        if total == f64::NEG_INFINITY {
+            return None;
+        }
+        let mut walk = vec![self.goal; kg + 1];
+        let mut v = self.goal;
+        for j in (1..=kg).rev() {
+            let u = parent[j - 1][v];
+            if u == NONE {
+                return None;
+            }
+            v = u as usize;
+            walk[j - 1] = v;
+        }
+        Some((walk, total))
+    }
+
+    /// Expands a walk of graph nodes into the K+1 waypoints q_0..q_K (equal sub-segments per
+    /// graph step; one per slot).
+    pub fn waypoints(&self, walk: &[usize]) -> Vec<Vec2> {
+        let mut out = Vec::with_capacity(self.step_slots.iter().sum::<usize>() + 1);
+        out.push(self.nodes[walk[0]]);
+        for (j, &n) in self.step_slots.iter().enumerate() {
+            let (p, q) = (self.nodes[walk[j]], self.nodes[walk[j + 1]]);
+            for s in 1..=n {
+                if s == n {
+                    out.push(q);
+                } else {
+                    out.push(p + (q - p) * (s as f64 / n as f64));
+                }
+            }
+        }
+        out
+    }
+
+    /// ME: the walk of least motion energy, eq. en_mot (each graph edge charged the energy of
+    /// its n sub-slots, n·e(L/n)). Returns q_0..q_K.
+    ///
+    /// Exact, with pruning: a walk at node v after k of the K slots has motion energy at
+    /// least LB_k(v) = c1/Δt·(‖v − q_s‖²/k + ‖q_d − v‖²/(K − k)) + c2·(‖v − q_s‖ + ‖q_d − v‖)
+    /// (Jensen on each side of v). With U = φ(α‖q_d − q_s‖), φ(L) = c1L²/(KΔt) + c2L (the
+    /// energy of a straight walk α times longer), the DP is first run on the nodes with
+    /// LB_k(v) ≤ U; a walk it finds with energy ≤ U is optimal on the whole graph (every node of
+    /// a walk cheaper than U passes the test). Otherwise α grows until no node is pruned.
+    pub fn min_energy(&self, world: &World) -> Option<Vec<Vec2>> {
+        let e = world.robot.energy;
+        let dt = world.mission.slot_s;
+        let k_total: usize = self.step_slots.iter().sum();
+        let phi = |l: f64| e.c1 * l * l / (k_total as f64 * dt) + e.c2 * l;
+        let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
+        let dsg = (qg - qs).norm();
+        let a: Vec<f64> = self.nodes.iter().map(|q| (q - qs).norm()).collect();
+        let b: Vec<f64> = self.nodes.iter().map(|q| (qg - q).norm()).collect();
+        let widest = a.iter().zip(&b).map(|(x, y)| x + y).fold(0.0f64, f64::max);
+        // Slots elapsed before layer j, for the per-layer bound.
+        let mut elapsed = vec![0usize; self.steps() + 1];
+        for j in 1..=self.steps() {
+            elapsed[j] = elapsed[j - 1] + self.step_slots[j - 1];
+        }
+        // Lower bound of the motion energy of any walk at v after k of the K slots:
+        // c1/Δt·(a²/k + b²/(K−k)) + c2·(a + b) (Jensen on each side of v).
+        let lb = |j: usize, v: usize| {
+            let k = elapsed[j] as f64;
+            let rest = k_total as f64 - k;
+            let side = |d: f64, n: f64| {
+                if n > 0.0 {
+                    d * d / n
+                } else if d > 1e-12 {
+                    f64::INFINITY
+                } else {
+                    0.0
+                }
+            };
+            e.c1 / dt * (side(a[v], k) + side(b[v], rest)) + e.c2 * (a[v] + b[v])
+        };
+        let mut slack = 0.05;
+        loop {
+            let limit = dsg * (1.0 + slack);
+            let all = limit >= widest;
+            let u = phi(limit) * (1.0 + 1e-12) + 1e-9;
+            let found = if all {
+                self.best_walk(|_, _| true, None, e.c1 / dt, e.c2)
+            } else {
+                self.best_walk(|j, v| lb(j, v) <= u, None, e.c1 / dt, e.c2)
+            };
+            match found {
+                Some((walk, v)) if all || -v <= u => return Some(self.waypoints(&walk)),
+                _ if all => return None,
+                _ => slack *= 2.0,
+            }
+        }
+    }
+
+    /// ME without the energy-bound pruning: the plain layered DP over every node. The
+    /// reference [`TimeGraph::min_energy`] is tested against (slower; same optimum).
+    pub fn min_energy_exhaustive(&self, world: &World) -> Option<Vec<Vec2>> {
+        let e = world.robot.energy;
+        let dt = world.mission.slot_s;
+        let (walk, _) = self.best_walk(|_, _| true, None, e.c1 / dt, e.c2)?;
+        Some(self.waypoints(&walk))
+    }
+
+    /// MR: the walk of largest summed rate, `node_rate[v]` per slot spent reaching node v
+    /// (the start's own rate is common to every walk). Returns q_0..q_K.
+    pub fn max_rate(&self, node_rate: &[f64]) -> Option<Vec<Vec2>> {
+        // Rates are ~1e9 bit/s; a tiny length penalty (far below one bit/s per metre) breaks
+        // ties between equal-rate walks towards the shorter one.
+        let (walk, _) = self.best_walk(|_, _| true, Some(node_rate), 0.0, 1e-3)?;
+        Some(self.waypoints(&walk))
+    }
+}
