@@ -1,5 +1,5 @@
 //! CPU-time profile of the planner's stages on the paper world (K = 30), for
-//! `docs/bench-plan.md`. Ignored: it measures, it does not assert. CPU time (from
+//! `BENCHMARKS.md`. Ignored: it measures, it does not assert. CPU time (from
 //! /proc/self/stat, 10 ms ticks, averaged over 60 runs) is robust to a loaded machine, unlike
 //! wall time. Run single-threaded for per-stage costs:
 //!
