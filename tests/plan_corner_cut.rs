@@ -31,6 +31,7 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
         &m,
         &PlanOptions {
             obstacles: ObstacleMode::Waypoints,
+            ..Default::default()
         },
     );
     assert!(paper_form.feasible, "{}", paper_form.message);

@@ -46,7 +46,14 @@ fn iterates_are_feasible_and_energy_never_increases_on_the_paper_world() {
         (1.5, ObstacleMode::Waypoints),
     ] {
         let w = edited(&base, |f| f.mission.rate_min_gbps = rmin);
-        let p = plan(&w, &los_model(&w), &PlanOptions { obstacles: mode });
+        let p = plan(
+            &w,
+            &los_model(&w),
+            &PlanOptions {
+                obstacles: mode,
+                ..Default::default()
+            },
+        );
         assert!(
             matches!(p.status, PlanStatus::Converged | PlanStatus::MaxIterations),
             "{:?}: {}",

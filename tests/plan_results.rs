@@ -125,7 +125,14 @@ fn obstacle_mode_table() {
             .expect("overrides");
         let fit = fit_map(&w, &build_exact(&w), w.radio_map.fit_domain);
         for mode in [ObstacleMode::Segments, ObstacleMode::Waypoints] {
-            let p = plan(&w, &fit.model, &PlanOptions { obstacles: mode });
+            let p = plan(
+                &w,
+                &fit.model,
+                &PlanOptions {
+                    obstacles: mode,
+                    ..Default::default()
+                },
+            );
             println!(
                 "| {name} | {m} | {r} | {mode:?} | {:?} | {} | {:.1} | {:.3} |",
                 p.status,

@@ -90,8 +90,15 @@ fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
         }
         Some(w) => panic!("{}: unknown waypoints {w}", file.display()),
         None => {
-            let (p, ep) =
-                plan_and_run(&world, &PlanOptions { obstacles: mode }, None).expect("pipeline");
+            let (p, ep) = plan_and_run(
+                &world,
+                &PlanOptions {
+                    obstacles: mode,
+                    ..Default::default()
+                },
+                None,
+            )
+            .expect("pipeline");
             (p.feasible, ep)
         }
     };

@@ -58,6 +58,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let fit_ms = t.elapsed().as_secs_f64() * 1e3;
     let opts = PlanOptions {
         obstacles: args.obstacles,
+        ..Default::default()
     };
     let t = Instant::now();
     let p = plan(&w, &fit.model, &opts);

@@ -127,6 +127,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         &fit.model,
         &PlanOptions {
             obstacles: args.obstacles,
+            ..Default::default()
         },
     );
     tm.plan_ms = ms(t);

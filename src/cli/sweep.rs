@@ -221,6 +221,7 @@ fn execute(
     );
     let opts = PlanOptions {
         obstacles: args.obstacles,
+        ..Default::default()
     };
     let plans: BTreeMap<(usize, u64), Arc<(World, Plan)>> = pairs
         .par_iter()

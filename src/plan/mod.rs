@@ -26,6 +26,19 @@ pub enum ObstacleMode {
 pub struct PlanOptions {
     /// Obstacle linearisation.
     pub obstacles: ObstacleMode,
+    /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
+    pub solver: SolverOverrides,
+}
+
+/// Overrides of the P4 solve, to reproduce solver trouble on purpose: the planner must then
+/// keep the last feasible iterate and say why (status [`PlanStatus::SolverFailed`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolverOverrides {
+    /// clarabel's iteration limit (its default is 200).
+    pub max_iter: Option<u32>,
+    /// Replaces the world's trust region T (m) in P4, bypassing its validation: a negative
+    /// value makes every P4 primal infeasible.
+    pub trust_region_m: Option<f64>,
 }
 
 /// Which initial path Algorithm 1 started from.
@@ -362,7 +375,10 @@ fn sco_loop(
     let k = world.mission.timeslots;
     let max_it = world.planner.max_iterations;
     let tol = world.planner.tolerance;
-    let trust = world.planner.trust_region_m;
+    let trust = opts
+        .solver
+        .trust_region_m
+        .unwrap_or(world.planner.trust_region_m);
     if k < 2 {
         return (
             PlanStatus::Converged,
@@ -371,7 +387,14 @@ fn sco_loop(
     }
     for j in 1..=max_it {
         let prev = &iters[iters.len() - 1];
-        let sol = sco::solve_p4(world, model, &prev.waypoints, opts.obstacles, trust);
+        let sol = sco::solve_p4_with(
+            world,
+            model,
+            &prev.waypoints,
+            opts.obstacles,
+            trust,
+            opts.solver.max_iter,
+        );
         let accepted = matches!(sol.status, clarabel::solver::SolverStatus::Solved)
             || matches!(sol.status, clarabel::solver::SolverStatus::AlmostSolved);
         if !accepted || sol.waypoints.is_empty() {

@@ -110,6 +110,18 @@ pub fn solve_p4(
     mode: ObstacleMode,
     trust_m: f64,
 ) -> P4Solution {
+    solve_p4_with(world, model, prev, mode, trust_m, None)
+}
+
+/// [`solve_p4`] with clarabel's iteration limit replaced by `max_iter` (when `Some`).
+pub fn solve_p4_with(
+    world: &World,
+    model: &SnrModel,
+    prev: &[Vec2],
+    mode: ObstacleMode,
+    trust_m: f64,
+    max_iter: Option<u32>,
+) -> P4Solution {
     let t0 = std::time::Instant::now();
     let k_slots = prev.len() - 1;
     let nin = k_slots - 1; // interior waypoints q_1..q_{K−1}
@@ -308,7 +320,12 @@ pub fn solve_p4(
     let nrows = bld.b.len();
     let a_mat = CscMatrix::new_from_triplets(nrows, ncols, bld.ri, bld.ci, bld.v);
 
-    let settings = match DefaultSettingsBuilder::default().verbose(false).build() {
+    let mut builder = DefaultSettingsBuilder::default();
+    builder.verbose(false);
+    if let Some(n) = max_iter {
+        builder.max_iter(n);
+    }
+    let settings = match builder.build() {
         Ok(s) => s,
         Err(_) => {
             return P4Solution {
