@@ -43,7 +43,7 @@ const TINT_ALPHA: f64 = 0.45;
 static FONT: Once = Once::new();
 
 /// Registers the bundled DejaVu Sans as plotters' "sans-serif" (once per process).
-fn register_font() {
+pub(crate) fn register_font() {
     FONT.call_once(|| {
         // The bundled font is valid; if registering ever failed, text would be missing but
         // the figure would still be drawn.
@@ -56,7 +56,7 @@ fn register_font() {
 }
 
 /// The colour of one map cell: grey level from the SNR (`t` ∈ [0, 1]), tinted by its class.
-fn cell_color(t: f64, class: LosClass) -> RGBColor {
+pub(crate) fn cell_color(t: f64, class: LosClass) -> RGBColor {
     let g = 35.0 + 215.0 * t.clamp(0.0, 1.0);
     let (r, gg, b) = match CLASS_TINT[class as usize] {
         None => (g, g, g),

@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 use crate::world::{Overrides, World, WorldError};
 
 pub mod check;
+pub mod figures;
 pub mod plan;
 pub mod probe;
 pub mod radiomap;
@@ -79,6 +80,8 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Concatenate sweep shards and check that every combination is there exactly once.
     Merge(sweep::MergeArgs),
+    /// Draw the paper's figures and the study's (from a sweep's results), PNG and SVG.
+    Figures(figures::FiguresArgs),
 }
 
 /// Entry point of the binary.
@@ -98,6 +101,7 @@ pub fn main() -> ExitCode {
         Command::Run(a) => run::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Merge(a) => sweep::merge(a),
+        Command::Figures(a) => figures::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

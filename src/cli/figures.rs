@@ -1,0 +1,154 @@
+//! `irsbot figures`: the paper's figures (Init, Path2, Path2_5, En_it) and the radio map
+//! recomputed on a world, plus, from a sweep's results, planned vs realised energy, realised
+//! rate vs r_min and the QoS frontier. PNG and SVG, and the numbers behind them as JSON.
+use std::path::PathBuf;
+use std::time::Instant;
+
+use super::CliError;
+use crate::plan::{ObstacleMode, PlanOptions};
+use crate::qos::{QosMode, QosOptions};
+use crate::study::{self, StudyConfig};
+use crate::sweep;
+use crate::world::Overrides;
+
+/// Flags of `irsbot figures`.
+#[derive(Debug, clap::Args)]
+pub struct FiguresArgs {
+    /// The world file.
+    pub world: PathBuf,
+    /// A sweep's results (JSON lines) for the figures beyond the paper.
+    #[arg(long)]
+    pub from: Option<PathBuf>,
+    /// Directory of the figures (created if missing).
+    #[arg(long, default_value = "figures")]
+    pub out_dir: PathBuf,
+    /// IRS sizes M of the paper's figures, comma-separated.
+    #[arg(long, default_value = "0,64,128")]
+    pub irs_elements: String,
+    /// r_min values (Gbit/s) of the Path figures and of En_it, comma-separated.
+    #[arg(long, default_value = "2,2.5")]
+    pub rmin_gbps: String,
+    /// Confidence level of the QoS frontier (fraction of seeds that must meet r_min).
+    #[arg(long, default_value_t = 0.95)]
+    pub frontier_confidence: f64,
+    /// Obstacle linearisation of the planner.
+    #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
+    pub obstacles: ObstacleMode,
+    /// QoS promise of the plans (model: the paper's).
+    #[arg(long, value_enum, default_value_t = QosMode::Model)]
+    pub qos: QosMode,
+    /// Also require that a fraction P of Monte Carlo episodes meets r_min.
+    #[arg(long)]
+    pub qos_confidence: Option<f64>,
+}
+
+fn usage(flag: &str, problem: impl Into<String>) -> CliError {
+    CliError::Usage {
+        flag: flag.to_string(),
+        problem: problem.into(),
+    }
+}
+
+/// Checks a `--qos-confidence` value: 0 < P < 1.
+pub fn check_confidence(p: Option<f64>) -> Result<Option<f64>, CliError> {
+    match p {
+        Some(x) if !(x > 0.0 && x < 1.0) => Err(usage(
+            "--qos-confidence",
+            format!("{x} is not a probability strictly between 0 and 1"),
+        )),
+        _ => Ok(p),
+    }
+}
+
+/// Runs `irsbot figures`.
+pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
+    let t0 = Instant::now();
+    let world = super::load_world(&args.world, &Overrides::default())?;
+    let ms = sweep::parse_list(&args.irs_elements, |p| {
+        p.parse::<usize>()
+            .map_err(|_| format!("{p:?} is not a number of IRS elements"))
+    })
+    .map_err(|e| usage("--irs-elements", e))?;
+    let rs = sweep::parse_list(&args.rmin_gbps, |p| match p.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!(
+            "{p:?} is not a rate in Gbit/s (a finite number ≥ 0)"
+        )),
+    })
+    .map_err(|e| usage("--rmin-gbps", e))?;
+    if !(args.frontier_confidence > 0.0 && args.frontier_confidence <= 1.0) {
+        return Err(usage("--frontier-confidence", "must be in (0, 1]").into());
+    }
+    for &m in &ms {
+        for &r in &rs {
+            world.with_overrides(&Overrides {
+                irs_elements: Some(m as i64),
+                rate_min_gbps: Some(r),
+                seed: None,
+            })?;
+        }
+    }
+    let rows = match &args.from {
+        Some(p) => Some(study::read_rows(p).map_err(|e| usage("--from", format!("{e:#}")))?),
+        None => None,
+    };
+    std::fs::create_dir_all(&args.out_dir).map_err(|e| CliError::Output {
+        path: args.out_dir.clone(),
+        reason: e.to_string(),
+    })?;
+    let cfg = StudyConfig {
+        irs_elements: ms,
+        rate_min_gbps: rs,
+        plan: PlanOptions {
+            obstacles: args.obstacles,
+        },
+        qos: QosOptions {
+            mode: args.qos,
+            confidence: check_confidence(args.qos_confidence)?,
+            ..Default::default()
+        },
+    };
+    let s = study::compute(&world, &cfg)?;
+    let mut files = study::write_paper_figures(&s, &args.out_dir)?;
+    let summary = serde_json::json!({
+        "world": world.name,
+        "source": world.source.display().to_string(),
+        "qos": cfg.qos.name(),
+        "cases": s.summary(),
+    });
+    let p = args.out_dir.join("summary.json");
+    super::write_atomic(&p, serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    files.push(p);
+    if let Some(rows) = &rows {
+        let name = rows
+            .first()
+            .map(|r| r.world.clone())
+            .filter(|n| !n.is_empty())
+            .unwrap_or_else(|| world.name.clone());
+        files.extend(study::write_sweep_figures(
+            rows,
+            &name,
+            args.frontier_confidence,
+            &args.out_dir,
+        )?);
+        let sweep_summary = serde_json::json!({
+            "world": name,
+            "cells": study::cell_stats(rows),
+            "frontier_confidence": args.frontier_confidence,
+            "frontier": study::frontier(rows, args.frontier_confidence),
+        });
+        let p = args.out_dir.join("sweep_summary.json");
+        super::write_atomic(&p, serde_json::to_string_pretty(&sweep_summary)?.as_bytes())?;
+        files.push(p);
+    }
+    for f in &files {
+        println!("{}", f.display());
+    }
+    eprintln!(
+        "figures: {} files in {} ({:.1} s)",
+        files.len(),
+        args.out_dir.display(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

@@ -1,0 +1,318 @@
+//! QoS that holds in realised episodes (issue 5 §3).
+//!
+//! The planner promises r̄* ≥ r_min by the fitted model (eq. snr_max_est), which is blind to
+//! LOS/NLOS (DESIGN §3.8), and the model's rate is a rate of the *mean* SNR,
+//! B·log2(1 + E[SNR*]), while a realised episode averages B·log2(1 + SNR*) over fresh fading
+//! each slot, whose mean is smaller (Jensen). Two options beside the paper's behaviour
+//! ([`QosMode::Model`], the default) wrap [`crate::plan::plan`] without changing it: the
+//! planner's internal target is raised to r_min + δ, and the margin δ is found by bisection.
+//!
+//! - [`QosMode::Map`]: the smallest δ whose plan meets r_min on the exact map of the mean
+//!   *rate*, (1/K)·Σ_k E[B·log2(1 + SNR*(q_k))] (the paper's average, eq. avg_rate, of the
+//!   per-waypoint mean rate; exact LOS per waypoint).
+//! - [`QosOptions::confidence`] = P: the smallest δ whose plan meets r_min in at least a
+//!   fraction P of simulated episodes: the realised average rate is drawn by Monte Carlo over
+//!   fresh per-slot fading at the planned waypoints (no physics; the tracking error is ignored).
+//!
+//! The expectation over fading uses a fixed, seeded pool of [`FadingStats`] draws (common random
+//! numbers: the estimate is a deterministic, smooth function of the path). SNR* depends on the
+//! fading only through ‖h̃_r‖₁, |b̃ᵀh̃_d| and ‖h̃_d‖², so one pool serves every waypoint. With
+//! `draws` = 4096 the standard error of the mean rate at one waypoint is
+//! σ_r/√4096 ≈ σ_r/64; σ_r is at most a few hundred Mbit/s here, so a few Mbit/s
+//! ([`mean_rate_with_error_bps`] reports it).
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::fit::SnrModel;
+use crate::geometry::Vec2;
+use crate::plan::{plan, Plan, PlanOptions, PlanStatus};
+use crate::radio::{paper_average_rate_bps, FadingStats, RadioEnv};
+use crate::world::{Overrides, World};
+
+/// Which promise the final plan must keep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum QosMode {
+    /// The paper's: r_min by the fitted model.
+    #[default]
+    Model,
+    /// r_min on the exact map of the mean rate E[B·log2(1 + SNR*)].
+    Map,
+}
+
+/// QoS options.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QosOptions {
+    /// The promise of the final plan.
+    pub mode: QosMode,
+    /// If set (0 < P < 1): also require that a fraction ≥ P of Monte Carlo episodes meets r_min.
+    pub confidence: Option<f64>,
+    /// Size of the fading pool (default 4096).
+    pub draws: usize,
+    /// Monte Carlo episodes for the confidence estimate (default 4000).
+    pub episodes: usize,
+    /// Seed of the pool and of the Monte Carlo episodes (independent of the episode seeds).
+    pub seed: u64,
+    /// Bisection stops when the bracket on δ is narrower than this (bit/s; default 5 Mbit/s).
+    pub tolerance_bps: f64,
+}
+
+impl Default for QosOptions {
+    fn default() -> Self {
+        QosOptions {
+            mode: QosMode::Model,
+            confidence: None,
+            draws: 4096,
+            episodes: 4000,
+            seed: 0x9e37_79b9,
+            tolerance_bps: 5e6,
+        }
+    }
+}
+
+impl QosOptions {
+    /// True for the paper's behaviour (no margin search).
+    pub fn is_model(&self) -> bool {
+        self.mode == QosMode::Model && self.confidence.is_none()
+    }
+
+    /// A short name (`model`, `map`, `model+p0.9`, `map+p0.95`).
+    pub fn name(&self) -> String {
+        let m = match self.mode {
+            QosMode::Model => "model",
+            QosMode::Map => "map",
+        };
+        match self.confidence {
+            Some(p) => format!("{m}+p{p}"),
+            None => m.to_string(),
+        }
+    }
+}
+
+/// A plan with its QoS margin.
+#[derive(Debug, Clone, Serialize)]
+pub struct QosPlan {
+    /// The plan (planned with target r_min + margin). When no margin meets the QoS it is
+    /// marked infeasible (status `infeasible`), with the closest plan's waypoints kept.
+    pub plan: Plan,
+    /// The QoS options' name.
+    pub qos: String,
+    /// δ (bit/s).
+    pub margin_bps: f64,
+    /// The planner's internal target r_min + δ (bit/s).
+    pub target_bps: f64,
+    /// (1/K)·Σ E[B·log2(1 + SNR*)] at the final waypoints (bit/s).
+    pub mean_rate_bps: f64,
+    /// Estimated fraction of episodes meeting r_min (Monte Carlo, when computed).
+    pub success_estimate: Option<f64>,
+    /// Plans computed.
+    pub plans_computed: usize,
+    /// Whether the QoS requirement holds for the returned plan.
+    pub qos_held: bool,
+}
+
+/// A seeded pool of `count` fading draws for M IRS elements and N antennas.
+pub fn fading_pool(m: usize, n: usize, count: usize, seed: u64) -> Vec<FadingStats> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|_| FadingStats::draw(&mut rng, m, n))
+        .collect()
+}
+
+/// E[B·log2(1 + SNR*(q))] over `pool` (bit/s) and its standard error, at `q` with exact LOS.
+pub fn mean_rate_with_error_bps(env: &RadioEnv, q: Vec2, pool: &[FadingStats]) -> (f64, f64) {
+    let link = env.link(q);
+    let n = pool.len().max(1) as f64;
+    let (mut s, mut s2) = (0.0, 0.0);
+    for f in pool {
+        let r = env.rate_bps(env.snr(&link, f));
+        s += r;
+        s2 += r * r;
+    }
+    let mean = s / n;
+    let var = (s2 / n - mean * mean).max(0.0);
+    (mean, (var / n).sqrt())
+}
+
+/// The per-waypoint rates for every pool draw: `rates[k][d]` (bit/s).
+fn rate_table(env: &RadioEnv, waypoints: &[Vec2], pool: &[FadingStats]) -> Vec<Vec<f64>> {
+    waypoints
+        .iter()
+        .map(|&q| {
+            let link = env.link(q);
+            pool.iter()
+                .map(|f| env.rate_bps(env.snr(&link, f)))
+                .collect()
+        })
+        .collect()
+}
+
+/// The exact mean-rate average of a path with the default pool: eq. avg_rate of
+/// E[B·log2(1 + SNR*(q_k))] (bit/s).
+pub fn mean_rate_average_bps(world: &World, waypoints: &[Vec2]) -> f64 {
+    let o = QosOptions::default();
+    let env = RadioEnv::new(world);
+    let pool = fading_pool(env.m, env.n, o.draws, o.seed);
+    mean_rate_average_with_pool(&env, waypoints, &pool)
+}
+
+fn mean_rate_average_with_pool(env: &RadioEnv, waypoints: &[Vec2], pool: &[FadingStats]) -> f64 {
+    let r: Vec<f64> = waypoints
+        .iter()
+        .map(|&q| mean_rate_with_error_bps(env, q, pool).0)
+        .collect();
+    paper_average_rate_bps(&r)
+}
+
+/// Estimated fraction of episodes whose realised average rate (eq. avg_rate over fresh fading
+/// per slot at the waypoints) is ≥ `r_min_bps`: `episodes` Monte Carlo episodes, each slot's
+/// fading drawn uniformly from `pool` by a generator seeded with `seed`.
+pub fn success_fraction(
+    env: &RadioEnv,
+    waypoints: &[Vec2],
+    r_min_bps: f64,
+    pool: &[FadingStats],
+    episodes: usize,
+    seed: u64,
+) -> f64 {
+    use rand::RngExt;
+    if waypoints.is_empty() || pool.is_empty() || episodes == 0 {
+        return 0.0;
+    }
+    let table = rate_table(env, waypoints, pool);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_c0de);
+    let denom = (waypoints.len().max(2) - 1) as f64;
+    let mut met = 0usize;
+    for _ in 0..episodes {
+        let mut s = 0.0;
+        for row in &table {
+            s += row[rng.random_range(0..row.len())];
+        }
+        let avg = if waypoints.len() < 2 { s } else { s / denom };
+        if avg >= r_min_bps {
+            met += 1;
+        }
+    }
+    met as f64 / episodes as f64
+}
+
+/// Plans `world` (its `mission.rate_min_bps` is r_min) with the QoS options `q`.
+///
+/// [`QosMode::Model`] without confidence is exactly [`crate::plan::plan`]. Otherwise the plan
+/// at target r_min (δ = 0) is checked; if it fails, δ is doubled from 5 Mbit/s until a plan
+/// passes (or the planner reports infeasible: the QoS is then unattainable and the result is
+/// marked infeasible), then bisected down to `q.tolerance_bps`. The plan of the smallest
+/// passing δ is returned. Deterministic.
+pub fn plan_with_qos(
+    world: &World,
+    model: &SnrModel,
+    opts: &PlanOptions,
+    q: &QosOptions,
+) -> QosPlan {
+    let r_min = world.mission.rate_min_bps;
+    let env = RadioEnv::new(world);
+    let pool = if q.is_model() {
+        Vec::new()
+    } else {
+        fading_pool(env.m, env.n, q.draws.max(1), q.seed)
+    };
+    let mut computed = 0usize;
+    // Plans with target r_min + δ; returns the plan and whether the QoS holds.
+    let mut attempt = |delta: f64| -> (Plan, bool, f64, Option<f64>) {
+        computed += 1;
+        let p = if delta == 0.0 {
+            plan(world, model, opts)
+        } else {
+            match world.with_overrides(&Overrides {
+                rate_min_gbps: Some((r_min + delta) / 1e9),
+                ..Default::default()
+            }) {
+                Ok(w) => plan(&w, model, opts),
+                Err(_) => plan(world, model, opts),
+            }
+        };
+        if q.is_model() {
+            return (p.clone(), p.feasible, 0.0, None);
+        }
+        let mean = mean_rate_average_with_pool(&env, &p.waypoints, &pool);
+        let mut ok = p.feasible;
+        if q.mode == QosMode::Map {
+            ok &= mean >= r_min;
+        }
+        let mut frac = None;
+        if let Some(pc) = q.confidence {
+            let f = success_fraction(&env, &p.waypoints, r_min, &pool, q.episodes, q.seed);
+            frac = Some(f);
+            ok &= f >= pc;
+        }
+        (p, ok, mean, frac)
+    };
+    let pack = |p: Plan, delta: f64, ok: bool, mean: f64, frac: Option<f64>, n: usize| QosPlan {
+        plan: p,
+        qos: q.name(),
+        margin_bps: delta,
+        target_bps: r_min + delta,
+        mean_rate_bps: mean,
+        success_estimate: frac,
+        plans_computed: n,
+        qos_held: ok,
+    };
+    let (p0, ok0, mean0, frac0) = attempt(0.0);
+    if ok0 || !p0.feasible || q.is_model() {
+        return pack(p0, 0.0, ok0, mean0, frac0, computed);
+    }
+    // Bracket: lo fails, hi passes.
+    let mut lo = 0.0;
+    let mut delta = 5e6;
+    let mut best: Option<(f64, Plan, f64, Option<f64>)> = None;
+    let mut closest = (0.0, p0, mean0, frac0);
+    while delta <= 2.0 * r_min.max(1e9) {
+        let (p, ok, mean, frac) = attempt(delta);
+        if ok {
+            best = Some((delta, p, mean, frac));
+            break;
+        }
+        if !p.feasible {
+            break;
+        }
+        lo = delta;
+        closest = (delta, p, mean, frac);
+        delta *= 2.0;
+    }
+    let Some((mut hi, mut hp, mut hmean, mut hfrac)) = best else {
+        let (d, mut p, mean, frac) = closest;
+        p.feasible = false;
+        p.status = PlanStatus::Infeasible;
+        p.message = format!(
+            "QoS {}: no margin meets it (largest feasible margin tried {:.3} Gbit/s: mean rate \
+             {:.3} Gbit/s{}, r_min {:.3} Gbit/s); last plan: {}",
+            q.name(),
+            d / 1e9,
+            mean / 1e9,
+            frac.map(|f| format!(", success estimate {f:.3}"))
+                .unwrap_or_default(),
+            r_min / 1e9,
+            p.message
+        );
+        let n = computed;
+        return pack(p, d, false, mean, frac, n);
+    };
+    while hi - lo > q.tolerance_bps {
+        let mid = 0.5 * (lo + hi);
+        let (p, ok, mean, frac) = attempt(mid);
+        if ok {
+            (hi, hp, hmean, hfrac) = (mid, p, mean, frac);
+        } else {
+            lo = mid;
+        }
+    }
+    hp.message = format!(
+        "{} (QoS {}: margin {:.3} Gbit/s)",
+        hp.message,
+        q.name(),
+        hi / 1e9
+    );
+    let n = computed;
+    pack(hp, hi, true, hmean, hfrac, n)
+}
