@@ -267,6 +267,7 @@ pub fn plan_with_qos(
     let mut delta = 5e6;
     let mut best: Option<(f64, Plan, f64, Option<f64>)> = None;
     let mut closest = (0.0, p0, mean0, frac0);
+    let mut infeasible_at: Option<f64> = None;
     while delta <= 2.0 * r_min.max(1e9) {
         let (p, ok, mean, frac) = attempt(delta);
         if ok {
@@ -274,11 +275,30 @@ pub fn plan_with_qos(
             break;
         }
         if !p.feasible {
+            infeasible_at = Some(delta);
             break;
         }
         lo = delta;
         closest = (delta, p, mean, frac);
         delta *= 2.0;
+    }
+    // The planner gave up before the QoS held: search the bracket between the last feasible
+    // margin and the first infeasible one (the best plans sit at the feasibility edge).
+    if let (None, Some(mut up)) = (&best, infeasible_at) {
+        while up - lo > q.tolerance_bps {
+            let mid = 0.5 * (lo + up);
+            let (p, ok, mean, frac) = attempt(mid);
+            if ok {
+                best = Some((mid, p, mean, frac));
+                break;
+            }
+            if p.feasible {
+                lo = mid;
+                closest = (mid, p, mean, frac);
+            } else {
+                up = mid;
+            }
+        }
     }
     let Some((mut hi, mut hp, mut hmean, mut hfrac)) = best else {
         let (d, mut p, mean, frac) = closest;

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use super::run::{default_recording_path, install_signal_handler, summary_json, INTERRUPTED};
 use super::CliError;
 use crate::fit::{fit_map, FitReport};
-use crate::plan::{plan, ObstacleMode, Plan, PlanOptions};
+use crate::plan::{ObstacleMode, PlanOptions};
 use crate::radiomap::{build_exact, RadioMap};
 use crate::record::Recorder;
 use crate::sim::{run_episode, EpisodeOptions};
@@ -48,6 +48,12 @@ pub struct SweepArgs {
     /// Obstacle linearisation of the planner.
     #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
     pub obstacles: ObstacleMode,
+    /// QoS promise of the plans: model (the paper's) or map (the exact mean-rate map).
+    #[arg(long, value_enum, default_value_t = crate::qos::QosMode::Model)]
+    pub qos: crate::qos::QosMode,
+    /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
+    #[arg(long)]
+    pub qos_confidence: Option<f64>,
 }
 
 /// Flags of `irsbot merge`.
@@ -222,7 +228,12 @@ fn execute(
     let opts = PlanOptions {
         obstacles: args.obstacles,
     };
-    let plans: BTreeMap<(usize, u64), Arc<(World, Plan)>> = pairs
+    let qos_opts = crate::qos::QosOptions {
+        mode: args.qos,
+        confidence: super::figures::check_confidence(args.qos_confidence)?,
+        ..Default::default()
+    };
+    let plans: BTreeMap<(usize, u64), Arc<(World, crate::qos::QosPlan)>> = pairs
         .par_iter()
         .map(|&(m, r)| -> anyhow::Result<_> {
             let rm = &models[&m];
@@ -230,8 +241,8 @@ fn execute(
                 rate_min_gbps: Some(f64::from_bits(r)),
                 ..Default::default()
             })?;
-            let p = plan(&w, &rm.fit.model, &opts);
-            Ok(((m, r), Arc::new((w, p))))
+            let qp = crate::qos::plan_with_qos(&w, &rm.fit.model, &opts, &qos_opts);
+            Ok(((m, r), Arc::new((w, qp))))
         })
         .collect::<anyhow::Result<_>>()?;
 
@@ -244,7 +255,8 @@ fn execute(
     );
     let job = |c: &Combination| -> anyhow::Result<serde_json::Value> {
         let t = Instant::now();
-        let (w, p) = &*plans[&(c.irs_elements, c.rate_min_gbps.to_bits())];
+        let (w, qp) = &*plans[&(c.irs_elements, c.rate_min_gbps.to_bits())];
+        let p = &qp.plan;
         let w = w.with_overrides(&Overrides {
             seed: Some(c.seed),
             ..Default::default()
@@ -286,6 +298,13 @@ fn execute(
         let obj = v.as_object_mut().expect("summary is an object");
         obj.insert("rate_min_gbps".into(), c.rate_min_gbps.into());
         obj.insert("obstacles".into(), serde_json::to_value(args.obstacles)?);
+        obj.insert("qos".into(), qp.qos.clone().into());
+        obj.insert("qos_margin_gbps".into(), (qp.margin_bps / 1e9).into());
+        obj.insert("qos_plans_computed".into(), qp.plans_computed.into());
+        obj.insert(
+            "avg_rate_bps_mean_planned".into(),
+            crate::qos::mean_rate_average_bps(&w, &p.waypoints).into(),
+        );
         if !args.record {
             obj.insert("recording".into(), serde_json::Value::Null);
         }
