@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use crate::figures::{draw_map_png, PathOverlay};
 use crate::fit::fit_map;
-use crate::plan::{plan, ObstacleMode, PlanOptions};
+use crate::plan::{ObstacleMode, PlanOptions};
 use crate::radiomap::build_exact;
 use crate::world::Overrides;
 
@@ -29,6 +29,12 @@ pub struct PlanArgs {
     /// waypoint-only form.
     #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
     pub obstacles: ObstacleMode,
+    /// QoS promise of the plan: model (the paper's) or map (the exact mean-rate map).
+    #[arg(long, value_enum, default_value_t = crate::qos::QosMode::Model)]
+    pub qos: crate::qos::QosMode,
+    /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
+    #[arg(long)]
+    pub qos_confidence: Option<f64>,
     /// Draw the map with LOS shading, the obstacles, the initial path and the plan to this PNG.
     #[arg(long)]
     pub png: Option<PathBuf>,
@@ -60,7 +66,13 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         obstacles: args.obstacles,
     };
     let t = Instant::now();
-    let p = plan(&w, &fit.model, &opts);
+    let qos_opts = crate::qos::QosOptions {
+        mode: args.qos,
+        confidence: super::figures::check_confidence(args.qos_confidence)?,
+        ..Default::default()
+    };
+    let qp = crate::qos::plan_with_qos(&w, &fit.model, &opts, &qos_opts);
+    let p = &qp.plan;
     let plan_ms = t.elapsed().as_secs_f64() * 1e3;
 
     if let Some(png) = &args.png {
@@ -125,6 +137,10 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "energy_j": p.energy_j,
             "avg_rate_bps_model": p.avg_rate_bps_model,
             "avg_rate_bps_map": p.avg_rate_bps_map,
+            "avg_rate_bps_mean": crate::qos::mean_rate_average_bps(&w, &p.waypoints),
+            "qos": qp.qos,
+            "qos_margin_bps": qp.margin_bps,
+            "qos_success_estimate": qp.success_estimate,
             "waypoints": xy(&p.waypoints),
             "initial_waypoints": p.iterations.first().map(|i| xy(&i.waypoints)),
             "fit": {

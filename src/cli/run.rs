@@ -31,6 +31,12 @@ pub struct RunArgs {
     /// Obstacle linearisation of the planner (segments: DESIGN §3.2; waypoints: the paper's).
     #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
     pub obstacles: ObstacleMode,
+    /// QoS promise of the plan: model (the paper's) or map (the exact mean-rate map).
+    #[arg(long, value_enum, default_value_t = crate::qos::QosMode::Model)]
+    pub qos: crate::qos::QosMode,
+    /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
+    #[arg(long)]
+    pub qos_confidence: Option<f64>,
     /// Recording file (default `recordings/<world>-M<M>-r<rmin>-s<seed>.mcap`).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -122,13 +128,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     tm.fit_ms = ms(t);
     check_interrupt("the fit")?;
     let t = Instant::now();
-    let the_plan = plan(
+    let qos_opts = crate::qos::QosOptions {
+        mode: args.qos,
+        confidence: super::figures::check_confidence(args.qos_confidence)?,
+        ..Default::default()
+    };
+    let the_plan = crate::qos::plan_with_qos(
         &world,
         &fit.model,
         &PlanOptions {
             obstacles: args.obstacles,
         },
-    );
+        &qos_opts,
+    )
+    .plan;
     tm.plan_ms = ms(t);
     check_interrupt("planning")?;
 
