@@ -453,9 +453,9 @@ where
 
 /// Size of a map figure: the plot keeps the room's aspect ratio, a legend panel on the right.
 fn map_size(world: &World) -> (u32, u32) {
-    let plot_w = 760.0;
+    let plot_w = 640.0;
     let plot_h = (plot_w * world.room_m[1] / world.room_m[0]).clamp(200.0, 1000.0);
-    (plot_w as u32 + 330, plot_h as u32 + 110)
+    (plot_w as u32 + 310, plot_h as u32 + 100)
 }
 
 /// The chart of a map figure (room axes in metres) and the legend panel.
@@ -551,7 +551,7 @@ where
             .map(|i| light_tint(map.class[i]))
             .unwrap_or(WHITE)
     };
-    draw_cells(chart, world, 0.5, &f)
+    draw_cells(chart, world, 1.0, &f)
 }
 
 /// Obstacles (filled outline), AP, IRS, start and goal with text labels.
@@ -887,7 +887,8 @@ where
         .y_desc("energy E_j (J)")
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 15))
-        .light_line_style(RGBColor(235, 235, 235))
+        .max_light_lines(0)
+        .bold_line_style(RGBColor(225, 225, 225))
         .draw()?;
     for (label, c, dashed, pts) in series {
         let style = c.stroke_width(2);
@@ -973,7 +974,8 @@ where
         .y_desc("realised energy ∫V·i dt (J)")
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 15))
-        .light_line_style(RGBColor(235, 235, 235))
+        .max_light_lines(0)
+        .bold_line_style(RGBColor(225, 225, 225))
         .draw()?;
     chart
         .draw_series(LineSeries::new(
@@ -1053,7 +1055,8 @@ where
         .y_desc("realised average rate (Gbit/s)")
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 15))
-        .light_line_style(RGBColor(235, 235, 235))
+        .max_light_lines(0)
+        .bold_line_style(RGBColor(225, 225, 225))
         .draw()?;
     let lo = rlo.max(ylo);
     let hi = rhi.min(yhi);
@@ -1164,7 +1167,8 @@ where
         })
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 15))
-        .light_line_style(RGBColor(235, 235, 235))
+        .max_light_lines(0)
+        .bold_line_style(RGBColor(225, 225, 225))
         .draw()?;
     let blue = RGBColor(30, 90, 200);
     let red = RGBColor(200, 30, 30);
