@@ -461,9 +461,14 @@ fn map_size(world: &World) -> (u32, u32) {
 /// The chart of a map figure (room axes in metres) and the legend panel.
 fn map_areas<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-) -> (DrawingArea<DB, Shift>, DrawingArea<DB, Shift>) {
-    let (w, _) = root.dim_in_pixel();
-    root.split_horizontally(w - 250)
+    title: &str,
+) -> anyhow::Result<(DrawingArea<DB, Shift>, DrawingArea<DB, Shift>)>
+where
+    DB::ErrorType: 'static,
+{
+    let titled = root.titled(title, ("sans-serif", 16))?;
+    let (w, _) = titled.dim_in_pixel();
+    Ok(titled.split_horizontally(w - 250))
 }
 
 fn map_chart<'a, DB: DrawingBackend>(
@@ -474,8 +479,8 @@ fn map_chart<'a, DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
+    let _ = title;
     let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 17))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(48)
@@ -720,7 +725,6 @@ fn draw_init<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let (main, side) = map_areas(root);
     let title = format!(
         "Init: ME and MR initial paths for M ∈ {{{}}}, {}",
         s.cases
@@ -730,6 +734,7 @@ where
             .join(", "),
         world_tag(&s.world)
     );
+    let (main, side) = map_areas(root, &title)?;
     let mut chart = map_chart(&main, &s.world, &title)?;
     if let Some(c) = s.cases.first() {
         draw_classes(&mut chart, &s.world, &c.map)?;
@@ -772,17 +777,17 @@ where
     let note = if infeasible.is_empty() {
         String::new()
     } else if infeasible.len() == s.cases.len() {
-        " (INFEASIBLE for every M: best initial path dashed)".into()
+        " — INFEASIBLE for all M (dashed: best initial path)".into()
     } else {
-        format!(" (infeasible for M = {}: dashed)", infeasible.join(", "))
+        format!(" — infeasible for M = {} (dashed)", infeasible.join(", "))
     };
-    let (main, side) = map_areas(root);
     let title = format!(
         "Final trajectories, r_min = {} Gbit/s, {}{}",
         gbps_label(r),
         world_tag(&s.world),
         note
     );
+    let (main, side) = map_areas(root, &title)?;
     let mut chart = map_chart(&main, &s.world, &title)?;
     if let Some(c) = s.cases.first() {
         draw_classes(&mut chart, &s.world, &c.map)?;
@@ -958,9 +963,10 @@ where
         0.05,
     );
     let title = format!(
-        "Planned vs realised energy, world \"{world}\", {} episodes (r_min ∈ {{{}}} Gbit/s)",
+        "Planned vs realised energy, world \"{world}\", {} episodes (r_min ∈ {{{}}} Gbit/s){}",
         ran.len(),
-        rmins_of(rows)
+        rmins_of(rows),
+        qos_tag(rows)
     );
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 17))
@@ -1009,6 +1015,15 @@ where
     Ok(())
 }
 
+/// `, QoS <mode>` of the rows (the paper's `model` when the sweep did not record one).
+fn qos_tag(rows: &[SweepRow]) -> String {
+    let q = rows
+        .first()
+        .and_then(|r| r.qos.clone())
+        .unwrap_or_else(|| "model".into());
+    format!(", QoS {q}")
+}
+
 fn rmins_of(rows: &[SweepRow]) -> String {
     let mut r: Vec<f64> = rows.iter().map(|r| r.rate_min_gbps).collect();
     r.sort_by(f64::total_cmp);
@@ -1041,8 +1056,10 @@ where
         s.dedup();
         s.len()
     };
-    let title =
-        format!("Realised average rate vs r_min, world \"{world}\", {seeds} seeds per (M, r_min)");
+    let title = format!(
+        "Realised average rate vs r_min, world \"{world}\", {seeds} seeds per (M, r_min){}",
+        qos_tag(rows)
+    );
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 17))
         .margin(12)
@@ -1142,8 +1159,9 @@ where
     let n = f.len().max(1) as f64;
     let (rlo, rhi) = range_of(rows.iter().map(|r| r.rate_min_gbps), 0.1);
     let title = format!(
-        "QoS frontier, world \"{world}\", swept r_min ∈ {{{}}} Gbit/s",
-        rmins_of(rows)
+        "QoS frontier, world \"{world}\", swept r_min ∈ {{{}}} Gbit/s{}",
+        rmins_of(rows),
+        qos_tag(rows)
     );
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 17))
@@ -1243,12 +1261,12 @@ where
     }
     let levels = 20.0;
     let quant = |t: f64| ((t * levels).floor().min(levels - 1.0) + 0.5) / levels;
-    let (main, side) = map_areas(root);
     let title = format!(
         "Radio map: mean SNR* (dB) with LOS shading, {}, M = {}",
         world_tag(world),
         map.irs_elements
     );
+    let (main, side) = map_areas(root, &title)?;
     let mut chart = map_chart(&main, world, &title)?;
     let f = |q: Vec2| match map.index_of(q) {
         Some(i) => cell_color(quant((db[i] - lo) / (hi - lo)), map.class[i]),
