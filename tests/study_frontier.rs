@@ -1,0 +1,65 @@
+//! The sweep statistics behind the figures: per-(M, r_min) cells and the QoS frontier, on
+//! synthetic rows whose answers are known.
+
+use irsbot::study::{cell_stats, frontier, SweepRow};
+
+fn row(m: usize, r: f64, seed: u64, feasible: bool, realised: Option<f64>) -> SweepRow {
+    SweepRow {
+        irs_elements: m,
+        rate_min_gbps: r,
+        seed,
+        feasible,
+        energy_planned_j: 1000.0 + 100.0 * r,
+        energy_realised_j: realised.map(|_| 1100.0 + 100.0 * r),
+        avg_rate_bps_model: r * 1e9,
+        avg_rate_bps_map_planned: Some(0.9 * r * 1e9),
+        avg_rate_bps_realised: realised.map(|x| x * 1e9),
+        qos_met: realised.map(|x| x >= r),
+        world: "w".into(),
+        qos: Some("model".into()),
+    }
+}
+
+#[test]
+fn frontier_takes_the_largest_feasible_and_the_largest_met_r_min() {
+    let mut rows = Vec::new();
+    for s in 0..20 {
+        // M = 0: feasible at 1 and 2; met always at 1, in 19/20 seeds at 2 (95%).
+        rows.push(row(0, 1.0, s, true, Some(1.1)));
+        rows.push(row(0, 2.0, s, true, Some(if s == 3 { 1.9 } else { 2.1 })));
+        rows.push(row(0, 3.0, s, false, None));
+        // M = 64: feasible at 3 but met only at 1; 2 is met in 18/20 (90%).
+        rows.push(row(64, 1.0, s, true, Some(1.2)));
+        rows.push(row(64, 2.0, s, true, Some(if s < 2 { 1.8 } else { 2.2 })));
+        rows.push(row(64, 3.0, s, true, Some(2.5)));
+    }
+    let f = frontier(&rows, 0.95);
+    assert_eq!(f.len(), 2);
+    assert_eq!(
+        (f[0].irs_elements, f[0].feasible_max_gbps, f[0].met_max_gbps),
+        (0, Some(2.0), Some(2.0))
+    );
+    assert_eq!(
+        (f[1].irs_elements, f[1].feasible_max_gbps, f[1].met_max_gbps),
+        (64, Some(3.0), Some(1.0))
+    );
+    // At 90% confidence M = 64 reaches 2.
+    assert_eq!(frontier(&rows, 0.9)[1].met_max_gbps, Some(2.0));
+
+    let cells = cell_stats(&rows);
+    assert_eq!(cells.len(), 6);
+    let c = cells
+        .iter()
+        .find(|c| c.irs_elements == 64 && c.rate_min_gbps == 2.0)
+        .unwrap();
+    assert_eq!((c.seeds, c.met), (20, 18));
+    let mean = (2.0 * 1.8 + 18.0 * 2.2) / 20.0;
+    assert!((c.rate_realised_mean_gbps.unwrap() - mean).abs() < 1e-12);
+    assert_eq!(c.rate_realised_min_gbps, Some(1.8));
+    let inf = cells
+        .iter()
+        .find(|c| c.irs_elements == 0 && c.rate_min_gbps == 3.0)
+        .unwrap();
+    assert!(!inf.feasible);
+    assert_eq!((inf.met, inf.rate_realised_mean_gbps), (0, None));
+}
