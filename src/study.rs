@@ -417,9 +417,23 @@ fn save(fig: &Fig<'_>, dir: &Path, stem: &str, size: (u32, u32)) -> anyhow::Resu
     let png = dir.join(format!("{stem}.png"));
     let tmp = temp_beside(&png, "png");
     let r = (|| -> anyhow::Result<()> {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        draw(fig, &root)?;
-        root.present()?;
+        // Rendered to memory, then encoded with the best deflate level and adaptive filters
+        // (about half the size of plotters' default encoding).
+        let mut buf = vec![0u8; size.0 as usize * size.1 as usize * 3];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+            draw(fig, &root)?;
+            root.present()?;
+        }
+        let file = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        let mut enc = png::Encoder::new(file, size.0, size.1);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Best);
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        let mut w = enc.write_header()?;
+        w.write_image_data(&buf)?;
+        w.finish()?;
         Ok(())
     })();
     finish(r, &tmp, &png)?;
@@ -624,7 +638,7 @@ where
 
 /// Line width of path `i` of `n`: the first is the widest, so that coinciding paths all show.
 fn path_width(i: usize, n: usize) -> u32 {
-    (2 + 3 * (n.saturating_sub(1 + i))) as u32
+    (2 + 4 * (n.saturating_sub(1 + i))) as u32
 }
 
 fn draw_path<DB: DrawingBackend>(
