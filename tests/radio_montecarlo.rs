@@ -16,6 +16,7 @@ fn coarse_world(irs_elements: i64) -> World {
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)] // four per-cell arrays indexed together
 fn monte_carlo_agrees_with_exact_mean_within_four_standard_errors() {
     for m in [0, 1, 64] {
         let w = coarse_world(m);
