@@ -636,12 +636,14 @@ impl Recorder {
 }
 
 impl Drop for Recorder {
-    /// A recorder dropped without [`Recorder::finish`] removes its temporary file.
+    /// A recorder dropped without a successful [`Recorder::finish`] (an error, a failed
+    /// close or rename, a full disk, an interrupt) removes its temporary file; after a
+    /// successful finish the temporary name no longer exists and this does nothing.
     fn drop(&mut self) {
         if let Some(h) = self.handle.take() {
             let _ = h.close();
-            let _ = std::fs::remove_file(&self.tmp);
         }
+        let _ = std::fs::remove_file(&self.tmp);
     }
 }
 
