@@ -52,6 +52,10 @@ pub struct Grid {
     pub rate_min_gbps: Vec<f64>,
     /// Seeds.
     pub seeds: Vec<u64>,
+    /// Everything else that changes a result (planner and QoS options), e.g.
+    /// `obstacles=segments,qos=model`: a results file belongs to one set of options.
+    #[serde(default)]
+    pub options: String,
 }
 
 impl Grid {
@@ -210,8 +214,10 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
 
 /// Reads the complete result lines already in `path` (a missing file has none). Lines that do
 /// not parse as JSON objects with a `key` (a crash cut them short) are dropped; the file is
-/// rewritten without them (atomically) so that new lines append cleanly.
-pub fn resume(path: &Path) -> std::io::Result<(HashSet<String>, usize)> {
+/// rewritten without them (atomically) so that new lines append cleanly. A complete line of
+/// another sweep (its `grid` differs from `grid_id`: other values or options) is an error, so
+/// that results of different sweeps never mix in one file.
+pub fn resume(path: &Path, grid_id: &str) -> std::io::Result<(HashSet<String>, usize)> {
     let text = match std::fs::read(path) {
         Ok(b) => String::from_utf8_lossy(&b).into_owned(),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((HashSet::new(), 0)),
@@ -222,8 +228,24 @@ pub fn resume(path: &Path) -> std::io::Result<(HashSet<String>, usize)> {
     let mut dropped = 0;
     for line in text.split_inclusive('\n') {
         let complete = line.ends_with('\n');
-        let parsed = serde_json::from_str::<serde_json::Value>(line.trim_end())
-            .ok()
+        let value = serde_json::from_str::<serde_json::Value>(line.trim_end()).ok();
+        if let Some(g) = value
+            .as_ref()
+            .and_then(|v| v.get("grid"))
+            .and_then(|g| g.as_str())
+        {
+            if complete && g != grid_id {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!(
+                        "it holds results of another sweep (grid {g}); this sweep is {grid_id}: \
+                         use another --out"
+                    ),
+                ));
+            }
+        }
+        let parsed = value
+            .as_ref()
             .and_then(|v| v.get("key").and_then(|k| k.as_str()).map(str::to_string));
         match parsed {
             // A duplicate of a line already kept is dropped too.
@@ -428,6 +450,7 @@ mod tests {
             irs_elements: vec![0, 16, 64],
             rate_min_gbps: vec![1.0, 1.5],
             seeds: (0..5).collect(),
+            options: String::new(),
         }
     }
 
@@ -517,7 +540,7 @@ mod tests {
             f.write_all(b"{\"key\":\"M=").unwrap();
             drop(f);
             // Resume: the torn line is dropped, the two complete ones are kept.
-            let (keys, dropped) = resume(p).unwrap();
+            let (keys, dropped) = resume(p, &g.id()).unwrap();
             assert_eq!((keys.len(), dropped), (2, 1));
             let rest: Vec<_> = todo
                 .into_iter()

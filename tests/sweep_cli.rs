@@ -206,3 +206,37 @@ fn bad_sweep_flags_are_usage_errors() {
         assert!(err.contains(flag), "{flag} {value}: {err}");
     }
 }
+
+#[test]
+fn results_of_another_sweep_are_never_mixed_into_one_file() {
+    let d = dir("mix");
+    let out = d.join("r.jsonl");
+    let o = exe()
+        .args(["sweep", "worlds/paper.toml", "--seeds", "0..2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let before = std::fs::read(&out).unwrap();
+    for extra in [
+        &["--seeds", "0..2", "--qos", "map"][..],
+        &["--seeds", "0..3"][..],
+        &["--seeds", "0..2", "--obstacles", "waypoints"][..],
+    ] {
+        let o = exe()
+            .args(["sweep", "worlds/paper.toml"])
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{extra:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("another sweep"));
+        assert_eq!(
+            std::fs::read(&out).unwrap(),
+            before,
+            "{extra:?} changed the file"
+        );
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -104,6 +104,19 @@ pub fn grid_of(world: &World, args: &SweepArgs) -> Result<Grid, CliError> {
         irs_elements: dedup(irs),
         rate_min_gbps: dedup(rmin),
         seeds: dedup(seeds),
+        options: format!(
+            "obstacles={},qos={},qos_confidence={}",
+            serde_json::to_value(args.obstacles)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default(),
+            serde_json::to_value(args.qos)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default(),
+            args.qos_confidence
+                .map_or("none".to_string(), |p| p.to_string())
+        ),
     })
 }
 
@@ -149,9 +162,15 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             })?;
         }
     }
-    let (done_keys, dropped) = sweep::resume(&args.out).map_err(|e| CliError::Output {
-        path: args.out.clone(),
-        reason: e.to_string(),
+    let (done_keys, dropped) = sweep::resume(&args.out, &grid.id()).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::InvalidData {
+            usage("--out", format!("{}: {e}", args.out.display()))
+        } else {
+            CliError::Output {
+                path: args.out.clone(),
+                reason: e.to_string(),
+            }
+        }
     })?;
     std::fs::OpenOptions::new()
         .create(true)
