@@ -71,15 +71,7 @@ pub(crate) fn cell_color(t: f64, class: LosClass) -> RGBColor {
 /// The temporary file a figure is rendered to before it is renamed to `out`: beside it, with a
 /// `.png` extension (plotters picks the encoder from the extension).
 fn temp_png_path(out: &Path) -> PathBuf {
-    let name = out
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "figure".into());
-    let tmp = format!(".{name}.partial-{}.png", std::process::id());
-    match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.join(tmp),
-        _ => PathBuf::from(tmp),
-    }
+    crate::fsutil::temp_path_beside(out, ".png")
 }
 
 /// Draws `map` (mean SNR in dB, LOS-class shading), the obstacles, AP, IRS, start and goal,

@@ -14,6 +14,7 @@ pub mod beamforming;
 pub mod cli;
 pub mod figures;
 pub mod fit;
+pub mod fsutil;
 pub mod geometry;
 pub mod plan;
 pub mod qos;

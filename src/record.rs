@@ -85,15 +85,7 @@ pub enum RecordError {
 
 /// The temporary name used while `path` is written: `.<name>.partial-<pid>` beside it.
 pub fn temp_path_for(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "recording.mcap".into());
-    let tmp = format!(".{name}.partial-{}", std::process::id());
-    match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.join(tmp),
-        _ => PathBuf::from(tmp),
-    }
+    crate::fsutil::temp_path_beside(path, "")
 }
 
 /// Simulation time (s) to MCAP log time (ns).

@@ -392,11 +392,7 @@ fn world_tag(w: &World) -> String {
 }
 
 fn temp_beside(out: &Path, ext: &str) -> PathBuf {
-    let name = out
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "figure".into());
-    out.with_file_name(format!(".{name}.partial-{}.{ext}", std::process::id()))
+    crate::fsutil::temp_path_beside(out, &format!(".{ext}"))
 }
 
 fn finish(rendered: anyhow::Result<()>, tmp: &Path, out: &Path) -> anyhow::Result<()> {

@@ -193,15 +193,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
 
 /// The temporary name used while `path` is being written: `.<name>.partial-<pid>` beside it.
 pub fn temp_path_for(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "output".into());
-    let tmp = format!(".{name}.partial-{}", std::process::id());
-    match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.join(tmp),
-        _ => PathBuf::from(tmp),
-    }
+    crate::fsutil::temp_path_beside(path, "")
 }
 
 /// Prints a value as one JSON object on stdout, refusing NaN or infinite numbers.
