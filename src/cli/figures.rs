@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use super::CliError;
-use crate::plan::{ObstacleMode, PlanOptions};
-use crate::qos::{QosMode, QosOptions};
+use crate::plan::PlanOptions;
+use crate::qos::QosOptions;
 use crate::study::{self, StudyConfig};
 use crate::sweep;
 use crate::world::Overrides;
@@ -31,15 +31,9 @@ pub struct FiguresArgs {
     /// Confidence level of the QoS frontier (fraction of seeds that must meet r_min).
     #[arg(long, default_value_t = 0.95)]
     pub frontier_confidence: f64,
-    /// Obstacle linearisation of the planner.
-    #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
-    pub obstacles: ObstacleMode,
-    /// QoS promise of the plans (model: the paper's).
-    #[arg(long, value_enum, default_value_t = QosMode::Model)]
-    pub qos: QosMode,
-    /// Also require that a fraction P of Monte Carlo episodes meets r_min.
-    #[arg(long)]
-    pub qos_confidence: Option<f64>,
+    /// Planner and QoS options.
+    #[command(flatten)]
+    pub planner: super::PlannerArgs,
 }
 
 fn usage(flag: &str, problem: impl Into<String>) -> CliError {
@@ -100,12 +94,12 @@ pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
         irs_elements: ms,
         rate_min_gbps: rs,
         plan: PlanOptions {
-            obstacles: args.obstacles,
+            obstacles: args.planner.obstacles,
             ..Default::default()
         },
         qos: QosOptions {
-            mode: args.qos,
-            confidence: check_confidence(args.qos_confidence)?,
+            mode: args.planner.qos,
+            confidence: check_confidence(args.planner.qos_confidence)?,
             ..Default::default()
         },
     };

@@ -141,6 +141,21 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     EXIT_INTERNAL
 }
 
+/// The planner and QoS flags shared by `plan`, `run`, `sweep` and `figures`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PlannerArgs {
+    /// Obstacle linearisation in P4: segment-safe half-planes (default, DESIGN §3.2) or the
+    /// paper's waypoint-only form.
+    #[arg(long, value_enum, default_value_t = crate::plan::ObstacleMode::Segments)]
+    pub obstacles: crate::plan::ObstacleMode,
+    /// QoS promise of the plan: model (the paper's) or map (the exact mean-rate map).
+    #[arg(long, value_enum, default_value_t = crate::qos::QosMode::Model)]
+    pub qos: crate::qos::QosMode,
+    /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
+    #[arg(long, allow_hyphen_values = true)]
+    pub qos_confidence: Option<f64>,
+}
+
 /// Reads a world and applies command-line overrides.
 pub fn load_world(path: &Path, overrides: &Overrides) -> anyhow::Result<World> {
     let world = World::from_file(path)?;

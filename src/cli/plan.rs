@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use crate::figures::{draw_map_png, PathOverlay};
 use crate::fit::fit_map;
-use crate::plan::{ObstacleMode, PlanOptions};
+use crate::plan::PlanOptions;
 use crate::radiomap::build_exact;
 use crate::world::Overrides;
 
@@ -25,16 +25,9 @@ pub struct PlanArgs {
     /// Minimum average rate r_min in Gbit/s (overrides the world).
     #[arg(long, allow_hyphen_values = true)]
     pub rmin_gbps: Option<f64>,
-    /// Obstacle linearisation in P4: segment-safe half-planes (default) or the paper's
-    /// waypoint-only form.
-    #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
-    pub obstacles: ObstacleMode,
-    /// QoS promise of the plan: model (the paper's) or map (the exact mean-rate map).
-    #[arg(long, value_enum, default_value_t = crate::qos::QosMode::Model)]
-    pub qos: crate::qos::QosMode,
-    /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
-    #[arg(long)]
-    pub qos_confidence: Option<f64>,
+    /// Planner and QoS options.
+    #[command(flatten)]
+    pub planner: super::PlannerArgs,
     /// Draw the map with LOS shading, the obstacles, the initial path and the plan to this PNG.
     #[arg(long)]
     pub png: Option<PathBuf>,
@@ -63,13 +56,13 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let fit = fit_map(&w, &map, w.radio_map.fit_domain);
     let fit_ms = t.elapsed().as_secs_f64() * 1e3;
     let opts = PlanOptions {
-        obstacles: args.obstacles,
+        obstacles: args.planner.obstacles,
         ..Default::default()
     };
     let t = Instant::now();
     let qos_opts = crate::qos::QosOptions {
-        mode: args.qos,
-        confidence: super::figures::check_confidence(args.qos_confidence)?,
+        mode: args.planner.qos,
+        confidence: super::figures::check_confidence(args.planner.qos_confidence)?,
         ..Default::default()
     };
     let qp = crate::qos::plan_with_qos(&w, &fit.model, &opts, &qos_opts);

@@ -8,7 +8,7 @@ use serde_json::json;
 
 use super::CliError;
 use crate::fit::fit_map;
-use crate::plan::{plan, ObstacleMode, Plan, PlanOptions};
+use crate::plan::{plan, Plan, PlanOptions};
 use crate::radiomap::build_exact;
 use crate::record::Recorder;
 use crate::sim::{run_episode, Episode, EpisodeOptions, SimError};
@@ -28,15 +28,9 @@ pub struct RunArgs {
     /// Seed of the fading draws (overrides the world).
     #[arg(long, allow_hyphen_values = true)]
     pub seed: Option<u64>,
-    /// Obstacle linearisation of the planner (segments: DESIGN §3.2; waypoints: the paper's).
-    #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
-    pub obstacles: ObstacleMode,
-    /// QoS promise of the plan: model (the paper's) or map (the exact mean-rate map).
-    #[arg(long, value_enum, default_value_t = crate::qos::QosMode::Model)]
-    pub qos: crate::qos::QosMode,
-    /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
-    #[arg(long)]
-    pub qos_confidence: Option<f64>,
+    /// Planner and QoS options.
+    #[command(flatten)]
+    pub planner: super::PlannerArgs,
     /// Recording file (default `recordings/<world>-M<M>-r<rmin>-s<seed>.mcap`).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -129,15 +123,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     check_interrupt("the fit")?;
     let t = Instant::now();
     let qos_opts = crate::qos::QosOptions {
-        mode: args.qos,
-        confidence: super::figures::check_confidence(args.qos_confidence)?,
+        mode: args.planner.qos,
+        confidence: super::figures::check_confidence(args.planner.qos_confidence)?,
         ..Default::default()
     };
     let the_plan = crate::qos::plan_with_qos(
         &world,
         &fit.model,
         &PlanOptions {
-            obstacles: args.obstacles,
+            obstacles: args.planner.obstacles,
             ..Default::default()
         },
         &qos_opts,

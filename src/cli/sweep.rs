@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use super::run::{default_recording_path, install_signal_handler, summary_json, INTERRUPTED};
 use super::CliError;
 use crate::fit::{fit_map, FitReport};
-use crate::plan::{ObstacleMode, PlanOptions};
+use crate::plan::PlanOptions;
 use crate::radiomap::{build_exact, RadioMap};
 use crate::record::Recorder;
 use crate::sim::{run_episode, EpisodeOptions};
@@ -45,15 +45,9 @@ pub struct SweepArgs {
     /// Also write each episode's MCAP recording to `recordings/`.
     #[arg(long)]
     pub record: bool,
-    /// Obstacle linearisation of the planner.
-    #[arg(long, value_enum, default_value_t = ObstacleMode::Segments)]
-    pub obstacles: ObstacleMode,
-    /// QoS promise of the plans: model (the paper's) or map (the exact mean-rate map).
-    #[arg(long, value_enum, default_value_t = crate::qos::QosMode::Model)]
-    pub qos: crate::qos::QosMode,
-    /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
-    #[arg(long)]
-    pub qos_confidence: Option<f64>,
+    /// Planner and QoS options.
+    #[command(flatten)]
+    pub planner: super::PlannerArgs,
 }
 
 /// Flags of `irsbot merge`.
@@ -106,15 +100,16 @@ pub fn grid_of(world: &World, args: &SweepArgs) -> Result<Grid, CliError> {
         seeds: dedup(seeds),
         options: format!(
             "obstacles={},qos={},qos_confidence={}",
-            serde_json::to_value(args.obstacles)
+            serde_json::to_value(args.planner.obstacles)
                 .ok()
                 .and_then(|v| v.as_str().map(str::to_string))
                 .unwrap_or_default(),
-            serde_json::to_value(args.qos)
+            serde_json::to_value(args.planner.qos)
                 .ok()
                 .and_then(|v| v.as_str().map(str::to_string))
                 .unwrap_or_default(),
-            args.qos_confidence
+            args.planner
+                .qos_confidence
                 .map_or("none".to_string(), |p| p.to_string())
         ),
     })
@@ -245,12 +240,12 @@ fn execute(
             .collect(),
     );
     let opts = PlanOptions {
-        obstacles: args.obstacles,
+        obstacles: args.planner.obstacles,
         ..Default::default()
     };
     let qos_opts = crate::qos::QosOptions {
-        mode: args.qos,
-        confidence: super::figures::check_confidence(args.qos_confidence)?,
+        mode: args.planner.qos,
+        confidence: super::figures::check_confidence(args.planner.qos_confidence)?,
         ..Default::default()
     };
     let plans: BTreeMap<(usize, u64), Arc<(World, crate::qos::QosPlan)>> = pairs
@@ -317,7 +312,10 @@ fn execute(
         let mut v = summary_json(&w, p, outcome.as_ref(), t.elapsed().as_secs_f64() * 1e3);
         let obj = v.as_object_mut().expect("summary is an object");
         obj.insert("rate_min_gbps".into(), c.rate_min_gbps.into());
-        obj.insert("obstacles".into(), serde_json::to_value(args.obstacles)?);
+        obj.insert(
+            "obstacles".into(),
+            serde_json::to_value(args.planner.obstacles)?,
+        );
         obj.insert("qos".into(), qp.qos.clone().into());
         obj.insert("qos_margin_gbps".into(), (qp.margin_bps / 1e9).into());
         obj.insert("qos_plans_computed".into(), qp.plans_computed.into());
