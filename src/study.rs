@@ -894,21 +894,14 @@ where
         world_tag(&s.world),
         infeasible
     );
-    let mut chart = ChartBuilder::on(root)
-        .caption(title, ("sans-serif", 17))
-        .margin(12)
-        .x_label_area_size(42)
-        .y_label_area_size(62)
-        .build_cartesian_2d(0.0..x_max + 0.2, (lo - pad)..(hi + pad))?;
-    chart
-        .configure_mesh()
-        .x_desc("iteration j (0 = initial path)")
-        .y_desc("energy E_j (J)")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 15))
-        .max_light_lines(0)
-        .bold_line_style(RGBColor(225, 225, 225))
-        .draw()?;
+    let mut chart = xy_chart(
+        root,
+        title,
+        0.0..x_max + 0.2,
+        (lo - pad)..(hi + pad),
+        "iteration j (0 = initial path)",
+        "energy E_j (J)",
+    )?;
     for (label, c, dashed, pts) in series {
         let style = c.stroke_width(2);
         if dashed {
@@ -939,6 +932,37 @@ where
 }
 
 /// The distinct M of the rows, sorted.
+/// An x–y chart in the study's style: caption, margins, label areas, a light mesh and the
+/// axis descriptions (with units).
+fn xy_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: String,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    x_desc: &str,
+    y_desc: &str,
+) -> anyhow::Result<Chart<'a, DB>>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 17))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(62)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15))
+        .max_light_lines(0)
+        .bold_line_style(RGBColor(225, 225, 225))
+        .draw()?;
+    Ok(chart)
+}
+
 fn ms_of(rows: &[SweepRow]) -> Vec<usize> {
     let mut ms: Vec<usize> = rows.iter().map(|r| r.irs_elements).collect();
     ms.sort_unstable();
@@ -982,21 +1006,14 @@ where
         rmins_of(rows),
         qos_tag(rows)
     );
-    let mut chart = ChartBuilder::on(root)
-        .caption(title, ("sans-serif", 17))
-        .margin(12)
-        .x_label_area_size(42)
-        .y_label_area_size(62)
-        .build_cartesian_2d(lo..hi, lo..hi)?;
-    chart
-        .configure_mesh()
-        .x_desc("planned energy, eq. en_mot (J)")
-        .y_desc("realised energy ∫V·i dt (J)")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 15))
-        .max_light_lines(0)
-        .bold_line_style(RGBColor(225, 225, 225))
-        .draw()?;
+    let mut chart = xy_chart(
+        root,
+        title,
+        lo..hi,
+        lo..hi,
+        "planned energy, eq. en_mot (J)",
+        "realised energy ∫V·i dt (J)",
+    )?;
     chart
         .draw_series(LineSeries::new(
             vec![(lo, lo), (hi, hi)],
@@ -1074,21 +1091,14 @@ where
         "Realised average rate vs r_min, world \"{world}\", {seeds} seeds per (M, r_min){}",
         qos_tag(rows)
     );
-    let mut chart = ChartBuilder::on(root)
-        .caption(title, ("sans-serif", 17))
-        .margin(12)
-        .x_label_area_size(42)
-        .y_label_area_size(62)
-        .build_cartesian_2d(rlo..rhi, ylo..yhi)?;
-    chart
-        .configure_mesh()
-        .x_desc("r_min (Gbit/s)")
-        .y_desc("realised average rate (Gbit/s)")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 15))
-        .max_light_lines(0)
-        .bold_line_style(RGBColor(225, 225, 225))
-        .draw()?;
+    let mut chart = xy_chart(
+        root,
+        title,
+        rlo..rhi,
+        ylo..yhi,
+        "r_min (Gbit/s)",
+        "realised average rate (Gbit/s)",
+    )?;
     let lo = rlo.max(ylo);
     let hi = rhi.min(yhi);
     chart
