@@ -325,27 +325,18 @@ pub fn solve_p4_with(
     if let Some(n) = max_iter {
         builder.max_iter(n);
     }
-    let settings = match builder.build() {
-        Ok(s) => s,
-        Err(_) => {
-            return P4Solution {
-                status: SolverStatus::NumericalError,
-                waypoints: Vec::new(),
-                solve_ms: t0.elapsed().as_secs_f64() * 1e3,
-                size: (ncols, nrows),
-            }
-        }
+    // A setup clarabel refuses is reported like a numerical failure of the solve.
+    let failed = || P4Solution {
+        status: SolverStatus::NumericalError,
+        waypoints: Vec::new(),
+        solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+        size: (ncols, nrows),
     };
-    let mut solver = match DefaultSolver::new(&p_mat, &c, &a_mat, &bld.b, &cones, settings) {
-        Ok(s) => s,
-        Err(_) => {
-            return P4Solution {
-                status: SolverStatus::NumericalError,
-                waypoints: Vec::new(),
-                solve_ms: t0.elapsed().as_secs_f64() * 1e3,
-                size: (ncols, nrows),
-            }
-        }
+    let Ok(settings) = builder.build() else {
+        return failed();
+    };
+    let Ok(mut solver) = DefaultSolver::new(&p_mat, &c, &a_mat, &bld.b, &cones, settings) else {
+        return failed();
     };
     solver.solve();
     let status = solver.solution.status;
