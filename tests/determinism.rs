@@ -121,35 +121,3 @@ fn episodes_and_recordings_are_byte_identical_across_thread_counts() {
     assert!(std::fs::read(&other).unwrap() != files[0]);
     std::fs::remove_dir_all(&d).unwrap();
 }
-
-#[cfg(unix)]
-#[test]
-fn sigint_mid_run_leaves_no_file_and_exits_130() {
-    let d = scratch("sigint");
-    let out = d.join("interrupted.mcap");
-    let child = Command::new(env!("CARGO_BIN_EXE_irsbot"))
-        .args(["run", "worlds/paper.toml", "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // The map and the fit take a few hundred milliseconds: interrupt during them.
-    std::thread::sleep(std::time::Duration::from_millis(150));
-    let ok = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(ok.success());
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(130),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("interrupted"));
-    let left: Vec<_> = std::fs::read_dir(&d).unwrap().collect();
-    assert!(left.is_empty(), "files left behind: {left:?}");
-    std::fs::remove_dir_all(&d).unwrap();
-}

@@ -1,4 +1,4 @@
-//! Faults survived: a full disk while recording, SIGTERM mid-run, and a plan the motor cannot
+//! Faults survived: a full disk while recording, SIGINT and SIGTERM mid-run, and a plan the motor cannot
 //! track. Each ends with a clear report and, where a file was being written, nothing under the
 //! final name and no temporary file left behind.
 
@@ -49,31 +49,35 @@ fn a_full_disk_while_recording_leaves_nothing_and_exits_3() {
 
 #[cfg(unix)]
 #[test]
-fn sigterm_mid_run_leaves_no_file_and_exits_130() {
-    let d = scratch("term");
-    let out = d.join("terminated.mcap");
-    let child = Command::new(env!("CARGO_BIN_EXE_irsbot"))
-        .args(["run", "worlds/paper.toml", "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(150));
-    assert!(Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap()
-        .success());
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(130),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(left_in(&d).is_empty(), "left behind: {:?}", left_in(&d));
-    std::fs::remove_dir_all(&d).unwrap();
+fn sigint_and_sigterm_mid_run_leave_no_file_and_exit_130() {
+    for signal in ["INT", "TERM"] {
+        let d = scratch(&format!("sig{signal}"));
+        let out = d.join("interrupted.mcap");
+        let child = Command::new(env!("CARGO_BIN_EXE_irsbot"))
+            .args(["run", "worlds/paper.toml", "--out"])
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // The map and the fit take a few hundred milliseconds: interrupt during them.
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        assert!(Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(130), "SIG{signal}: {err}");
+        assert!(err.contains("interrupted"), "SIG{signal}: {err}");
+        assert!(
+            left_in(&d).is_empty(),
+            "SIG{signal} left: {:?}",
+            left_in(&d)
+        );
+        std::fs::remove_dir_all(&d).unwrap();
+    }
 }
 
 #[test]
