@@ -297,7 +297,11 @@ fn golden_min(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, iters: usize) ->
 /// Closest point of the ellipse (x/e0)² + (x/e1)² = 1, e0 ≥ e1 > 0, to (y0, y1) with y0, y1 ≥ 0
 /// (D. Eberly, "Distance from a point to an ellipse", robust bisection form).
 fn closest_on_ellipse_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {
-    if y1 > 0.0 {
+    // Within 1e-8·e1 of the major axis the bisection below loses its precision (x1 =
+    // y1/(s̄ + 1) with s̄ + 1 ≈ y1/e1: at y1 ~ 1e-16 the result is wrong by O(e1)). The
+    // distance to the boundary is 1-Lipschitz in the point, so treating such a point as on
+    // the axis changes the distance by at most y1 ≤ 1e-8·e1.
+    if y1 > 1e-8 * e1 {
         if y0 > 0.0 {
             let z0 = y0 / e0;
             let z1 = y1 / e1;
@@ -367,6 +371,26 @@ mod tests {
             let p = o.boundary_point(i as f64 * 0.1);
             assert!((o.quad_form(p) - 1.0).abs() < 1e-12);
             assert!(o.signed_distance(p).abs() < 1e-9);
+        }
+    }
+
+    /// Found by `segment_minima_match_a_sampler`: a point inside, 1e-16 off the major axis
+    /// between the foci, got a distance wrong by 0.09 m. On the axis (y = 0) the closest
+    /// point is (x₀, y₀) = (a²x/(a²−b²), b·√(1 − x₀²/a²)) and the distance
+    /// √((x−x₀)² + y₀²); a point 1e-16 or 1e-10 off the axis must agree with it to that offset.
+    #[test]
+    fn points_a_hair_off_the_major_axis() {
+        let (a, b) = (1.818783392051047, 1.0425332384668042);
+        let o = EllipticCylinder::new(Vec2::zeros(), [a, b], 0.0, 1.0);
+        let x = 0.7564786283897411;
+        let x0 = a * a * x / (a * a - b * b);
+        let on_axis = ((x - x0).powi(2) + b * b * (1.0 - (x0 / a).powi(2))).sqrt();
+        for dy in [0.0, 6.1e-16, -6.1e-16, 1e-12, 1e-10, 1e-9, 1e-7] {
+            let d = o.signed_distance(Vec2::new(x, dy));
+            assert!(
+                (d + on_axis).abs() <= dy.abs() + 1e-12,
+                "dy = {dy:e}: {d} vs −{on_axis}"
+            );
         }
     }
 
