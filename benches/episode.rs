@@ -6,9 +6,9 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use irsbot::cli::run::plan_and_run;
 use irsbot::fit::fit_map;
 use irsbot::geometry::Vec2;
+use irsbot::pipeline;
 use irsbot::plan::{plan, PlanOptions};
 use irsbot::radiomap::build_exact;
 use irsbot::record::Recorder;
@@ -30,7 +30,11 @@ fn bench(c: &mut Criterion) {
     g.bench_function("paper_pipeline_map_fit_plan_sim_record", |b| {
         b.iter(|| {
             let _ = std::fs::remove_file(&out);
-            black_box(plan_and_run(&world, &PlanOptions::default(), Some(&out)).expect("run"))
+            let opts = pipeline::Options {
+                recording: Some(out.clone()),
+                ..Default::default()
+            };
+            black_box(pipeline::run(&world, &opts).expect("run"))
         })
     });
 

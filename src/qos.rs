@@ -31,7 +31,7 @@ use crate::radio::{paper_average_rate_bps, FadingStats, RadioEnv};
 use crate::world::{Overrides, World};
 
 /// Which promise the final plan must keep.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum QosMode {
     /// The paper's: r_min by the fitted model.

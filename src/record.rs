@@ -83,7 +83,8 @@ pub enum RecordError {
     },
 }
 
-/// The temporary name used while `path` is written: `.<name>.partial-<pid>` beside it.
+/// The temporary name used while `path` is written: `.<name>.partial-<pid>` beside it
+/// ([`crate::fsutil::temp_path_beside`]).
 pub fn temp_path_for(path: &Path) -> PathBuf {
     crate::fsutil::temp_path_beside(path, "")
 }

@@ -1,8 +1,8 @@
 //! `irsbot check`: validate a world file and print a one-screen summary.
 use std::path::PathBuf;
 
-use crate::radio::{LosClass, RadioEnv};
-use crate::world::{linear_to_db, Overrides};
+use irsbot::radio::{LosClass, RadioEnv};
+use irsbot::world::{linear_to_db, Overrides};
 
 /// Flags of `irsbot check`.
 #[derive(Debug, clap::Args)]

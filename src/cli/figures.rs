@@ -5,11 +5,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use super::CliError;
-use crate::plan::PlanOptions;
-use crate::qos::QosOptions;
-use crate::study::{self, StudyConfig};
-use crate::sweep;
-use crate::world::Overrides;
+use irsbot::experiments::paper::{self, StudyConfig};
+use irsbot::experiments::{figures, stats, sweep};
+use irsbot::world::Overrides;
 
 /// Flags of `irsbot figures`.
 #[derive(Debug, clap::Args)]
@@ -43,17 +41,6 @@ fn usage(flag: &str, problem: impl Into<String>) -> CliError {
     }
 }
 
-/// Checks a `--qos-confidence` value: 0 < P < 1.
-pub fn check_confidence(p: Option<f64>) -> Result<Option<f64>, CliError> {
-    match p {
-        Some(x) if !(x > 0.0 && x < 1.0) => Err(usage(
-            "--qos-confidence",
-            format!("{x} is not a probability strictly between 0 and 1"),
-        )),
-        _ => Ok(p),
-    }
-}
-
 /// Runs `irsbot figures`.
 pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
@@ -83,7 +70,7 @@ pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
         }
     }
     let rows = match &args.from {
-        Some(p) => Some(study::read_rows(p).map_err(|e| usage("--from", format!("{e:#}")))?),
+        Some(p) => Some(stats::read_rows(p).map_err(|e| usage("--from", e.to_string()))?),
         None => None,
     };
     std::fs::create_dir_all(&args.out_dir).map_err(|e| CliError::Output {
@@ -93,18 +80,11 @@ pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
     let cfg = StudyConfig {
         irs_elements: ms,
         rate_min_gbps: rs,
-        plan: PlanOptions {
-            obstacles: args.planner.obstacles,
-            ..Default::default()
-        },
-        qos: QosOptions {
-            mode: args.planner.qos,
-            confidence: check_confidence(args.planner.qos_confidence)?,
-            ..Default::default()
-        },
+        plan: args.planner.plan_options(),
+        qos: args.planner.qos_options()?,
     };
-    let s = study::compute(&world, &cfg)?;
-    let mut files = study::write_paper_figures(&s, &args.out_dir)?;
+    let s = paper::compute(&world, &cfg)?;
+    let mut files = figures::write_paper_figures(&s, &args.out_dir)?;
     let summary = serde_json::json!({
         "world": world.name,
         "source": world.source.display().to_string(),
@@ -120,7 +100,7 @@ pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
             .map(|r| r.world.clone())
             .filter(|n| !n.is_empty())
             .unwrap_or_else(|| world.name.clone());
-        files.extend(study::write_sweep_figures(
+        files.extend(figures::write_sweep_figures(
             rows,
             &name,
             args.frontier_confidence,
@@ -128,9 +108,9 @@ pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
         )?);
         let sweep_summary = serde_json::json!({
             "world": name,
-            "cells": study::cell_stats(rows),
+            "cells": stats::cell_stats(rows),
             "frontier_confidence": args.frontier_confidence,
-            "frontier": study::frontier(rows, args.frontier_confidence),
+            "frontier": stats::frontier(rows, args.frontier_confidence),
         });
         let p = args.out_dir.join("sweep_summary.json");
         super::write_atomic(&p, serde_json::to_string_pretty(&sweep_summary)?.as_bytes())?;

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::world::{Overrides, World, WorldError};
+use irsbot::world::{Overrides, World, WorldError};
 
 pub mod check;
 pub mod figures;
@@ -124,11 +124,36 @@ pub fn error_chain(e: &anyhow::Error) -> String {
     parts.join(": ")
 }
 
-/// The exit code for an error (see the module docs).
+/// The exit code for an error (see the module docs): the library's error types say what
+/// kind of failure it was; this is the only place that turns them into numbers.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
+    use irsbot::experiments::ExperimentError as X;
+    use irsbot::pipeline::PipelineError as P;
+    let of_pipeline = |p: &P| match p {
+        P::Recording { .. } => EXIT_OUTPUT,
+        P::Interrupted { .. } => EXIT_INTERRUPTED,
+        P::Episode(_) => EXIT_INTERNAL,
+    };
     for cause in e.chain() {
         if cause.downcast_ref::<WorldError>().is_some() {
             return EXIT_INPUT;
+        }
+        if let Some(p) = cause.downcast_ref::<P>() {
+            return of_pipeline(p);
+        }
+        if let Some(x) = cause.downcast_ref::<X>() {
+            return match x {
+                X::World(_) | X::Input { .. } | X::InputLine { .. } | X::Merge(_) => EXIT_INPUT,
+                X::Output { .. } | X::Figure(_) => EXIT_OUTPUT,
+                X::Pipeline(p) => of_pipeline(p),
+                X::Graph(_) => EXIT_INTERNAL,
+            };
+        }
+        if cause
+            .downcast_ref::<irsbot::experiments::figures::FigureError>()
+            .is_some()
+        {
+            return EXIT_OUTPUT;
         }
         if let Some(c) = cause.downcast_ref::<CliError>() {
             return match c {
@@ -141,19 +166,70 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     EXIT_INTERNAL
 }
 
+/// `--obstacles`: the obstacle linearisation of P4.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ObstaclesArg {
+    /// Segment-safe half-planes (DESIGN §3.2): every straight segment stays outside.
+    Segments,
+    /// The paper's waypoint-only form (with the corrected gradient).
+    Waypoints,
+}
+
+/// `--qos`: the promise the plan must keep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum QosArg {
+    /// The paper's: r_min by the fitted model.
+    Model,
+    /// r_min on the exact map of the mean rate E[B·log2(1 + SNR*)].
+    Map,
+}
+
 /// The planner and QoS flags shared by `plan`, `run`, `sweep` and `figures`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct PlannerArgs {
     /// Obstacle linearisation in P4: segment-safe half-planes (default, DESIGN §3.2) or the
     /// paper's waypoint-only form.
-    #[arg(long, value_enum, default_value_t = crate::plan::ObstacleMode::Segments)]
-    pub obstacles: crate::plan::ObstacleMode,
+    #[arg(long, value_enum, default_value_t = ObstaclesArg::Segments)]
+    pub obstacles: ObstaclesArg,
     /// QoS promise of the plan: model (the paper's) or map (the exact mean-rate map).
-    #[arg(long, value_enum, default_value_t = crate::qos::QosMode::Model)]
-    pub qos: crate::qos::QosMode,
+    #[arg(long, value_enum, default_value_t = QosArg::Model)]
+    pub qos: QosArg,
     /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
     #[arg(long, allow_hyphen_values = true)]
     pub qos_confidence: Option<f64>,
+}
+
+impl PlannerArgs {
+    /// The planner options.
+    pub fn plan_options(&self) -> irsbot::plan::PlanOptions {
+        irsbot::plan::PlanOptions {
+            obstacles: match self.obstacles {
+                ObstaclesArg::Segments => irsbot::plan::ObstacleMode::Segments,
+                ObstaclesArg::Waypoints => irsbot::plan::ObstacleMode::Waypoints,
+            },
+            ..Default::default()
+        }
+    }
+
+    /// The QoS options; `--qos-confidence` must be a probability strictly between 0 and 1.
+    pub fn qos_options(&self) -> Result<irsbot::qos::QosOptions, CliError> {
+        if let Some(x) = self.qos_confidence {
+            if !(x > 0.0 && x < 1.0) {
+                return Err(CliError::Usage {
+                    flag: "--qos-confidence".into(),
+                    problem: format!("{x} is not a probability strictly between 0 and 1"),
+                });
+            }
+        }
+        Ok(irsbot::qos::QosOptions {
+            mode: match self.qos {
+                QosArg::Model => irsbot::qos::QosMode::Model,
+                QosArg::Map => irsbot::qos::QosMode::Map,
+            },
+            confidence: self.qos_confidence,
+            ..Default::default()
+        })
+    }
 }
 
 /// Reads a world and applies command-line overrides.
@@ -189,26 +265,38 @@ pub fn parse_point(flag: &str, s: &str) -> Result<[f64; 2], CliError> {
     Ok(out)
 }
 
-/// Writes `bytes` to `path` atomically: to a temporary file beside it, then renamed into place.
+/// Writes `bytes` to `path` atomically ([`irsbot::fsutil::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let err = |reason: String| CliError::Output {
+    irsbot::fsutil::write_atomic(path, bytes).map_err(|e| CliError::Output {
         path: path.to_path_buf(),
-        reason,
-    };
-    let tmp = temp_path_for(path);
-    std::fs::write(&tmp, bytes).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        err(e.to_string())
-    })?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        err(e.to_string())
+        reason: e.to_string(),
     })
 }
 
-/// The temporary name used while `path` is being written: `.<name>.partial-<pid>` beside it.
-pub fn temp_path_for(path: &Path) -> PathBuf {
-    crate::fsutil::temp_path_beside(path, "")
+/// The token the SIGINT/SIGTERM handler raises; set once by [`cancel_on_signals`].
+static SIGNAL_TOKEN: std::sync::OnceLock<irsbot::CancelToken> = std::sync::OnceLock::new();
+
+#[cfg(unix)]
+extern "C" fn on_signal(_sig: libc::c_int) {
+    // Only an atomic load of the initialised cell and an atomic store: async-signal-safe.
+    if let Some(t) = SIGNAL_TOKEN.get() {
+        t.cancel();
+    }
+}
+
+/// A cancellation token raised by SIGINT and SIGTERM (the handler is installed once).
+pub fn cancel_on_signals() -> irsbot::CancelToken {
+    let token = SIGNAL_TOKEN.get_or_init(irsbot::CancelToken::new).clone();
+    #[cfg(unix)]
+    {
+        let handler = on_signal as extern "C" fn(libc::c_int);
+        // SAFETY: the handler only reads an initialised OnceLock and stores to an atomic.
+        unsafe {
+            libc::signal(libc::SIGINT, handler as libc::sighandler_t);
+            libc::signal(libc::SIGTERM, handler as libc::sighandler_t);
+        }
+    }
+    token
 }
 
 /// Prints a value as one JSON object on stdout, refusing NaN or infinite numbers.

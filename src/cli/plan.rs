@@ -1,18 +1,14 @@
 //! `irsbot plan`: plan a trajectory.
 //!
 //! Builds the exact radio map of the world, fits eq. snr_max_est to it (in the world's
-//! `radio_map.fit_domain`), and runs the planner ([`crate::plan::plan`]) on the fitted model.
+//! `radio_map.fit_domain`), and runs the planner ([`irsbot::plan::plan`]) on the fitted model.
 //! An infeasible plan is a result (exit 0), reported with the best rate found.
 use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::figures::{draw_map_png, PathOverlay};
-use crate::fit::fit_map;
-use crate::plan::PlanOptions;
-use crate::radiomap::build_exact;
-use crate::world::Overrides;
-
-use super::CliError;
+use irsbot::experiments::figures::{draw_map_png, PathOverlay};
+use irsbot::pipeline::{PlanStage, RadioStage};
+use irsbot::world::Overrides;
 
 /// Flags of `irsbot plan`.
 #[derive(Debug, clap::Args)]
@@ -36,7 +32,7 @@ pub struct PlanArgs {
     pub json: bool,
 }
 
-fn xy(points: &[crate::geometry::Vec2]) -> Vec<[f64; 2]> {
+fn xy(points: &[irsbot::geometry::Vec2]) -> Vec<[f64; 2]> {
     points.iter().map(|p| [p.x, p.y]).collect()
 }
 
@@ -49,33 +45,21 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         seed: None,
     };
     let w = super::load_world(&args.world, &overrides)?;
-    let t = Instant::now();
-    let map = build_exact(&w);
-    let map_ms = t.elapsed().as_secs_f64() * 1e3;
-    let t = Instant::now();
-    let fit = fit_map(&w, &map, w.radio_map.fit_domain);
-    let fit_ms = t.elapsed().as_secs_f64() * 1e3;
-    let opts = PlanOptions {
-        obstacles: args.planner.obstacles,
-        ..Default::default()
-    };
-    let t = Instant::now();
-    let qos_opts = crate::qos::QosOptions {
-        mode: args.planner.qos,
-        confidence: super::figures::check_confidence(args.planner.qos_confidence)?,
-        ..Default::default()
-    };
-    let qp = crate::qos::plan_with_qos(&w, &fit.model, &opts, &qos_opts);
+    let qos_opts = args.planner.qos_options()?;
+    let radio = RadioStage::build(&w);
+    let stage = PlanStage::build(&w, &radio, &args.planner.plan_options(), &qos_opts);
+    let (map, fit) = (&radio.map, &radio.fit);
+    let (map_ms, fit_ms, plan_ms) = (radio.map_ms, radio.fit_ms, stage.plan_ms);
+    let qp = &stage.qos_plan;
     let p = &qp.plan;
-    let plan_ms = t.elapsed().as_secs_f64() * 1e3;
 
     if let Some(png) = &args.png {
         let initial_label = match p.initial {
-            Some(crate::plan::Initial::Me) => "initial (ME)",
-            Some(crate::plan::Initial::Mr) => "initial (MR)",
+            Some(irsbot::plan::Initial::Me) => "initial (ME)",
+            Some(irsbot::plan::Initial::Mr) => "initial (MR)",
             None => "best initial path (infeasible)",
         };
-        let initial: &[crate::geometry::Vec2] = p
+        let initial: &[irsbot::geometry::Vec2] = p
             .iterations
             .first()
             .map(|i| i.waypoints.as_slice())
@@ -99,15 +83,12 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             w.mission.rate_min_bps / 1e9,
             p.status
         );
-        draw_map_png(&w, &map, &overlays, &title, png).map_err(|e| CliError::Output {
-            path: png.clone(),
-            reason: super::error_chain(&e),
-        })?;
+        draw_map_png(&w, map, &overlays, &title, png)?;
     }
     let initial_map_rate = p
         .iterations
         .first()
-        .map(|i| crate::plan::map_average_rate_bps(&w, &i.waypoints));
+        .map(|i| irsbot::plan::map_average_rate_bps(&w, &i.waypoints));
     let elapsed_ms = t_all.elapsed().as_secs_f64() * 1e3;
 
     if args.json {
@@ -126,7 +107,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "world": w.name,
             "irs_elements": w.irs.elements,
             "rate_min_bps": w.mission.rate_min_bps,
-            "obstacles": opts.obstacles,
+            "obstacles": stage.options.obstacles,
             "feasible": p.feasible,
             "initial": p.initial,
             "status": p.status,
@@ -135,7 +116,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "energy_j": p.energy_j,
             "avg_rate_bps_model": p.avg_rate_bps_model,
             "avg_rate_bps_map": p.avg_rate_bps_map,
-            "avg_rate_bps_mean": crate::qos::mean_rate_average_bps(&w, &p.waypoints),
+            "avg_rate_bps_mean": stage.mean_rate_bps,
             "qos": qp.qos,
             "qos_margin_bps": qp.margin_bps,
             "qos_success_estimate": qp.success_estimate,
@@ -164,7 +145,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         w.source.display(),
         w.irs.elements,
         gbps(w.mission.rate_min_bps),
-        opts.obstacles
+        stage.options.obstacles
     );
     println!(
         "  fit         {} domain, RMS {:.2} dB, bias {:+.2} dB (map {:.0} ms, fit {:.0} ms)",
@@ -175,8 +156,8 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         fit_ms
     );
     let initial = match p.initial {
-        Some(crate::plan::Initial::Me) => "ME",
-        Some(crate::plan::Initial::Mr) => "MR",
+        Some(irsbot::plan::Initial::Me) => "ME",
+        Some(irsbot::plan::Initial::Mr) => "MR",
         None => "none",
     };
     println!(

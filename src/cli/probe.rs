@@ -2,11 +2,11 @@
 use std::path::PathBuf;
 
 use super::CliError;
-use crate::fit::fit_map;
-use crate::geometry::Vec2;
-use crate::radio::{LosClass, RadioEnv};
-use crate::radiomap::build_exact;
-use crate::world::{linear_to_db, Overrides};
+use irsbot::fit::fit_map;
+use irsbot::geometry::Vec2;
+use irsbot::radio::{LosClass, RadioEnv};
+use irsbot::radiomap::build_exact;
+use irsbot::world::{linear_to_db, Overrides};
 
 /// Flags of `irsbot probe`.
 #[derive(Debug, clap::Args)]

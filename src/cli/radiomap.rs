@@ -5,11 +5,11 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::CliError;
-use crate::figures::{draw_map_png, PathOverlay};
-use crate::fit::{fit_map, FitReport};
-use crate::radio::LosClass;
-use crate::radiomap::{build_exact, build_monte_carlo, MapMethod, RadioMap};
-use crate::world::{linear_to_db, FitDomain, Overrides, World};
+use irsbot::experiments::figures::{draw_map_png, PathOverlay};
+use irsbot::fit::{fit_map, FitReport};
+use irsbot::radio::LosClass;
+use irsbot::radiomap::{build_exact, build_monte_carlo, MapMethod, RadioMap};
+use irsbot::world::{linear_to_db, FitDomain, Overrides, World};
 
 /// Largest `--monte-carlo N` accepted (the world file's own limit).
 pub const MAX_MONTE_CARLO: i64 = 100_000_000;
@@ -157,7 +157,7 @@ pub fn run(args: &RadiomapArgs) -> anyhow::Result<()> {
     }
 
     let frac = map.los_fraction();
-    let env = crate::radio::RadioEnv::new(&world);
+    let env = irsbot::radio::RadioEnv::new(&world);
     let (snr_min, snr_max) = map
         .snr_mean
         .iter()

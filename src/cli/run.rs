@@ -1,18 +1,10 @@
 //! `irsbot run`: a closed-loop episode. Exact radio map → fit (eq. snr_max_est) → plan
 //! (Algorithm 1) → the DC-motor robot tracks it in rapier2d → MCAP recording + summary.
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
-
-use serde_json::json;
+use std::path::PathBuf;
 
 use super::CliError;
-use crate::fit::fit_map;
-use crate::plan::{plan, Plan, PlanOptions};
-use crate::radiomap::build_exact;
-use crate::record::Recorder;
-use crate::sim::{run_episode, Episode, EpisodeOptions, SimError};
-use crate::world::{Overrides, World};
+use irsbot::pipeline::{self, Run};
+use irsbot::world::{Overrides, World};
 
 /// Flags of `irsbot run`.
 #[derive(Debug, clap::Args)]
@@ -39,228 +31,61 @@ pub struct RunArgs {
     pub json: bool,
 }
 
-/// Raised by SIGINT/SIGTERM; the episode loop and the stages check it.
-pub(crate) static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-#[cfg(unix)]
-extern "C" fn on_signal(_sig: libc::c_int) {
-    // Only an atomic store: async-signal-safe.
-    INTERRUPTED.store(true, Ordering::SeqCst);
-}
-
-/// Installs the SIGINT/SIGTERM handler that raises [`INTERRUPTED`].
-pub(crate) fn install_signal_handler() {
-    #[cfg(unix)]
-    {
-        let handler = on_signal as extern "C" fn(libc::c_int);
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        unsafe {
-            libc::signal(libc::SIGINT, handler as libc::sighandler_t);
-            libc::signal(libc::SIGTERM, handler as libc::sighandler_t);
-        }
-    }
-}
-
-fn check_interrupt(stage: &str) -> Result<(), CliError> {
-    if INTERRUPTED.load(Ordering::SeqCst) {
-        Err(CliError::Interrupted(format!("during {stage}")))
-    } else {
-        Ok(())
-    }
-}
-
-/// The default recording path `recordings/<world>-M<M>-r<rmin>-s<seed>.mcap`.
-pub fn default_recording_path(world: &World) -> PathBuf {
-    let name: String = world
-        .name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    PathBuf::from("recordings").join(format!(
-        "{}-M{}-r{}-s{}.mcap",
-        name, world.irs.elements, world.file.mission.rate_min_gbps, world.sim.seed
-    ))
-}
-
-/// Stage timings (ms).
-#[derive(Debug, Default, Clone, Copy)]
-struct Timings {
-    map_ms: f64,
-    fit_ms: f64,
-    plan_ms: f64,
-    episode_ms: f64,
-}
-
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
-
-/// Runs `irsbot run`.
+/// Runs `irsbot run`: [`pipeline::run`], then the summary on stdout.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
-    let t0 = Instant::now();
-    install_signal_handler();
+    let cancel = super::cancel_on_signals();
     let overrides = Overrides {
         irs_elements: args.irs_elements,
         rate_min_gbps: args.rmin_gbps,
         seed: args.seed,
     };
     let world = super::load_world(&args.world, &overrides)?;
-    let mut tm = Timings::default();
-
-    let t = Instant::now();
-    let map = build_exact(&world);
-    tm.map_ms = ms(t);
-    check_interrupt("the radio map")?;
-    let t = Instant::now();
-    let fit = fit_map(&world, &map, world.radio_map.fit_domain);
-    tm.fit_ms = ms(t);
-    check_interrupt("the fit")?;
-    let t = Instant::now();
-    let qos_opts = crate::qos::QosOptions {
-        mode: args.planner.qos,
-        confidence: super::figures::check_confidence(args.planner.qos_confidence)?,
+    let path = args
+        .out
+        .clone()
+        .unwrap_or_else(|| pipeline::default_recording_path(&world, world.sim.seed));
+    // Only the default `recordings/` folder is created; a mistyped --out directory is an
+    // error rather than a new folder somewhere.
+    if let Some(dir) = path.parent().filter(|_| args.out.is_none()) {
+        if !dir.as_os_str().is_empty() && !dir.exists() {
+            std::fs::create_dir_all(dir).map_err(|e| CliError::Output {
+                path: path.clone(),
+                reason: format!("cannot create {}: {e}", dir.display()),
+            })?;
+        }
+    }
+    let opts = pipeline::Options {
+        plan: args.planner.plan_options(),
+        qos: args.planner.qos_options()?,
+        recording: Some(path),
+        cancel,
         ..Default::default()
     };
-    let the_plan = crate::qos::plan_with_qos(
-        &world,
-        &fit.model,
-        &PlanOptions {
-            obstacles: args.planner.obstacles,
-            ..Default::default()
-        },
-        &qos_opts,
-    )
-    .plan;
-    tm.plan_ms = ms(t);
-    check_interrupt("planning")?;
-
-    let mut outcome: Option<(Episode, PathBuf, usize)> = None;
-    if the_plan.feasible {
-        let path = args
-            .out
-            .clone()
-            .unwrap_or_else(|| default_recording_path(&world));
-        // Only the default `recordings/` folder is created; a mistyped --out directory is an
-        // error rather than a new folder somewhere.
-        if let Some(dir) = path.parent().filter(|_| args.out.is_none()) {
-            if !dir.as_os_str().is_empty() && !dir.exists() {
-                std::fs::create_dir_all(dir).map_err(|e| CliError::Output {
-                    path: path.clone(),
-                    reason: format!("cannot create {}: {e}", dir.display()),
-                })?;
-            }
-        }
-        let output = |e: crate::record::RecordError| CliError::Output {
-            path: path.clone(),
-            reason: e.to_string(),
-        };
-        let mut rec = Recorder::create(&path).map_err(output)?;
-        rec.write_maps(&map);
-        rec.write_plan(&the_plan, world.robot.antenna_height_m * 0.1);
-        let t = Instant::now();
-        let opts = EpisodeOptions {
-            seed: world.sim.seed,
-            interrupt: Some(&INTERRUPTED),
-            ..Default::default()
-        };
-        let ep = match run_episode(&world, &the_plan.waypoints, &opts, &mut rec) {
-            Ok(ep) => ep,
-            // Dropping the recorder removes its temporary file.
-            Err(SimError::Interrupted { t_s }) => {
-                drop(rec);
-                return Err(CliError::Interrupted(format!("the episode at t = {t_s:.3} s")).into());
-            }
-            Err(e) => {
-                drop(rec);
-                return Err(anyhow::Error::new(e).context("episode"));
-            }
-        };
-        tm.episode_ms = ms(t);
-        let messages = rec.message_count();
-        check_interrupt("the recording")?;
-        let written = rec.finish().map_err(output)?;
-        outcome = Some((ep, written, messages));
-    }
-    let elapsed_ms = ms(t0);
-
+    let run = pipeline::run(&world, &opts)?;
     if args.json {
-        super::print_json(&summary_json(
-            &world,
-            &the_plan,
-            outcome.as_ref(),
-            elapsed_ms,
-        ))
+        println!("{}", run.summary().to_json_line()?);
     } else {
-        print!(
-            "{}",
-            summary_text(&world, &the_plan, outcome.as_ref(), elapsed_ms, &tm, &fit)
-        );
-        Ok(())
+        print!("{}", summary_text(&world, &run));
     }
-}
-
-pub(crate) fn summary_json(
-    world: &World,
-    p: &Plan,
-    outcome: Option<&(Episode, PathBuf, usize)>,
-    elapsed_ms: f64,
-) -> serde_json::Value {
-    let ep = outcome.map(|o| &o.0);
-    json!({
-        "world": world.name,
-        "irs_elements": world.irs.elements,
-        "seed": world.sim.seed,
-        "feasible": p.feasible,
-        "initial": p.initial,
-        "plan_status": p.status,
-        "plan_message": p.message,
-        "plan_iterations": p.iterations.len(),
-        "episode_skipped": ep.is_none(),
-        "energy_planned_j": p.energy_j,
-        "energy_realised_j": ep.map(|e| e.energy_realised_j),
-        "energy_gap_j": ep.map(|e| e.energy_gap_j()),
-        "waiting_slots": ep.map(|e| e.waiting_slots),
-        "energy_gap_waiting_j": ep.map(|e| e.energy_gap_waiting_j()),
-        "energy_regenerated_j": ep.map(|e| e.energy_regenerated_j),
-        "avg_rate_bps_model": p.avg_rate_bps_model,
-        "avg_rate_bps_map_planned": p.avg_rate_bps_map,
-        "avg_rate_bps_map": ep.map(|e| e.avg_rate_bps_map),
-        "avg_rate_bps_realised": ep.map(|e| e.avg_rate_bps_realised),
-        "rate_min_bps": world.mission.rate_min_bps,
-        "qos_met": ep.map(|e| e.qos_met),
-        "collisions": ep.map(|e| e.collision_count()),
-        "obstacle_collisions": ep.map(|e| e.obstacle_collisions),
-        "wall_collisions": ep.map(|e| e.wall_collisions),
-        "first_collision_s": ep.and_then(|e| e.first_collision_s),
-        "deepest_penetration_m": ep.map(|e| e.deepest_penetration_m),
-        "min_clearance_m": ep.and_then(|e| e.min_clearance_m),
-        "rms_tracking_error_m": ep.map(|e| e.rms_tracking_error_m),
-        "max_tracking_error_m": ep.map(|e| e.max_tracking_error_m),
-        "max_waypoint_error_m": ep.map(|e| e.max_waypoint_error_m),
-        "sim_steps": ep.map(|e| e.sim_steps),
-        "recording": outcome.map(|o| o.1.display().to_string()),
-        "elapsed_ms": elapsed_ms,
-    })
+    Ok(())
 }
 
 fn gbps(x: f64) -> String {
     format!("{:.3}", x / 1e9)
 }
 
-fn summary_text(
-    world: &World,
-    p: &Plan,
-    outcome: Option<&(Episode, PathBuf, usize)>,
-    elapsed_ms: f64,
-    tm: &Timings,
-    fit: &crate::fit::FitReport,
-) -> String {
+/// The summary for a person: what `--json` says, in words, with the stage timings.
+fn summary_text(world: &World, run: &Run) -> String {
+    let p = run.plan.plan();
+    let fit = &run.radio.fit;
+    let sm = run.summary();
+    let outcome = run
+        .report
+        .episode
+        .as_ref()
+        .zip(run.report.recording.as_ref())
+        .map(|(e, r)| (e, r, run.report.messages));
+    let elapsed_ms = sm.elapsed_ms;
     use std::fmt::Write;
     let mut s = String::new();
     let m = &world.mission;
@@ -371,38 +196,7 @@ fn summary_text(
     let _ = writeln!(
         s,
         "elapsed     {:.0} ms (map {:.0}, fit {:.0}, plan {:.0}, episode + recording {:.0})",
-        elapsed_ms, tm.map_ms, tm.fit_ms, tm.plan_ms, tm.episode_ms
+        elapsed_ms, sm.map_ms, sm.fit_ms, sm.plan_ms, sm.episode_ms
     );
     s
-}
-
-/// Runs the pipeline of `irsbot run` without the command line: plan with `opts`, then the
-/// episode recorded to `path` (if `Some`). Used by tests and benches.
-pub fn plan_and_run(
-    world: &World,
-    opts: &PlanOptions,
-    path: Option<&Path>,
-) -> anyhow::Result<(Plan, Option<Episode>)> {
-    let map = build_exact(world);
-    let fit = fit_map(world, &map, world.radio_map.fit_domain);
-    let the_plan = plan(world, &fit.model, opts);
-    if !the_plan.feasible {
-        return Ok((the_plan, None));
-    }
-    let eo = EpisodeOptions {
-        seed: world.sim.seed,
-        ..Default::default()
-    };
-    let ep = match path {
-        Some(path) => {
-            let mut rec = Recorder::create(path)?;
-            rec.write_maps(&map);
-            rec.write_plan(&the_plan, world.robot.antenna_height_m * 0.1);
-            let ep = run_episode(world, &the_plan.waypoints, &eo, &mut rec)?;
-            rec.finish()?;
-            ep
-        }
-        None => run_episode(world, &the_plan.waypoints, &eo, &mut ())?,
-    };
-    Ok((the_plan, Some(ep)))
 }

@@ -1,22 +1,12 @@
 //! `irsbot sweep`: every combination of M × r_min × seed as a closed-loop episode, in parallel,
 //! resumable and shardable; `irsbot merge`: concatenate shards and check them.
-use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
-use std::sync::Arc;
 use std::time::Instant;
 
-use rayon::prelude::*;
-
-use super::run::{default_recording_path, install_signal_handler, summary_json, INTERRUPTED};
 use super::CliError;
-use crate::fit::{fit_map, FitReport};
-use crate::plan::PlanOptions;
-use crate::radiomap::{build_exact, RadioMap};
-use crate::record::Recorder;
-use crate::sim::{run_episode, EpisodeOptions};
-use crate::sweep::{self, Combination, Grid, Shard};
-use crate::world::{Overrides, World};
+use irsbot::experiments::sweep::{self, Combination, Grid, Shard, SweepOptions};
+use irsbot::experiments::ExperimentError;
+use irsbot::world::{Overrides, World};
 
 /// Flags of `irsbot sweep`.
 #[derive(Debug, clap::Args)]
@@ -70,7 +60,7 @@ fn usage(flag: &str, problem: impl Into<String>) -> CliError {
 
 /// The grid a sweep's flags describe (flag values are checked here and by the world's
 /// validation of each override).
-pub fn grid_of(world: &World, args: &SweepArgs) -> Result<Grid, CliError> {
+pub fn grid_of(world: &World, args: &SweepArgs, options: &SweepOptions) -> Result<Grid, CliError> {
     let irs = match &args.irs_elements {
         None => vec![world.irs.elements],
         Some(s) => sweep::parse_list(s, |p| {
@@ -98,20 +88,7 @@ pub fn grid_of(world: &World, args: &SweepArgs) -> Result<Grid, CliError> {
         irs_elements: dedup(irs),
         rate_min_gbps: dedup(rmin),
         seeds: dedup(seeds),
-        options: format!(
-            "obstacles={},qos={},qos_confidence={}",
-            serde_json::to_value(args.planner.obstacles)
-                .ok()
-                .and_then(|v| v.as_str().map(str::to_string))
-                .unwrap_or_default(),
-            serde_json::to_value(args.planner.qos)
-                .ok()
-                .and_then(|v| v.as_str().map(str::to_string))
-                .unwrap_or_default(),
-            args.planner
-                .qos_confidence
-                .map_or("none".to_string(), |p| p.to_string())
-        ),
+        options: options.id(),
     })
 }
 
@@ -125,19 +102,17 @@ fn dedup<T: PartialEq + Copy>(v: Vec<T>) -> Vec<T> {
     out
 }
 
-/// The map and fit of one M, shared by every episode that uses it.
-struct RadioModel {
-    world: World,
-    map: RadioMap,
-    fit: FitReport,
-}
-
 /// Runs `irsbot sweep`.
 pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
-    install_signal_handler();
+    let cancel = super::cancel_on_signals();
     let world = super::load_world(&args.world, &Overrides::default())?;
-    let grid = grid_of(&world, args)?;
+    let options = SweepOptions {
+        plan: args.planner.plan_options(),
+        qos: args.planner.qos_options()?,
+        record: args.record,
+    };
+    let grid = grid_of(&world, args, &options)?;
     let shard = match &args.shard {
         Some(s) => Shard::parse(s).map_err(|e| usage("--shard", e))?,
         None => Shard::from_env(|k| std::env::var(k).ok())
@@ -147,16 +122,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     if let Some(0) = args.jobs {
         return Err(usage("--jobs", "must be at least 1").into());
     }
-    // Every override must be a valid world before anything runs.
-    for &m in &grid.irs_elements {
-        for &r in &grid.rate_min_gbps {
-            world.with_overrides(&Overrides {
-                irs_elements: Some(m as i64),
-                rate_min_gbps: Some(r),
-                seed: None,
-            })?;
-        }
-    }
+    sweep::check_grid(&world, &grid)?;
     let (done_keys, dropped) = sweep::resume(&args.out, &grid.id()).map_err(|e| {
         if e.kind() == std::io::ErrorKind::InvalidData {
             usage("--out", format!("{}: {e}", args.out.display()))
@@ -198,69 +164,6 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()?;
-    pool.install(|| execute(args, &world, &grid, &todo))?;
-    if INTERRUPTED.load(Ordering::SeqCst) {
-        return Err(CliError::Interrupted(format!(
-            "the sweep; complete lines are in {}, rerun the same command to resume",
-            args.out.display()
-        ))
-        .into());
-    }
-    eprintln!(
-        "sweep: done in {:.1} s, results in {}",
-        t0.elapsed().as_secs_f64(),
-        args.out.display()
-    );
-    Ok(())
-}
-
-fn execute(
-    args: &SweepArgs,
-    world: &World,
-    grid: &Grid,
-    todo: &[Combination],
-) -> anyhow::Result<()> {
-    // One map and fit per M, one plan per (M, r_min): the plan does not depend on the seed.
-    let ms: Vec<usize> = dedup(todo.iter().map(|c| c.irs_elements).collect());
-    let models: BTreeMap<usize, Arc<RadioModel>> = ms
-        .par_iter()
-        .map(|&m| -> anyhow::Result<(usize, Arc<RadioModel>)> {
-            let w = world.with_overrides(&Overrides {
-                irs_elements: Some(m as i64),
-                ..Default::default()
-            })?;
-            let map = build_exact(&w);
-            let fit = fit_map(&w, &map, w.radio_map.fit_domain);
-            Ok((m, Arc::new(RadioModel { world: w, map, fit })))
-        })
-        .collect::<anyhow::Result<_>>()?;
-    let pairs: Vec<(usize, u64)> = dedup(
-        todo.iter()
-            .map(|c| (c.irs_elements, c.rate_min_gbps.to_bits()))
-            .collect(),
-    );
-    let opts = PlanOptions {
-        obstacles: args.planner.obstacles,
-        ..Default::default()
-    };
-    let qos_opts = crate::qos::QosOptions {
-        mode: args.planner.qos,
-        confidence: super::figures::check_confidence(args.planner.qos_confidence)?,
-        ..Default::default()
-    };
-    let plans: BTreeMap<(usize, u64), Arc<(World, crate::qos::QosPlan)>> = pairs
-        .par_iter()
-        .map(|&(m, r)| -> anyhow::Result<_> {
-            let rm = &models[&m];
-            let w = rm.world.with_overrides(&Overrides {
-                rate_min_gbps: Some(f64::from_bits(r)),
-                ..Default::default()
-            })?;
-            let qp = crate::qos::plan_with_qos(&w, &rm.fit.model, &opts, &qos_opts);
-            Ok(((m, r), Arc::new((w, qp))))
-        })
-        .collect::<anyhow::Result<_>>()?;
-
     let bar = indicatif::ProgressBar::new(todo.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -268,76 +171,38 @@ fn execute(
         )
         .expect("valid template"),
     );
-    let job = |c: &Combination| -> anyhow::Result<serde_json::Value> {
-        let t = Instant::now();
-        let (w, qp) = &*plans[&(c.irs_elements, c.rate_min_gbps.to_bits())];
-        let p = &qp.plan;
-        let w = w.with_overrides(&Overrides {
-            seed: Some(c.seed),
-            ..Default::default()
-        })?;
-        let eo = EpisodeOptions {
-            seed: c.seed,
-            interrupt: Some(&INTERRUPTED),
-            ..Default::default()
-        };
-        let mut outcome = None;
-        if p.feasible {
-            if args.record {
-                let path = default_recording_path(&w);
-                if let Some(dir) = path.parent() {
-                    std::fs::create_dir_all(dir).map_err(|e| CliError::Output {
-                        path: path.clone(),
-                        reason: e.to_string(),
-                    })?;
-                }
-                let mut rec = Recorder::create(&path).map_err(|e| CliError::Output {
-                    path: path.clone(),
-                    reason: e.to_string(),
-                })?;
-                rec.write_maps(&models[&c.irs_elements].map);
-                rec.write_plan(p, w.robot.antenna_height_m * 0.1);
-                let ep = run_episode(&w, &p.waypoints, &eo, &mut rec)?;
-                let n = rec.message_count();
-                let written = rec.finish().map_err(|e| CliError::Output {
-                    path: path.clone(),
-                    reason: e.to_string(),
-                })?;
-                outcome = Some((ep, written, n));
-            } else {
-                let ep = run_episode(&w, &p.waypoints, &eo, &mut ())?;
-                outcome = Some((ep, PathBuf::new(), 0));
-            }
-        }
-        let mut v = summary_json(&w, p, outcome.as_ref(), t.elapsed().as_secs_f64() * 1e3);
-        let obj = v.as_object_mut().expect("summary is an object");
-        obj.insert("rate_min_gbps".into(), c.rate_min_gbps.into());
-        obj.insert(
-            "obstacles".into(),
-            serde_json::to_value(args.planner.obstacles)?,
-        );
-        obj.insert("qos".into(), qp.qos.clone().into());
-        obj.insert("qos_margin_gbps".into(), (qp.margin_bps / 1e9).into());
-        obj.insert("qos_plans_computed".into(), qp.plans_computed.into());
-        obj.insert(
-            "avg_rate_bps_mean_planned".into(),
-            crate::qos::mean_rate_average_bps(&w, &p.waypoints).into(),
-        );
-        if !args.record {
-            obj.insert("recording".into(), serde_json::Value::Null);
-        }
-        Ok(v)
-    };
-    let result = sweep::run(
-        grid,
-        todo,
-        &args.out,
-        job,
-        &|n| bar.set_position(n as u64),
-        &|| INTERRUPTED.load(Ordering::SeqCst),
-    );
+    let result = pool.install(|| {
+        sweep::execute(
+            &world,
+            &grid,
+            &todo,
+            &args.out,
+            &options,
+            &|n| bar.set_position(n as u64),
+            &cancel,
+        )
+    });
     bar.finish_and_clear();
-    result.map(|_| ())
+    let interrupted = || {
+        CliError::Interrupted(format!(
+            "the sweep; complete lines are in {}, rerun the same command to resume",
+            args.out.display()
+        ))
+    };
+    match result {
+        Err(ExperimentError::Pipeline(irsbot::PipelineError::Interrupted { .. })) => {
+            return Err(interrupted().into())
+        }
+        Err(e) => return Err(e.into()),
+        Ok(_) if cancel.is_cancelled() => return Err(interrupted().into()),
+        Ok(_) => {}
+    }
+    eprintln!(
+        "sweep: done in {:.1} s, results in {}",
+        t0.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    Ok(())
 }
 
 /// Runs `irsbot merge`.

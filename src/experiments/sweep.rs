@@ -18,6 +18,14 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::ExperimentError;
+use crate::cancel::CancelToken;
+use crate::pipeline::{self, EpisodeSummary, PlanStage, RadioStage};
+use crate::plan::PlanOptions;
+use crate::qos::QosOptions;
+use crate::sim::TrackerGains;
+use crate::world::{Overrides, World};
+
 /// The parameters of one job.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Combination {
@@ -261,41 +269,53 @@ pub fn resume(path: &Path, grid_id: &str) -> std::io::Result<(HashSet<String>, u
         }
     }
     if keep.len() != text.len() {
-        let tmp = tmp_beside(path);
+        let tmp = crate::fsutil::temp_path_beside(path, "");
         std::fs::write(&tmp, keep.as_bytes())?;
         std::fs::rename(&tmp, path)?;
     }
     Ok((keys, dropped))
 }
 
-fn tmp_beside(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.resume-{}", std::process::id()))
+/// One line of a results file: the job's result with the combination's `key`, `index` and
+/// the sweep's `grid` identity.
+#[derive(Serialize)]
+struct Line<'a, T> {
+    #[serde(flatten)]
+    result: &'a T,
+    key: String,
+    index: usize,
+    grid: &'a str,
 }
 
 /// Runs `job` for every combination in `todo` on the current rayon pool and appends one JSON
-/// line per combination to `out`, in combination order. `job` returns the result object; the
-/// `key`, `index` and `grid` fields are added here. `done` is called after each line with the
-/// number written so far. Stops early (after the jobs in flight) when `stop` returns true.
-pub fn run<F>(
+/// line per combination to `out`, in combination order. `job` returns the result (a struct or
+/// a JSON object); the `key`, `index` and `grid` fields are added here. `done` is called after
+/// each line with the number written so far. Stops early (after the jobs in flight) when
+/// `stop` returns true. Returns the number of lines written.
+pub fn run<T, E, F>(
     grid: &Grid,
     todo: &[Combination],
     out: &Path,
     job: F,
     done: &(dyn Fn(usize) + Sync),
     stop: &(dyn Fn() -> bool + Sync),
-) -> anyhow::Result<usize>
+) -> Result<usize, E>
 where
-    F: Fn(&Combination) -> anyhow::Result<serde_json::Value> + Sync,
+    T: Serialize,
+    E: From<ExperimentError> + Send,
+    F: Fn(&Combination) -> Result<T, E> + Sync,
 {
+    let output = |reason: String| {
+        E::from(ExperimentError::Output {
+            path: out.to_path_buf(),
+            reason,
+        })
+    };
     let file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(out)
-        .map_err(|e| anyhow::anyhow!("{}: cannot open for appending: {e}", out.display()))?;
+        .map_err(|e| output(format!("cannot open for appending: {e}")))?;
     struct Writer {
         file: std::fs::File,
         next: usize,
@@ -323,24 +343,25 @@ where
     };
     todo.par_iter()
         .enumerate()
-        .try_for_each(|(pos, c)| -> anyhow::Result<()> {
+        .try_for_each(|(pos, c)| -> Result<(), E> {
             let bytes = if stop() {
                 Vec::new()
             } else {
-                let mut v = job(c)?;
-                let obj = v
-                    .as_object_mut()
-                    .ok_or_else(|| anyhow::anyhow!("a sweep job must return a JSON object"))?;
-                obj.insert("key".into(), c.key().into());
-                obj.insert("index".into(), c.index.into());
-                obj.insert("grid".into(), grid_id.clone().into());
-                let mut line = serde_json::to_vec(&v)?;
-                line.push(b'\n');
-                line
+                let result = job(c)?;
+                let line = Line {
+                    result: &result,
+                    key: c.key(),
+                    index: c.index,
+                    grid: &grid_id,
+                };
+                let mut bytes = serde_json::to_vec(&line)
+                    .map_err(|e| output(format!("a result does not serialise: {e}")))?;
+                bytes.push(b'\n');
+                bytes
             };
             let mut w = writer.lock().expect("writer lock");
             w.pending.insert(pos, bytes);
-            write_ready(&mut w).map_err(|e| anyhow::anyhow!("{}: write failed: {e}", out.display()))
+            write_ready(&mut w).map_err(|e| output(format!("write failed: {e}")))
         })?;
     let w = writer.into_inner().expect("writer lock");
     Ok(w.written)
@@ -357,32 +378,37 @@ pub struct MergeReport {
 
 /// Concatenates the result lines of several files (shards), checking that they all belong to
 /// one grid and that every combination is there exactly once.
-pub fn merge(files: &[PathBuf]) -> anyhow::Result<MergeReport> {
-    anyhow::ensure!(!files.is_empty(), "no result files given");
+pub fn merge(files: &[PathBuf]) -> Result<MergeReport, ExperimentError> {
+    let fail = |m: String| ExperimentError::Merge(m);
+    if files.is_empty() {
+        return Err(fail("no result files given".into()));
+    }
     let mut grid: Option<(Grid, String)> = None;
     let mut by_index: BTreeMap<usize, (String, String)> = BTreeMap::new();
     for f in files {
-        let text = std::fs::read_to_string(f)
-            .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", f.display()))?;
+        let text = std::fs::read_to_string(f).map_err(|e| ExperimentError::Input {
+            path: f.clone(),
+            problem: format!("cannot read: {e}"),
+        })?;
         for (n, line) in text.lines().enumerate() {
             if line.trim().is_empty() {
                 continue;
             }
             let at = || format!("{}:{}", f.display(), n + 1);
             let v: serde_json::Value = serde_json::from_str(line).map_err(|e| {
-                anyhow::anyhow!(
+                fail(format!(
                     "{}: not a complete JSON line ({e}); rerun the sweep to redo it",
                     at()
-                )
+                ))
             })?;
             let gid = v
                 .get("grid")
                 .and_then(|g| g.as_str())
-                .ok_or_else(|| anyhow::anyhow!("{}: no `grid` field", at()))?;
+                .ok_or_else(|| fail(format!("{}: no `grid` field", at())))?;
             let index = v
                 .get("index")
                 .and_then(|i| i.as_u64())
-                .ok_or_else(|| anyhow::anyhow!("{}: no `index` field", at()))?
+                .ok_or_else(|| fail(format!("{}: no `index` field", at())))?
                 as usize;
             let key = v
                 .get("key")
@@ -392,27 +418,27 @@ pub fn merge(files: &[PathBuf]) -> anyhow::Result<MergeReport> {
             match &grid {
                 None => {
                     let g: Grid = serde_json::from_str(gid)
-                        .map_err(|e| anyhow::anyhow!("{}: bad `grid` field: {e}", at()))?;
+                        .map_err(|e| fail(format!("{}: bad `grid` field: {e}", at())))?;
                     grid = Some((g, gid.to_string()));
                 }
                 Some((_, id)) if id != gid => {
-                    anyhow::bail!(
+                    return Err(fail(format!(
                         "{}: belongs to another sweep (its grid differs from the first file's)",
                         at()
-                    )
+                    )))
                 }
                 _ => {}
             }
             if let Some((prev, _)) = by_index.get(&index) {
-                anyhow::bail!(
+                return Err(fail(format!(
                     "{}: combination {key} appears twice (first in {prev})",
                     at()
-                );
+                )));
             }
             by_index.insert(index, (at(), line.to_string()));
         }
     }
-    let (grid, _) = grid.ok_or_else(|| anyhow::anyhow!("the result files hold no lines"))?;
+    let (grid, _) = grid.ok_or_else(|| fail("the result files hold no lines".into()))?;
     let all = grid.combinations();
     let missing: Vec<String> = all
         .iter()
@@ -421,23 +447,152 @@ pub fn merge(files: &[PathBuf]) -> anyhow::Result<MergeReport> {
         .collect();
     if !missing.is_empty() {
         let shown: Vec<_> = missing.iter().take(5).cloned().collect();
-        anyhow::bail!(
+        return Err(fail(format!(
             "{} of {} combinations are missing (e.g. {}); run the missing shards",
             missing.len(),
             all.len(),
             shown.join("; ")
-        );
+        )));
     }
     if let Some((&i, (at, _))) = by_index.iter().find(|(&i, _)| i >= all.len()) {
-        anyhow::bail!(
+        return Err(fail(format!(
             "{at}: index {i} is outside the grid of {} combinations",
             all.len()
-        );
+        )));
     }
     Ok(MergeReport {
         grid,
         lines: by_index.into_values().map(|(_, l)| l).collect(),
     })
+}
+
+/// What every episode of a sweep shares beyond its combination.
+#[derive(Debug, Clone, Default)]
+pub struct SweepOptions {
+    /// Planner options.
+    pub plan: PlanOptions,
+    /// QoS options.
+    pub qos: QosOptions,
+    /// Also write each episode's recording to `recordings/` (the default name of
+    /// [`pipeline::default_recording_path`]).
+    pub record: bool,
+}
+
+impl SweepOptions {
+    /// The options as they enter [`Grid::options`]: a results file belongs to one set.
+    pub fn id(&self) -> String {
+        let name = |v: serde_json::Result<serde_json::Value>| {
+            v.ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default()
+        };
+        format!(
+            "obstacles={},qos={},qos_confidence={}",
+            name(serde_json::to_value(self.plan.obstacles)),
+            name(serde_json::to_value(self.qos.mode)),
+            self.qos
+                .confidence
+                .map_or("none".to_string(), |p| p.to_string())
+        )
+    }
+}
+
+/// Every override of `grid` as a valid world, before anything runs: a bad M or r_min is an
+/// error naming the field, not a failure halfway through.
+pub fn check_grid(world: &World, grid: &Grid) -> Result<(), ExperimentError> {
+    for &m in &grid.irs_elements {
+        for &r in &grid.rate_min_gbps {
+            world.with_overrides(&Overrides {
+                irs_elements: Some(m as i64),
+                rate_min_gbps: Some(r),
+                seed: None,
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Runs the combinations `todo` of `grid` through the pipeline on the current rayon pool and
+/// appends their [`EpisodeSummary`] lines to `out` (see [`run`]). One [`RadioStage`] per M and
+/// one [`PlanStage`] per (M, r_min) are shared by the episodes that use them (neither depends
+/// on the seed); each episode is [`pipeline::simulate`], the stage `irsbot run` ends with.
+/// `done` reports progress; `cancel` stops the sweep after the episodes in flight (an
+/// episode in flight stops at its next physics step, and its line is not written).
+pub fn execute(
+    world: &World,
+    grid: &Grid,
+    todo: &[Combination],
+    out: &Path,
+    opts: &SweepOptions,
+    done: &(dyn Fn(usize) + Sync),
+    cancel: &CancelToken,
+) -> Result<usize, ExperimentError> {
+    let ms: Vec<usize> = distinct(todo.iter().map(|c| c.irs_elements));
+    let radios: BTreeMap<usize, (World, RadioStage)> = ms
+        .par_iter()
+        .map(|&m| -> Result<_, ExperimentError> {
+            let w = world.with_overrides(&Overrides {
+                irs_elements: Some(m as i64),
+                ..Default::default()
+            })?;
+            let radio = RadioStage::build(&w);
+            Ok((m, (w, radio)))
+        })
+        .collect::<Result<_, _>>()?;
+    let pairs: Vec<(usize, u64)> = distinct(
+        todo.iter()
+            .map(|c| (c.irs_elements, c.rate_min_gbps.to_bits())),
+    );
+    let plans: BTreeMap<(usize, u64), (World, PlanStage)> = pairs
+        .par_iter()
+        .map(|&(m, r)| -> Result<_, ExperimentError> {
+            let (wm, radio) = &radios[&m];
+            let w = wm.with_overrides(&Overrides {
+                rate_min_gbps: Some(f64::from_bits(r)),
+                ..Default::default()
+            })?;
+            let plan = PlanStage::build(&w, radio, &opts.plan, &opts.qos);
+            Ok(((m, r), (w, plan)))
+        })
+        .collect::<Result<_, _>>()?;
+    let job = |c: &Combination| -> Result<EpisodeSummary, ExperimentError> {
+        let (w, plan) = &plans[&(c.irs_elements, c.rate_min_gbps.to_bits())];
+        let radio = &radios[&c.irs_elements].1;
+        let recording = if opts.record {
+            let path = pipeline::default_recording_path(w, c.seed);
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| ExperimentError::Output {
+                    path: path.clone(),
+                    reason: format!("cannot create {}: {e}", dir.display()),
+                })?;
+            }
+            Some(path)
+        } else {
+            None
+        };
+        let report = pipeline::simulate(
+            w,
+            radio,
+            plan,
+            c.seed,
+            recording.as_deref(),
+            TrackerGains::default(),
+            cancel,
+        )?;
+        Ok(report.summary)
+    };
+    run(grid, todo, out, job, done, &|| cancel.is_cancelled())
+}
+
+/// The distinct values in first-appearance order.
+fn distinct<T: PartialEq + Copy>(v: impl Iterator<Item = T>) -> Vec<T> {
+    let mut out: Vec<T> = Vec::new();
+    for x in v {
+        if !out.contains(&x) {
+            out.push(x);
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -520,7 +675,7 @@ mod tests {
         assert!(parse_seeds("-1").is_err());
     }
 
-    fn job(c: &Combination) -> anyhow::Result<serde_json::Value> {
+    fn job(c: &Combination) -> Result<serde_json::Value, ExperimentError> {
         Ok(serde_json::json!({ "value": c.index * 10 }))
     }
 

@@ -1,7 +1,7 @@
 //! The QoS-constrained trajectory planner (paper §III.B–IV): initial paths on a time-expanded
 //! graph (ME, MR), then Algorithm 1 (SCO), each convex subproblem P4 solved by clarabel.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::fit::SnrModel;
 use crate::geometry::Vec2;
@@ -11,7 +11,7 @@ pub mod graph;
 pub mod sco;
 
 /// How the obstacle constraint Con_Ob is linearised in P4.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ObstacleMode {
     /// Segment-safe half-planes (DESIGN §3.2): every straight segment stays outside.
@@ -42,7 +42,7 @@ pub struct SolverOverrides {
 }
 
 /// Which initial path Algorithm 1 started from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Initial {
     /// Minimum energy.
     #[serde(rename = "ME")]
@@ -53,7 +53,7 @@ pub enum Initial {
 }
 
 /// How planning ended.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlanStatus {
     /// The relative energy change fell to the tolerance.

@@ -2,8 +2,6 @@
 //! slots in rapier2d; the drive's energy, the realised radio and the collisions are measured
 //! every physics step, and emitted to an observer (telemetry, slots, collisions).
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -11,6 +9,7 @@ use serde::Serialize;
 use super::motor::{DcDrive, DriveError, DriveOutput};
 use super::physics::{Contact, PhysicsScene};
 use super::tracker::{Reference, Tracker, TrackerGains};
+use crate::cancel::CancelToken;
 use crate::geometry::Vec2;
 use crate::radio::{paper_average_rate_bps, FadingStats, LosState, RadioEnv};
 use crate::world::World;
@@ -28,9 +27,8 @@ pub struct EpisodeOptions {
     pub seed: u64,
     /// Tracking-controller gains.
     pub gains: TrackerGains,
-    /// Checked every step: when set, the episode stops with [`SimError::Interrupted`] (a
-    /// static, so a signal handler can raise it).
-    pub interrupt: Option<&'static AtomicBool>,
+    /// Checked every step: once cancelled, the episode stops with [`SimError::Interrupted`].
+    pub cancel: CancelToken,
 }
 
 /// Why an episode could not run.
@@ -449,10 +447,8 @@ pub fn run_episode(
         if n == steps {
             break;
         }
-        if let Some(flag) = opts.interrupt {
-            if flag.load(Ordering::Relaxed) {
-                return Err(SimError::Interrupted { t_s: t });
-            }
+        if opts.cancel.is_cancelled() {
+            return Err(SimError::Interrupted { t_s: t });
         }
 
         // Control: the tracker's force, through the drive, along its direction.

@@ -10,7 +10,7 @@ use std::path::Path;
 use irsbot::world::World;
 use proptest::prelude::*;
 
-const PAPER: &str = include_str!("../worlds/paper.toml");
+const PAPER: &str = include_str!("../../worlds/paper.toml");
 
 fn parse(text: &str) -> Option<World> {
     World::from_str_named(text, Path::new("fuzz.toml")).ok()

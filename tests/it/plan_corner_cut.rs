@@ -1,7 +1,7 @@
 //! Collision regression (DESIGN §3.2): on `worlds/regression/corner_cut.toml` the paper's
 //! waypoint-only obstacle constraint lets a straight segment between two waypoints cut the
 //! inflated ellipse (every waypoint outside), and the default segment-safe form does not.
-mod plan_common;
+use crate::plan_common;
 
 use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions};
 

@@ -6,7 +6,7 @@
 //! ```text
 //! RAYON_NUM_THREADS=1 cargo test --release --test plan_cpu_profile -- --ignored --nocapture
 //! ```
-mod plan_common;
+use crate::plan_common;
 
 use irsbot::plan::{graph::TimeGraph, node_map_rates, plan, sco, ObstacleMode, PlanOptions};
 

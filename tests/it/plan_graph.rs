@@ -1,7 +1,7 @@
 //! The time-expanded graph: the pruned ME DP is exact (same optimum as the plain DP), paths
 //! are K+1 waypoints from start to goal with clear segments of at most D_max, and the time
 //! coarsening of long horizons keeps those properties.
-mod plan_common;
+use crate::plan_common;
 
 use irsbot::plan::graph::{segment_clear, TimeGraph};
 use irsbot::plan::node_map_rates;

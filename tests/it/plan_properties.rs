@@ -2,7 +2,7 @@
 //! of every iterate, the closed-form straight line, the corrected stopping rule (DESIGN §3.6),
 //! infeasibility as a result, and the corrected linearisations (DESIGN §3.1, §3.3, §3.4).
 //! All use hand-built SNR models so they do not depend on the fit.
-mod plan_common;
+use crate::plan_common;
 
 use irsbot::geometry::{EllipticCylinder, Vec2};
 use irsbot::plan::sco::{link_distances, obstacle_half_plane};

@@ -2,7 +2,7 @@
 //! r_min. The planner never panics; it either returns a plan whose every iterate satisfies
 //! P3's constraints (segment-safe obstacles) with non-increasing energy, or reports
 //! infeasibility with a reason. Few cases, small K, coarse graph: the suite stays fast.
-mod plan_common;
+use crate::plan_common;
 
 use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions, PlanStatus};
 use irsbot::world::{ObstacleFile, World};

@@ -1,7 +1,7 @@
 //! Solver faults forced on purpose: whatever clarabel returns, the planner keeps the last
 //! feasible iterate, reports `solver_failed` with clarabel's status, and never lies about the
 //! plan it returns.
-mod plan_common;
+use crate::plan_common;
 
 use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions, PlanStatus, SolverOverrides};
 

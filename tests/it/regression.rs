@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use irsbot::cli::run::plan_and_run;
 use irsbot::geometry::Vec2;
+use irsbot::pipeline;
 use irsbot::plan::{ObstacleMode, PlanOptions};
 use irsbot::sim::{run_episode, Episode, EpisodeOptions};
 use irsbot::world::{Overrides, World};
@@ -90,16 +90,16 @@ fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
         }
         Some(w) => panic!("{}: unknown waypoints {w}", file.display()),
         None => {
-            let (p, ep) = plan_and_run(
-                &world,
-                &PlanOptions {
+            // The pipeline `irsbot run` uses: map, fit, plan with the QoS options, episode.
+            let opts = pipeline::Options {
+                plan: PlanOptions {
                     obstacles: mode,
                     ..Default::default()
                 },
-                None,
-            )
-            .expect("pipeline");
-            (p.feasible, ep)
+                ..Default::default()
+            };
+            let run = pipeline::run(&world, &opts).expect("pipeline");
+            (run.plan.plan().feasible, run.report.episode)
         }
     };
     let mut fails = Vec::new();
@@ -186,8 +186,13 @@ fn same_seed_byte_identical_paper_recordings() {
     let (a, b) = (dir.join("paper-a.mcap"), dir.join("paper-b.mcap"));
     for p in [&a, &b] {
         let _ = std::fs::remove_file(p);
-        let (plan, ep) = plan_and_run(&world, &PlanOptions::default(), Some(p)).expect("run");
-        assert!(plan.feasible && ep.is_some());
+        let opts = pipeline::Options {
+            recording: Some(p.clone()),
+            ..Default::default()
+        };
+        let run = pipeline::run(&world, &opts).expect("run");
+        assert!(run.plan.plan().feasible && run.report.episode.is_some());
+        assert_eq!(run.report.recording.as_deref(), Some(p.as_path()));
     }
     let (ba, bb) = (std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
     assert!(!ba.is_empty());

@@ -3,7 +3,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 
 use foxglove::messages::{FrameTransform, Log};
 use foxglove::Decode;
@@ -134,15 +133,15 @@ fn same_seed_byte_identical_recordings() {
     assert!(ba != bc, "the seed does not reach the recording");
 }
 
-static STOP: AtomicBool = AtomicBool::new(true);
-
 #[test]
 fn an_interrupted_episode_leaves_no_file() {
     let path = out("interrupted.mcap");
     let (world, wps) = world_and_line();
     let mut rec = Recorder::create(&path).expect("recorder");
+    let cancel = irsbot::CancelToken::new();
+    cancel.cancel();
     let opts = EpisodeOptions {
-        interrupt: Some(&STOP),
+        cancel,
         ..Default::default()
     };
     let r = run_episode(&world, &wps, &opts, &mut rec);

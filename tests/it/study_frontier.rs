@@ -1,23 +1,38 @@
 //! The sweep statistics behind the figures: per-(M, r_min) cells and the QoS frontier, on
 //! synthetic rows whose answers are known.
 
-use irsbot::study::{cell_stats, frontier, SweepRow};
+use irsbot::experiments::stats::{cell_stats, frontier};
+use irsbot::EpisodeSummary;
 
-fn row(m: usize, r: f64, seed: u64, feasible: bool, realised: Option<f64>) -> SweepRow {
-    SweepRow {
-        irs_elements: m,
-        rate_min_gbps: r,
-        seed,
-        feasible,
-        energy_planned_j: 1000.0 + 100.0 * r,
-        energy_realised_j: realised.map(|_| 1100.0 + 100.0 * r),
-        avg_rate_bps_model: r * 1e9,
-        avg_rate_bps_map_planned: Some(0.9 * r * 1e9),
-        avg_rate_bps_realised: realised.map(|x| x * 1e9),
-        qos_met: realised.map(|x| x >= r),
-        world: "w".into(),
-        qos: Some("model".into()),
-    }
+/// A sweep line as `irsbot sweep` writes it, read back through the type that wrote it.
+fn row(m: usize, r: f64, seed: u64, feasible: bool, realised: Option<f64>) -> EpisodeSummary {
+    serde_json::from_value(serde_json::json!({
+        "world": "w",
+        "irs_elements": m,
+        "rate_min_gbps": r,
+        "rate_min_bps": r * 1e9,
+        "seed": seed,
+        "obstacles": "segments",
+        "qos": "model",
+        "feasible": feasible,
+        "initial": if feasible { Some("ME") } else { None },
+        "plan_status": if feasible { "converged" } else { "infeasible" },
+        "plan_message": "",
+        "plan_iterations": 1,
+        "qos_margin_gbps": 0.0,
+        "qos_plans_computed": 1,
+        "fit_rms_db": 8.0,
+        "episode_skipped": realised.is_none(),
+        "energy_planned_j": 1000.0 + 100.0 * r,
+        "energy_realised_j": realised.map(|_| 1100.0 + 100.0 * r),
+        "avg_rate_bps_model": r * 1e9,
+        "avg_rate_bps_map_planned": 0.9 * r * 1e9,
+        "avg_rate_bps_mean_planned": 0.85 * r * 1e9,
+        "avg_rate_bps_realised": realised.map(|x| x * 1e9),
+        "qos_met": realised.map(|x| x >= r),
+        "map_ms": 0.0, "fit_ms": 0.0, "plan_ms": 0.0, "episode_ms": 0.0, "elapsed_ms": 0.0,
+    }))
+    .expect("a summary")
 }
 
 #[test]

@@ -45,7 +45,10 @@ fn results(path: &Path) -> BTreeMap<String, serde_json::Value> {
     let mut m = BTreeMap::new();
     for line in std::fs::read_to_string(path).unwrap().lines() {
         let mut v: serde_json::Value = serde_json::from_str(line).unwrap();
-        v.as_object_mut().unwrap().remove("elapsed_ms");
+        // The wall-clock timings (every key ending in `_ms`) are the only values that may differ.
+        v.as_object_mut()
+            .unwrap()
+            .retain(|k, _| !k.ends_with("_ms"));
         let key = v["key"].as_str().unwrap().to_string();
         assert!(
             m.insert(key.clone(), v).is_none(),

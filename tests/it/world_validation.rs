@@ -6,7 +6,7 @@ use std::process::Command;
 
 use irsbot::world::{World, WorldError};
 
-const PAPER: &str = include_str!("../worlds/paper.toml");
+const PAPER: &str = include_str!("../../worlds/paper.toml");
 
 fn parse(text: &str) -> Result<World, WorldError> {
     World::from_str_named(text, Path::new("test.toml"))

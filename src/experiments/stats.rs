@@ -1,0 +1,139 @@
+//! Statistics of a sweep's results: per (M, r_min) cell the seeds, the episodes that met r_min
+//! and the mean rates and energies; the QoS frontier per M. The rows are the sweep's lines,
+//! read back as [`EpisodeSummary`], the type that wrote them.
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::ExperimentError;
+use crate::pipeline::EpisodeSummary;
+
+/// Reads a sweep's results (JSON lines, one [`EpisodeSummary`] each). A line that does not
+/// parse is an error naming the file, the line and the problem.
+pub fn read_rows(path: &Path) -> Result<Vec<EpisodeSummary>, ExperimentError> {
+    let input = |problem: String| ExperimentError::Input {
+        path: path.to_path_buf(),
+        problem,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| input(format!("cannot read: {e}")))?;
+    let mut rows = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let r: EpisodeSummary =
+            serde_json::from_str(line).map_err(|e| ExperimentError::InputLine {
+                path: path.to_path_buf(),
+                line: n + 1,
+                problem: format!("not a sweep result: {e}"),
+            })?;
+        rows.push(r);
+    }
+    if rows.is_empty() {
+        return Err(input("no results".into()));
+    }
+    Ok(rows)
+}
+
+/// The QoS frontier of one M.
+#[derive(Debug, Clone, Serialize)]
+pub struct FrontierPoint {
+    /// M.
+    pub irs_elements: usize,
+    /// Largest r_min of the sweep that is feasible by the model (Gbit/s).
+    pub feasible_max_gbps: Option<f64>,
+    /// Largest r_min of the sweep met in at least `confidence` of the seeds (Gbit/s).
+    pub met_max_gbps: Option<f64>,
+}
+
+/// Per (M, r_min): seeds, episodes run, seeds meeting r_min, mean model/map/realised rate.
+#[derive(Debug, Clone, Serialize)]
+pub struct CellStats {
+    /// M.
+    pub irs_elements: usize,
+    /// r_min (Gbit/s).
+    pub rate_min_gbps: f64,
+    /// Number of seeds.
+    pub seeds: usize,
+    /// Feasible by the model.
+    pub feasible: bool,
+    /// Seeds whose realised average rate met r_min (an infeasible plan meets nothing).
+    pub met: usize,
+    /// Model rate of the plan (Gbit/s).
+    pub rate_model_gbps: f64,
+    /// Exact mean-SNR map rate of the plan (Gbit/s).
+    pub rate_map_gbps: Option<f64>,
+    /// Mean realised rate over the seeds (Gbit/s).
+    pub rate_realised_mean_gbps: Option<f64>,
+    /// Smallest realised rate over the seeds (Gbit/s).
+    pub rate_realised_min_gbps: Option<f64>,
+    /// Mean planned energy (J).
+    pub energy_planned_j: f64,
+    /// Mean realised energy (J).
+    pub energy_realised_j: Option<f64>,
+}
+
+/// Groups sweep rows by (M, r_min), in order of first appearance.
+pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
+    let mut keys: Vec<(usize, u64)> = Vec::new();
+    for r in rows {
+        let k = (r.irs_elements, r.rate_min_gbps.to_bits());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    keys.iter()
+        .map(|&(m, rb)| {
+            let g: Vec<&EpisodeSummary> = rows
+                .iter()
+                .filter(|r| r.irs_elements == m && r.rate_min_gbps.to_bits() == rb)
+                .collect();
+            let real: Vec<f64> = g.iter().filter_map(|r| r.avg_rate_bps_realised).collect();
+            let maps: Vec<f64> = g.iter().map(|r| r.avg_rate_bps_map_planned).collect();
+            let er: Vec<f64> = g.iter().filter_map(|r| r.energy_realised_j).collect();
+            let ep: Vec<f64> = g.iter().map(|r| r.energy_planned_j).collect();
+            let model: Vec<f64> = g.iter().map(|r| r.avg_rate_bps_model).collect();
+            CellStats {
+                irs_elements: m,
+                rate_min_gbps: f64::from_bits(rb),
+                seeds: g.len(),
+                feasible: g.iter().any(|r| r.feasible),
+                met: g.iter().filter(|r| r.qos_met == Some(true)).count(),
+                rate_model_gbps: mean(&model).unwrap_or(0.0) / 1e9,
+                rate_map_gbps: mean(&maps).map(|x| x / 1e9),
+                rate_realised_mean_gbps: mean(&real).map(|x| x / 1e9),
+                rate_realised_min_gbps: real.iter().copied().reduce(f64::min).map(|x| x / 1e9),
+                energy_planned_j: mean(&ep).unwrap_or(0.0),
+                energy_realised_j: mean(&er),
+            }
+        })
+        .collect()
+}
+
+/// The QoS frontier per M: the largest swept r_min feasible by the model, and the largest
+/// met by at least a fraction `confidence` of the seeds.
+pub fn frontier(rows: &[EpisodeSummary], confidence: f64) -> Vec<FrontierPoint> {
+    let cells = cell_stats(rows);
+    let mut ms: Vec<usize> = cells.iter().map(|c| c.irs_elements).collect();
+    ms.sort_unstable();
+    ms.dedup();
+    ms.into_iter()
+        .map(|m| {
+            let mine: Vec<&CellStats> = cells.iter().filter(|c| c.irs_elements == m).collect();
+            let max_of = |f: &dyn Fn(&CellStats) -> bool| {
+                mine.iter()
+                    .filter(|c| f(c))
+                    .map(|c| c.rate_min_gbps)
+                    .reduce(f64::max)
+            };
+            FrontierPoint {
+                irs_elements: m,
+                feasible_max_gbps: max_of(&|c| c.feasible),
+                met_max_gbps: max_of(&|c| {
+                    c.seeds > 0 && c.met as f64 >= confidence * c.seeds as f64 - 1e-9
+                }),
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,292 @@
+//! One closed-loop episode, end to end, in one place: exact radio map → fitted rate model →
+//! plan (Algorithm 1 with the QoS options) → recorder → the DC-motor robot tracking the plan
+//! in rapier2d → an [`EpisodeSummary`].
+//!
+//! `irsbot run` is [`run`]; `irsbot sweep`, the collision-regression corpus, the benches and
+//! the tests call the same stages ([`RadioStage`], [`PlanStage`], [`simulate`]) so that a
+//! sweep can share one map per M and one plan per (M, r_min) without running different code.
+//! Nothing here prints or knows the command line; cancellation is a [`CancelToken`] checked
+//! between stages and at every physics step.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::cancel::CancelToken;
+use crate::fit::{fit_map, FitReport};
+use crate::plan::{Plan, PlanOptions};
+use crate::qos::{plan_with_qos, QosOptions, QosPlan};
+use crate::radiomap::{build_exact, RadioMap};
+use crate::record::{RecordError, Recorder};
+use crate::sim::{run_episode, Episode, EpisodeOptions, SimError, TrackerGains};
+use crate::world::World;
+
+mod summary;
+
+pub use summary::EpisodeSummary;
+
+/// Why an episode could not be run to its end. An infeasible plan, a collision or a missed
+/// QoS are results in the [`EpisodeSummary`], never errors.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// The recording could not be written (nothing is left under its name).
+    #[error("{}: cannot write: {source}", path.display())]
+    Recording {
+        /// The recording's file.
+        path: PathBuf,
+        /// Why.
+        source: RecordError,
+    },
+    /// The simulation refused the plan or the world (for example no drive reproduces the
+    /// energy model).
+    #[error("episode: {0}")]
+    Episode(SimError),
+    /// The [`CancelToken`] was raised.
+    #[error("interrupted: {stage}")]
+    Interrupted {
+        /// Where: `during the radio map`, `the episode at t = 3.215 s`, …
+        stage: String,
+    },
+}
+
+/// What an episode needs beyond the world file.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// Planner options (obstacle linearisation, solver overrides).
+    pub plan: PlanOptions,
+    /// The QoS promise of the plan.
+    pub qos: QosOptions,
+    /// Where to record the episode (MCAP); `None` records nothing.
+    pub recording: Option<PathBuf>,
+    /// Tracking-controller gains.
+    pub gains: TrackerGains,
+    /// Raised to stop the run.
+    pub cancel: CancelToken,
+}
+
+/// Milliseconds since `t`.
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn check(cancel: &CancelToken, stage: &str) -> Result<(), PipelineError> {
+    if cancel.is_cancelled() {
+        Err(PipelineError::Interrupted {
+            stage: format!("during {stage}"),
+        })
+    } else {
+        Ok(())
+    }
+}
+
+/// The radio stage: the exact mean map of a world and eq. snr_max_est fitted to it. It
+/// depends on the world's radio, geometry and M only, so a sweep shares one per M.
+#[derive(Debug, Clone)]
+pub struct RadioStage {
+    /// The exact mean radio map.
+    pub map: RadioMap,
+    /// The fitted rate model and its residuals.
+    pub fit: FitReport,
+    /// Time to build the map (ms).
+    pub map_ms: f64,
+    /// Time to fit the model (ms).
+    pub fit_ms: f64,
+}
+
+impl RadioStage {
+    /// Builds the map and fits the model in the world's fit domain.
+    pub fn build(world: &World) -> RadioStage {
+        let t = Instant::now();
+        let map = build_exact(world);
+        let map_ms = ms(t);
+        let t = Instant::now();
+        let fit = fit_map(world, &map, world.radio_map.fit_domain);
+        RadioStage {
+            map,
+            fit,
+            map_ms,
+            fit_ms: ms(t),
+        }
+    }
+}
+
+/// The planning stage: Algorithm 1 on the fitted model, wrapped by the QoS options. It does
+/// not depend on the fading seed, so a sweep shares one per (M, r_min).
+#[derive(Debug, Clone)]
+pub struct PlanStage {
+    /// The plan with its QoS margin.
+    pub qos_plan: QosPlan,
+    /// The options it was planned with.
+    pub options: PlanOptions,
+    /// (1/K)·Σ E[B·log2(1 + SNR*)] at the plan's waypoints, the mean over fading of the rate
+    /// (bit/s; eq. avg_rate, default fading pool).
+    pub mean_rate_bps: f64,
+    /// Time to plan (ms).
+    pub plan_ms: f64,
+}
+
+impl PlanStage {
+    /// Plans `world` (its r_min) on `radio`'s model.
+    pub fn build(
+        world: &World,
+        radio: &RadioStage,
+        opts: &PlanOptions,
+        qos: &QosOptions,
+    ) -> PlanStage {
+        let t = Instant::now();
+        let qos_plan = plan_with_qos(world, &radio.fit.model, opts, qos);
+        let plan_ms = ms(t);
+        let mean_rate_bps = crate::qos::mean_rate_average_bps(world, &qos_plan.plan.waypoints);
+        PlanStage {
+            qos_plan,
+            options: opts.clone(),
+            mean_rate_bps,
+            plan_ms,
+        }
+    }
+
+    /// The plan.
+    pub fn plan(&self) -> &Plan {
+        &self.qos_plan.plan
+    }
+}
+
+/// An episode's outcome: the summary and the data behind it.
+#[derive(Debug, Clone)]
+pub struct EpisodeReport {
+    /// The summary (`irsbot run --json`, one line of a sweep).
+    pub summary: EpisodeSummary,
+    /// The simulated episode; `None` when the plan is infeasible (nothing to track).
+    pub episode: Option<Episode>,
+    /// The recording written, if any.
+    pub recording: Option<PathBuf>,
+    /// Messages in the recording.
+    pub messages: usize,
+}
+
+/// The episode stage: tracks `plan` in the physics with the fading of `seed`, recording to
+/// `recording` if given, and summarises. An infeasible plan is not simulated and records
+/// nothing (its summary says `episode_skipped`).
+pub fn simulate(
+    world: &World,
+    radio: &RadioStage,
+    plan: &PlanStage,
+    seed: u64,
+    recording: Option<&Path>,
+    gains: TrackerGains,
+    cancel: &CancelToken,
+) -> Result<EpisodeReport, PipelineError> {
+    let t = Instant::now();
+    let p = plan.plan();
+    let mut report = EpisodeReport {
+        summary: EpisodeSummary::new(world, seed, radio, plan),
+        episode: None,
+        recording: None,
+        messages: 0,
+    };
+    if !p.feasible {
+        return Ok(report);
+    }
+    let eo = EpisodeOptions {
+        seed,
+        gains,
+        cancel: cancel.clone(),
+    };
+    let interrupted = |e: SimError| match e {
+        SimError::Interrupted { t_s } => PipelineError::Interrupted {
+            stage: format!("the episode at t = {t_s:.3} s"),
+        },
+        e => PipelineError::Episode(e),
+    };
+    let (episode, written, messages) = match recording {
+        Some(path) => {
+            let output = |source: RecordError| PipelineError::Recording {
+                path: path.to_path_buf(),
+                source,
+            };
+            let mut rec = Recorder::create(path).map_err(output)?;
+            rec.write_maps(&radio.map);
+            rec.write_plan(p, world.robot.antenna_height_m * 0.1);
+            // On an error the recorder is dropped, which removes its temporary file.
+            let ep = run_episode(world, &p.waypoints, &eo, &mut rec).map_err(interrupted)?;
+            let messages = rec.message_count();
+            check(cancel, "the recording")?;
+            let written = rec.finish().map_err(output)?;
+            (ep, Some(written), messages)
+        }
+        None => {
+            let ep = run_episode(world, &p.waypoints, &eo, &mut ()).map_err(interrupted)?;
+            (ep, None, 0)
+        }
+    };
+    report
+        .summary
+        .add_episode(&episode, written.as_deref(), ms(t));
+    report.episode = Some(episode);
+    report.recording = written;
+    report.messages = messages;
+    Ok(report)
+}
+
+/// Everything [`run`] computed: the stages and the episode.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// Map and fit.
+    pub radio: RadioStage,
+    /// The plan.
+    pub plan: PlanStage,
+    /// The episode and its summary.
+    pub report: EpisodeReport,
+}
+
+impl Run {
+    /// The summary.
+    pub fn summary(&self) -> &EpisodeSummary {
+        &self.report.summary
+    }
+}
+
+/// Runs one closed-loop episode of `world` (its M, r_min and seed): map, fit, plan with QoS,
+/// then the simulation, recorded to `opts.recording`. The summary's `elapsed_ms` is the whole
+/// run's.
+pub fn run(world: &World, opts: &Options) -> Result<Run, PipelineError> {
+    let t0 = Instant::now();
+    let radio = RadioStage::build(world);
+    check(&opts.cancel, "the radio map")?;
+    let plan = PlanStage::build(world, &radio, &opts.plan, &opts.qos);
+    check(&opts.cancel, "planning")?;
+    let mut report = simulate(
+        world,
+        &radio,
+        &plan,
+        world.sim.seed,
+        opts.recording.as_deref(),
+        opts.gains,
+        &opts.cancel,
+    )?;
+    report.summary.elapsed_ms = ms(t0);
+    Ok(Run {
+        radio,
+        plan,
+        report,
+    })
+}
+
+/// The default recording path of an episode, `recordings/<world>-M<M>-r<rmin>-s<seed>.mcap`,
+/// with the world's name reduced to `[A-Za-z0-9_-]`.
+pub fn default_recording_path(world: &World, seed: u64) -> PathBuf {
+    let name: String = world
+        .name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    PathBuf::from("recordings").join(format!(
+        "{}-M{}-r{}-s{}.mcap",
+        name, world.irs.elements, world.file.mission.rate_min_gbps, seed
+    ))
+}

@@ -1,0 +1,252 @@
+//! [`EpisodeSummary`]: the one record of an episode. It is the `irsbot run --json` object and
+//! the line a sweep writes, and the sweep statistics and figures read it back with the same
+//! type: one schema, written and read by the same code.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::{PlanStage, RadioStage};
+use crate::plan::{Initial, ObstacleMode, PlanStatus};
+use crate::sim::Episode;
+use crate::world::World;
+
+/// The summary of one closed-loop episode. Rates in bit/s, energies in J, lengths in m,
+/// times in s, wall-clock timings in ms (the keys ending in `_ms`, the only fields that are
+/// not deterministic). The episode's fields are `None` when the plan was infeasible and
+/// nothing was simulated (`episode_skipped`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeSummary {
+    /// World name.
+    pub world: String,
+    /// M.
+    pub irs_elements: usize,
+    /// r_min as written in the world or on the command line (Gbit/s).
+    pub rate_min_gbps: f64,
+    /// r_min (bit/s).
+    pub rate_min_bps: f64,
+    /// Fading seed.
+    pub seed: u64,
+    /// Obstacle linearisation of P4.
+    pub obstacles: ObstacleMode,
+    /// QoS options' name (`model`, `map`, `model+p0.95`, …).
+    pub qos: String,
+    /// True when the plan meets r_min by the promise in force.
+    pub feasible: bool,
+    /// Initial path of Algorithm 1.
+    pub initial: Option<Initial>,
+    /// How planning ended.
+    pub plan_status: PlanStatus,
+    /// Why, for a person.
+    pub plan_message: String,
+    /// Iterates of Algorithm 1, the initial path included.
+    pub plan_iterations: usize,
+    /// QoS margin δ above r_min that the planner targeted (Gbit/s).
+    pub qos_margin_gbps: f64,
+    /// Plans the QoS search computed.
+    pub qos_plans_computed: usize,
+    /// RMS error of the fitted model against the exact map (dB).
+    pub fit_rms_db: f64,
+    /// No episode was simulated (infeasible plan).
+    pub episode_skipped: bool,
+    /// Planned energy, eq. en_mot (J).
+    pub energy_planned_j: f64,
+    /// Realised energy ∫(V·i + P0) dt (J).
+    pub energy_realised_j: Option<f64>,
+    /// Realised minus planned energy (J).
+    pub energy_gap_j: Option<f64>,
+    /// Waiting slots of the plan.
+    pub waiting_slots: Option<usize>,
+    /// The part of the energy gap from the waiting slots (J).
+    pub energy_gap_waiting_j: Option<f64>,
+    /// Energy fed back while braking (J, ≤ 0).
+    pub energy_regenerated_j: Option<f64>,
+    /// Average rate of the plan by the fitted model (bit/s).
+    pub avg_rate_bps_model: f64,
+    /// Average rate of the plan on the exact mean-SNR map (bit/s).
+    pub avg_rate_bps_map_planned: f64,
+    /// Average over the plan's waypoints of the mean rate over fading (bit/s).
+    pub avg_rate_bps_mean_planned: f64,
+    /// Average exact-map rate along the realised path (bit/s).
+    pub avg_rate_bps_map: Option<f64>,
+    /// Realised average rate (bit/s).
+    pub avg_rate_bps_realised: Option<f64>,
+    /// Realised average rate ≥ r_min.
+    pub qos_met: Option<bool>,
+    /// Contacts, obstacles and walls.
+    pub collisions: Option<usize>,
+    /// Contacts with obstacles.
+    pub obstacle_collisions: Option<usize>,
+    /// Contacts with walls.
+    pub wall_collisions: Option<usize>,
+    /// Time of the first contact (s).
+    pub first_collision_s: Option<f64>,
+    /// Deepest penetration (m).
+    pub deepest_penetration_m: Option<f64>,
+    /// Smallest clearance to the true ellipses (m; `None` without obstacles).
+    pub min_clearance_m: Option<f64>,
+    /// RMS distance to the reference (m).
+    pub rms_tracking_error_m: Option<f64>,
+    /// Largest distance to the reference (m).
+    pub max_tracking_error_m: Option<f64>,
+    /// Largest distance to q_k at the slot times (m).
+    pub max_waypoint_error_m: Option<f64>,
+    /// Physics steps.
+    pub sim_steps: Option<usize>,
+    /// The recording, if one was written.
+    pub recording: Option<String>,
+    /// Building the radio map (ms).
+    pub map_ms: f64,
+    /// Fitting the model (ms).
+    pub fit_ms: f64,
+    /// Planning (ms).
+    pub plan_ms: f64,
+    /// Simulating and recording the episode (ms).
+    pub episode_ms: f64,
+    /// The whole run (ms; in a sweep, this episode's share: the shared map and plan are in
+    /// `map_ms`, `fit_ms` and `plan_ms`).
+    pub elapsed_ms: f64,
+}
+
+impl EpisodeSummary {
+    /// The summary of a plan before its episode runs.
+    pub(super) fn new(
+        world: &World,
+        seed: u64,
+        radio: &RadioStage,
+        plan: &PlanStage,
+    ) -> EpisodeSummary {
+        let qp = &plan.qos_plan;
+        let p = &qp.plan;
+        EpisodeSummary {
+            world: world.name.clone(),
+            irs_elements: world.irs.elements,
+            rate_min_gbps: world.file.mission.rate_min_gbps,
+            rate_min_bps: world.mission.rate_min_bps,
+            seed,
+            obstacles: plan.options.obstacles,
+            qos: qp.qos.clone(),
+            feasible: p.feasible,
+            initial: p.initial,
+            plan_status: p.status.clone(),
+            plan_message: p.message.clone(),
+            plan_iterations: p.iterations.len(),
+            qos_margin_gbps: qp.margin_bps / 1e9,
+            qos_plans_computed: qp.plans_computed,
+            fit_rms_db: radio.fit.rms_db,
+            episode_skipped: true,
+            energy_planned_j: p.energy_j,
+            energy_realised_j: None,
+            energy_gap_j: None,
+            waiting_slots: None,
+            energy_gap_waiting_j: None,
+            energy_regenerated_j: None,
+            avg_rate_bps_model: p.avg_rate_bps_model,
+            avg_rate_bps_map_planned: p.avg_rate_bps_map,
+            avg_rate_bps_mean_planned: plan.mean_rate_bps,
+            avg_rate_bps_map: None,
+            avg_rate_bps_realised: None,
+            qos_met: None,
+            collisions: None,
+            obstacle_collisions: None,
+            wall_collisions: None,
+            first_collision_s: None,
+            deepest_penetration_m: None,
+            min_clearance_m: None,
+            rms_tracking_error_m: None,
+            max_tracking_error_m: None,
+            max_waypoint_error_m: None,
+            sim_steps: None,
+            recording: None,
+            map_ms: radio.map_ms,
+            fit_ms: radio.fit_ms,
+            plan_ms: plan.plan_ms,
+            episode_ms: 0.0,
+            elapsed_ms: 0.0,
+        }
+    }
+
+    /// Fills in what the episode measured.
+    pub(super) fn add_episode(&mut self, e: &Episode, recording: Option<&Path>, episode_ms: f64) {
+        self.episode_skipped = false;
+        self.energy_realised_j = Some(e.energy_realised_j);
+        self.energy_gap_j = Some(e.energy_gap_j());
+        self.waiting_slots = Some(e.waiting_slots);
+        self.energy_gap_waiting_j = Some(e.energy_gap_waiting_j());
+        self.energy_regenerated_j = Some(e.energy_regenerated_j);
+        self.avg_rate_bps_map = Some(e.avg_rate_bps_map);
+        self.avg_rate_bps_realised = Some(e.avg_rate_bps_realised);
+        self.qos_met = Some(e.qos_met);
+        self.collisions = Some(e.collision_count());
+        self.obstacle_collisions = Some(e.obstacle_collisions);
+        self.wall_collisions = Some(e.wall_collisions);
+        self.first_collision_s = e.first_collision_s;
+        self.deepest_penetration_m = Some(e.deepest_penetration_m);
+        self.min_clearance_m = e.min_clearance_m;
+        self.rms_tracking_error_m = Some(e.rms_tracking_error_m);
+        self.max_tracking_error_m = Some(e.max_tracking_error_m);
+        self.max_waypoint_error_m = Some(e.max_waypoint_error_m);
+        self.sim_steps = Some(e.sim_steps);
+        self.recording = recording.map(|p| p.display().to_string());
+        self.episode_ms = episode_ms;
+        self.elapsed_ms = episode_ms;
+    }
+
+    /// Every number of the summary that is a float, by name (for the finiteness check).
+    fn floats(&self) -> [(&'static str, Option<f64>); 25] {
+        [
+            ("rate_min_gbps", Some(self.rate_min_gbps)),
+            ("rate_min_bps", Some(self.rate_min_bps)),
+            ("qos_margin_gbps", Some(self.qos_margin_gbps)),
+            ("fit_rms_db", Some(self.fit_rms_db)),
+            ("energy_planned_j", Some(self.energy_planned_j)),
+            ("energy_realised_j", self.energy_realised_j),
+            ("energy_gap_j", self.energy_gap_j),
+            ("energy_gap_waiting_j", self.energy_gap_waiting_j),
+            ("energy_regenerated_j", self.energy_regenerated_j),
+            ("avg_rate_bps_model", Some(self.avg_rate_bps_model)),
+            (
+                "avg_rate_bps_map_planned",
+                Some(self.avg_rate_bps_map_planned),
+            ),
+            (
+                "avg_rate_bps_mean_planned",
+                Some(self.avg_rate_bps_mean_planned),
+            ),
+            ("avg_rate_bps_map", self.avg_rate_bps_map),
+            ("avg_rate_bps_realised", self.avg_rate_bps_realised),
+            ("first_collision_s", self.first_collision_s),
+            ("deepest_penetration_m", self.deepest_penetration_m),
+            ("min_clearance_m", self.min_clearance_m),
+            ("rms_tracking_error_m", self.rms_tracking_error_m),
+            ("max_tracking_error_m", self.max_tracking_error_m),
+            ("max_waypoint_error_m", self.max_waypoint_error_m),
+            ("map_ms", Some(self.map_ms)),
+            ("fit_ms", Some(self.fit_ms)),
+            ("plan_ms", Some(self.plan_ms)),
+            ("episode_ms", Some(self.episode_ms)),
+            ("elapsed_ms", Some(self.elapsed_ms)),
+        ]
+    }
+
+    /// One line of JSON (no newline). Refuses a summary with a NaN or infinite number, which
+    /// JSON cannot hold (serde_json would write `null` and the line would not read back).
+    pub fn to_json_line(&self) -> Result<String, NonFinite> {
+        if let Some((key, _)) = self
+            .floats()
+            .into_iter()
+            .find(|(_, x)| x.is_some_and(|x| !x.is_finite()))
+        {
+            return Err(NonFinite { key });
+        }
+        Ok(serde_json::to_string(self).expect("a summary serialises"))
+    }
+}
+
+/// A summary field that is not a finite number.
+#[derive(Debug, thiserror::Error)]
+#[error("internal error: the summary's {key} is not a finite number")]
+pub struct NonFinite {
+    /// The field.
+    pub key: &'static str,
+}

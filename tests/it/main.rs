@@ -1,0 +1,38 @@
+//! The integration tests, one binary: a module per concern (the world format, geometry,
+//! radio, planner, simulation, recording, the pipeline and the command line). One binary links
+//! rapier, clarabel, plotters and foxglove once instead of thirty times.
+//!
+//! Run one module with `cargo test --test it MODULE::` (for example `cargo test --test it
+//! regression::`).
+
+mod bad_worlds;
+mod determinism;
+mod episode_cli;
+mod faults;
+mod fuzz_world;
+mod geometry;
+mod pipeline_random_worlds;
+mod plan_cli;
+mod plan_common;
+mod plan_corner_cut;
+mod plan_cpu_profile;
+mod plan_graph;
+mod plan_properties;
+mod plan_random_worlds;
+mod plan_results;
+mod plan_solver_faults;
+mod qos_confidence;
+mod radio_beamforming;
+mod radio_cli;
+mod radio_findings;
+mod radio_map;
+mod radio_montecarlo;
+mod regression;
+mod sim_episode;
+mod sim_motor;
+mod sim_physics;
+mod sim_record;
+mod study_figures;
+mod study_frontier;
+mod sweep_cli;
+mod world_validation;
