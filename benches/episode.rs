@@ -9,6 +9,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use irsbot::fit::fit_map;
 use irsbot::geometry::Vec2;
 use irsbot::pipeline;
+use irsbot::plan::Problem;
 use irsbot::plan::{plan, PlanOptions};
 use irsbot::radiomap::build_exact;
 use irsbot::record::Recorder;
@@ -40,10 +41,11 @@ fn bench(c: &mut Criterion) {
 
     let map = build_exact(&world);
     let fit = fit_map(&world, &map, world.radio_map.fit_domain);
-    let the_plan = plan(&world, &fit.model, &PlanOptions::default());
+    let problem = Problem::from_world(&world);
+    let the_plan = plan(&problem, &fit.model, &PlanOptions::default());
     assert!(the_plan.feasible);
     g.bench_function("paper_plan_only", |b| {
-        b.iter(|| black_box(plan(&world, &fit.model, &PlanOptions::default())))
+        b.iter(|| black_box(plan(&problem, &fit.model, &PlanOptions::default())))
     });
     g.bench_function("paper_sim_and_record", |b| {
         b.iter(|| {

@@ -8,6 +8,7 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use irsbot::fit::{fit_map, SnrModel};
+use irsbot::plan::Problem;
 use irsbot::plan::{graph::TimeGraph, plan, sco::solve_p4, ObstacleMode, PlanOptions};
 use irsbot::radiomap::build_exact;
 use irsbot::world::World;
@@ -36,6 +37,8 @@ fn model(w: &World) -> SnrModel {
 
 fn benches(c: &mut Criterion) {
     let w = load("paper");
+    // The planning problems are built outside the timed loops (the planner's input).
+    let pw = Problem::from_world(&w);
     let m = model(&w);
     let mut g = c.benchmark_group("plan");
     g.sample_size(20);
@@ -45,23 +48,23 @@ fn benches(c: &mut Criterion) {
     g.sample_size(50);
     g.bench_function("graph_build_all_edges_k30", |b| {
         b.iter(|| {
-            let mut tg = TimeGraph::build(black_box(&w)).expect("graph");
+            let mut tg = TimeGraph::build(black_box(&pw)).expect("graph");
             tg.build_all_edges();
             black_box(tg.edge_count())
         })
     });
     g.bench_function("graph_build_and_me_k30", |b| {
         b.iter(|| {
-            let mut tg = TimeGraph::build(black_box(&w)).expect("graph");
-            black_box(tg.min_energy(&w))
+            let mut tg = TimeGraph::build(black_box(&pw)).expect("graph");
+            black_box(tg.min_energy(&pw))
         })
     });
-    let mut tg = TimeGraph::build(&w).expect("graph");
-    let me = tg.min_energy(&w).expect("ME path");
+    let mut tg = TimeGraph::build(&pw).expect("graph");
+    let me = tg.min_energy(&pw).expect("ME path");
     g.bench_function("p4_solve_k30", |b| {
         b.iter(|| {
             black_box(solve_p4(
-                &w,
+                &pw,
                 &m,
                 black_box(&me),
                 ObstacleMode::Segments,
@@ -71,19 +74,21 @@ fn benches(c: &mut Criterion) {
     });
     for k in [30, 100, 300] {
         let wk = with_k(&w, k);
+        let pwk = Problem::from_world(&wk);
         if k == 300 {
             g.sample_size(10);
         }
         g.bench_function(format!("plan_k{k}"), |b| {
-            b.iter(|| black_box(plan(black_box(&wk), &m, &PlanOptions::default())))
+            b.iter(|| black_box(plan(black_box(&pwk), &m, &PlanOptions::default())))
         });
     }
     // The calibrated world as written (M = 64, r_min = 2 Gbit/s): ME is accepted.
     let wc = load("paper-calibrated");
+    let pwc = Problem::from_world(&wc);
     let mc = model(&wc);
     g.sample_size(50);
     g.bench_function("plan_k30_calibrated_me", |b| {
-        b.iter(|| black_box(plan(black_box(&wc), &mc, &PlanOptions::default())))
+        b.iter(|| black_box(plan(black_box(&pwc), &mc, &PlanOptions::default())))
     });
     g.finish();
 }

@@ -26,9 +26,8 @@ use serde::Serialize;
 
 use crate::fit::SnrModel;
 use crate::geometry::Vec2;
-use crate::plan::{plan, Plan, PlanOptions, PlanStatus};
+use crate::plan::{plan, Plan, PlanOptions, PlanStatus, Problem};
 use crate::radio::{paper_average_rate_bps, FadingStats, RadioEnv};
-use crate::world::{Overrides, World};
 
 /// Which promise the final plan must keep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
@@ -150,11 +149,10 @@ fn rate_table(env: &RadioEnv, waypoints: &[Vec2], pool: &[FadingStats]) -> Vec<V
 
 /// The exact mean-rate average of a path with the default pool: eq. avg_rate of
 /// E[B·log2(1 + SNR*(q_k))] (bit/s).
-pub fn mean_rate_average_bps(world: &World, waypoints: &[Vec2]) -> f64 {
+pub fn mean_rate_average_bps(env: &RadioEnv, waypoints: &[Vec2]) -> f64 {
     let o = QosOptions::default();
-    let env = RadioEnv::new(world);
     let pool = fading_pool(env.m, env.n, o.draws, o.seed);
-    mean_rate_average_with_pool(&env, waypoints, &pool)
+    mean_rate_average_with_pool(env, waypoints, &pool)
 }
 
 fn mean_rate_average_with_pool(env: &RadioEnv, waypoints: &[Vec2], pool: &[FadingStats]) -> f64 {
@@ -197,7 +195,7 @@ pub fn success_fraction(
     met as f64 / episodes as f64
 }
 
-/// Plans `world` (its `mission.rate_min_bps` is r_min) with the QoS options `q`.
+/// Plans `problem` (its `mission.rate_min_bps` is r_min) with the QoS options `q`.
 ///
 /// [`QosMode::Model`] without confidence is exactly [`crate::plan::plan`]. Otherwise the plan
 /// at target r_min (δ = 0) is checked; if it fails, δ is doubled from 5 Mbit/s until a plan
@@ -205,13 +203,13 @@ pub fn success_fraction(
 /// marked infeasible), then bisected down to `q.tolerance_bps`. The plan of the smallest
 /// passing δ is returned. Deterministic.
 pub fn plan_with_qos(
-    world: &World,
+    problem: &Problem,
     model: &SnrModel,
     opts: &PlanOptions,
     q: &QosOptions,
 ) -> QosPlan {
-    let r_min = world.mission.rate_min_bps;
-    let env = RadioEnv::new(world);
+    let r_min = problem.mission.rate_min_bps;
+    let env = &problem.env;
     let pool = if q.is_model() {
         Vec::new()
     } else {
@@ -222,27 +220,27 @@ pub fn plan_with_qos(
     let mut attempt = |delta: f64| -> (Plan, bool, f64, Option<f64>) {
         computed += 1;
         let p = if delta == 0.0 {
-            plan(world, model, opts)
+            plan(problem, model, opts)
         } else {
-            match world.with_overrides(&Overrides {
-                rate_min_gbps: Some((r_min + delta) / 1e9),
-                ..Default::default()
-            }) {
-                Ok(w) => plan(&w, model, opts),
-                Err(_) => plan(world, model, opts),
-            }
+            // The target goes through Gbit/s as a world override once did, so the margins
+            // searched (and every documented QoS number) stay bit for bit what they were.
+            plan(
+                &problem.with_rate_min_bps(((r_min + delta) / 1e9) * 1e9),
+                model,
+                opts,
+            )
         };
         if q.is_model() {
             return (p.clone(), p.feasible, 0.0, None);
         }
-        let mean = mean_rate_average_with_pool(&env, &p.waypoints, &pool);
+        let mean = mean_rate_average_with_pool(env, &p.waypoints, &pool);
         let mut ok = p.feasible;
         if q.mode == QosMode::Map {
             ok &= mean >= r_min;
         }
         let mut frac = None;
         if let Some(pc) = q.confidence {
-            let f = success_fraction(&env, &p.waypoints, r_min, &pool, q.episodes, q.seed);
+            let f = success_fraction(env, &p.waypoints, r_min, &pool, q.episodes, q.seed);
             frac = Some(f);
             ok &= f >= pc;
         }

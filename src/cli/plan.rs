@@ -85,10 +85,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         );
         draw_map_png(&w, map, &overlays, &title, png)?;
     }
-    let initial_map_rate = p
-        .iterations
-        .first()
-        .map(|i| irsbot::plan::map_average_rate_bps(&w, &i.waypoints));
+    let initial_map_rate = p.iterations.first().map(|i| {
+        irsbot::plan::map_average_rate_bps(&irsbot::plan::Problem::from_world(&w), &i.waypoints)
+    });
     let elapsed_ms = t_all.elapsed().as_secs_f64() * 1e3;
 
     if args.json {

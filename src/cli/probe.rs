@@ -69,7 +69,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
             "los_irs": link.los.irs,
             "class": class.name(),
             "inside_obstacles": inside,
-            "free": world.is_free(q),
+            "free": irsbot::plan::Problem::from_world(&world).is_free(q),
             "distance_ap_m": link.d_a_m,
             "distance_irs_m": link.d_i_m,
             "exponent_ap": link.mu,
@@ -97,7 +97,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     );
     if !inside.is_empty() {
         println!("  note         inside obstacle(s) {inside:?}");
-    } else if !world.is_free(q) {
+    } else if !irsbot::plan::Problem::from_world(&world).is_free(q) {
         println!(
             "  note         inside the inflated safety region (d_s = {})",
             world.planner.safety

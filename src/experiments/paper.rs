@@ -10,8 +10,9 @@ use crate::fit::FitReport;
 use crate::geometry::Vec2;
 use crate::pipeline::RadioStage;
 use crate::plan::graph::TimeGraph;
-use crate::plan::{self, PlanOptions};
+use crate::plan::{self, PlanOptions, Problem};
 use crate::qos::{self, QosOptions};
+use crate::radio::RadioEnv;
 use crate::radiomap::RadioMap;
 use crate::world::{Overrides, World};
 
@@ -59,8 +60,9 @@ pub struct PaperStudy {
 /// Computes the paper study of `world`: per M (in parallel) the exact map, the fit, the MR
 /// path, and per r_min the plan (through [`qos::plan_with_qos`]).
 pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, ExperimentError> {
-    let mut g = TimeGraph::build(world).map_err(|e| ExperimentError::Graph(e.to_string()))?;
-    let me_path = g.min_energy(world);
+    let problem = Problem::from_world(world);
+    let mut g = TimeGraph::build(&problem).map_err(|e| ExperimentError::Graph(e.to_string()))?;
+    let me_path = g.min_energy(&problem);
     // MR needs every edge; build them once, then each M works on its own copy.
     g.build_all_edges();
     let g = g;
@@ -74,16 +76,15 @@ pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, Experimen
             })?;
             let RadioStage { map, fit, .. } = RadioStage::build(&w);
             let mut gm = g.clone();
-            let mr_path = gm.max_rate(&plan::node_map_rates(&w, &gm.nodes));
+            let pm = Problem::from_world(&w);
+            let mr_path = gm.max_rate(&plan::node_map_rates(&pm, &gm.nodes));
             let plans = cfg
                 .rate_min_gbps
                 .par_iter()
                 .map(|&r| -> Result<(f64, qos::QosPlan), ExperimentError> {
-                    let wr = w.with_overrides(&Overrides {
-                        rate_min_gbps: Some(r),
-                        ..Default::default()
-                    })?;
-                    Ok((r, qos::plan_with_qos(&wr, &fit.model, &cfg.plan, &cfg.qos)))
+                    // r_min in bit/s as the world's validation converts it (Gbit/s · 1e9).
+                    let pr = pm.with_rate_min_bps(r * 1e9);
+                    Ok((r, qos::plan_with_qos(&pr, &fit.model, &cfg.plan, &cfg.qos)))
                 })
                 .collect::<Result<_, ExperimentError>>()?;
             Ok(CaseM {
@@ -156,7 +157,10 @@ impl PaperStudy {
                     energy_j: p.energy_j,
                     rate_model_gbps: p.avg_rate_bps_model / 1e9,
                     rate_map_gbps: p.avg_rate_bps_map / 1e9,
-                    rate_mean_gbps: qos::mean_rate_average_bps(&c.world, &p.waypoints) / 1e9,
+                    rate_mean_gbps: qos::mean_rate_average_bps(
+                        &RadioEnv::new(&c.world),
+                        &p.waypoints,
+                    ) / 1e9,
                     qos_margin_gbps: qp.margin_bps / 1e9,
                     mean_distance_to_irs_m: d.iter().sum::<f64>() / d.len().max(1) as f64,
                     min_distance_to_irs_m: d.iter().copied().fold(f64::INFINITY, f64::min),

@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use crate::cancel::CancelToken;
 use crate::fit::{fit_map, FitReport};
-use crate::plan::{Plan, PlanOptions};
+use crate::plan::{Plan, PlanOptions, Problem};
 use crate::qos::{plan_with_qos, QosOptions, QosPlan};
 use crate::radiomap::{build_exact, RadioMap};
 use crate::record::{RecordError, Recorder};
@@ -133,9 +133,11 @@ impl PlanStage {
         qos: &QosOptions,
     ) -> PlanStage {
         let t = Instant::now();
-        let qos_plan = plan_with_qos(world, &radio.fit.model, opts, qos);
+        let problem = Problem::from_world(world);
+        let qos_plan = plan_with_qos(&problem, &radio.fit.model, opts, qos);
         let plan_ms = ms(t);
-        let mean_rate_bps = crate::qos::mean_rate_average_bps(world, &qos_plan.plan.waypoints);
+        let mean_rate_bps =
+            crate::qos::mean_rate_average_bps(&problem.env, &qos_plan.plan.waypoints);
         PlanStage {
             qos_plan,
             options: opts.clone(),

@@ -20,8 +20,8 @@
 //! reaching it (the rate along the sub-segments is not evaluated). With m = 1 (the paper's
 //! K = 30 world) the graph is exactly the paper's.
 
+use super::Problem;
 use crate::geometry::Vec2;
-use crate::world::World;
 
 /// One chunk of the parallel build: cumulative counts per node and the (neighbour, length)
 /// entries.
@@ -88,28 +88,28 @@ impl std::fmt::Display for GraphError {
 }
 
 /// True when the segment p0→p1 stays outside every inflated ellipse (f ≥ d_s all along).
-pub fn segment_clear(world: &World, p0: Vec2, p1: Vec2) -> bool {
-    world
+pub fn segment_clear(problem: &Problem, p0: Vec2, p1: Vec2) -> bool {
+    problem
         .planning_obstacles
         .iter()
-        .all(|o| o.segment_min_quad_form(p0, p1).1 >= world.planner.safety)
+        .all(|o| o.segment_min_quad_form(p0, p1).1 >= problem.planner.safety)
 }
 
 impl TimeGraph {
     /// Builds the graph of `world` (see the module docs).
-    pub fn build(world: &World) -> Result<TimeGraph, GraphError> {
-        let k_slots = world.mission.timeslots;
-        let d_max = world.d_max_m();
-        let h = world.planner.graph_resolution_m;
-        let r = world.robot.radius_m;
-        let (w, d) = (world.room_m[0], world.room_m[1]);
+    pub fn build(problem: &Problem) -> Result<TimeGraph, GraphError> {
+        let k_slots = problem.mission.timeslots;
+        let d_max = problem.d_max_m();
+        let h = problem.planner.graph_resolution_m;
+        let r = problem.robot.radius_m;
+        let (w, d) = (problem.room_m[0], problem.room_m[1]);
         let inside = |q: Vec2| q.x >= r && q.y >= r && q.x <= w - r && q.y <= d - r;
-        let start = world.robot.start_m;
-        let goal = world.robot.goal_m;
-        if !(inside(start) && world.is_free(start)) {
+        let start = problem.robot.start_m;
+        let goal = problem.robot.goal_m;
+        if !(inside(start) && problem.is_free(start)) {
             return Err(GraphError::EndNotFree("start"));
         }
-        if !(inside(goal) && world.is_free(goal)) {
+        if !(inside(goal) && problem.is_free(goal)) {
             return Err(GraphError::EndNotFree("goal"));
         }
 
@@ -144,7 +144,7 @@ impl TimeGraph {
         for iy in 0..ny {
             for ix in 0..nx {
                 let q = Vec2::new((ix as f64 + 0.5) * h, (iy as f64 + 0.5) * h);
-                if inside(q) && world.is_free(q) {
+                if inside(q) && problem.is_free(q) {
                     cell[iy * nx + ix] = nodes.len() as u32;
                     nodes.push(q);
                 }
@@ -157,8 +157,8 @@ impl TimeGraph {
         nodes.push(goal);
         // Per node, the obstacles a segment of length ≤ reach from it could touch (a bit
         // mask; with more than 64 obstacles every node checks them all).
-        let sq = world.planner.safety.sqrt();
-        let many = world.planning_obstacles.len() > 64;
+        let sq = problem.planner.safety.sqrt();
+        let many = problem.planning_obstacles.len() > 64;
         let near: Vec<u64> = nodes
             .iter()
             .map(|&q| {
@@ -166,7 +166,7 @@ impl TimeGraph {
                     return u64::MAX;
                 }
                 let mut mask = 0u64;
-                for (i, o) in world.planning_obstacles.iter().enumerate() {
+                for (i, o) in problem.planning_obstacles.iter().enumerate() {
                     let r_out = sq * o.semi_axes[0].max(o.semi_axes[1]);
                     if (q - o.center).norm() - r_out < reach + 1e-9 {
                         mask |= 1 << i;
@@ -204,8 +204,8 @@ impl TimeGraph {
             n_grid,
             stencil,
             near,
-            obstacles: world.planning_obstacles.clone(),
-            safety: world.planner.safety,
+            obstacles: problem.planning_obstacles.clone(),
+            safety: problem.planner.safety,
         })
     }
 
@@ -425,9 +425,9 @@ impl TimeGraph {
     /// energy of a straight walk α times longer), the DP is first run on the nodes with
     /// LB_k(v) ≤ U; a walk it finds with energy ≤ U is optimal on the whole graph (every node of
     /// a walk cheaper than U passes the test). Otherwise α grows until no node is pruned.
-    pub fn min_energy(&mut self, world: &World) -> Option<Vec<Vec2>> {
-        let e = world.robot.energy;
-        let dt = world.mission.slot_s;
+    pub fn min_energy(&mut self, problem: &Problem) -> Option<Vec<Vec2>> {
+        let e = problem.robot.energy;
+        let dt = problem.mission.slot_s;
         let k_total: usize = self.step_slots.iter().sum();
         let phi = |l: f64| e.c1 * l * l / (k_total as f64 * dt) + e.c2 * l;
         let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
@@ -479,10 +479,10 @@ impl TimeGraph {
 
     /// ME without the energy-bound pruning: the plain layered DP over every node. The
     /// reference [`TimeGraph::min_energy`] is tested against (slower; same optimum).
-    pub fn min_energy_exhaustive(&mut self, world: &World) -> Option<Vec<Vec2>> {
+    pub fn min_energy_exhaustive(&mut self, problem: &Problem) -> Option<Vec<Vec2>> {
         self.build_all_edges();
-        let e = world.robot.energy;
-        let dt = world.mission.slot_s;
+        let e = problem.robot.energy;
+        let dt = problem.mission.slot_s;
         let (walk, _) = self.best_walk(|_, _| true, None, e.c1 / dt, e.c2)?;
         Some(self.waypoints(&walk))
     }

@@ -4,11 +4,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::fit::SnrModel;
-use crate::geometry::Vec2;
-use crate::world::World;
+use crate::geometry::{EllipticCylinder, Vec2};
 
 pub mod graph;
+pub mod problem;
 pub mod sco;
+
+pub use problem::Problem;
 
 /// How the obstacle constraint Con_Ob is linearised in P4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -111,16 +113,37 @@ pub struct Plan {
     pub avg_rate_bps_map: f64,
 }
 
+/// The obstacle the planner uses for `o`, for a robot of radius `r` and safety d_s.
+///
+/// The paper's constraint (q−q_c)ᵀP⁻¹(q−q_c) ≥ d_s keeps the robot's centre outside the
+/// ellipse scaled by √d_s. For a disc robot that is enough only when the scaled ellipse contains
+/// the obstacle grown by r (its Minkowski sum with the disc). A uniform scaling by s contains it
+/// iff (s − 1)·h(u) ≥ r for every support value h(u) of the ellipse, whose least value is its
+/// smaller semi-axis b; so s = 1 + r/b suffices. The planner therefore uses the factor
+/// max(√d_s, 1 + r/b): this returns `o` scaled by max(1, (1 + r/b)/√d_s), so that the usual
+/// constraint with d_s on it has the effective factor. Obstacles large enough for √d_s to win
+/// (b ≥ r/(√d_s − 1)) are returned unchanged.
+pub fn planning_obstacle(o: &EllipticCylinder, r: f64, safety: f64) -> EllipticCylinder {
+    let b = o.semi_axes[0].min(o.semi_axes[1]);
+    let need = 1.0 + r / b;
+    let have = safety.sqrt();
+    if need > have {
+        o.scaled(need / have)
+    } else {
+        *o
+    }
+}
+
 /// Relative tolerance of the post-solve checks (solver accuracy is ~1e-8).
 pub const CHECK_REL_TOL: f64 = 1e-6;
 
 /// Average rate of a path by the fitted model, eq. avg_rate2: (1/K)·Σ_{k=0..K} r*(d_i,k, d_a,k)
 /// (bit/s).
-pub fn model_average_rate_bps(world: &World, model: &SnrModel, waypoints: &[Vec2]) -> f64 {
+pub fn model_average_rate_bps(problem: &Problem, model: &SnrModel, waypoints: &[Vec2]) -> f64 {
     let rates: Vec<f64> = waypoints
         .iter()
         .map(|&q| {
-            let (di, da) = sco::link_distances(world, q);
+            let (di, da) = sco::link_distances(problem, q);
             model.rate_bps(di, da)
         })
         .collect();
@@ -129,8 +152,8 @@ pub fn model_average_rate_bps(world: &World, model: &SnrModel, waypoints: &[Vec2
 
 /// Average rate of a path on the exact mean radio map: the paper's average (eq. avg_rate)
 /// of `RadioEnv::mean_map_rate_bps` at the waypoints (bit/s).
-pub fn map_average_rate_bps(world: &World, waypoints: &[Vec2]) -> f64 {
-    let env = crate::radio::RadioEnv::new(world);
+pub fn map_average_rate_bps(problem: &Problem, waypoints: &[Vec2]) -> f64 {
+    let env = &problem.env;
     let rates: Vec<f64> = waypoints
         .iter()
         .map(|&q| env.mean_map_rate_bps(q))
@@ -143,13 +166,13 @@ pub fn map_average_rate_bps(world: &World, waypoints: &[Vec2]) -> f64 {
 /// r̄* ≥ r_min by the fitted model (con_Rate3), the room, and Con_Ob at every waypoint (and, in
 /// [`ObstacleMode::Segments`], along every segment, exactly).
 pub fn violations(
-    world: &World,
+    problem: &Problem,
     model: &SnrModel,
     waypoints: &[Vec2],
     mode: ObstacleMode,
 ) -> Vec<String> {
     let mut out = Vec::new();
-    let k = world.mission.timeslots;
+    let k = problem.mission.timeslots;
     if waypoints.len() != k + 1 {
         out.push(format!(
             "{} waypoints, expected K+1 = {}",
@@ -159,13 +182,13 @@ pub fn violations(
         return out;
     }
     let tol_m = 1e-6;
-    if (waypoints[0] - world.robot.start_m).norm() > tol_m {
+    if (waypoints[0] - problem.robot.start_m).norm() > tol_m {
         out.push("q_0 is not the start".into());
     }
-    if (waypoints[k] - world.robot.goal_m).norm() > tol_m {
+    if (waypoints[k] - problem.robot.goal_m).norm() > tol_m {
         out.push("q_K is not the goal".into());
     }
-    let d_max = world.d_max_m();
+    let d_max = problem.d_max_m();
     for (j, w) in waypoints.windows(2).enumerate() {
         let l = (w[1] - w[0]).norm();
         if l > d_max * (1.0 + CHECK_REL_TOL) + 1e-9 {
@@ -175,12 +198,12 @@ pub fn violations(
             ));
         }
     }
-    let r = world.robot.radius_m;
+    let r = problem.robot.radius_m;
     for (j, q) in waypoints.iter().enumerate() {
         if q.x < r - tol_m
             || q.y < r - tol_m
-            || q.x > world.room_m[0] - r + tol_m
-            || q.y > world.room_m[1] - r + tol_m
+            || q.x > problem.room_m[0] - r + tol_m
+            || q.y > problem.room_m[1] - r + tol_m
         {
             out.push(format!(
                 "q_{j} = ({:.3}, {:.3}) is not the robot radius inside the room",
@@ -188,9 +211,9 @@ pub fn violations(
             ));
         }
     }
-    let ds = world.planner.safety;
+    let ds = problem.planner.safety;
     let f_tol = ds * (1.0 - CHECK_REL_TOL);
-    for (oi, o) in world.planning_obstacles.iter().enumerate() {
+    for (oi, o) in problem.planning_obstacles.iter().enumerate() {
         for (j, &q) in waypoints.iter().enumerate() {
             let f = o.quad_form(q);
             if f < f_tol {
@@ -213,8 +236,8 @@ pub fn violations(
             }
         }
     }
-    let rate = model_average_rate_bps(world, model, waypoints);
-    let r_min = world.mission.rate_min_bps;
+    let rate = model_average_rate_bps(problem, model, waypoints);
+    let r_min = problem.mission.rate_min_bps;
     if rate < r_min * (1.0 - CHECK_REL_TOL) {
         out.push(format!(
             "model average rate {:.6} Gbit/s < r_min = {:.6} Gbit/s",
@@ -227,10 +250,10 @@ pub fn violations(
 
 /// The exact mean map rate B·log2(1 + E\[SNR*\]) at each of `nodes` ("the radio map" evaluated
 /// at the graph nodes; the LOS test is exact, with the radio map's fast box prefilter).
-pub fn node_map_rates(world: &World, nodes: &[Vec2]) -> Vec<f64> {
-    let env = crate::radio::RadioEnv::new(world);
-    let los = crate::radiomap::FastLos::new(&world.obstacles);
-    let z = world.robot.antenna_height_m;
+pub fn node_map_rates(problem: &Problem, nodes: &[Vec2]) -> Vec<f64> {
+    let env = &problem.env;
+    let los = crate::radiomap::FastLos::new(&problem.obstacles);
+    let z = problem.robot.antenna_height_m;
     nodes
         .iter()
         .map(|&q| {
@@ -241,13 +264,13 @@ pub fn node_map_rates(world: &World, nodes: &[Vec2]) -> Vec<f64> {
         .collect()
 }
 
-fn iterate(world: &World, model: &SnrModel, waypoints: Vec<Vec2>, solve_ms: f64) -> Iterate {
+fn iterate(problem: &Problem, model: &SnrModel, waypoints: Vec<Vec2>, solve_ms: f64) -> Iterate {
     Iterate {
-        energy_j: world
+        energy_j: problem
             .robot
             .energy
-            .path_energy_j(&waypoints, world.mission.slot_s),
-        avg_rate_bps: model_average_rate_bps(world, model, &waypoints),
+            .path_energy_j(&waypoints, problem.mission.slot_s),
+        avg_rate_bps: model_average_rate_bps(problem, model, &waypoints),
         solve_ms,
         waypoints,
     }
@@ -267,8 +290,8 @@ fn iterate(world: &World, model: &SnrModel, waypoints: Vec<Vec2>, solve_ms: f64)
 /// Infeasibility and solver trouble are data in the [`Plan`], never panics or errors.
 /// `Plan.waypoints` has K+1 points (slot times k·Δt), except when no graph path exists at
 /// all (start or goal blocked, goal out of reach), when it is empty.
-pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
-    let r_min = world.mission.rate_min_bps;
+pub fn plan(problem: &Problem, model: &SnrModel, opts: &PlanOptions) -> Plan {
+    let r_min = problem.mission.rate_min_bps;
     let mut result = Plan {
         feasible: false,
         initial: None,
@@ -282,31 +305,33 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
         avg_rate_bps_model: 0.0,
         avg_rate_bps_map: 0.0,
     };
-    let mut g = match graph::TimeGraph::build(world) {
+    let mut g = match graph::TimeGraph::build(problem) {
         Ok(g) => g,
         Err(e) => {
             result.message = format!("no initial path: {e}");
             return result;
         }
     };
-    let coarse_note = if g.resolution_m > world.planner.graph_resolution_m * (1.0 + 1e-12) {
+    let coarse_note = if g.resolution_m > problem.planner.graph_resolution_m * (1.0 + 1e-12) {
         format!(
             " (graph grid coarsened from {} m to {:.3} m to keep the neighbour lists under {:.0e} entries)",
-            world.planner.graph_resolution_m,
+            problem.planner.graph_resolution_m,
             g.resolution_m,
             graph::MAX_EDGE_ENTRIES
         )
     } else {
         String::new()
     };
-    let me = g.min_energy(world);
+    let me = g.min_energy(problem);
     if me.is_none() {
         result.message = "no initial path: the goal cannot be reached from the start within \
                           K slots on the time-expanded graph"
             .into();
         return result;
     }
-    let me_rate = me.as_ref().map(|p| model_average_rate_bps(world, model, p));
+    let me_rate = me
+        .as_ref()
+        .map(|p| model_average_rate_bps(problem, model, p));
     result.me_path = me.clone();
     let mut start: Option<(Initial, Vec<Vec2>)> = None;
     let mut best: Option<(f64, Vec<Vec2>)> = None;
@@ -318,11 +343,11 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
         }
     }
     if start.is_none() {
-        let node_rate = node_map_rates(world, &g.nodes);
+        let node_rate = node_map_rates(problem, &g.nodes);
         let mr = g.max_rate(&node_rate);
         result.mr_path = mr.clone();
         if let Some(p) = mr {
-            let r = model_average_rate_bps(world, model, &p);
+            let r = model_average_rate_bps(problem, model, &p);
             if r >= r_min {
                 start = Some((Initial::Mr, p));
             } else if best.as_ref().is_none_or(|(b, _)| r > *b) {
@@ -339,10 +364,10 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
             rate / 1e9
         ) + &coarse_note;
         if !path.is_empty() {
-            let it = iterate(world, model, path, 0.0);
+            let it = iterate(problem, model, path, 0.0);
             result.energy_j = it.energy_j;
             result.avg_rate_bps_model = it.avg_rate_bps;
-            result.avg_rate_bps_map = map_average_rate_bps(world, &it.waypoints);
+            result.avg_rate_bps_map = map_average_rate_bps(problem, &it.waypoints);
             result.waypoints = it.waypoints.clone();
             result.iterations.push(it);
         }
@@ -350,8 +375,8 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
     };
     result.feasible = true;
     result.initial = Some(initial);
-    result.iterations.push(iterate(world, model, q0, 0.0));
-    let (status, message) = sco_loop(world, model, opts, &mut result.iterations);
+    result.iterations.push(iterate(problem, model, q0, 0.0));
+    let (status, message) = sco_loop(problem, model, opts, &mut result.iterations);
     result.status = status;
     result.message = message + &coarse_note;
     let last = result
@@ -361,24 +386,24 @@ pub fn plan(world: &World, model: &SnrModel, opts: &PlanOptions) -> Plan {
     result.waypoints = last.waypoints.clone();
     result.energy_j = last.energy_j;
     result.avg_rate_bps_model = last.avg_rate_bps;
-    result.avg_rate_bps_map = map_average_rate_bps(world, &result.waypoints);
+    result.avg_rate_bps_map = map_average_rate_bps(problem, &result.waypoints);
     result
 }
 
 /// Algorithm 1's SCO loop from `iters[0]`, appending accepted iterates.
 fn sco_loop(
-    world: &World,
+    problem: &Problem,
     model: &SnrModel,
     opts: &PlanOptions,
     iters: &mut Vec<Iterate>,
 ) -> (PlanStatus, String) {
-    let k = world.mission.timeslots;
-    let max_it = world.planner.max_iterations;
-    let tol = world.planner.tolerance;
+    let k = problem.mission.timeslots;
+    let max_it = problem.planner.max_iterations;
+    let tol = problem.planner.tolerance;
     let trust = opts
         .solver
         .trust_region_m
-        .unwrap_or(world.planner.trust_region_m);
+        .unwrap_or(problem.planner.trust_region_m);
     if k < 2 {
         return (
             PlanStatus::Converged,
@@ -388,7 +413,7 @@ fn sco_loop(
     for j in 1..=max_it {
         let prev = &iters[iters.len() - 1];
         let sol = sco::solve_p4_with(
-            world,
+            problem,
             model,
             &prev.waypoints,
             opts.obstacles,
@@ -407,7 +432,7 @@ fn sco_loop(
                 ),
             );
         }
-        let v = violations(world, model, &sol.waypoints, opts.obstacles);
+        let v = violations(problem, model, &sol.waypoints, opts.obstacles);
         if !v.is_empty() {
             return (
                 PlanStatus::SolverFailed,
@@ -421,7 +446,7 @@ fn sco_loop(
             );
         }
         let e_prev = prev.energy_j;
-        let it = iterate(world, model, sol.waypoints, sol.solve_ms);
+        let it = iterate(problem, model, sol.waypoints, sol.solve_ms);
         let e_new = it.energy_j;
         iters.push(it);
         let rel = (e_new - e_prev).abs() / e_prev.abs().max(f64::MIN_POSITIVE);

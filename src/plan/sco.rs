@@ -32,9 +32,9 @@ use clarabel::solver::{
 };
 
 use super::ObstacleMode;
+use super::Problem;
 use crate::fit::SnrModel;
 use crate::geometry::{EllipticCylinder, Vec2};
-use crate::world::World;
 
 /// The result of one P4 solve.
 #[derive(Debug, Clone)]
@@ -50,11 +50,11 @@ pub struct P4Solution {
 }
 
 /// Distances (d_i, d_a) of a robot antenna at `q` to the IRS and the AP (3D, m).
-pub fn link_distances(world: &World, q: Vec2) -> (f64, f64) {
-    let z = world.robot.antenna_height_m;
+pub fn link_distances(problem: &Problem, q: Vec2) -> (f64, f64) {
+    let z = problem.robot.antenna_height_m;
     (
-        world.irs.site.distance_m(q, z),
-        world.access_point.site.distance_m(q, z),
+        problem.irs.site.distance_m(q, z),
+        problem.access_point.site.distance_m(q, z),
     )
 }
 
@@ -104,18 +104,18 @@ impl Builder {
 /// Builds and solves P4 around `prev` (q_0..q_K, K ≥ 2) for `world` and `model`, with trust
 /// region `trust_m`.
 pub fn solve_p4(
-    world: &World,
+    problem: &Problem,
     model: &SnrModel,
     prev: &[Vec2],
     mode: ObstacleMode,
     trust_m: f64,
 ) -> P4Solution {
-    solve_p4_with(world, model, prev, mode, trust_m, None)
+    solve_p4_with(problem, model, prev, mode, trust_m, None)
 }
 
 /// [`solve_p4`] with clarabel's iteration limit replaced by `max_iter` (when `Some`).
 pub fn solve_p4_with(
-    world: &World,
+    problem: &Problem,
     model: &SnrModel,
     prev: &[Vec2],
     mode: ObstacleMode,
@@ -129,20 +129,20 @@ pub fn solve_p4_with(
     let xi = |k: usize| 2 * (k - 1); // column of x_k (k = 1..K−1); y_k is xi + 1
     let is_var = |k: usize| k >= 1 && k < k_slots;
     let s_col = |k: usize| nq + (k - 1); // k = 1..K
-    let dt = world.mission.slot_s;
-    let e = world.robot.energy;
-    let d_max = world.d_max_m();
-    let ds = world.planner.safety;
-    let zr = world.robot.antenna_height_m;
-    let ap = world.access_point.site;
-    let irs = world.irs.site;
+    let dt = problem.mission.slot_s;
+    let e = problem.robot.energy;
+    let d_max = problem.d_max_m();
+    let ds = problem.planner.safety;
+    let zr = problem.robot.antenna_height_m;
+    let ap = problem.access_point.site;
+    let irs = problem.irs.site;
 
     // Rate weights at the previous iterate (eq. grad_rate, paired per DESIGN §3.3).
-    let mut rate_const = -(k_slots as f64) * world.mission.rate_min_bps;
+    let mut rate_const = -(k_slots as f64) * problem.mission.rate_min_bps;
     let mut w_a = vec![0.0; k_slots + 1];
     let mut w_i = vec![0.0; k_slots + 1];
     for (k, &q) in prev.iter().enumerate() {
-        let (di, da) = link_distances(world, q);
+        let (di, da) = link_distances(problem, q);
         let r0 = model.rate_bps(di, da);
         if is_var(k) {
             let (gi, ga) = model.rate_gradient(di, da);
@@ -208,7 +208,7 @@ pub fn solve_p4_with(
         bld.row(&[(s_col(k), 1.0)], d_max);
     }
     if rate_row_needed {
-        let scale = 1.0 / world.radio.bandwidth_hz;
+        let scale = 1.0 / problem.radio.bandwidth_hz;
         let mut ent = Vec::new();
         for k in 1..k_slots {
             if ta_col[k] != usize::MAX {
@@ -227,7 +227,7 @@ pub fn solve_p4_with(
             bld.row(&[(xi(k), -g.x), (xi(k) + 1, -g.y)], -h);
         }
     };
-    for o in &world.planning_obstacles {
+    for o in &problem.planning_obstacles {
         match mode {
             ObstacleMode::Segments => {
                 for k in 1..=k_slots {
@@ -257,8 +257,8 @@ pub fn solve_p4_with(
             }
         }
     }
-    let r = world.robot.radius_m;
-    let (w, d) = (world.room_m[0], world.room_m[1]);
+    let r = problem.robot.radius_m;
+    let (w, d) = (problem.room_m[0], problem.room_m[1]);
     for k in 1..k_slots {
         let p = prev[k];
         if p.x - r <= reach {

@@ -7,6 +7,7 @@
 
 use std::path::Path;
 
+use irsbot::plan::Problem;
 use irsbot::world::World;
 use proptest::prelude::*;
 
@@ -36,7 +37,10 @@ fn sane(w: &World) {
     assert!(w.radio.noise_power_w > 0.0 && w.radio.tx_power_w > 0.0);
     assert!(w.mission.timeslots >= 1 && w.planner.safety >= 1.0);
     assert!(w.in_room(w.robot.start_m) && w.in_room(w.robot.goal_m));
-    assert!(w.is_free(w.robot.start_m) && w.is_free(w.robot.goal_m));
+    assert!(
+        Problem::from_world(&w).is_free(w.robot.start_m)
+            && Problem::from_world(&w).is_free(w.robot.goal_m)
+    );
     assert!((w.robot.goal_m - w.robot.start_m).norm() <= w.deadline_s() * w.robot.v_max_mps + 1e-9);
 }
 

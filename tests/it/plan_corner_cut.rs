@@ -3,6 +3,7 @@
 //! inflated ellipse (every waypoint outside), and the default segment-safe form does not.
 use crate::plan_common;
 
+use irsbot::plan::Problem;
 use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions};
 
 fn worst_segment(w: &irsbot::world::World, p: &[irsbot::geometry::Vec2]) -> (f64, f64) {
@@ -27,7 +28,7 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
     let ds = w.planner.safety;
 
     let paper_form = plan(
-        &w,
+        &Problem::from_world(&w),
         &m,
         &PlanOptions {
             obstacles: ObstacleMode::Waypoints,
@@ -36,14 +37,26 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
     );
     assert!(paper_form.feasible, "{}", paper_form.message);
     // Every waypoint is outside (what the paper's form guarantees) ...
-    assert!(violations(&w, &m, &paper_form.waypoints, ObstacleMode::Waypoints).is_empty());
+    assert!(violations(
+        &Problem::from_world(&w),
+        &m,
+        &paper_form.waypoints,
+        ObstacleMode::Waypoints
+    )
+    .is_empty());
     // ... but a segment goes through the inflated ellipse, deep enough to matter.
     let (f, d) = worst_segment(&w, &paper_form.waypoints);
     assert!(f < ds - 0.1, "waypoint-only plan: min f along segments {f}");
     assert!(d < -0.05, "waypoint-only plan: signed distance {d} m");
-    assert!(!violations(&w, &m, &paper_form.waypoints, ObstacleMode::Segments).is_empty());
+    assert!(!violations(
+        &Problem::from_world(&w),
+        &m,
+        &paper_form.waypoints,
+        ObstacleMode::Segments
+    )
+    .is_empty());
 
-    let safe = plan(&w, &m, &PlanOptions::default());
+    let safe = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
     assert!(safe.feasible, "{}", safe.message);
     for (j, it) in safe.iterations.iter().enumerate() {
         let (f, d) = worst_segment(&w, &it.waypoints);

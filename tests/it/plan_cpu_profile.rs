@@ -8,6 +8,7 @@
 //! ```
 use crate::plan_common;
 
+use irsbot::plan::Problem;
 use irsbot::plan::{graph::TimeGraph, node_map_rates, plan, sco, ObstacleMode, PlanOptions};
 
 #[cfg(target_os = "linux")]
@@ -42,31 +43,30 @@ fn cpu_profile() {
     let w = plan_common::paper();
     let map = irsbot::radiomap::build_exact(&w);
     let m = irsbot::fit::fit_map(&w, &map, w.radio_map.fit_domain).model;
-    let mut g = TimeGraph::build(&w).expect("graph");
-    let r = node_map_rates(&w, &g.nodes);
+    let mut g = TimeGraph::build(&Problem::from_world(&w)).expect("graph");
+    let r = node_map_rates(&Problem::from_world(&w), &g.nodes);
     let mr = g.max_rate(&r).expect("MR");
     let n = 60;
     println!(
         "CPU ms per call: graph build (all edges) {:.1}, graph + ME (lazy edges) {:.1}, node rates {:.1}, MR DP {:.1}, \
          one P4 {:.2}, whole plan {:.1}",
         per(n, || {
-            let mut t = TimeGraph::build(&w).expect("graph");
+            let mut t = TimeGraph::build(&Problem::from_world(&w)).expect("graph");
             t.build_all_edges();
             t.edge_count()
         }),
         per(n, || {
-            let mut t = TimeGraph::build(&w).expect("graph");
-            t.min_energy(&w)
+            let mut t = TimeGraph::build(&Problem::from_world(&w)).expect("graph");
+            t.min_energy(&Problem::from_world(&w))
         }),
-        per(n, || node_map_rates(&w, &g.nodes)),
+        per(n, || node_map_rates(&Problem::from_world(&w), &g.nodes)),
         per(n, || g.max_rate(&r)),
-        per(n, || sco::solve_p4(
-            &w,
+        per(n, || sco::solve_p4(&Problem::from_world(&w),
             &m,
             &mr,
             ObstacleMode::Segments,
             1.0
         )),
-        per(n, || plan(&w, &m, &PlanOptions::default())),
+        per(n, || plan(&Problem::from_world(&w), &m, &PlanOptions::default())),
     );
 }

@@ -6,6 +6,7 @@ use crate::plan_common;
 
 use irsbot::geometry::{EllipticCylinder, Vec2};
 use irsbot::plan::sco::{link_distances, obstacle_half_plane};
+use irsbot::plan::Problem;
 use irsbot::plan::{
     model_average_rate_bps, plan, violations, ObstacleMode, Plan, PlanOptions, PlanStatus,
 };
@@ -19,7 +20,7 @@ fn check_all_iterates(w: &World, p: &Plan, mode: ObstacleMode) {
     let m = los_model(w);
     assert!(p.feasible, "{}", p.message);
     for (j, it) in p.iterations.iter().enumerate() {
-        let v = violations(w, &m, &it.waypoints, mode);
+        let v = violations(&Problem::from_world(w), &m, &it.waypoints, mode);
         assert!(v.is_empty(), "iterate {j}: {v:?}");
         assert_eq!(it.waypoints.len(), w.mission.timeslots + 1);
     }
@@ -47,7 +48,7 @@ fn iterates_are_feasible_and_energy_never_increases_on_the_paper_world() {
     ] {
         let w = edited(&base, |f| f.mission.rate_min_gbps = rmin);
         let p = plan(
-            &w,
+            &Problem::from_world(&w),
             &los_model(&w),
             &PlanOptions {
                 obstacles: mode,
@@ -82,7 +83,11 @@ fn stopping_rule_uses_the_absolute_relative_change() {
     // the paper's rule stops after one iteration. Here the MR start needs many iterations;
     // every iterate before the last must have changed the energy by more than ε.
     let w = edited(&paper(), |f| f.mission.rate_min_gbps = 1.5);
-    let p = plan(&w, &los_model(&w), &PlanOptions::default());
+    let p = plan(
+        &Problem::from_world(&w),
+        &los_model(&w),
+        &PlanOptions::default(),
+    );
     let tol = w.planner.tolerance;
     let rel: Vec<f64> = p
         .iterations
@@ -105,7 +110,11 @@ fn no_obstacles_and_no_rate_gives_the_constant_speed_straight_line() {
         f.planner.tolerance = 1e-12;
         f.planner.max_iterations = 200;
     });
-    let p = plan(&w, &los_model(&w), &PlanOptions::default());
+    let p = plan(
+        &Problem::from_world(&w),
+        &los_model(&w),
+        &PlanOptions::default(),
+    );
     assert!(p.feasible, "{}", p.message);
     let k = w.mission.timeslots as f64;
     let dt = w.mission.slot_s;
@@ -132,18 +141,31 @@ fn no_obstacles_and_no_rate_gives_the_constant_speed_straight_line() {
 fn unreachable_rate_is_reported_infeasible_with_the_best_rate() {
     let w = edited(&paper(), |f| f.mission.rate_min_gbps = 50.0);
     let m = los_model(&w);
-    let p = plan(&w, &m, &PlanOptions::default());
+    let p = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
     assert!(!p.feasible);
     assert_eq!(p.status, PlanStatus::Infeasible);
     assert!(p.initial.is_none());
     assert!(p.message.contains("infeasible"), "{}", p.message);
     assert_eq!(p.waypoints.len(), w.mission.timeslots + 1);
-    let me = model_average_rate_bps(&w, &m, p.me_path.as_ref().expect("ME path"));
-    let mr = model_average_rate_bps(&w, &m, p.mr_path.as_ref().expect("MR path"));
+    let me = model_average_rate_bps(
+        &Problem::from_world(&w),
+        &m,
+        p.me_path.as_ref().expect("ME path"),
+    );
+    let mr = model_average_rate_bps(
+        &Problem::from_world(&w),
+        &m,
+        p.mr_path.as_ref().expect("MR path"),
+    );
     assert!(p.avg_rate_bps_model > 0.0);
     assert_eq!(p.avg_rate_bps_model, me.max(mr));
     // The best path is still collision-free; it only misses the rate.
-    let v = violations(&w, &m, &p.waypoints, ObstacleMode::Segments);
+    let v = violations(
+        &Problem::from_world(&w),
+        &m,
+        &p.waypoints,
+        ObstacleMode::Segments,
+    );
     assert_eq!(v.len(), 1, "{v:?}");
     assert!(v[0].contains("r_min"));
 }
@@ -215,10 +237,10 @@ fn rate_gradient_matches_finite_differences_in_distance_and_position() {
             Vec2::new(24.0, 3.0),
         ] {
             let r = |q: Vec2| {
-                let (di, da) = link_distances(&w, q);
+                let (di, da) = link_distances(&Problem::from_world(&w), q);
                 m.rate_bps(di, da)
             };
-            let (di, da) = link_distances(&w, q);
+            let (di, da) = link_distances(&Problem::from_world(&w), q);
             let (gi, ga) = m.rate_gradient(di, da);
             let grad = (q - w.irs.site.position_m) * (gi / di)
                 + (q - w.access_point.site.position_m) * (ga / da);
@@ -274,13 +296,13 @@ fn plans_are_bit_identical_across_runs_and_thread_counts() {
             .chain(p.iterations.iter().map(|i| i.energy_j.to_bits()))
             .collect()
     };
-    let a = plan(&w, &m, &PlanOptions::default());
-    let b = plan(&w, &m, &PlanOptions::default());
+    let a = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
+    let b = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .expect("pool")
-        .install(|| plan(&w, &m, &PlanOptions::default()));
+        .install(|| plan(&Problem::from_world(&w), &m, &PlanOptions::default()));
     assert_eq!(bits(&a), bits(&b));
     assert_eq!(bits(&a), bits(&one));
     assert_eq!(a.initial, one.initial);
@@ -297,7 +319,7 @@ fn tiny_horizons_work() {
             f.mission.rate_min_gbps = 0.1;
         });
         let m = los_model(&w);
-        let p = plan(&w, &m, &PlanOptions::default());
+        let p = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
         assert!(p.feasible, "K = {k}: {}", p.message);
         assert_eq!(p.waypoints.len(), k as usize + 1);
         check_all_iterates(&w, &p, ObstacleMode::Segments);

@@ -4,6 +4,7 @@
 //! infeasibility with a reason. Few cases, small K, coarse graph: the suite stays fast.
 use crate::plan_common;
 
+use irsbot::plan::Problem;
 use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions, PlanStatus};
 use irsbot::world::{ObstacleFile, World};
 use proptest::prelude::*;
@@ -63,7 +64,7 @@ proptest! {
             return Ok(());
         };
         let model = plan_common::los_model(&w);
-        let p = plan(&w, &model, &PlanOptions::default());
+        let p = plan(&Problem::from_world(&w), &model, &PlanOptions::default());
         prop_assert!(!p.message.is_empty());
         if p.feasible {
             prop_assert!(p.initial.is_some());
@@ -72,7 +73,7 @@ proptest! {
                 PlanStatus::Converged | PlanStatus::MaxIterations | PlanStatus::SolverFailed
             ));
             for it in &p.iterations {
-                let v = violations(&w, &model, &it.waypoints, ObstacleMode::Segments);
+                let v = violations(&Problem::from_world(&w), &model, &it.waypoints, ObstacleMode::Segments);
                 prop_assert!(v.is_empty(), "{:?} ({})", v, p.message);
             }
             for x in p.iterations.windows(2) {
@@ -82,7 +83,7 @@ proptest! {
             prop_assert_eq!(p.status, PlanStatus::Infeasible);
             prop_assert!(p.initial.is_none());
             if !p.waypoints.is_empty() {
-                let v = violations(&w, &model, &p.waypoints, ObstacleMode::Segments);
+                let v = violations(&Problem::from_world(&w), &model, &p.waypoints, ObstacleMode::Segments);
                 prop_assert!(v.iter().all(|s| s.contains("r_min")), "{:?}", v);
             }
         }

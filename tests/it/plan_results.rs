@@ -9,6 +9,7 @@ use std::path::Path;
 
 use irsbot::fit::fit_map;
 use irsbot::geometry::Vec2;
+use irsbot::plan::Problem;
 use irsbot::plan::{plan, Initial, PlanOptions};
 use irsbot::radiomap::build_exact;
 use irsbot::world::{Overrides, World};
@@ -50,7 +51,11 @@ fn results_table() {
                     })
                     .expect("r_min override");
                 let t = std::time::Instant::now();
-                let p = plan(&w, &fit.model, &PlanOptions::default());
+                let p = plan(
+                    &Problem::from_world(&w),
+                    &fit.model,
+                    &PlanOptions::default(),
+                );
                 let ms = t.elapsed().as_secs_f64() * 1e3;
                 let initial = match p.initial {
                     Some(Initial::Me) => "ME",
@@ -126,7 +131,7 @@ fn obstacle_mode_table() {
         let fit = fit_map(&w, &build_exact(&w), w.radio_map.fit_domain);
         for mode in [ObstacleMode::Segments, ObstacleMode::Waypoints] {
             let p = plan(
-                &w,
+                &Problem::from_world(&w),
                 &fit.model,
                 &PlanOptions {
                     obstacles: mode,

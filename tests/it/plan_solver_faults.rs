@@ -3,6 +3,7 @@
 //! plan it returns.
 use crate::plan_common;
 
+use irsbot::plan::Problem;
 use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions, PlanStatus, SolverOverrides};
 
 fn with(solver: SolverOverrides) -> PlanOptions {
@@ -17,7 +18,7 @@ fn an_infeasible_trust_region_keeps_the_initial_path() {
     let w = plan_common::paper();
     let m = plan_common::los_model(&w);
     let p = plan(
-        &w,
+        &Problem::from_world(&w),
         &m,
         &with(SolverOverrides {
             trust_region_m: Some(-1.0),
@@ -31,7 +32,13 @@ fn an_infeasible_trust_region_keeps_the_initial_path() {
     assert_eq!(p.iterations.len(), 1);
     assert!(p.feasible);
     assert_eq!(p.waypoints, p.iterations[0].waypoints);
-    assert!(violations(&w, &m, &p.waypoints, ObstacleMode::Segments).is_empty());
+    assert!(violations(
+        &Problem::from_world(&w),
+        &m,
+        &p.waypoints,
+        ObstacleMode::Segments
+    )
+    .is_empty());
     assert_eq!(p.energy_j, p.iterations[0].energy_j);
 }
 
@@ -39,10 +46,10 @@ fn an_infeasible_trust_region_keeps_the_initial_path() {
 fn a_tiny_iteration_limit_is_reported_not_hidden() {
     let w = plan_common::paper();
     let m = plan_common::los_model(&w);
-    let normal = plan(&w, &m, &PlanOptions::default());
+    let normal = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
     assert!(normal.iterations.len() > 1, "{}", normal.message);
     let p = plan(
-        &w,
+        &Problem::from_world(&w),
         &m,
         &with(SolverOverrides {
             max_iter: Some(1),
@@ -54,7 +61,13 @@ fn a_tiny_iteration_limit_is_reported_not_hidden() {
     assert!(p.feasible);
     // Every iterate it did keep is feasible, and the energy never rose.
     for it in &p.iterations {
-        assert!(violations(&w, &m, &it.waypoints, ObstacleMode::Segments).is_empty());
+        assert!(violations(
+            &Problem::from_world(&w),
+            &m,
+            &it.waypoints,
+            ObstacleMode::Segments
+        )
+        .is_empty());
     }
     for pair in p.iterations.windows(2) {
         assert!(pair[1].energy_j <= pair[0].energy_j * (1.0 + 1e-7));

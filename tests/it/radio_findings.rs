@@ -4,6 +4,7 @@
 //!
 //! `cargo test --test radio_findings -- --ignored --nocapture`
 use irsbot::geometry::Vec2;
+use irsbot::plan::Problem;
 use irsbot::radio::{paper_average_rate_bps, RadioEnv};
 use irsbot::radiomap::{build_exact, RadioMap};
 use irsbot::world::{FitDomain, Overrides, World};
@@ -88,7 +89,7 @@ fn rate_upper_bound(w: &World, map: &RadioMap) -> f64 {
     let (s, g) = (w.robot.start_m, w.robot.goal_m);
     let cells: Vec<(Vec2, f64)> = (0..map.len())
         .map(|i| (map.cell_center(i), env.rate_bps(map.snr_mean[i])))
-        .filter(|(q, _)| w.is_free(*q))
+        .filter(|(q, _)| Problem::from_world(&w).is_free(*q))
         .collect();
     let mut per_slot = Vec::with_capacity(k_slots + 1);
     for k in 0..=k_slots {
@@ -119,7 +120,9 @@ fn best_graph_path_rate(w: &World, spacing: f64) -> f64 {
     );
     let pos = |i: i64| Vec2::new((i % nx) as f64 * spacing, (i / nx) as f64 * spacing);
     let n = (nx * ny) as usize;
-    let free: Vec<bool> = (0..n as i64).map(|i| w.is_free(pos(i))).collect();
+    let free: Vec<bool> = (0..n as i64)
+        .map(|i| Problem::from_world(&w).is_free(pos(i)))
+        .collect();
     let rate: Vec<f64> = (0..n as i64)
         .map(|i| env.mean_map_rate_bps(pos(i)))
         .collect();

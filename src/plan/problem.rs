@@ -1,0 +1,84 @@
+//! [`Problem`]: what the planner needs of a world and nothing else, P3's data: the room, the
+//! robot (start, goal, radius, v_max, the energy model c1..c3), the mission (K, Δt, r_min),
+//! the planner settings, the AP and IRS sites, the obstacles (true ones for LOS, planning ones
+//! for Con_Ob) and the exact radio environment for the map rates of the MR initial path.
+//!
+//! Built once from a validated [`World`]; changing r_min ([`Problem::with_rate_min_bps`])
+//! copies it and re-validates nothing, which the QoS margin search relies on.
+
+use crate::geometry::{EllipticCylinder, Vec2};
+use crate::radio::RadioEnv;
+use crate::world::{AccessPoint, Irs, Mission, PlannerSettings, Radio, Robot, World};
+
+use super::planning_obstacle;
+
+/// The planning problem P3 of a world.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// Room width and depth (m).
+    pub room_m: [f64; 2],
+    /// The robot: start, goal, radius, v_max, antenna height, energy model.
+    pub robot: Robot,
+    /// The access point.
+    pub access_point: AccessPoint,
+    /// The IRS.
+    pub irs: Irs,
+    /// Radio parameters (the bandwidth enters P4's rate row).
+    pub radio: Radio,
+    /// K, Δt and r_min.
+    pub mission: Mission,
+    /// d_s, trust region, iteration limit, tolerance, graph resolution.
+    pub planner: PlannerSettings,
+    /// The true obstacles (LOS).
+    pub obstacles: Vec<EllipticCylinder>,
+    /// The obstacles as the planner sees them: each scaled about its centre so that the
+    /// planner's constraint (q−q_c)ᵀP⁻¹(q−q_c) ≥ d_s keeps the robot's *disc* clear, not just
+    /// its centre ([`planning_obstacle`]). For obstacles whose smaller semi-axis is at least
+    /// r/(√d_s − 1) (all of the paper's) this is the obstacle itself, bit for bit.
+    pub planning_obstacles: Vec<EllipticCylinder>,
+    /// The exact radio environment (mean map rates at the graph nodes and waypoints).
+    pub env: RadioEnv,
+}
+
+impl Problem {
+    /// The planning problem of a validated world.
+    pub fn from_world(w: &World) -> Problem {
+        Problem {
+            room_m: w.room_m,
+            robot: w.robot.clone(),
+            access_point: w.access_point.clone(),
+            irs: w.irs.clone(),
+            radio: w.radio.clone(),
+            mission: w.mission.clone(),
+            planner: w.planner.clone(),
+            obstacles: w.obstacles.clone(),
+            planning_obstacles: w
+                .obstacles
+                .iter()
+                .map(|o| planning_obstacle(o, w.robot.radius_m, w.planner.safety))
+                .collect(),
+            env: RadioEnv::new(w),
+        }
+    }
+
+    /// The same problem with r_min = `rate_min_bps` (bit/s); nothing else changes and nothing
+    /// is validated again.
+    pub fn with_rate_min_bps(&self, rate_min_bps: f64) -> Problem {
+        let mut p = self.clone();
+        p.mission.rate_min_bps = rate_min_bps;
+        p
+    }
+
+    /// D_max = v_max·Δt (m).
+    pub fn d_max_m(&self) -> f64 {
+        self.mission.d_max_m(self.robot.v_max_mps)
+    }
+
+    /// True when `q` is outside every inflated planning ellipse, (q−q_c)ᵀP⁻¹(q−q_c) ≥ d_s
+    /// (Con_Ob), i.e. the robot's disc centred at `q` keeps clear of every obstacle.
+    pub fn is_free(&self, q: Vec2) -> bool {
+        self.planning_obstacles
+            .iter()
+            .all(|o| o.quad_form(q) >= self.planner.safety)
+    }
+}

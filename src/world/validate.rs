@@ -1,0 +1,379 @@
+//! The validator: every value of a parsed world file checked against its allowed range and
+//! against the geometry (inside the room, clear of the obstacles, below the AP); the first
+//! problem becomes a [`WorldError`] naming the file, the field with its line and column, and
+//! the problem.
+use std::fmt;
+use std::path::Path;
+
+use super::locate::locate_field;
+use super::*;
+use crate::geometry::{EllipticCylinder, Vec2};
+use crate::plan::planning_obstacle;
+
+pub(super) struct Validator<'a> {
+    pub(super) file: &'a Path,
+    pub(super) text: &'a str,
+}
+
+impl Validator<'_> {
+    fn err(&self, field: &str, problem: impl fmt::Display) -> WorldError {
+        let (line, column) = locate_field(self.text, field).unzip();
+        WorldError::Invalid {
+            file: self.file.to_path_buf(),
+            field: field.to_string(),
+            line,
+            column,
+            problem: problem.to_string(),
+        }
+    }
+
+    fn finite(&self, field: &str, x: f64) -> Result<f64, WorldError> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(self.err(field, format!("must be a finite number, got {x}")))
+        }
+    }
+
+    fn positive(&self, field: &str, x: f64) -> Result<f64, WorldError> {
+        self.finite(field, x)?;
+        if x > 0.0 {
+            Ok(x)
+        } else {
+            Err(self.err(field, format!("must be greater than zero, got {x}")))
+        }
+    }
+
+    fn non_negative(&self, field: &str, x: f64) -> Result<f64, WorldError> {
+        self.finite(field, x)?;
+        if x >= 0.0 {
+            Ok(x)
+        } else {
+            Err(self.err(field, format!("must not be negative, got {x}")))
+        }
+    }
+
+    fn pair(&self, field: &str, p: [f64; 2]) -> Result<Vec2, WorldError> {
+        self.finite(field, p[0])?;
+        self.finite(field, p[1])?;
+        Ok(v2(p))
+    }
+
+    fn int_range(&self, field: &str, x: i64, lo: i64, hi: i64) -> Result<i64, WorldError> {
+        if x < lo || x > hi {
+            Err(self.err(
+                field,
+                format!("must be an integer from {lo} to {hi}, got {x}"),
+            ))
+        } else {
+            Ok(x)
+        }
+    }
+
+    pub(super) fn check(&self, f: &WorldFile) -> Result<(), WorldError> {
+        if f.name.trim().is_empty() {
+            return Err(self.err("name", "must not be empty"));
+        }
+        if f.name.contains(['/', '\\', '\0']) {
+            return Err(self.err("name", "must not contain '/', '\\' or NUL (it names files)"));
+        }
+        let w = self.positive("room.size_m", f.room.size_m[0])?;
+        let h = self.positive("room.size_m", f.room.size_m[1])?;
+        let in_room = |q: Vec2| q.x >= 0.0 && q.y >= 0.0 && q.x <= w && q.y <= h;
+
+        // Robot.
+        let r = &f.robot;
+        let start = self.pair("robot.start_m", r.start_m)?;
+        let goal = self.pair("robot.goal_m", r.goal_m)?;
+        let z_r = self.non_negative("robot.antenna_height_m", r.antenna_height_m)?;
+        let radius = self.positive("robot.radius_m", r.radius_m)?;
+        self.positive("robot.mass_kg", r.mass_kg)?;
+        let v_max = self.positive("robot.v_max_mps", r.v_max_mps)?;
+        self.positive("robot.energy.c1", r.energy.c1)?;
+        self.non_negative("robot.energy.c2", r.energy.c2)?;
+        self.non_negative("robot.energy.c3", r.energy.c3)?;
+        self.positive(
+            "robot.drive.viscous_friction_nspm",
+            r.drive.viscous_friction_nspm,
+        )?;
+        self.positive("robot.drive.voltage_max_v", r.drive.voltage_max_v)?;
+        self.positive("robot.drive.current_max_a", r.drive.current_max_a)?;
+        for (field, q) in [("robot.start_m", start), ("robot.goal_m", goal)] {
+            if !(q.x >= radius && q.y >= radius && q.x <= w - radius && q.y <= h - radius) {
+                return Err(self.err(
+                    field,
+                    format!(
+                        "({}, {}) is not inside the {w} × {h} m room with the robot radius \
+                         {radius} m to spare",
+                        q.x, q.y
+                    ),
+                ));
+            }
+        }
+
+        // Sites.
+        let ap = self.pair("access_point.position_m", f.access_point.position_m)?;
+        let z_a = self.positive("access_point.height_m", f.access_point.height_m)?;
+        self.int_range(
+            "access_point.antennas",
+            f.access_point.antennas,
+            1,
+            MAX_AP_ANTENNAS as i64,
+        )?;
+        let irs = self.pair("irs.position_m", f.irs.position_m)?;
+        let z_i = self.positive("irs.height_m", f.irs.height_m)?;
+        self.int_range("irs.elements", f.irs.elements, 0, MAX_IRS_ELEMENTS as i64)?;
+        for (field, q) in [("access_point.position_m", ap), ("irs.position_m", irs)] {
+            if !in_room(q) {
+                return Err(self.err(
+                    field,
+                    format!("({}, {}) is outside the {w} × {h} m room", q.x, q.y),
+                ));
+            }
+        }
+        for (field, z) in [("access_point.height_m", z_a), ("irs.height_m", z_i)] {
+            if (z - z_r).abs() < 1e-6 {
+                return Err(self.err(
+                    field,
+                    format!("equals the robot antenna height {z_r} m; the 3D link geometry needs them apart"),
+                ));
+            }
+        }
+
+        // Radio.
+        let ra = &f.radio;
+        self.positive("radio.bandwidth_hz", ra.bandwidth_hz)?;
+        self.finite("radio.tx_power_dbm", ra.tx_power_dbm)?;
+        self.finite("radio.noise_power_dbm", ra.noise_power_dbm)?;
+        self.non_negative("radio.reference_loss_db", ra.reference_loss_db)?;
+        self.positive("radio.exponent_los", ra.exponent_los)?;
+        self.positive("radio.exponent_nlos", ra.exponent_nlos)?;
+        self.positive("radio.irs_ap_exponent", ra.irs_ap_exponent)?;
+        self.non_negative(
+            "radio.irs_ap_reference_loss_db",
+            ra.irs_ap_reference_loss_db,
+        )?;
+        for (field, x) in [
+            ("radio.tx_power_dbm", ra.tx_power_dbm),
+            ("radio.noise_power_dbm", ra.noise_power_dbm),
+        ] {
+            if x.abs() > 300.0 {
+                return Err(self.err(
+                    field,
+                    format!("{x} dBm is not a physical power (|x| ≤ 300)"),
+                ));
+            }
+        }
+        for (field, x) in [
+            ("radio.reference_loss_db", ra.reference_loss_db),
+            (
+                "radio.irs_ap_reference_loss_db",
+                ra.irs_ap_reference_loss_db,
+            ),
+        ] {
+            if x > 300.0 {
+                return Err(self.err(field, format!("{x} dB is not a physical loss (≤ 300)")));
+            }
+        }
+        for (field, x) in [
+            ("radio.exponent_los", ra.exponent_los),
+            ("radio.exponent_nlos", ra.exponent_nlos),
+            ("radio.irs_ap_exponent", ra.irs_ap_exponent),
+        ] {
+            if x > 10.0 {
+                return Err(self.err(
+                    field,
+                    format!("a path-loss exponent of {x} is not physical (≤ 10)"),
+                ));
+            }
+        }
+
+        // Radio map.
+        let m = &f.radio_map;
+        let res = self.positive("radio_map.resolution_m", m.resolution_m)?;
+        let cells = (w / res).round() * (h / res).round();
+        if !cells.is_finite() || cells > MAX_MAP_CELLS {
+            return Err(self.err(
+                "radio_map.resolution_m",
+                format!(
+                    "{res} m over a {w} × {h} m room needs {cells:.3e} cells; at most {MAX_MAP_CELLS:.0e} are allowed"
+                ),
+            ));
+        }
+        if res > w.min(h) {
+            return Err(self.err(
+                "radio_map.resolution_m",
+                format!("{res} m is larger than the room ({w} × {h} m)"),
+            ));
+        }
+        self.int_range("radio_map.realizations", m.realizations, 1, 100_000_000)?;
+
+        // Mission.
+        let mi = &f.mission;
+        let k = self.int_range("mission.timeslots", mi.timeslots, 1, MAX_TIMESLOTS as i64)?;
+        let slot = self.positive("mission.slot_s", mi.slot_s)?;
+        let rmin = self.non_negative("mission.rate_min_gbps", mi.rate_min_gbps)?;
+        if rmin > 1e6 {
+            // Found by tests/fuzz_world.rs: 1e308 Gbit/s overflowed to an infinite bit/s.
+            return Err(self.err(
+                "mission.rate_min_gbps",
+                format!("{rmin} Gbit/s is not a rate (at most 1e6)"),
+            ));
+        }
+        let reach = k as f64 * v_max * slot;
+        let dist = (goal - start).norm();
+        if dist > reach {
+            return Err(self.err(
+                "robot.goal_m",
+                format!(
+                    "is {dist:.3} m from the start, farther than the {reach:.3} m the robot can \
+                     cover by the deadline (timeslots × v_max_mps × slot_s = {k} × {v_max} × {slot})"
+                ),
+            ));
+        }
+
+        // Planner.
+        let p = &f.planner;
+        let ds = self.finite("planner.safety", p.safety)?;
+        if ds < 1.0 {
+            return Err(self.err(
+                "planner.safety",
+                format!("must be at least 1 (d_s ≥ 1), got {ds}"),
+            ));
+        }
+        self.positive("planner.trust_region_m", p.trust_region_m)?;
+        self.int_range("planner.max_iterations", p.max_iterations, 1, 1_000_000)?;
+        self.positive("planner.tolerance", p.tolerance)?;
+        let g = self.positive("planner.graph_resolution_m", p.graph_resolution_m)?;
+        let nodes = (w / g + 1.0) * (h / g + 1.0);
+        if !nodes.is_finite() || nodes > MAX_GRAPH_NODES {
+            return Err(self.err(
+                "planner.graph_resolution_m",
+                format!(
+                    "{g} m over a {w} × {h} m room needs {nodes:.3e} graph positions; at most {MAX_GRAPH_NODES:.0e} are allowed"
+                ),
+            ));
+        }
+        if g > v_max * slot {
+            return Err(self.err(
+                "planner.graph_resolution_m",
+                format!(
+                    "{g} m is larger than D_max = v_max_mps × slot_s = {} m: no graph edge could leave a node",
+                    v_max * slot
+                ),
+            ));
+        }
+
+        // Simulation.
+        let s = &f.sim;
+        let step = self.positive("sim.step_s", s.step_s)?;
+        if step > 0.01 {
+            return Err(self.err(
+                "sim.step_s",
+                format!("must be 0.01 s (100 Hz) or finer, got {step}"),
+            ));
+        }
+        if step < 1e-5 {
+            return Err(self.err(
+                "sim.step_s",
+                format!("{step} s is too fine (at least 1e-5 s)"),
+            ));
+        }
+        let tel = self.positive("sim.telemetry_hz", s.telemetry_hz)?;
+        if tel < 10.0 || tel > 1.0 / step {
+            return Err(self.err(
+                "sim.telemetry_hz",
+                format!(
+                    "must be between 10 Hz and the physics rate {} Hz, got {tel}",
+                    1.0 / step
+                ),
+            ));
+        }
+        if k as f64 * slot / step > 5.0e7 {
+            return Err(self.err(
+                "sim.step_s",
+                format!(
+                    "the episode would need {:.3e} physics steps; at most 5e7",
+                    k as f64 * slot / step
+                ),
+            ));
+        }
+
+        // Obstacles.
+        let mut built = Vec::with_capacity(f.obstacles.len());
+        for (i, o) in f.obstacles.iter().enumerate() {
+            let at = |name: &str| format!("obstacle[{i}].{name}");
+            let c = self.pair(&at("center_m"), o.center_m)?;
+            self.positive(&at("semi_axes_m"), o.semi_axes_m[0])?;
+            self.positive(&at("semi_axes_m"), o.semi_axes_m[1])?;
+            self.finite(&at("yaw_deg"), o.yaw_deg)?;
+            let oh = self.positive(&at("height_m"), o.height_m)?;
+            if !in_room(c) {
+                return Err(self.err(
+                    &at("center_m"),
+                    format!("({}, {}) is outside the room", c.x, c.y),
+                ));
+            }
+            if oh >= z_a {
+                return Err(self.err(
+                    &at("height_m"),
+                    format!("{oh} m is not below the access point height {z_a} m"),
+                ));
+            }
+            built.push(EllipticCylinder::new(
+                c,
+                o.semi_axes_m,
+                o.yaw_deg.to_radians(),
+                oh,
+            ));
+        }
+        for (i, o) in built.iter().enumerate() {
+            let at = |name: &str| format!("obstacle[{i}].{name}");
+            let po = planning_obstacle(o, radius, ds);
+            for (field, q) in [("robot.start_m", start), ("robot.goal_m", goal)] {
+                if o.quad_form(q) < 1.0 {
+                    return Err(
+                        self.err(field, format!("({}, {}) is inside obstacle[{i}]", q.x, q.y))
+                    );
+                }
+                // The planner's view: the obstacle grown for the robot's disc, then inflated.
+                let fq = po.quad_form(q);
+                if fq < ds {
+                    return Err(self.err(
+                        field,
+                        format!(
+                            "({}, {}) is inside the inflated margin of obstacle[{i}] \
+                             ((q−q_c)ᵀP⁻¹(q−q_c) = {fq:.3} < safety {ds})",
+                            q.x, q.y
+                        ),
+                    ));
+                }
+                if o.signed_distance(q) < radius {
+                    return Err(self.err(
+                        field,
+                        format!(
+                            "({}, {}) is closer to obstacle[{i}] than the robot radius {radius} m",
+                            q.x, q.y
+                        ),
+                    ));
+                }
+            }
+            for (field, q) in [("access_point.position_m", ap), ("irs.position_m", irs)] {
+                if o.quad_form(q) < 1.0 {
+                    return Err(
+                        self.err(field, format!("({}, {}) is inside obstacle[{i}]", q.x, q.y))
+                    );
+                }
+            }
+            for (j, other) in built.iter().enumerate().skip(i + 1) {
+                if o.overlaps(other) {
+                    return Err(self.err(
+                        &at("center_m"),
+                        format!("obstacle[{i}] overlaps obstacle[{j}]"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
