@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use irsbot::EpisodeSummary;
+
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_irsbot"));
     c.current_dir(env!("CARGO_MANIFEST_DIR"));
@@ -27,26 +29,36 @@ fn run_paper_json_and_recording() {
         .output()
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
-    for key in [
-        "feasible",
-        "initial",
-        "energy_planned_j",
-        "energy_realised_j",
-        "avg_rate_bps_model",
-        "avg_rate_bps_map",
-        "avg_rate_bps_realised",
-        "rate_min_bps",
-        "qos_met",
-        "collisions",
-        "min_clearance_m",
-        "max_tracking_error_m",
-        "sim_steps",
-        "recording",
-        "elapsed_ms",
-    ] {
-        assert!(v.get(key).is_some(), "missing {key}");
+    // The summary reads back as the type that wrote it (every field present, with its type),
+    // and a feasible run fills every episode field (`first_collision_s` only on contact).
+    let sm: EpisodeSummary = serde_json::from_slice(&o.stdout).expect("one EpisodeSummary");
+    assert!(sm.feasible && !sm.episode_skipped);
+    let episode_fields = [
+        ("energy_realised_j", sm.energy_realised_j.is_some()),
+        ("energy_gap_j", sm.energy_gap_j.is_some()),
+        ("waiting_slots", sm.waiting_slots.is_some()),
+        ("avg_rate_bps_map", sm.avg_rate_bps_map.is_some()),
+        ("avg_rate_bps_realised", sm.avg_rate_bps_realised.is_some()),
+        ("qos_met", sm.qos_met.is_some()),
+        ("collisions", sm.collisions.is_some()),
+        ("min_clearance_m", sm.min_clearance_m.is_some()),
+        ("rms_tracking_error_m", sm.rms_tracking_error_m.is_some()),
+        ("max_tracking_error_m", sm.max_tracking_error_m.is_some()),
+        ("sim_steps", sm.sim_steps.is_some()),
+        ("recording", sm.recording.is_some()),
+    ];
+    for (k, present) in episode_fields {
+        assert!(present, "{k} is null in a feasible run");
     }
+    // Its numbers are consistent with each other.
+    let realised = sm.energy_realised_j.unwrap();
+    assert_eq!(sm.energy_gap_j, Some(realised - sm.energy_planned_j));
+    assert_eq!(
+        sm.qos_met,
+        Some(sm.avg_rate_bps_realised.unwrap() >= sm.rate_min_bps)
+    );
+    assert_eq!(sm.rate_min_bps, sm.rate_min_gbps * 1e9);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     assert_eq!(v["feasible"], true);
     assert_eq!(v["collisions"], 0);
     assert!(v["min_clearance_m"].as_f64().expect("clearance") > 0.0);
@@ -80,28 +92,70 @@ fn run_paper_json_and_recording() {
     }
 }
 
+/// The text summary states the numbers of the JSON summary of the same run (same world, seed
+/// and flags), in the units and precision it prints, and both runs record the same bytes.
 #[test]
-fn run_paper_text_summary() {
-    let path = out("paper-text.mcap");
-    let o = bin()
-        .args(["run", "worlds/paper.toml", "--seed", "2", "--out"])
-        .arg(&path)
-        .output()
-        .expect("run");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let s = String::from_utf8_lossy(&o.stdout);
-    for word in [
-        "energy",
-        "planned",
-        "realised",
-        "waiting",
-        "QoS",
-        "collisions",
-        "tracking",
-    ] {
-        assert!(s.contains(word), "summary lacks {word}:\n{s}");
+fn run_paper_text_summary_states_the_json_numbers() {
+    let (pt, pj) = (out("paper-text.mcap"), out("paper-text-json.mcap"));
+    let run = |path: &Path, json: bool| {
+        let mut c = bin();
+        c.args(["run", "worlds/paper.toml", "--seed", "2", "--out"])
+            .arg(path);
+        if json {
+            c.arg("--json");
+        }
+        let o = c.output().expect("run");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).expect("utf8")
+    };
+    let text = run(&pt, false);
+    let sm: EpisodeSummary = serde_json::from_str(&run(&pj, true)).expect("summary");
+    let gap = sm.energy_gap_j.unwrap();
+    let expected = [
+        format!(
+            "energy      planned {:.1} J, realised {:.1} J: gap {:+.1} J ({:+.2}%)",
+            sm.energy_planned_j,
+            sm.energy_realised_j.unwrap(),
+            gap,
+            100.0 * gap / sm.energy_planned_j
+        ),
+        format!(
+            "realised {:.3} Gbit/s vs r_min {:.3}: QoS {}",
+            sm.avg_rate_bps_realised.unwrap() / 1e9,
+            sm.rate_min_bps / 1e9,
+            if sm.qos_met.unwrap() { "met" } else { "MISSED" }
+        ),
+        format!(
+            "model {:.3} | exact map along the realised path {:.3} (plan: {:.3})",
+            sm.avg_rate_bps_model / 1e9,
+            sm.avg_rate_bps_map.unwrap() / 1e9,
+            sm.avg_rate_bps_map_planned / 1e9
+        ),
+        format!(
+            "tracking    error RMS {:.3} m, max {:.3} m; at the slot times max {:.3} m",
+            sm.rms_tracking_error_m.unwrap(),
+            sm.max_tracking_error_m.unwrap(),
+            sm.max_waypoint_error_m.unwrap()
+        ),
+        format!(
+            "safety      {} collisions; min clearance to the true ellipses {:.3} m",
+            sm.collisions.unwrap(),
+            sm.min_clearance_m.unwrap()
+        ),
+        format!("seed {})", sm.seed),
+        format!("recording   {}", pt.display()),
+    ];
+    for line in &expected {
+        assert!(
+            text.contains(line.as_str()),
+            "the text lacks {line:?}:\n{text}"
+        );
     }
-    assert!(path.exists());
+    assert_eq!(
+        std::fs::read(&pt).expect("text run's recording"),
+        std::fs::read(&pj).expect("json run's recording"),
+        "the same episode recorded different bytes"
+    );
 }
 
 #[test]

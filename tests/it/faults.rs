@@ -53,17 +53,57 @@ fn sigint_and_sigterm_mid_run_leave_no_file_and_exit_130() {
     for signal in ["INT", "TERM"] {
         let d = scratch(&format!("sig{signal}"));
         let out = d.join("interrupted.mcap");
-        let child = Command::new(env!("CARGO_BIN_EXE_irsbot"))
-            .args(["run", "worlds/paper.toml", "--out"])
+        // The paper world on a 4 cm radio map: its map and fit take seconds, so the signal
+        // lands mid-run however fast the machine is.
+        let world = scratch(&format!("sig{signal}-world")).join("slow.toml");
+        let text = std::fs::read_to_string("worlds/paper.toml").unwrap();
+        assert!(text.contains("resolution_m = 0.1\n"));
+        std::fs::write(
+            &world,
+            text.replace("resolution_m = 0.1\n", "resolution_m = 0.04\n"),
+        )
+        .unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_irsbot"))
+            .args(["run"])
+            .arg(&world)
+            .arg("--out")
             .arg(&out)
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
-        // The map and the fit take a few hundred milliseconds: interrupt during them.
-        std::thread::sleep(std::time::Duration::from_millis(150));
+        // Signal only once the handler is installed: the kernel lists caught signals in
+        // /proc/PID/status (SigCgt, a hex mask; bit n−1 is signal n).
+        let bit = if signal == "INT" {
+            1u64 << 1
+        } else {
+            1u64 << 14
+        };
+        let pid = child.id();
+        let caught = || {
+            std::fs::read_to_string(format!("/proc/{pid}/status"))
+                .ok()
+                .and_then(|st| {
+                    st.lines()
+                        .find_map(|l| l.strip_prefix("SigCgt:"))
+                        .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+                })
+                .is_some_and(|m| m & bit != 0)
+        };
+        let t0 = std::time::Instant::now();
+        while !caught() {
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "exited before its handler was set"
+            );
+            assert!(
+                t0.elapsed().as_secs() < 60,
+                "no SIG{signal} handler after 60 s"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
         assert!(Command::new("kill")
-            .args([&format!("-{signal}"), &child.id().to_string()])
+            .args([&format!("-{signal}"), &pid.to_string()])
             .status()
             .unwrap()
             .success());
@@ -77,6 +117,7 @@ fn sigint_and_sigterm_mid_run_leave_no_file_and_exit_130() {
             left_in(&d)
         );
         std::fs::remove_dir_all(&d).unwrap();
+        std::fs::remove_dir_all(world.parent().unwrap()).unwrap();
     }
 }
 

@@ -59,14 +59,22 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 16, failure_persistence: None, ..ProptestConfig::default() })]
     #[test]
     fn planner_is_feasible_or_says_infeasible((obs, u, rmin, m) in scenario()) {
-        let Some(w) = build(obs, u, rmin, m) else {
-            // Overlapping obstacles or a blocked start/goal: the world itself is invalid.
-            return Ok(());
-        };
+        // Overlapping obstacles or a blocked start/goal make the world itself invalid: such a
+        // draw is rejected and another generated, so that every case plans a valid world.
+        let w = build(obs, u, rmin, m);
+        prop_assume!(w.is_some(), "invalid world");
+        let w = w.unwrap();
         let model = plan_common::los_model(&w);
         let p = plan(&Problem::from_world(&w), &model, &PlanOptions::default());
-        prop_assert!(!p.message.is_empty());
         if p.feasible {
+            // The message says how Algorithm 1 ended.
+            prop_assert!(
+                p.message.starts_with("converged after")
+                    || p.message.starts_with("stopped at N_it")
+                    || p.message.starts_with("P4 at iteration")
+                    || p.message.starts_with("K = 1"),
+                "{}", p.message
+            );
             prop_assert!(p.initial.is_some());
             prop_assert!(matches!(
                 p.status,
@@ -81,6 +89,11 @@ proptest! {
             }
         } else {
             prop_assert_eq!(p.status, PlanStatus::Infeasible);
+            // The message says why: no initial path at all, or none meeting r_min.
+            prop_assert!(
+                p.message.starts_with("no initial path") || p.message.starts_with("infeasible:"),
+                "{}", p.message
+            );
             prop_assert!(p.initial.is_none());
             if !p.waypoints.is_empty() {
                 let v = violations(&Problem::from_world(&w), &model, &p.waypoints, ObstacleMode::Segments);

@@ -77,14 +77,18 @@ fn monte_carlo_map_is_bit_identical_for_one_and_two_threads() {
 #[test]
 fn monte_carlo_reports_progress_to_the_last_cell() {
     let w = coarse_world(4);
-    let last = std::sync::atomic::AtomicUsize::new(0);
-    let calls = std::sync::atomic::AtomicUsize::new(0);
+    let seen = std::sync::Mutex::new(Vec::new());
     let cb = |done: usize, total: usize| {
-        assert_eq!(total, 25 * 15);
-        last.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
-        calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        seen.lock().unwrap().push((done, total));
     };
     let _ = build_monte_carlo(&w, 10, 1, Some(&cb));
-    assert_eq!(last.into_inner(), 25 * 15);
-    assert_eq!(calls.into_inner(), 15);
+    let seen = seen.into_inner().unwrap();
+    // Reported at least once, always of the whole map, never beyond it, and to the last cell
+    // (how often it is called is the implementation's choice).
+    assert!(!seen.is_empty());
+    assert!(
+        seen.iter().all(|&(d, t)| t == 25 * 15 && d > 0 && d <= t),
+        "{seen:?}"
+    );
+    assert_eq!(seen.iter().map(|&(d, _)| d).max(), Some(25 * 15));
 }

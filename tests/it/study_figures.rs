@@ -53,8 +53,27 @@ fn figures_from_a_small_sweep_are_written_and_non_empty() {
             png.starts_with(b"\x89PNG\r\n\x1a\n"),
             "{s}.png is not a PNG"
         );
-        // A white 1000×600 image compresses to a few kB; a drawn figure is much larger.
-        assert!(png.len() > 15_000, "{s}.png is only {} bytes", png.len());
+        // Decoded, the figure is drawn: at least 2% of its pixels are not white (a blank
+        // canvas has none; the sparsest figure here, a line chart, has about 4%) and it uses
+        // more than a handful of colours (curves, tints, anti-aliased text).
+        let mut dec = png::Decoder::new(std::io::Cursor::new(&png))
+            .read_info()
+            .unwrap();
+        let mut px = vec![0u8; dec.output_buffer_size()];
+        let info = dec.next_frame(&mut px).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb, "{s}.png");
+        let rgb: Vec<[u8; 3]> = px[..info.buffer_size()]
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        let drawn = rgb.iter().filter(|&&p| p != [255, 255, 255]).count();
+        assert!(
+            drawn * 50 >= rgb.len(),
+            "{s}.png: only {drawn} of {} pixels are drawn",
+            rgb.len()
+        );
+        let colours: std::collections::HashSet<[u8; 3]> = rgb.iter().copied().collect();
+        assert!(colours.len() > 8, "{s}.png has {} colours", colours.len());
         let svg = std::fs::read_to_string(figs.join(format!("{s}.svg"))).unwrap();
         assert!(svg.contains("<svg"), "{s}.svg");
         assert!(svg.contains("paper"), "{s}.svg does not name the world");
