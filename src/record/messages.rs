@@ -1,0 +1,74 @@
+//! Builders of Foxglove messages: times, colours, poses, points, lines, entities, text.
+use super::*;
+
+/// Simulation time (s) to MCAP log time (ns).
+pub fn time_ns(t_s: f64) -> u64 {
+    (t_s.max(0.0) * 1e9).round() as u64
+}
+
+pub(super) fn stamp(t_s: f64) -> Option<Timestamp> {
+    let ns = time_ns(t_s);
+    Some(Timestamp::new(
+        (ns / 1_000_000_000) as u32,
+        (ns % 1_000_000_000) as u32,
+    ))
+}
+
+pub(super) fn rgba(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
+    Some(Color { r, g, b, a })
+}
+
+pub(super) fn pose_xyz_yaw(x: f64, y: f64, z: f64, yaw: f64) -> Option<Pose> {
+    let (s, c) = (0.5 * yaw).sin_cos();
+    Some(Pose {
+        position: Some(Vector3 { x, y, z }),
+        orientation: Some(Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: s,
+            w: c,
+        }),
+    })
+}
+
+pub(super) fn p3(x: f64, y: f64, z: f64) -> Point3 {
+    Point3 { x, y, z }
+}
+
+pub(super) fn polyline(
+    points: &[Vec2],
+    z: f64,
+    thickness: f64,
+    color: Option<Color>,
+) -> LinePrimitive {
+    LinePrimitive {
+        r#type: line_primitive::Type::LineStrip as i32,
+        pose: pose_xyz_yaw(0.0, 0.0, 0.0, 0.0),
+        thickness,
+        scale_invariant: false,
+        points: points.iter().map(|p| p3(p.x, p.y, z)).collect(),
+        color,
+        colors: Vec::new(),
+        indices: Vec::new(),
+    }
+}
+
+pub(super) fn entity(id: &str, t_s: f64) -> SceneEntity {
+    SceneEntity {
+        timestamp: stamp(t_s),
+        frame_id: "world".into(),
+        id: id.into(),
+        ..Default::default()
+    }
+}
+
+pub(super) fn text(x: f64, y: f64, z: f64, s: &str) -> TextPrimitive {
+    TextPrimitive {
+        pose: pose_xyz_yaw(x, y, z, 0.0),
+        billboard: true,
+        font_size: 14.0,
+        scale_invariant: true,
+        color: rgba(1.0, 1.0, 1.0, 1.0),
+        text: s.into(),
+    }
+}

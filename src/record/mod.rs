@@ -1,0 +1,229 @@
+//! MCAP recording of episodes with Foxglove's well-known schemas (DESIGN §5). Only this module
+//! knows MCAP.
+//!
+//! Topics (log time = simulation time, in nanoseconds from the start of the episode):
+//! - `/scene` `foxglove.SceneUpdate`: floor, obstacles as elliptic cylinders, AP and IRS with
+//!   labels, start and goal, and the robot (frame-locked to the `robot` frame).
+//! - `/radio_map`, `/los_map` `foxglove.Grid`: mean SNR* (dB) and LOS class (0 = LOS,
+//!   1 = NLOS to the AP, 2 = NLOS to the IRS, 3 = NLOS to both) per cell.
+//! - `/plan` `foxglove.SceneUpdate`: the initial path (ME or MR), every SCO iterate, the plan.
+//! - `/tf` `foxglove.FrameTransform` world→robot; `/robot/pose` `foxglove.PoseInFrame`.
+//! - `/links` `foxglove.SceneUpdate`: robot→AP and robot→IRS rays, green LOS, red NLOS.
+//! - `/telemetry` JSON (jsonschema): the fields of [`crate::sim::Telemetry`].
+//! - `/slots` JSON (jsonschema): the fields of [`crate::sim::SlotSample`], one per slot.
+//! - `/events` `foxglove.Log`: planner status, collisions, QoS shortfalls, the summary.
+//!
+//! The file is written to a temporary name beside the target and renamed into place by
+//! [`Recorder::finish`]; a recorder dropped before that (an error, an interrupt) removes its
+//! temporary file, so no truncated recording ever sits under the final name. Nothing
+//! wall-clock dependent goes into the file: same episode ⇒ byte-identical recording.
+//!
+//! - [`topics`]: topic names and the JSON channels' schemas;
+//! - `messages`: builders of Foxglove messages;
+//! - `scene`: the static content (scene, maps, plan);
+//! - `observer`: what each physics step adds (pose, links, telemetry, slots, events).
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use foxglove::messages::{
+    line_primitive, log, Color, CubePrimitive, CylinderPrimitive, FrameTransform, Grid,
+    LinePrimitive, Log, PackedElementField, Point3, Pose, PoseInFrame, Quaternion, SceneEntity,
+    SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp, Vector2, Vector3,
+};
+use foxglove::{Channel, Context, McapWriteOptions, McapWriterHandle, RawChannel};
+
+use crate::geometry::Vec2;
+use crate::plan::Plan;
+use crate::radio::RadioEnv;
+use crate::radiomap::RadioMap;
+use crate::sim::physics::Contact;
+use crate::sim::{CollisionRecord, Episode, EpisodeObserver, EpisodeStart, SlotSample, Telemetry};
+use crate::world::World;
+
+mod messages;
+mod observer;
+mod scene;
+pub mod topics;
+
+use messages::stamp;
+pub use messages::time_ns;
+use topics::json_schema;
+pub use topics::{SLOT_FIELDS, TELEMETRY_FIELDS};
+
+/// A recording that could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// File-system trouble.
+    #[error("{}: {reason}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// The MCAP writer failed.
+    #[error("{}: MCAP writer: {reason}", path.display())]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// The temporary name used while `path` is written: `.<name>.partial-<pid>` beside it
+/// ([`crate::fsutil::temp_path_beside`]).
+pub fn temp_path_for(path: &Path) -> PathBuf {
+    crate::fsutil::temp_path_beside(path, "")
+}
+
+/// Writes one episode's MCAP recording. Use it as the episode's [`EpisodeObserver`]; call
+/// [`Recorder::finish`] to close and rename the file into place.
+pub struct Recorder {
+    _ctx: Arc<Context>,
+    handle: Option<McapWriterHandle<BufWriter<File>>>,
+    tmp: PathBuf,
+    target: PathBuf,
+    scene: Channel<SceneUpdate>,
+    radio_map: Channel<Grid>,
+    los_map: Channel<Grid>,
+    plan: Channel<SceneUpdate>,
+    tf: Channel<FrameTransform>,
+    pose: Channel<PoseInFrame>,
+    links: Channel<SceneUpdate>,
+    events: Channel<Log>,
+    telemetry: Arc<RawChannel>,
+    slots: Arc<RawChannel>,
+    env: Option<RadioEnv>,
+    rate_min_bps: f64,
+    messages: usize,
+}
+
+impl Recorder {
+    /// Starts a recording that will end up at `path` (written to a temporary file beside it
+    /// until [`Recorder::finish`]). The parent directory must exist.
+    pub fn create(path: &Path) -> Result<Recorder, RecordError> {
+        let tmp = temp_path_for(path);
+        let mcap_err = |e: foxglove::FoxgloveError| RecordError::Mcap {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
+        let _ = std::fs::remove_file(&tmp);
+        let file = File::create(&tmp).map_err(|e| RecordError::Io {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let ctx = Context::new();
+        let handle = ctx
+            .mcap_writer_with_options(McapWriteOptions::new().profile(""))
+            .create(BufWriter::new(file))
+            .map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                mcap_err(e)
+            })?;
+        let json_channel = |topic: &str, title: &str, fields: &[(&str, &str)]| {
+            ctx.channel_builder(topic)
+                .message_encoding("json")
+                .schema(foxglove::Schema::new(
+                    title,
+                    "jsonschema",
+                    json_schema(title, fields),
+                ))
+                .build_raw()
+        };
+        let telemetry = json_channel(topics::TELEMETRY, "irsbot.Telemetry", TELEMETRY_FIELDS)
+            .map_err(mcap_err)?;
+        let slots = json_channel(topics::SLOTS, "irsbot.Slot", SLOT_FIELDS).map_err(mcap_err)?;
+        Ok(Recorder {
+            scene: ctx.channel_builder(topics::SCENE).build(),
+            radio_map: ctx.channel_builder(topics::RADIO_MAP).build(),
+            los_map: ctx.channel_builder(topics::LOS_MAP).build(),
+            plan: ctx.channel_builder(topics::PLAN).build(),
+            tf: ctx.channel_builder(topics::TF).build(),
+            pose: ctx.channel_builder(topics::ROBOT_POSE).build(),
+            links: ctx.channel_builder(topics::LINKS).build(),
+            events: ctx.channel_builder(topics::EVENTS).build(),
+            telemetry,
+            slots,
+            _ctx: ctx,
+            handle: Some(handle),
+            tmp,
+            target: path.to_path_buf(),
+            env: None,
+            rate_min_bps: 0.0,
+            messages: 0,
+        })
+    }
+
+    /// Messages logged so far.
+    pub fn message_count(&self) -> usize {
+        self.messages
+    }
+
+    /// Logs a `foxglove.Log` event on `/events` at simulation time `t_s`.
+    pub fn event(&mut self, t_s: f64, level: log::Level, message: &str) {
+        let msg = Log {
+            timestamp: stamp(t_s),
+            level: level as i32,
+            message: message.into(),
+            name: "irsbot".into(),
+            file: String::new(),
+            line: 0,
+        };
+        self.events.log_with_time(&msg, time_ns(t_s));
+        self.messages += 1;
+    }
+}
+
+impl Recorder {
+    /// Closes the recording and renames it into place; returns the final path.
+    pub fn finish(mut self) -> Result<PathBuf, RecordError> {
+        let handle = self.handle.take();
+        if let Some(h) = handle {
+            let mut w = h.close().map_err(|e| RecordError::Mcap {
+                path: self.target.clone(),
+                reason: e.to_string(),
+            })?;
+            use std::io::Write;
+            w.flush().map_err(|e| RecordError::Io {
+                path: self.target.clone(),
+                reason: e.to_string(),
+            })?;
+        }
+        std::fs::rename(&self.tmp, &self.target).map_err(|e| RecordError::Io {
+            path: self.target.clone(),
+            reason: e.to_string(),
+        })?;
+        Ok(self.target.clone())
+    }
+
+    fn json(&mut self, ch: usize, t_s: f64, value: &impl serde::Serialize) {
+        if let Ok(bytes) = serde_json::to_vec(value) {
+            let c = if ch == 0 {
+                &self.telemetry
+            } else {
+                &self.slots
+            };
+            c.log_with_meta(
+                &bytes,
+                foxglove::PartialMetadata::with_log_time(time_ns(t_s)),
+            );
+            self.messages += 1;
+        }
+    }
+}
+
+impl Drop for Recorder {
+    /// A recorder dropped without a successful [`Recorder::finish`] (an error, a failed
+    /// close or rename, a full disk, an interrupt) removes its temporary file; after a
+    /// successful finish the temporary name no longer exists and this does nothing.
+    fn drop(&mut self) {
+        if let Some(h) = self.handle.take() {
+            let _ = h.close();
+        }
+        let _ = std::fs::remove_file(&self.tmp);
+    }
+}

@@ -1,0 +1,166 @@
+//! The recorder as the episode's observer: the robot's pose and links, telemetry, slots,
+//! collisions and the closing summary, step by step.
+use super::messages::*;
+use super::*;
+
+pub(super) fn contact_name(c: Contact) -> String {
+    match c {
+        Contact::Obstacle(i) => format!("obstacle O{}", i + 1),
+        Contact::Wall(i) => format!("wall {}", ["x = 0", "x = W", "y = 0", "y = H"][i.min(3)]),
+    }
+}
+
+impl EpisodeObserver for Recorder {
+    fn start(&mut self, s: &EpisodeStart<'_>) {
+        self.env = Some(RadioEnv::new(s.world));
+        self.rate_min_bps = s.world.mission.rate_min_bps;
+        self.write_scene(s.world, s.polygons);
+        self.event(
+            0.0,
+            log::Level::Info,
+            &format!(
+                "episode: {} slots of {} s, physics step {} s ({} steps); drive R = {:.3} Ω, \
+                 f_c = {:.2} N, b = {} N·s/m, P0 = {:.2} W",
+                s.waypoints.len().saturating_sub(1),
+                s.world.mission.slot_s,
+                s.world.sim.step_s,
+                s.steps,
+                s.drive.resistance_ohm,
+                s.drive.coulomb_friction_n,
+                s.drive.viscous_friction_nspm,
+                s.drive.electronics_power_w
+            ),
+        );
+    }
+
+    fn telemetry(&mut self, t: &Telemetry) {
+        let ns = time_ns(t.t_s);
+        self.tf.log_with_time(
+            &FrameTransform {
+                timestamp: stamp(t.t_s),
+                parent_frame_id: "world".into(),
+                child_frame_id: "robot".into(),
+                translation: Some(Vector3 {
+                    x: t.x_m,
+                    y: t.y_m,
+                    z: 0.0,
+                }),
+                rotation: pose_xyz_yaw(0.0, 0.0, 0.0, t.heading_rad).and_then(|p| p.orientation),
+            },
+            ns,
+        );
+        self.pose.log_with_time(
+            &PoseInFrame {
+                timestamp: stamp(t.t_s),
+                frame_id: "world".into(),
+                pose: pose_xyz_yaw(t.x_m, t.y_m, 0.0, t.heading_rad),
+            },
+            ns,
+        );
+        if let Some(env) = &self.env {
+            let z = env.z_r;
+            let ray = |to: crate::geometry::Vec3, clear: bool| LinePrimitive {
+                r#type: line_primitive::Type::LineList as i32,
+                pose: pose_xyz_yaw(0.0, 0.0, 0.0, 0.0),
+                thickness: 0.04,
+                scale_invariant: false,
+                points: vec![p3(t.x_m, t.y_m, z), p3(to.x, to.y, to.z)],
+                color: if clear {
+                    rgba(0.2, 1.0, 0.3, 0.9)
+                } else {
+                    rgba(1.0, 0.2, 0.2, 0.9)
+                },
+                colors: Vec::new(),
+                indices: Vec::new(),
+            };
+            let mut ap = entity("link-ap", t.t_s);
+            ap.lines.push(ray(env.ap, t.los_ap));
+            let mut irs = entity("link-irs", t.t_s);
+            irs.lines.push(ray(env.irs, t.los_irs));
+            self.links.log_with_time(
+                &SceneUpdate {
+                    deletions: Vec::new(),
+                    entities: vec![ap, irs],
+                },
+                ns,
+            );
+            self.messages += 1;
+        }
+        self.messages += 2;
+        self.json(0, t.t_s, t);
+    }
+
+    fn slot(&mut self, s: &SlotSample) {
+        self.json(1, s.t_s, s);
+        if s.rate_bps < self.rate_min_bps {
+            self.event(
+                s.t_s,
+                log::Level::Info,
+                &format!(
+                    "slot {}: realised rate {:.3} Gbit/s below r_min = {:.3} Gbit/s \
+                     (LOS AP {}, LOS IRS {})",
+                    s.k,
+                    s.rate_bps / 1e9,
+                    self.rate_min_bps / 1e9,
+                    s.los_ap,
+                    s.los_irs
+                ),
+            );
+        }
+    }
+
+    fn collision(&mut self, c: &CollisionRecord, t_s: f64) {
+        let msg = match c.end_s {
+            None => format!(
+                "collision: the robot touches {} (penetration {:.2} mm)",
+                contact_name(c.contact),
+                c.max_depth_m * 1e3
+            ),
+            Some(_) => format!(
+                "collision ended: {} (deepest {:.2} mm, from t = {:.3} s)",
+                contact_name(c.contact),
+                c.max_depth_m * 1e3,
+                c.start_s
+            ),
+        };
+        let level = if c.end_s.is_none() {
+            log::Level::Error
+        } else {
+            log::Level::Warning
+        };
+        self.event(t_s, level, &msg);
+    }
+
+    fn finish(&mut self, e: &Episode) {
+        let t = e.sim_steps as f64 * e.step_s;
+        let (level, qos) = if e.qos_met {
+            (log::Level::Info, "met")
+        } else {
+            (log::Level::Warning, "MISSED")
+        };
+        self.event(
+            t,
+            level,
+            &format!(
+                "QoS {qos}: realised average rate {:.3} Gbit/s vs r_min {:.3} Gbit/s \
+                 (exact map along the realised path {:.3} Gbit/s)",
+                e.avg_rate_bps_realised / 1e9,
+                e.rate_min_bps / 1e9,
+                e.avg_rate_bps_map / 1e9
+            ),
+        );
+        self.event(
+            t,
+            log::Level::Info,
+            &format!(
+                "episode end: energy realised {:.2} J vs planned {:.2} J; {} collisions; \
+                 tracking error RMS {:.3} m, max {:.3} m",
+                e.energy_realised_j,
+                e.energy_planned_j,
+                e.collision_count(),
+                e.rms_tracking_error_m,
+                e.max_tracking_error_m
+            ),
+        );
+    }
+}
