@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use super::CliError;
+use super::{usage, CliError};
 use irsbot::experiments::paper::{self, StudyConfig};
 use irsbot::experiments::{figures, stats, sweep};
 use irsbot::world::Overrides;
@@ -32,13 +32,6 @@ pub struct FiguresArgs {
     /// Planner and QoS options.
     #[command(flatten)]
     pub planner: super::PlannerArgs,
-}
-
-fn usage(flag: &str, problem: impl Into<String>) -> CliError {
-    CliError::Usage {
-        flag: flag.to_string(),
-        problem: problem.into(),
-    }
 }
 
 /// Runs `irsbot figures`.

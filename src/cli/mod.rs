@@ -232,6 +232,14 @@ impl PlannerArgs {
     }
 }
 
+/// A command-line value that is not acceptable: the flag and why.
+pub fn usage(flag: &str, problem: impl std::fmt::Display) -> CliError {
+    CliError::Usage {
+        flag: flag.to_string(),
+        problem: problem.to_string(),
+    }
+}
+
 /// Reads a world and applies command-line overrides.
 pub fn load_world(path: &Path, overrides: &Overrides) -> anyhow::Result<World> {
     let world = World::from_file(path)?;

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use super::CliError;
+use super::{usage, CliError};
 use irsbot::experiments::sweep::{self, Combination, Grid, Shard, SweepOptions};
 use irsbot::experiments::ExperimentError;
 use irsbot::world::{Overrides, World};
@@ -49,13 +49,6 @@ pub struct MergeArgs {
     /// Write the merged lines here (default: stdout).
     #[arg(long)]
     pub out: Option<PathBuf>,
-}
-
-fn usage(flag: &str, problem: impl Into<String>) -> CliError {
-    CliError::Usage {
-        flag: flag.to_string(),
-        problem: problem.into(),
-    }
 }
 
 /// The grid a sweep's flags describe (flag values are checked here and by the world's

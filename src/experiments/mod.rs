@@ -53,5 +53,5 @@ pub enum ExperimentError {
     Merge(String),
     /// The time-expanded graph could not be built.
     #[error("time-expanded graph: {0}")]
-    Graph(String),
+    Graph(#[from] crate::plan::graph::GraphError),
 }

@@ -61,7 +61,7 @@ pub struct PaperStudy {
 /// path, and per r_min the plan (through [`qos::plan_with_qos`]).
 pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, ExperimentError> {
     let problem = Problem::from_world(world);
-    let mut g = TimeGraph::build(&problem).map_err(|e| ExperimentError::Graph(e.to_string()))?;
+    let mut g = TimeGraph::build(&problem)?;
     let me_path = g.min_energy(&problem);
     // MR needs every edge; build them once, then each M works on its own copy.
     g.build_all_edges();

@@ -26,6 +26,24 @@ use crate::qos::QosOptions;
 use crate::sim::TrackerGains;
 use crate::world::{Overrides, World};
 
+/// A sweep value (a grid list, seeds, a shard or its environment) that does not parse: what
+/// is wrong, for a person. The command line names the flag.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct ValueError(pub String);
+
+impl From<String> for ValueError {
+    fn from(s: String) -> Self {
+        ValueError(s)
+    }
+}
+
+impl From<&str> for ValueError {
+    fn from(s: &str) -> Self {
+        ValueError(s.to_string())
+    }
+}
+
 /// The parameters of one job.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Combination {
@@ -116,7 +134,7 @@ impl Shard {
     pub const ALL: Shard = Shard { index: 0, count: 1 };
 
     /// Parses `I/N`.
-    pub fn parse(s: &str) -> Result<Shard, String> {
+    pub fn parse(s: &str) -> Result<Shard, ValueError> {
         let (i, n) = s
             .split_once('/')
             .ok_or_else(|| format!("expected I/N (e.g. 0/4), got {s:?}"))?;
@@ -132,14 +150,12 @@ impl Shard {
     }
 
     /// Checks 0 ≤ index < count.
-    pub fn new(index: usize, count: usize) -> Result<Shard, String> {
+    pub fn new(index: usize, count: usize) -> Result<Shard, ValueError> {
         if count == 0 {
             return Err("the shard count must be at least 1".into());
         }
         if index >= count {
-            return Err(format!(
-                "shard index {index} is not below the count {count}"
-            ));
+            return Err(format!("shard index {index} is not below the count {count}").into());
         }
         Ok(Shard { index, count })
     }
@@ -148,7 +164,7 @@ impl Shard {
     /// (`SLURM_ARRAY_TASK_ID` with `SLURM_ARRAY_TASK_COUNT`) or Kubernetes Indexed Jobs
     /// (`JOB_COMPLETION_INDEX` with `IRSBOT_SHARD_COUNT`, since Kubernetes does not export the
     /// completion count). `get` reads a variable.
-    pub fn from_env(get: impl Fn(&str) -> Option<String>) -> Result<Option<Shard>, String> {
+    pub fn from_env(get: impl Fn(&str) -> Option<String>) -> Result<Option<Shard>, ValueError> {
         let num = |name: &str| -> Result<Option<usize>, String> {
             match get(name) {
                 None => Ok(None),
@@ -186,7 +202,10 @@ impl Shard {
 }
 
 /// Parses a comma-separated list (`0,16,32`) with `parse` for each item.
-pub fn parse_list<T>(s: &str, parse: impl Fn(&str) -> Result<T, String>) -> Result<Vec<T>, String> {
+pub fn parse_list<T>(
+    s: &str,
+    parse: impl Fn(&str) -> Result<T, String>,
+) -> Result<Vec<T>, ValueError> {
     let v: Vec<T> = s
         .split(',')
         .map(|p| parse(p.trim()))
@@ -198,7 +217,7 @@ pub fn parse_list<T>(s: &str, parse: impl Fn(&str) -> Result<T, String>) -> Resu
 }
 
 /// Parses seeds: `A..B` (B excluded), `A..=B`, or a comma-separated list.
-pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
+pub fn parse_seeds(s: &str) -> Result<Vec<u64>, ValueError> {
     let num = |p: &str| -> Result<u64, String> {
         p.trim()
             .parse()
@@ -212,10 +231,10 @@ pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
         parse_list(s, num)?
     };
     if v.is_empty() {
-        return Err(format!("{s:?} gives no seeds"));
+        return Err(format!("{s:?} gives no seeds").into());
     }
     if v.len() > 1_000_000 {
-        return Err(format!("{s:?} gives {} seeds; at most 1e6", v.len()));
+        return Err(format!("{s:?} gives {} seeds; at most 1e6", v.len()).into());
     }
     Ok(v)
 }

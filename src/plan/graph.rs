@@ -70,21 +70,11 @@ pub struct TimeGraph {
 }
 
 /// Why no graph could be built.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GraphError {
     /// The start or the goal is inside an inflated ellipse or outside the room.
+    #[error("the {0} is inside an inflated obstacle (Con_Ob) or outside the room")]
     EndNotFree(&'static str),
-}
-
-impl std::fmt::Display for GraphError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            GraphError::EndNotFree(w) => write!(
-                f,
-                "the {w} is inside an inflated obstacle (Con_Ob) or outside the room"
-            ),
-        }
-    }
 }
 
 /// True when the segment p0→p1 stays outside every inflated ellipse (f ≥ d_s all along).

@@ -46,11 +46,11 @@ impl Problem {
         Problem {
             room_m: w.room_m,
             robot: w.robot.clone(),
-            access_point: w.access_point.clone(),
-            irs: w.irs.clone(),
-            radio: w.radio.clone(),
-            mission: w.mission.clone(),
-            planner: w.planner.clone(),
+            access_point: w.access_point,
+            irs: w.irs,
+            radio: w.radio,
+            mission: w.mission,
+            planner: w.planner,
             obstacles: w.obstacles.clone(),
             planning_obstacles: w
                 .obstacles

@@ -37,10 +37,8 @@ fn sane(w: &World) {
     assert!(w.radio.noise_power_w > 0.0 && w.radio.tx_power_w > 0.0);
     assert!(w.mission.timeslots >= 1 && w.planner.safety >= 1.0);
     assert!(w.in_room(w.robot.start_m) && w.in_room(w.robot.goal_m));
-    assert!(
-        Problem::from_world(&w).is_free(w.robot.start_m)
-            && Problem::from_world(&w).is_free(w.robot.goal_m)
-    );
+    let problem = Problem::from_world(w);
+    assert!(problem.is_free(w.robot.start_m) && problem.is_free(w.robot.goal_m));
     assert!((w.robot.goal_m - w.robot.start_m).norm() <= w.deadline_s() * w.robot.v_max_mps + 1e-9);
 }
 

@@ -87,9 +87,10 @@ fn rate_upper_bound(w: &World, map: &RadioMap) -> f64 {
     let k_slots = w.mission.timeslots;
     let d = w.d_max_m();
     let (s, g) = (w.robot.start_m, w.robot.goal_m);
+    let problem = Problem::from_world(w);
     let cells: Vec<(Vec2, f64)> = (0..map.len())
         .map(|i| (map.cell_center(i), env.rate_bps(map.snr_mean[i])))
-        .filter(|(q, _)| Problem::from_world(&w).is_free(*q))
+        .filter(|(q, _)| problem.is_free(*q))
         .collect();
     let mut per_slot = Vec::with_capacity(k_slots + 1);
     for k in 0..=k_slots {
@@ -120,9 +121,8 @@ fn best_graph_path_rate(w: &World, spacing: f64) -> f64 {
     );
     let pos = |i: i64| Vec2::new((i % nx) as f64 * spacing, (i / nx) as f64 * spacing);
     let n = (nx * ny) as usize;
-    let free: Vec<bool> = (0..n as i64)
-        .map(|i| Problem::from_world(&w).is_free(pos(i)))
-        .collect();
+    let problem = Problem::from_world(w);
+    let free: Vec<bool> = (0..n as i64).map(|i| problem.is_free(pos(i))).collect();
     let rate: Vec<f64> = (0..n as i64)
         .map(|i| env.mean_map_rate_bps(pos(i)))
         .collect();
