@@ -49,6 +49,17 @@ impl LosClass {
         LosClass::NlosBoth,
     ];
 
+    /// The class's colour in the figures and the recording (the paper's Fig. "Init": yellow
+    /// NLOS to the AP, blue NLOS to the IRS, green NLOS to both; light grey for LOS to both).
+    pub const fn rgb(self) -> (u8, u8, u8) {
+        match self {
+            LosClass::Los => (235, 235, 235),
+            LosClass::NlosAp => (255, 200, 0),
+            LosClass::NlosIrs => (40, 110, 255),
+            LosClass::NlosBoth => (0, 190, 70),
+        }
+    }
+
     /// The class of a LOS state.
     pub fn of(s: LosState) -> LosClass {
         match (s.ap, s.irs) {

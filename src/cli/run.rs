@@ -122,11 +122,20 @@ fn summary_text(world: &World, run: &Run) -> String {
         let _ = writeln!(
             s,
             "episode     skipped: no path meets r_min by the fitted model (best model rate {} Gbit/s, \
-             exact map {} Gbit/s, r_min {} Gbit/s); nothing recorded",
+             exact map {} Gbit/s, r_min {} Gbit/s)",
             gbps(p.avg_rate_bps_model),
             gbps(p.avg_rate_bps_map),
             gbps(m.rate_min_bps)
         );
+        if let Some(path) = &run.report.recording {
+            let _ = writeln!(
+                s,
+                "recording   {} (scene, maps, the best path found and the planner's events; \
+                 {} messages); open it in Foxglove with foxglove/irsbot-layout.json",
+                path.display(),
+                run.report.messages
+            );
+        }
         let _ = writeln!(s, "elapsed     {elapsed_ms:.0} ms");
         return s;
     };

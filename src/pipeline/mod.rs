@@ -8,6 +8,7 @@
 //! Nothing here prints or knows the command line; cancellation is a [`CancelToken`] checked
 //! between stages and at every physics step.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -17,7 +18,7 @@ use crate::plan::{Plan, PlanOptions, Problem};
 use crate::qos::{plan_with_qos, QosOptions, QosPlan};
 use crate::radiomap::{build_exact, RadioMap};
 use crate::record::{RecordError, Recorder};
-use crate::sim::{run_episode, Episode, EpisodeOptions, SimError, TrackerGains};
+use crate::sim::{run_episode, Episode, EpisodeOptions, PhysicsScene, SimError, TrackerGains};
 use crate::world::World;
 
 mod summary;
@@ -166,8 +167,9 @@ pub struct EpisodeReport {
 }
 
 /// The episode stage: tracks `plan` in the physics with the fading of `seed`, recording to
-/// `recording` if given, and summarises. An infeasible plan is not simulated and records
-/// nothing (its summary says `episode_skipped`).
+/// `recording` if given, and summarises. An infeasible plan is not simulated (its summary says
+/// `episode_skipped`) but is still recorded: the scene, the maps, the best path found and the
+/// planner's events, which is when a user most wants to look.
 pub fn simulate(
     world: &World,
     radio: &RadioStage,
@@ -179,15 +181,7 @@ pub fn simulate(
 ) -> Result<EpisodeReport, PipelineError> {
     let t = Instant::now();
     let p = plan.plan();
-    let mut report = EpisodeReport {
-        summary: EpisodeSummary::new(world, seed, radio, plan),
-        episode: None,
-        recording: None,
-        messages: 0,
-    };
-    if !p.feasible {
-        return Ok(report);
-    }
+    let mut summary = EpisodeSummary::new(world, seed, radio, plan);
     let eo = EpisodeOptions {
         seed,
         gains,
@@ -199,34 +193,102 @@ pub fn simulate(
         },
         e => PipelineError::Episode(e),
     };
-    let (episode, written, messages) = match recording {
-        Some(path) => {
-            let output = |source: RecordError| PipelineError::Recording {
-                path: path.to_path_buf(),
-                source,
-            };
-            let mut rec = Recorder::create(path).map_err(output)?;
-            rec.write_maps(&radio.map);
-            rec.write_plan(p, world.robot.antenna_height_m * 0.1);
-            // On an error the recorder is dropped, which removes its temporary file.
-            let ep = run_episode(world, &p.waypoints, &eo, &mut rec).map_err(interrupted)?;
-            let messages = rec.message_count();
-            check(cancel, "the recording")?;
-            let written = rec.finish().map_err(output)?;
-            (ep, Some(written), messages)
-        }
-        None => {
+    let Some(path) = recording else {
+        let episode = if p.feasible {
             let ep = run_episode(world, &p.waypoints, &eo, &mut ()).map_err(interrupted)?;
-            (ep, None, 0)
-        }
+            summary.add_episode(&ep, None, ms(t));
+            Some(ep)
+        } else {
+            None
+        };
+        return Ok(EpisodeReport {
+            summary,
+            episode,
+            recording: None,
+            messages: 0,
+        });
     };
-    report
-        .summary
-        .add_episode(&episode, written.as_deref(), ms(t));
-    report.episode = Some(episode);
-    report.recording = written;
-    report.messages = messages;
-    Ok(report)
+    let output = |source: RecordError| PipelineError::Recording {
+        path: path.to_path_buf(),
+        source,
+    };
+    // On an error the recorder is dropped, which removes its temporary file.
+    let mut rec = Recorder::create(path).map_err(output)?;
+    rec.write_maps(&radio.map);
+    rec.write_plan(p, world.robot.antenna_height_m * 0.1);
+    let episode = if p.feasible {
+        let ep = run_episode(world, &p.waypoints, &eo, &mut rec).map_err(interrupted)?;
+        summary.add_episode(&ep, Some(path), ms(t));
+        Some(ep)
+    } else {
+        let scene = PhysicsScene::new(world, world.robot.start_m);
+        rec.write_scene(world, scene.polygons());
+        summary.recording = Some(path.display().to_string());
+        None
+    };
+    check(cancel, "the recording")?;
+    record_episode_metadata(&mut rec, world, &summary).map_err(output)?;
+    let messages = rec.message_count();
+    let written = rec.finish().map_err(output)?;
+    summary.recording = Some(written.display().to_string());
+    Ok(EpisodeReport {
+        summary,
+        episode,
+        recording: Some(written),
+        messages,
+    })
+}
+
+/// The recording's Metadata record `irsbot.episode` and its attachments: the world file (its
+/// exact bytes, `application/toml`, named after the file) and the summary
+/// (`application/json`) without what is not the episode's own (the wall-clock timings, keys
+/// ending in `_ms`, and the recording's path), so that the same episode records the same
+/// bytes wherever and whenever it is written.
+fn record_episode_metadata(
+    rec: &mut Recorder,
+    world: &World,
+    s: &EpisodeSummary,
+) -> Result<(), RecordError> {
+    let opt = |x: Option<f64>| x.map_or_else(|| "none".to_string(), |v| v.to_string());
+    let entries: BTreeMap<String, String> = [
+        ("world", s.world.clone()),
+        ("world_file", world.source.display().to_string()),
+        ("irs_elements", s.irs_elements.to_string()),
+        ("rate_min_gbps", s.rate_min_gbps.to_string()),
+        ("seed", s.seed.to_string()),
+        (
+            "rate_model",
+            "paper (eq. snr_max_est fitted to the exact map)".to_string(),
+        ),
+        ("qos", s.qos.clone()),
+        ("plan_status", format!("{:?}", s.plan_status).to_lowercase()),
+        ("feasible", s.feasible.to_string()),
+        ("energy_planned_j", s.energy_planned_j.to_string()),
+        ("energy_realised_j", opt(s.energy_realised_j)),
+        ("avg_rate_bps_realised", opt(s.avg_rate_bps_realised)),
+        ("avg_rate_bps_map", opt(s.avg_rate_bps_map)),
+        (
+            "qos_met",
+            s.qos_met
+                .map_or_else(|| "none".to_string(), |b| b.to_string()),
+        ),
+        ("irsbot_version", env!("CARGO_PKG_VERSION").to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    rec.write_metadata("irsbot.episode", entries)?;
+    let name = world.source.file_name().map_or_else(
+        || "world.toml".to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    rec.attach(&name, "application/toml", world.text().as_bytes())?;
+    let mut v = serde_json::to_value(s).expect("a summary serialises");
+    if let Some(o) = v.as_object_mut() {
+        o.retain(|k, _| !k.ends_with("_ms") && k != "recording");
+    }
+    let json = serde_json::to_vec_pretty(&v).expect("a summary serialises");
+    rec.attach("summary.json", "application/json", &json)
 }
 
 /// Everything [`run`] computed: the stages and the episode.

@@ -50,8 +50,7 @@ pub mod topics;
 
 use messages::stamp;
 pub use messages::time_ns;
-use topics::json_schema;
-pub use topics::{SLOT_FIELDS, TELEMETRY_FIELDS};
+pub use topics::{json_schema_of, sources};
 
 /// A recording that could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -91,6 +90,9 @@ pub struct Recorder {
     radio_map: Channel<Grid>,
     los_map: Channel<Grid>,
     plan: Channel<SceneUpdate>,
+    iterates: Channel<SceneUpdate>,
+    trajectory: Channel<SceneUpdate>,
+    reference: Channel<PoseInFrame>,
     tf: Channel<FrameTransform>,
     pose: Channel<PoseInFrame>,
     links: Channel<SceneUpdate>,
@@ -100,6 +102,9 @@ pub struct Recorder {
     env: Option<RadioEnv>,
     rate_min_bps: f64,
     messages: usize,
+    /// The realised path so far (for `/robot/trajectory`) and the time it was last sent.
+    path: Vec<Vec2>,
+    path_sent_s: f64,
 }
 
 impl Recorder {
@@ -124,24 +129,28 @@ impl Recorder {
                 let _ = std::fs::remove_file(&tmp);
                 mcap_err(e)
             })?;
-        let json_channel = |topic: &str, title: &str, fields: &[(&str, &str)]| {
+        let json_channel = |topic: &str, name: &str, schema: Vec<u8>| {
             ctx.channel_builder(topic)
                 .message_encoding("json")
-                .schema(foxglove::Schema::new(
-                    title,
-                    "jsonschema",
-                    json_schema(title, fields),
-                ))
+                .schema(foxglove::Schema::new(name, "jsonschema", schema))
                 .build_raw()
         };
-        let telemetry = json_channel(topics::TELEMETRY, "irsbot.Telemetry", TELEMETRY_FIELDS)
+        let telemetry = json_channel(
+            topics::TELEMETRY,
+            "irsbot.Telemetry",
+            json_schema_of::<Telemetry>(),
+        )
+        .map_err(mcap_err)?;
+        let slots = json_channel(topics::SLOTS, "irsbot.Slot", json_schema_of::<SlotSample>())
             .map_err(mcap_err)?;
-        let slots = json_channel(topics::SLOTS, "irsbot.Slot", SLOT_FIELDS).map_err(mcap_err)?;
         Ok(Recorder {
             scene: ctx.channel_builder(topics::SCENE).build(),
             radio_map: ctx.channel_builder(topics::RADIO_MAP).build(),
             los_map: ctx.channel_builder(topics::LOS_MAP).build(),
             plan: ctx.channel_builder(topics::PLAN).build(),
+            iterates: ctx.channel_builder(topics::PLAN_ITERATES).build(),
+            trajectory: ctx.channel_builder(topics::TRAJECTORY).build(),
+            reference: ctx.channel_builder(topics::REFERENCE).build(),
             tf: ctx.channel_builder(topics::TF).build(),
             pose: ctx.channel_builder(topics::ROBOT_POSE).build(),
             links: ctx.channel_builder(topics::LINKS).build(),
@@ -155,6 +164,8 @@ impl Recorder {
             env: None,
             rate_min_bps: 0.0,
             messages: 0,
+            path: Vec::new(),
+            path_sent_s: f64::NEG_INFINITY,
         })
     }
 
@@ -163,13 +174,15 @@ impl Recorder {
         self.messages
     }
 
-    /// Logs a `foxglove.Log` event on `/events` at simulation time `t_s`.
-    pub fn event(&mut self, t_s: f64, level: log::Level, message: &str) {
+    /// Logs a `foxglove.Log` event on `/events` at simulation time `t_s`, named by its
+    /// `source` ([`sources`]: `planner`, `physics`, `qos`, `radio`), which the Log panel
+    /// can filter on.
+    pub fn event(&mut self, t_s: f64, level: log::Level, source: &str, message: &str) {
         let msg = Log {
             timestamp: stamp(t_s),
             level: level as i32,
             message: message.into(),
-            name: "irsbot".into(),
+            name: source.into(),
             file: String::new(),
             line: 0,
         };
@@ -179,6 +192,42 @@ impl Recorder {
 }
 
 impl Recorder {
+    /// Writes an MCAP Metadata record `name` with `entries` (Foxglove lists it under the
+    /// file's metadata).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: std::collections::BTreeMap<String, String>,
+    ) -> Result<(), RecordError> {
+        let Some(h) = &self.handle else {
+            return Ok(());
+        };
+        h.write_metadata(name, entries)
+            .map_err(|e| RecordError::Mcap {
+                path: self.target.clone(),
+                reason: e.to_string(),
+            })
+    }
+
+    /// Attaches `data` as `name` with `media_type`, at log and create time 0 so that the same
+    /// episode still records the same bytes.
+    pub fn attach(&mut self, name: &str, media_type: &str, data: &[u8]) -> Result<(), RecordError> {
+        let Some(h) = &self.handle else {
+            return Ok(());
+        };
+        h.attach(&foxglove::McapAttachment {
+            log_time: 0,
+            create_time: 0,
+            name: name.to_string(),
+            media_type: media_type.to_string(),
+            data: std::borrow::Cow::Borrowed(data),
+        })
+        .map_err(|e| RecordError::Mcap {
+            path: self.target.clone(),
+            reason: e.to_string(),
+        })
+    }
+
     /// Closes the recording and renames it into place; returns the final path.
     pub fn finish(mut self) -> Result<PathBuf, RecordError> {
         let handle = self.handle.take();
@@ -188,10 +237,14 @@ impl Recorder {
                 reason: e.to_string(),
             })?;
             use std::io::Write;
-            w.flush().map_err(|e| RecordError::Io {
-                path: self.target.clone(),
-                reason: e.to_string(),
-            })?;
+            // On the disk before it takes the final name: a crash after the rename must not
+            // leave a recording with missing blocks under it.
+            w.flush()
+                .and_then(|_| w.get_ref().sync_all())
+                .map_err(|e| RecordError::Io {
+                    path: self.target.clone(),
+                    reason: e.to_string(),
+                })?;
         }
         std::fs::rename(&self.tmp, &self.target).map_err(|e| RecordError::Io {
             path: self.target.clone(),

@@ -3,7 +3,29 @@
 use super::messages::*;
 use super::*;
 
-pub(super) fn contact_name(c: Contact) -> String {
+impl Recorder {
+    /// Sends the realised path so far on `/robot/trajectory` (`last`: the final one).
+    fn write_trajectory(&mut self, t_s: f64, last: bool) {
+        if self.path.len() < 2 || (last && self.path_sent_s >= t_s) {
+            return;
+        }
+        let mut e = entity("trajectory", t_s);
+        let z = self.env.as_ref().map_or(0.05, |env| 0.1 * env.z_r);
+        e.lines
+            .push(polyline(&self.path, z, 0.05, rgba(0.1, 0.85, 1.0, 0.95)));
+        self.trajectory.log_with_time(
+            &SceneUpdate {
+                deletions: Vec::new(),
+                entities: vec![e],
+            },
+            time_ns(t_s),
+        );
+        self.path_sent_s = t_s;
+        self.messages += 1;
+    }
+}
+
+fn contact_name(c: Contact) -> String {
     match c {
         Contact::Obstacle(i) => format!("obstacle O{}", i + 1),
         Contact::Wall(i) => format!("wall {}", ["x = 0", "x = W", "y = 0", "y = H"][i.min(3)]),
@@ -18,6 +40,7 @@ impl EpisodeObserver for Recorder {
         self.event(
             0.0,
             log::Level::Info,
+            sources::PHYSICS,
             &format!(
                 "episode: {} slots of {} s, physics step {} s ({} steps); drive R = {:.3} Ω, \
                  f_c = {:.2} N, b = {} N·s/m, P0 = {:.2} W",
@@ -57,6 +80,21 @@ impl EpisodeObserver for Recorder {
             },
             ns,
         );
+        self.reference.log_with_time(
+            &PoseInFrame {
+                timestamp: stamp(t.t_s),
+                frame_id: "world".into(),
+                pose: pose_xyz_yaw(t.ref_x_m, t.ref_y_m, 0.0, t.ref_heading_rad),
+            },
+            ns,
+        );
+        self.messages += 1;
+        self.path.push(Vec2::new(t.x_m, t.y_m));
+        // The trail is re-sent whole (a SceneUpdate replaces its entity) once a second of
+        // simulation time: 20 Hz points, ~30 messages per episode instead of ~600.
+        if t.t_s >= self.path_sent_s + 1.0 - 1e-9 {
+            self.write_trajectory(t.t_s, false);
+        }
         if let Some(env) = &self.env {
             let z = env.z_r;
             let ray = |to: crate::geometry::Vec3, clear: bool| LinePrimitive {
@@ -95,7 +133,8 @@ impl EpisodeObserver for Recorder {
         if s.rate_bps < self.rate_min_bps {
             self.event(
                 s.t_s,
-                log::Level::Info,
+                log::Level::Warning,
+                sources::QOS,
                 &format!(
                     "slot {}: realised rate {:.3} Gbit/s below r_min = {:.3} Gbit/s \
                      (LOS AP {}, LOS IRS {})",
@@ -128,7 +167,7 @@ impl EpisodeObserver for Recorder {
         } else {
             log::Level::Warning
         };
-        self.event(t_s, level, &msg);
+        self.event(t_s, level, sources::PHYSICS, &msg);
     }
 
     fn finish(&mut self, e: &Episode) {
@@ -138,9 +177,11 @@ impl EpisodeObserver for Recorder {
         } else {
             (log::Level::Warning, "MISSED")
         };
+        self.write_trajectory(t, true);
         self.event(
             t,
             level,
+            sources::QOS,
             &format!(
                 "QoS {qos}: realised average rate {:.3} Gbit/s vs r_min {:.3} Gbit/s \
                  (exact map along the realised path {:.3} Gbit/s)",
@@ -152,6 +193,7 @@ impl EpisodeObserver for Recorder {
         self.event(
             t,
             log::Level::Info,
+            sources::PHYSICS,
             &format!(
                 "episode end: energy realised {:.2} J vs planned {:.2} J; {} collisions; \
                  tracking error RMS {:.3} m, max {:.3} m",

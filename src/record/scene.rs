@@ -171,41 +171,78 @@ impl Recorder {
 
     /// Logs the radio map on `/radio_map` (mean SNR*, dB) and `/los_map` (LOS class) at time 0.
     pub fn write_maps(&mut self, map: &RadioMap) {
-        let grid = |name: &str, values: &mut dyn Iterator<Item = f32>| {
-            let mut data = Vec::with_capacity(map.len() * 4);
-            for v in values {
-                data.extend_from_slice(&v.to_le_bytes());
-            }
-            Grid {
-                timestamp: stamp(0.0),
-                frame_id: "world".into(),
-                pose: pose_xyz_yaw(0.0, 0.0, 0.005, 0.0),
-                column_count: map.nx as u32,
-                cell_size: Some(Vector2 {
-                    x: map.resolution_m,
-                    y: map.resolution_m,
-                }),
-                row_stride: (map.nx * 4) as u32,
-                cell_stride: 4,
-                fields: vec![PackedElementField {
-                    name: name.into(),
-                    offset: 0,
-                    r#type: foxglove::messages::packed_element_field::NumericType::Float32 as i32,
-                }],
-                data: data.into(),
-            }
+        use foxglove::messages::packed_element_field::NumericType;
+        let field = |name: &str, offset: u32, t: NumericType| PackedElementField {
+            name: name.into(),
+            offset,
+            r#type: t as i32,
         };
+        let grid = |z: f64, stride: usize, fields: Vec<PackedElementField>, data: Vec<u8>| Grid {
+            timestamp: stamp(0.0),
+            frame_id: "world".into(),
+            pose: pose_xyz_yaw(0.0, 0.0, z, 0.0),
+            column_count: map.nx as u32,
+            cell_size: Some(Vector2 {
+                x: map.resolution_m,
+                y: map.resolution_m,
+            }),
+            row_stride: (map.nx * stride) as u32,
+            cell_stride: stride as u32,
+            fields,
+            data: data.into(),
+        };
+        // Mean SNR* (dB), FLOAT32; the layout colours it over RADIO_MAP_RANGE_DB.
+        let db: Vec<f32> = map
+            .snr_mean
+            .iter()
+            .map(|&s| (10.0 * s.max(1e-30).log10()) as f32)
+            .collect();
+        let data: Vec<u8> = db.iter().flat_map(|v| v.to_le_bytes()).collect();
         let snr = grid(
-            "snr_db",
-            &mut map
-                .snr_mean
-                .iter()
-                .map(|&s| (10.0 * s.max(1e-30).log10()) as f32),
+            topics::RADIO_MAP_Z_M,
+            4,
+            vec![field("snr_db", 0, NumericType::Float32)],
+            data,
         );
         self.radio_map.log_with_time(&snr, 0u64);
-        let los = grid("los_class", &mut map.class.iter().map(|&c| c as u8 as f32));
+        // LOS class as RGBA bytes in the figures' colours (Foxglove's "rgba-fields" mode) and
+        // the class number itself, UINT8 each.
+        let mut data = Vec::with_capacity(map.len() * 5);
+        for &c in &map.class {
+            let (r, g, b) = c.rgb();
+            data.extend_from_slice(&[r, g, b, 150, c as u8]);
+        }
+        let los = grid(
+            topics::LOS_MAP_Z_M,
+            5,
+            vec![
+                field("red", 0, NumericType::Uint8),
+                field("green", 1, NumericType::Uint8),
+                field("blue", 2, NumericType::Uint8),
+                field("alpha", 3, NumericType::Uint8),
+                field("los_class", 4, NumericType::Uint8),
+            ],
+            data,
+        );
         self.los_map.log_with_time(&los, 0u64);
         self.messages += 2;
+        let (lo, hi) = (0..map.len())
+            .filter(|&i| map.free[i] && db[i].is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), i| {
+                (lo.min(db[i] as f64), hi.max(db[i] as f64))
+            });
+        let (min_db, max_db) = topics::RADIO_MAP_RANGE_DB;
+        if lo < min_db || hi > max_db {
+            self.event(
+                0.0,
+                log::Level::Warning,
+                sources::RADIO,
+                &format!(
+                    "the radio map spans {lo:.1}…{hi:.1} dB, beyond the layout's colour range \
+                     {min_db}…{max_db} dB: set min/max of the /radio_map layer in the 3D panel"
+                ),
+            );
+        }
     }
 
     /// Logs the plan on `/plan` at time 0: the initial path, every SCO iterate (thin, grey)
@@ -236,15 +273,18 @@ impl Recorder {
         if let Some(p) = &plan.mr_path {
             push("initial-mr", p, 0.04, rgba(1.0, 0.5, 0.8, 0.6), false);
         }
-        for (j, it) in plan.iterations.iter().enumerate().skip(1) {
-            push(
-                &format!("iterate-{j}"),
-                &it.waypoints,
-                0.02,
-                rgba(0.7, 0.7, 0.7, 0.5),
-                false,
-            );
-        }
+        let iterates: Vec<SceneEntity> = plan
+            .iterations
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(j, it)| {
+                let mut e = entity(&format!("iterate-{j}"), 0.0);
+                e.lines
+                    .push(polyline(&it.waypoints, z, 0.02, rgba(0.7, 0.7, 0.7, 0.5)));
+                e
+            })
+            .collect();
         if !plan.waypoints.is_empty() {
             push(
                 "plan",
@@ -261,7 +301,15 @@ impl Recorder {
             },
             0u64,
         );
-        self.messages += 1;
+        // The SCO iterates on a topic of their own, so the plan can be shown without them.
+        self.iterates.log_with_time(
+            &SceneUpdate {
+                deletions: Vec::new(),
+                entities: iterates,
+            },
+            0u64,
+        );
+        self.messages += 2;
         let level = if plan.feasible {
             log::Level::Info
         } else {
@@ -270,6 +318,7 @@ impl Recorder {
         self.event(
             0.0,
             level,
+            sources::PLANNER,
             &format!(
                 "planner: {:?}, initial {:?}, {} iterates, E = {:.1} J, model rate {:.3} Gbit/s, \
                  map rate {:.3} Gbit/s: {}",

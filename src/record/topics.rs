@@ -20,61 +20,43 @@ pub const TELEMETRY: &str = "/telemetry";
 pub const SLOTS: &str = "/slots";
 /// Events (foxglove.Log).
 pub const EVENTS: &str = "/events";
+/// Every SCO iterate (foxglove.SceneUpdate), apart from the plan.
+pub const PLAN_ITERATES: &str = "/plan/iterates";
+/// The realised path so far (foxglove.SceneUpdate, re-sent every slot and at the end).
+pub const TRAJECTORY: &str = "/robot/trajectory";
+/// The reference point the tracker follows, heading along the reference velocity
+/// (foxglove.PoseInFrame).
+pub const REFERENCE: &str = "/reference";
 
-/// JSON schema of a flat object whose fields are numbers or booleans.
-pub(super) fn json_schema(title: &str, fields: &[(&str, &str)]) -> Vec<u8> {
-    let props: serde_json::Map<String, serde_json::Value> = fields
-        .iter()
-        .map(|(k, t)| ((*k).to_string(), serde_json::json!({ "type": t })))
-        .collect();
-    serde_json::to_vec(&serde_json::json!({
-        "title": title,
-        "type": "object",
-        "properties": props,
-    }))
-    .unwrap_or_default()
+/// Colour range of `/radio_map` in the shipped layout (dB; Foxglove's 3D panel takes the
+/// range from the layer, not the data). It is the link budget of the shipped radio settings
+/// with about 5 dB to spare: the mean SNR* peaks under the AP, p_t/σ² + 10·log10(ρN) −
+/// 20·log10(4.5 m) = 31 dB on `paper.toml` (46 dB with the calibrated −94 dBm noise), and is
+/// lowest in NLOS corners, −25 dB (−2 dB calibrated). A map outside it gets a warning on
+/// `/events`.
+pub const RADIO_MAP_RANGE_DB: (f64, f64) = (-30.0, 50.0);
+
+/// Height of `/radio_map` and `/los_map` above the floor (m): apart, so they do not flicker
+/// together when both are shown.
+pub const RADIO_MAP_Z_M: f64 = 0.004;
+/// See [`RADIO_MAP_Z_M`].
+pub const LOS_MAP_Z_M: f64 = 0.008;
+
+/// Sources of `/events` (the `name` of each `foxglove.Log`).
+pub mod sources {
+    /// The planner's status and the QoS margin search.
+    pub const PLANNER: &str = "planner";
+    /// The episode: drive, collisions, energy and tracking.
+    pub const PHYSICS: &str = "physics";
+    /// Shortfalls below r_min and the QoS verdict.
+    pub const QOS: &str = "qos";
+    /// The radio map (its colour range).
+    pub const RADIO: &str = "radio";
 }
 
-/// Field names and JSON types of [`Telemetry`].
-pub const TELEMETRY_FIELDS: &[(&str, &str)] = &[
-    ("t_s", "number"),
-    ("slot", "integer"),
-    ("x_m", "number"),
-    ("y_m", "number"),
-    ("ref_x_m", "number"),
-    ("ref_y_m", "number"),
-    ("speed_mps", "number"),
-    ("ref_speed_mps", "number"),
-    ("heading_rad", "number"),
-    ("voltage_v", "number"),
-    ("current_a", "number"),
-    ("power_w", "number"),
-    ("power_planned_w", "number"),
-    ("energy_j", "number"),
-    ("energy_planned_j", "number"),
-    ("snr_db", "number"),
-    ("rate_bps", "number"),
-    ("avg_rate_bps", "number"),
-    ("rate_min_bps", "number"),
-    ("los_ap", "boolean"),
-    ("los_irs", "boolean"),
-    ("clearance_m", "number"),
-    ("tracking_error_m", "number"),
-    ("saturated", "boolean"),
-];
-
-/// Field names and JSON types of [`SlotSample`] (positions are [x, y] arrays).
-pub const SLOT_FIELDS: &[(&str, &str)] = &[
-    ("k", "integer"),
-    ("t_s", "number"),
-    ("position", "array"),
-    ("waypoint", "array"),
-    ("los_ap", "boolean"),
-    ("los_irs", "boolean"),
-    ("snr", "number"),
-    ("rate_bps", "number"),
-    ("map_rate_bps", "number"),
-    ("energy_j", "number"),
-    ("energy_planned_j", "number"),
-    ("waiting", "boolean"),
-];
+/// The JSON Schema of `T`, derived from the type itself (schemars, draft 2020-12): every
+/// field with its type, arrays with their `items`, every field required. Foxglove parses a
+/// `jsonschema` channel from it; a schema it cannot read drops the channel.
+pub fn json_schema_of<T: schemars::JsonSchema>() -> Vec<u8> {
+    serde_json::to_vec(&schemars::schema_for!(T)).expect("a schema serialises")
+}

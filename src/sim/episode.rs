@@ -64,7 +64,7 @@ pub struct EpisodeStart<'a> {
 }
 
 /// A telemetry sample (at `sim.telemetry_hz`, and at every slot time).
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, schemars::JsonSchema)]
 pub struct Telemetry {
     /// Simulation time (s).
     pub t_s: f64,
@@ -82,8 +82,10 @@ pub struct Telemetry {
     pub speed_mps: f64,
     /// Reference speed (m/s).
     pub ref_speed_mps: f64,
-    /// Heading of the velocity (rad).
+    /// Heading of the velocity, held while the robot is at rest (rad).
     pub heading_rad: f64,
+    /// Heading of the reference velocity, held while the reference is at rest (rad).
+    pub ref_heading_rad: f64,
     /// Motor voltage (V).
     pub voltage_v: f64,
     /// Motor current (A).
@@ -118,7 +120,7 @@ pub struct Telemetry {
 }
 
 /// The realised radio at a slot time k·slot_s.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, schemars::JsonSchema)]
 pub struct SlotSample {
     /// k.
     pub k: usize,
@@ -287,6 +289,14 @@ pub fn run_episode(
     let tel_every = ((1.0 / (world.sim.telemetry_hz * dt)).round() as usize).max(1);
 
     let mut scene = PhysicsScene::new(world, waypoints[0]);
+    // Headings are held while the robot (or its reference) is at rest: it starts facing its
+    // first move, and a stop does not snap it to 0.
+    let first_move = waypoints
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .find(|d| d.norm() > WAITING_SLOT_M);
+    let mut heading_rad = first_move.map_or(0.0, |d| d.y.atan2(d.x));
+    let mut ref_heading_rad = heading_rad;
     let mass = scene.mass_kg();
     let tracker = Tracker::new(
         opts.gains,
@@ -408,6 +418,12 @@ pub fn run_episode(
             } else {
                 (0.0, 0.0)
             };
+            if v.norm() > STICTION_SPEED_MPS {
+                heading_rad = v.y.atan2(v.x);
+            }
+            if v_ref.norm() > STICTION_SPEED_MPS {
+                ref_heading_rad = v_ref.y.atan2(v_ref.x);
+            }
             let tel = Telemetry {
                 t_s: t,
                 slot: block,
@@ -417,7 +433,8 @@ pub fn run_episode(
                 ref_y_m: q_ref.y,
                 speed_mps: v.norm(),
                 ref_speed_mps: v_ref.norm(),
-                heading_rad: if v.norm() > 1e-9 { v.y.atan2(v.x) } else { 0.0 },
+                heading_rad,
+                ref_heading_rad,
                 voltage_v: last_out.voltage_v,
                 current_a: last_out.current_a,
                 power_w: last_out.power_w,

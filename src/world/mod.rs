@@ -344,6 +344,11 @@ impl World {
         })
     }
 
+    /// The world file's text as it was read (empty for a world built from parts).
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
     /// The deadline K·Δt (s).
     pub fn deadline_s(&self) -> f64 {
         self.mission.timeslots as f64 * self.mission.slot_s

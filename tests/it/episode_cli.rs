@@ -177,8 +177,10 @@ fn an_infeasible_plan_is_not_an_error() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     assert_eq!(v["feasible"], false);
     assert_eq!(v["episode_skipped"], true);
-    assert!(v["recording"].is_null());
-    assert!(!path.exists());
+    // Nothing was simulated, but the plan is recorded for a look in Foxglove.
+    assert!(v["energy_realised_j"].is_null() && v["sim_steps"].is_null());
+    assert_eq!(v["recording"].as_str(), Some(path.to_str().expect("utf8")));
+    assert!(path.exists());
 }
 
 #[test]
@@ -192,13 +194,22 @@ fn bad_flags_are_input_errors() {
 
 #[test]
 fn an_infeasible_plan_says_why_in_text() {
+    let path = out("never-text.mcap");
     let o = bin()
-        .args(["run", "worlds/paper.toml", "--rmin-gbps", "5"])
+        .args(["run", "worlds/paper.toml", "--rmin-gbps", "5", "--out"])
+        .arg(&path)
         .output()
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = String::from_utf8_lossy(&o.stdout);
     assert!(s.contains("INFEASIBLE"), "{s}");
-    assert!(s.contains("skipped"), "{s}");
-    assert!(s.contains("nothing recorded"), "{s}");
+    assert!(
+        s.contains("episode     skipped: no path meets r_min"),
+        "{s}"
+    );
+    let line = format!(
+        "recording   {} (scene, maps, the best path found",
+        path.display()
+    );
+    assert!(s.contains(&line), "{s}");
 }

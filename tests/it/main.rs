@@ -9,6 +9,7 @@ mod bad_worlds;
 mod determinism;
 mod episode_cli;
 mod faults;
+mod foxglove_views;
 mod fuzz_world;
 mod geometry;
 mod pipeline_random_worlds;

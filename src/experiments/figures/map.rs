@@ -15,9 +15,9 @@ use crate::world::{linear_to_db, World};
 /// untinted.
 pub const CLASS_TINT: [Option<(u8, u8, u8)>; 4] = [
     None,
-    Some((255, 200, 0)),
-    Some((40, 110, 255)),
-    Some((0, 190, 70)),
+    Some(LosClass::NlosAp.rgb()),
+    Some(LosClass::NlosIrs.rgb()),
+    Some(LosClass::NlosBoth.rgb()),
 ];
 
 /// Strength of the class tint over the grey scale (0: none, 1: flat colour).

@@ -1,0 +1,333 @@
+//! What Foxglove needs of a recording and of the shipped layout, checked on a real episode of
+//! the paper world (the pipeline `irsbot run` uses):
+//! - every JSON channel's schema is one Foxglove's JSON-schema parser accepts (its rules,
+//!   from Lichtblick's `parseJsonSchema.ts`, restated below), and every recorded message
+//!   validates against it (the `jsonschema` crate) with exactly its properties;
+//! - every message path of the layout names a recorded topic and a field of its schema; every
+//!   panel has a title and sits in the layout tree; the radio-map colour range is the
+//!   recorder's;
+//! - the grids: `/radio_map` FLOAT32 dB, `/los_map` UINT8 RGBA fields, at distinct heights;
+//! - the Metadata record `irsbot.episode` and the attachments (the world file's exact bytes,
+//!   the summary);
+//! - an infeasible plan is recorded too.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use irsbot::pipeline::{self, Options};
+use irsbot::record::topics;
+use irsbot::World;
+use serde_json::Value;
+
+fn paper() -> World {
+    World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).expect("paper")
+}
+
+fn record(world: &World, name: &str) -> (PathBuf, irsbot::pipeline::Run) {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("foxglove");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join(name);
+    let run = pipeline::run(
+        world,
+        &Options {
+            recording: Some(path.clone()),
+            ..Default::default()
+        },
+    )
+    .expect("run");
+    (path, run)
+}
+
+/// Lichtblick's rules for a `jsonschema` channel: an object with `type: "object"`, each
+/// property one `type` string among boolean, string, number, integer, object (recursively)
+/// and array, an array with an `items` object whose `type` is one of those but array.
+/// Anything else (a type list such as `["number", "null"]`, `$ref`, `anyOf`) drops the channel.
+fn foxglove_accepts(schema: &Value, at: &str) -> Result<(), String> {
+    if schema["type"] != "object" {
+        return Err(format!("{at}: not `type: object`"));
+    }
+    let props = schema["properties"]
+        .as_object()
+        .ok_or(format!("{at}: no properties"))?;
+    for (k, p) in props {
+        let at = format!("{at}.{k}");
+        match p["type"].as_str() {
+            Some("boolean" | "string" | "number" | "integer") => {}
+            Some("object") => foxglove_accepts(p, &at)?,
+            Some("array") => match p["items"]["type"].as_str() {
+                Some("boolean" | "string" | "number" | "integer") => {}
+                Some("object") => foxglove_accepts(&p["items"], &at)?,
+                other => return Err(format!("{at}: array items of type {other:?}")),
+            },
+            _ => return Err(format!("{at}: type {} is not one string", p["type"])),
+        }
+    }
+    Ok(())
+}
+
+struct Recording {
+    /// Topic → (schema name, schema encoding, schema bytes).
+    schemas: BTreeMap<String, (String, String, Vec<u8>)>,
+    /// Topic → messages (raw bytes), in log-time order.
+    messages: BTreeMap<String, Vec<Vec<u8>>>,
+    metadata: BTreeMap<String, BTreeMap<String, String>>,
+    attachments: BTreeMap<String, (String, Vec<u8>)>,
+}
+
+fn read(path: &Path) -> Recording {
+    let bytes = std::fs::read(path).expect("recording");
+    let mut r = Recording {
+        schemas: BTreeMap::new(),
+        messages: BTreeMap::new(),
+        metadata: BTreeMap::new(),
+        attachments: BTreeMap::new(),
+    };
+    for m in mcap::MessageStream::new(&bytes).expect("mcap") {
+        let m = m.expect("message");
+        if let Some(s) = &m.channel.schema {
+            r.schemas.insert(
+                m.channel.topic.clone(),
+                (s.name.clone(), s.encoding.clone(), s.data.to_vec()),
+            );
+        }
+        r.messages
+            .entry(m.channel.topic.clone())
+            .or_default()
+            .push(m.data.to_vec());
+    }
+    let summary = mcap::read::Summary::read(&bytes)
+        .expect("summary")
+        .expect("a summary section");
+    for i in &summary.metadata_indexes {
+        let md = mcap::read::metadata(&bytes, i).expect("metadata");
+        r.metadata.insert(md.name, md.metadata);
+    }
+    for i in &summary.attachment_indexes {
+        let a = mcap::read::attachment(&bytes, i).expect("attachment");
+        r.attachments
+            .insert(a.name.clone(), (a.media_type.clone(), a.data.to_vec()));
+    }
+    r
+}
+
+#[test]
+fn json_channels_have_schemas_foxglove_parses_and_every_message_validates() {
+    let (path, _) = record(&paper(), "schemas.mcap");
+    let rec = read(&path);
+    let mut checked = 0;
+    for topic in [topics::TELEMETRY, topics::SLOTS] {
+        let (_, encoding, data) = &rec.schemas[topic];
+        assert_eq!(encoding, "jsonschema", "{topic}");
+        let schema: Value = serde_json::from_slice(data).expect("schema json");
+        foxglove_accepts(&schema, topic).unwrap();
+        let validator = jsonschema::validator_for(&schema).expect("a valid JSON Schema");
+        let props: BTreeSet<&String> = schema["properties"]
+            .as_object()
+            .expect("properties")
+            .keys()
+            .collect();
+        for m in &rec.messages[topic] {
+            let v: Value = serde_json::from_slice(m).expect("message json");
+            if let Err(e) = validator.validate(&v) {
+                panic!("{topic}: {v} does not validate: {e}");
+            }
+            let keys: BTreeSet<&String> = v.as_object().expect("object").keys().collect();
+            assert_eq!(keys, props, "{topic}: message keys differ from the schema");
+            checked += 1;
+        }
+    }
+    assert!(checked > 600, "{checked} messages");
+    // A schema that Foxglove would drop is caught: an Option field (schemars: a type list).
+    let bad: Value = serde_json::json!({"type": "object", "properties": {
+        "x": {"type": ["number", "null"]}, "p": {"type": "array"}}});
+    assert!(foxglove_accepts(&bad, "bad").is_err());
+}
+
+#[test]
+fn the_layout_names_recorded_fields_and_every_panel_is_titled_and_placed() {
+    let (path, _) = record(&paper(), "layout.mcap");
+    let rec = read(&path);
+    let layout: Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/foxglove/irsbot-layout.json"
+        ))
+        .expect("layout"),
+    )
+    .expect("layout json");
+    let fields = |topic: &str| -> BTreeSet<String> {
+        let (_, _, data) = rec
+            .schemas
+            .get(topic)
+            .unwrap_or_else(|| panic!("layout names {topic}, which is not recorded"));
+        let s: Value = serde_json::from_slice(data).expect("schema");
+        s["properties"]
+            .as_object()
+            .expect("properties")
+            .keys()
+            .cloned()
+            .collect()
+    };
+    let check_path = |path: &str| {
+        let (topic, field) = path.split_once('.').expect("topic.field");
+        assert!(
+            fields(topic).contains(field),
+            "layout path {path}: {topic} has no field {field}"
+        );
+    };
+    fn leaves(n: &Value, out: &mut Vec<String>) {
+        match n {
+            Value::String(s) => out.push(s.clone()),
+            _ => {
+                leaves(&n["first"], out);
+                leaves(&n["second"], out);
+            }
+        }
+    }
+    let mut placed = Vec::new();
+    leaves(&layout["layout"], &mut placed);
+    let configs = layout["configById"].as_object().expect("configById");
+    let ids: BTreeSet<&String> = configs.keys().collect();
+    assert_eq!(
+        ids,
+        placed.iter().collect(),
+        "panels and the layout tree differ"
+    );
+    let mut paths = 0;
+    for (id, cfg) in configs {
+        for key in ["foxglovePanelTitle", "lichtblickPanelTitle"] {
+            assert!(
+                cfg[key].as_str().is_some_and(|t| !t.is_empty()),
+                "{id}: no {key}"
+            );
+        }
+        if id.starts_with("Plot!") || id.starts_with("StateTransitions!") {
+            for p in cfg["paths"].as_array().expect("paths") {
+                check_path(p["value"].as_str().expect("path"));
+                paths += 1;
+            }
+        }
+        if id.starts_with("Table!") {
+            fields(cfg["topicPath"].as_str().expect("topicPath"));
+        }
+        if id.starts_with("RosOut!") {
+            assert_eq!(cfg["topicToRender"], topics::EVENTS);
+        }
+        if id.starts_with("3D!") {
+            let t = cfg["topics"].as_object().expect("topics");
+            for topic in t.keys() {
+                assert!(
+                    rec.messages.contains_key(topic),
+                    "3D shows unrecorded {topic}"
+                );
+            }
+            let (lo, hi) = topics::RADIO_MAP_RANGE_DB;
+            let map = &t[topics::RADIO_MAP];
+            assert_eq!(map["colorMode"], "colormap");
+            assert_eq!(map["colorField"], "snr_db");
+            assert_eq!(
+                (map["minValue"].as_f64(), map["maxValue"].as_f64()),
+                (Some(lo), Some(hi))
+            );
+            assert_eq!(t[topics::LOS_MAP]["colorMode"], "rgba-fields");
+        }
+    }
+    assert!(paths >= 15, "{paths} paths");
+}
+
+#[test]
+fn grids_metadata_attachments_and_an_infeasible_plan() {
+    use foxglove::messages::Grid;
+    use foxglove::Decode;
+    let world = paper();
+    let (path, run) = record(&world, "meta.mcap");
+    let rec = read(&path);
+    // The grids: FLOAT32 dB and UINT8 RGBA + class, at distinct heights, the map's size.
+    let grid = |topic: &str| Grid::decode(rec.messages[topic][0].as_slice()).expect("grid");
+    let (snr, los) = (grid(topics::RADIO_MAP), grid(topics::LOS_MAP));
+    let names = |g: &Grid| g.fields.iter().map(|f| f.name.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&snr), ["snr_db"]);
+    assert_eq!(names(&los), ["red", "green", "blue", "alpha", "los_class"]);
+    let z = |g: &Grid| {
+        g.pose
+            .as_ref()
+            .and_then(|p| p.position.as_ref())
+            .map(|p| p.z)
+    };
+    assert_eq!(z(&snr), Some(topics::RADIO_MAP_Z_M));
+    assert_eq!(z(&los), Some(topics::LOS_MAP_Z_M));
+    let cells = run.radio.map.len();
+    assert_eq!(los.data.len(), 5 * cells);
+    for (i, c) in run.radio.map.class.iter().enumerate() {
+        let (r, g, b) = c.rgb();
+        assert_eq!(los.data[5 * i..5 * i + 5], [r, g, b, 150, *c as u8]);
+    }
+    // The map is inside the layout's colour range: no radio warning.
+    let events: Vec<foxglove::messages::Log> = rec.messages[topics::EVENTS]
+        .iter()
+        .map(|m| foxglove::messages::Log::decode(m.as_slice()).expect("log"))
+        .collect();
+    assert!(events.iter().all(|e| e.name != "radio"));
+    let sources: BTreeSet<&str> = events.iter().map(|e| e.name.as_str()).collect();
+    assert!(
+        sources.is_subset(&BTreeSet::from(["planner", "physics", "qos"])),
+        "{sources:?}"
+    );
+    // The paper episode misses QoS at 1.5 Gbit/s: the slot shortfalls are warnings.
+    assert!(events
+        .iter()
+        .any(|e| e.name == "qos" && e.level == foxglove::messages::log::Level::Warning as i32));
+    // Metadata and attachments.
+    let md = &rec.metadata["irsbot.episode"];
+    let s = run.summary();
+    assert_eq!(md["world"], "paper");
+    assert_eq!(md["irs_elements"], "64");
+    assert_eq!(md["seed"], "0");
+    assert_eq!(md["qos_met"], s.qos_met.unwrap().to_string());
+    assert_eq!(
+        md["energy_realised_j"],
+        s.energy_realised_j.unwrap().to_string()
+    );
+    assert_eq!(md["irsbot_version"], env!("CARGO_PKG_VERSION"));
+    let (mt, toml) = &rec.attachments["paper.toml"];
+    assert_eq!(mt, "application/toml");
+    assert_eq!(
+        toml,
+        &std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).unwrap()
+    );
+    let (mt, json) = &rec.attachments["summary.json"];
+    assert_eq!(mt, "application/json");
+    let attached: Value = serde_json::from_slice(json).expect("summary json");
+    let mut expected = serde_json::to_value(s).unwrap();
+    expected
+        .as_object_mut()
+        .unwrap()
+        .retain(|k, _| !k.ends_with("_ms") && k != "recording");
+    assert_eq!(attached, expected);
+
+    // An infeasible plan: scene, maps, the best path, the planner's warning and metadata.
+    let w = world
+        .with_overrides(&irsbot::Overrides {
+            rate_min_gbps: Some(5.0),
+            ..Default::default()
+        })
+        .unwrap();
+    let (path, run) = record(&w, "infeasible.mcap");
+    assert!(!run.summary().feasible && run.summary().episode_skipped);
+    assert_eq!(run.report.recording.as_deref(), Some(path.as_path()));
+    let rec = read(&path);
+    for t in [
+        topics::SCENE,
+        topics::RADIO_MAP,
+        topics::LOS_MAP,
+        topics::PLAN,
+        topics::EVENTS,
+    ] {
+        assert!(
+            rec.messages.contains_key(t),
+            "infeasible recording lacks {t}"
+        );
+    }
+    assert!(!rec.messages.contains_key(topics::TELEMETRY));
+    assert_eq!(rec.metadata["irsbot.episode"]["feasible"], "false");
+}
