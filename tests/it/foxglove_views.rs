@@ -277,6 +277,17 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
     assert!(events
         .iter()
         .any(|e| e.name == "qos" && e.level == foxglove::messages::log::Level::Warning as i32));
+    // At rest at t = 0 the robot already faces its first move (the heading is held, not 0).
+    let first: Value = serde_json::from_slice(&rec.messages[topics::TELEMETRY][0]).unwrap();
+    assert_eq!(first["speed_mps"], 0.0);
+    let wp = &run.plan.plan().waypoints;
+    let d = wp
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .find(|d| d.norm() > 1e-3)
+        .unwrap();
+    assert_eq!(first["heading_rad"].as_f64(), Some(d.y.atan2(d.x)));
+    assert_ne!(first["heading_rad"].as_f64(), Some(0.0));
     // Metadata and attachments.
     let md = &rec.metadata["irsbot.episode"];
     let s = run.summary();
@@ -304,6 +315,18 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
         .unwrap()
         .retain(|k, _| !k.ends_with("_ms") && k != "recording");
     assert_eq!(attached, expected);
+
+    // A map beyond the layout's colour range (20 dB more transmit power: the peak moves from
+    // 31 to 51 dB) is announced on /events.
+    let mut f = world.file.clone();
+    f.radio.tx_power_dbm += 20.0;
+    let loud = World::from_parts(f, world.text().to_string(), world.source.clone()).unwrap();
+    let (path, _) = record(&loud, "loud.mcap");
+    let warned = read(&path).messages[topics::EVENTS]
+        .iter()
+        .map(|m| foxglove::messages::Log::decode(m.as_slice()).expect("log"))
+        .any(|e| e.name == "radio" && e.level == foxglove::messages::log::Level::Warning as i32);
+    assert!(warned, "no colour-range warning for a 51 dB map");
 
     // An infeasible plan: scene, maps, the best path, the planner's warning and metadata.
     let w = world
