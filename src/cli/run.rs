@@ -121,8 +121,9 @@ fn summary_text(world: &World, run: &Run) -> String {
     let Some((ep, path, messages)) = outcome else {
         let _ = writeln!(
             s,
-            "episode     skipped: no path meets r_min by the fitted model (best model rate {} Gbit/s, \
-             exact map {} Gbit/s, r_min {} Gbit/s)",
+            "episode     skipped: no path meets r_min by the promise in force ({}; best model rate \
+             {} Gbit/s, exact map {} Gbit/s, r_min {} Gbit/s)",
+            sm.qos,
             gbps(p.avg_rate_bps_model),
             gbps(p.avg_rate_bps_map),
             gbps(m.rate_min_bps)

@@ -288,9 +288,7 @@ pub fn resume(path: &Path, grid_id: &str) -> std::io::Result<(HashSet<String>, u
         }
     }
     if keep.len() != text.len() {
-        let tmp = crate::fsutil::temp_path_beside(path, "");
-        std::fs::write(&tmp, keep.as_bytes())?;
-        std::fs::rename(&tmp, path)?;
+        crate::fsutil::write_atomic(path, keep.as_bytes())?;
     }
     Ok((keys, dropped))
 }
@@ -558,6 +556,9 @@ pub fn execute(
             Ok((m, (w, radio)))
         })
         .collect::<Result<_, _>>()?;
+    if cancel.is_cancelled() {
+        return Ok(0);
+    }
     let pairs: Vec<(usize, u64)> = distinct(
         todo.iter()
             .map(|c| (c.irs_elements, c.rate_min_gbps.to_bits())),
@@ -574,6 +575,9 @@ pub fn execute(
             Ok(((m, r), (w, plan)))
         })
         .collect::<Result<_, _>>()?;
+    if cancel.is_cancelled() {
+        return Ok(0);
+    }
     let job = |c: &Combination| -> Result<EpisodeSummary, ExperimentError> {
         let (w, plan) = &plans[&(c.irs_elements, c.rate_min_gbps.to_bits())];
         let radio = &radios[&c.irs_elements].1;

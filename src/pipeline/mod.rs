@@ -252,7 +252,15 @@ fn record_episode_metadata(
     let opt = |x: Option<f64>| x.map_or_else(|| "none".to_string(), |v| v.to_string());
     let entries: BTreeMap<String, String> = [
         ("world", s.world.clone()),
-        ("world_file", world.source.display().to_string()),
+        // The file's name, not the path as typed: the same episode, run from anywhere,
+        // records the same bytes.
+        (
+            "world_file",
+            world
+                .source
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+        ),
         ("irs_elements", s.irs_elements.to_string()),
         ("rate_min_gbps", s.rate_min_gbps.to_string()),
         ("seed", s.seed.to_string()),

@@ -6,12 +6,19 @@
 //!   labels, start and goal, and the robot (frame-locked to the `robot` frame).
 //! - `/radio_map`, `/los_map` `foxglove.Grid`: mean SNR* (dB) and LOS class (0 = LOS,
 //!   1 = NLOS to the AP, 2 = NLOS to the IRS, 3 = NLOS to both) per cell.
-//! - `/plan` `foxglove.SceneUpdate`: the initial path (ME or MR), every SCO iterate, the plan.
-//! - `/tf` `foxglove.FrameTransform` world→robot; `/robot/pose` `foxglove.PoseInFrame`.
+//! - `/plan` `foxglove.SceneUpdate`: the initial paths (ME, MR) and the plan;
+//!   `/plan/iterates`: every SCO iterate.
+//! - `/tf` `foxglove.FrameTransform` world→robot; `/robot/pose` and `/reference`
+//!   `foxglove.PoseInFrame` (the robot, the point the tracker follows); `/robot/trajectory`
+//!   `foxglove.SceneUpdate`, the realised path so far.
 //! - `/links` `foxglove.SceneUpdate`: robot→AP and robot→IRS rays, green LOS, red NLOS.
 //! - `/telemetry` JSON (jsonschema): the fields of [`crate::sim::Telemetry`].
 //! - `/slots` JSON (jsonschema): the fields of [`crate::sim::SlotSample`], one per slot.
-//! - `/events` `foxglove.Log`: planner status, collisions, QoS shortfalls, the summary.
+//! - `/events` `foxglove.Log`, named by source: planner status, collisions, QoS shortfalls,
+//!   the summary.
+//!
+//! Also a Metadata record `irsbot.episode` and two attachments (the world file, the summary):
+//! see `docs/foxglove.md`.
 //!
 //! The file is written to a temporary name beside the target and renamed into place by
 //! [`Recorder::finish`]; a recorder dropped before that (an error, an interrupt) removes its

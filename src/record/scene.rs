@@ -245,8 +245,8 @@ impl Recorder {
         }
     }
 
-    /// Logs the plan on `/plan` at time 0: the initial path, every SCO iterate (thin, grey)
-    /// and the final plan, plus the planner status on `/events`.
+    /// Logs the plan at time 0: the initial paths and the final plan on `/plan`, every SCO
+    /// iterate (thin, grey) on `/plan/iterates`, and the planner status on `/events`.
     pub fn write_plan(&mut self, plan: &Plan, z: f64) {
         let mut entities = Vec::new();
         let mut push = |id: &str, pts: &[Vec2], thick: f64, color: Option<Color>, marks: bool| {

@@ -6,7 +6,7 @@ pub const SCENE: &str = "/scene";
 pub const RADIO_MAP: &str = "/radio_map";
 /// LOS class map.
 pub const LOS_MAP: &str = "/los_map";
-/// Initial path, iterates, final plan.
+/// The initial paths (ME, MR) and the final plan.
 pub const PLAN: &str = "/plan";
 /// world→robot transform.
 pub const TF: &str = "/tf";
@@ -20,9 +20,9 @@ pub const TELEMETRY: &str = "/telemetry";
 pub const SLOTS: &str = "/slots";
 /// Events (foxglove.Log).
 pub const EVENTS: &str = "/events";
-/// Every SCO iterate (foxglove.SceneUpdate), apart from the plan.
+/// Every SCO iterate (foxglove.SceneUpdate; the last one is the plan), on a topic of its own.
 pub const PLAN_ITERATES: &str = "/plan/iterates";
-/// The realised path so far (foxglove.SceneUpdate, re-sent every slot and at the end).
+/// The realised path so far (foxglove.SceneUpdate, re-sent every simulated second and at the end).
 pub const TRAJECTORY: &str = "/robot/trajectory";
 /// The reference point the tracker follows, heading along the reference velocity
 /// (foxglove.PoseInFrame).

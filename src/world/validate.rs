@@ -214,7 +214,7 @@ impl Validator<'_> {
         let slot = self.positive("mission.slot_s", mi.slot_s)?;
         let rmin = self.non_negative("mission.rate_min_gbps", mi.rate_min_gbps)?;
         if rmin > 1e6 {
-            // Found by tests/fuzz_world.rs: 1e308 Gbit/s overflowed to an infinite bit/s.
+            // Found by tests/it/fuzz_world.rs: 1e308 Gbit/s overflowed to an infinite bit/s.
             return Err(self.err(
                 "mission.rate_min_gbps",
                 format!("{rmin} Gbit/s is not a rate (at most 1e6)"),

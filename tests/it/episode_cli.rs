@@ -59,6 +59,13 @@ fn run_paper_json_and_recording() {
     );
     assert_eq!(sm.rate_min_bps, sm.rate_min_gbps * 1e9);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    // Every key is written, null or not (serde would read a missing Option as None).
+    let written: std::collections::BTreeSet<&String> =
+        v.as_object().expect("object").keys().collect();
+    let typed = serde_json::to_value(&sm).expect("summary");
+    let all: std::collections::BTreeSet<&String> =
+        typed.as_object().expect("object").keys().collect();
+    assert_eq!(written, all);
     assert_eq!(v["feasible"], true);
     assert_eq!(v["collisions"], 0);
     assert!(v["min_clearance_m"].as_f64().expect("clearance") > 0.0);

@@ -23,7 +23,7 @@ fn left_in(d: &PathBuf) -> Vec<String> {
 #[test]
 fn a_full_disk_while_recording_leaves_nothing_and_exits_3() {
     // RLIMIT_FSIZE makes every write past 100 KiB fail (EFBIG) as a full disk would; the
-    // recording of the paper episode is ~0.7 MB. SIGXFSZ is ignored so the write fails
+    // recording of the paper episode is ~2.5 MB. SIGXFSZ is ignored so the write fails
     // instead of killing the process.
     let d = scratch("full");
     let out = d.join("full.mcap");

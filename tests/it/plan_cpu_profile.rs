@@ -4,7 +4,7 @@
 //! wall time. Run single-threaded for per-stage costs:
 //!
 //! ```text
-//! RAYON_NUM_THREADS=1 cargo test --release --test plan_cpu_profile -- --ignored --nocapture
+//! RAYON_NUM_THREADS=1 cargo test --release --test it plan_cpu_profile:: -- --ignored --nocapture
 //! ```
 use crate::plan_common;
 

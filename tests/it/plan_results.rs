@@ -1,7 +1,7 @@
 //! The results table of issue 3 §6 (ignored: it builds and fits ten radio maps). Run with
 //!
 //! ```text
-//! cargo test --release --test plan_results -- --ignored --nocapture
+//! cargo test --release --test it plan_results:: -- --ignored --nocapture
 //! ```
 //!
 //! and it prints the Markdown table of `docs/planner.md`.

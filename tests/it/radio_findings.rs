@@ -2,7 +2,7 @@
 //! for the calibrated world. The asserted facts run on a 0.25 m grid; the numbers of
 //! `docs/radio.md` come from the ignored report on the worlds' own 0.1 m grid:
 //!
-//! `cargo test --test radio_findings -- --ignored --nocapture`
+//! `cargo test --test it radio_findings:: -- --ignored --nocapture`
 use irsbot::geometry::Vec2;
 use irsbot::plan::Problem;
 use irsbot::radio::{paper_average_rate_bps, RadioEnv};
