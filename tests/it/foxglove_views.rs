@@ -361,7 +361,11 @@ fn the_same_episode_records_the_same_bytes_from_any_world_path() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("foxglove-elsewhere");
     std::fs::create_dir_all(&dir).unwrap();
     let copy = dir.join("paper.toml");
-    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml"), &copy).unwrap();
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml"),
+        &copy,
+    )
+    .unwrap();
     let (a, _) = record(&paper(), "here.mcap");
     let (b, _) = record(&World::from_file(&copy).unwrap(), "elsewhere.mcap");
     assert!(std::fs::read(a).unwrap() == std::fs::read(b).unwrap());
