@@ -66,16 +66,17 @@ pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
         Some(p) => Some(stats::read_rows(p).map_err(|e| usage("--from", e.to_string()))?),
         None => None,
     };
-    std::fs::create_dir_all(&args.out_dir).map_err(|e| CliError::Output {
-        path: args.out_dir.clone(),
-        reason: e.to_string(),
-    })?;
+    // Every flag is checked before anything is created on disk.
     let cfg = StudyConfig {
         irs_elements: ms,
         rate_min_gbps: rs,
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
     };
+    std::fs::create_dir_all(&args.out_dir).map_err(|e| CliError::Output {
+        path: args.out_dir.clone(),
+        reason: e.to_string(),
+    })?;
     let s = paper::compute(&world, &cfg)?;
     let mut files = figures::write_paper_figures(&s, &args.out_dir)?;
     let summary = serde_json::json!({

@@ -147,3 +147,26 @@ fn a_bad_results_file_is_an_input_error() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("bad.jsonl:1"));
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn a_bad_confidence_is_an_input_error_that_creates_nothing() {
+    let d = dir("badconf");
+    let out = d.join("figs");
+    let o = exe()
+        .args([
+            "figures",
+            "worlds/paper.toml",
+            "--qos-confidence",
+            "1.5",
+            "--out-dir",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--qos-confidence"));
+    assert!(
+        !out.exists(),
+        "the output folder was created for a rejected flag"
+    );
+}
