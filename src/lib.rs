@@ -37,6 +37,7 @@ pub mod plan;
 pub mod qos;
 pub mod radio;
 pub mod radiomap;
+pub mod rate_model;
 pub mod record;
 pub mod sim;
 pub mod world;
