@@ -24,9 +24,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::fit::SnrModel;
 use crate::geometry::Vec2;
-use crate::plan::{plan, Plan, PlanOptions, PlanStatus, Problem};
+use crate::plan::{plan, Plan, PlanOptions, PlanStatus, Problem, Promise};
 use crate::radio::{paper_average_rate_bps, FadingStats, RadioEnv};
 
 /// Which promise the final plan must keep.
@@ -204,10 +203,11 @@ pub fn success_fraction(
 /// passing δ is returned. Deterministic.
 pub fn plan_with_qos(
     problem: &Problem,
-    model: &SnrModel,
+    promise: impl Into<Promise>,
     opts: &PlanOptions,
     q: &QosOptions,
 ) -> QosPlan {
+    let promise: Promise = promise.into();
     let r_min = problem.mission.rate_min_bps;
     let env = &problem.env;
     let pool = if q.is_model() {
@@ -220,13 +220,13 @@ pub fn plan_with_qos(
     let mut attempt = |delta: f64| -> (Plan, bool, f64, Option<f64>) {
         computed += 1;
         let p = if delta == 0.0 {
-            plan(problem, model, opts)
+            plan(problem, &promise, opts)
         } else {
             // The target goes through Gbit/s as a world override once did, so the margins
             // searched (and every documented QoS number) stay bit for bit what they were.
             plan(
                 &problem.with_rate_min_bps(((r_min + delta) / 1e9) * 1e9),
-                model,
+                &promise,
                 opts,
             )
         };

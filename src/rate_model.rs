@@ -66,13 +66,37 @@ impl Averaging {
         }
     }
 
-    /// The average of equally spaced samples `r` (one sample: itself).
+    /// The average of equally spaced samples `r` (one sample: itself). The paper's average
+    /// is computed as Σ r / (n − 1), exactly as [`crate::radio::paper_average_rate_bps`].
     pub fn average(self, r: &[f64]) -> f64 {
         let n = r.len();
-        r.iter()
-            .enumerate()
-            .map(|(k, v)| self.weight(k, n) * v)
-            .sum()
+        if n < 2 {
+            return r.first().copied().unwrap_or(0.0);
+        }
+        match self {
+            Averaging::Paper => crate::radio::paper_average_rate_bps(r),
+            Averaging::Trapezoid => {
+                let inner: f64 = r[1..n - 1].iter().sum();
+                (0.5 * (r[0] + r[n - 1]) + inner) / (n - 1) as f64
+            }
+        }
+    }
+
+    /// The un-normalised weight of sample `k` of `n` (1, or ½ at the trapezoid's ends): the
+    /// average is Σ ω̃_k r_k / (n − 1).
+    pub fn raw_weight(self, k: usize, n: usize) -> f64 {
+        match self {
+            Averaging::Trapezoid if n >= 2 && (k == 0 || k + 1 == n) => 0.5,
+            _ => 1.0,
+        }
+    }
+
+    /// `paper` or `trapezoid`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Averaging::Paper => "paper",
+            Averaging::Trapezoid => "trapezoid",
+        }
     }
 }
 

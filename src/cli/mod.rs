@@ -175,10 +175,29 @@ pub enum ObstaclesArg {
     Waypoints,
 }
 
+/// `--rate-model`: the rate model the planner promises on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RateModelArg {
+    /// The paper's LOS-blind fit of eq. snr_max_est, with the paper's average.
+    Paper,
+    /// The exact model of each LOS class (DESIGN §6), the trapezoid average, sub-sampled
+    /// segments and shadow constraints.
+    LosAware,
+}
+
+/// `--starts`: the initial paths of Algorithm 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StartsArg {
+    /// ME, the Lagrangian DP and MR; SCO from each feasible one, the cheapest wins.
+    Multi,
+    /// The paper's rule: ME if feasible, else MR.
+    Paper,
+}
+
 /// `--qos`: the promise the plan must keep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum QosArg {
-    /// The paper's: r_min by the fitted model.
+    /// r_min by the planner's rate model (the paper's promise with --rate-model paper).
     Model,
     /// r_min on the exact map of the mean rate E[B·log2(1 + SNR*)].
     Map,
@@ -187,11 +206,20 @@ pub enum QosArg {
 /// The planner and QoS flags shared by `plan`, `run`, `sweep` and `figures`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct PlannerArgs {
+    /// Rate model of the QoS constraint: los-aware (default: exact per LOS class, DESIGN §6)
+    /// or paper (the LOS-blind fit; with --starts paper, the paper's planner bit for bit).
+    #[arg(long, value_enum, default_value_t = RateModelArg::LosAware)]
+    pub rate_model: RateModelArg,
+    /// Initial paths: multi (default: ME, Lagrangian DP, MR; the cheapest SCO result wins) or
+    /// paper (ME if feasible, else MR).
+    #[arg(long, value_enum, default_value_t = StartsArg::Multi)]
+    pub starts: StartsArg,
     /// Obstacle linearisation in P4: segment-safe half-planes (default, DESIGN §3.2) or the
     /// paper's waypoint-only form.
     #[arg(long, value_enum, default_value_t = ObstaclesArg::Segments)]
     pub obstacles: ObstaclesArg,
-    /// QoS promise of the plan: model (the paper's) or map (the exact mean-rate map).
+    /// QoS promise of the plan: model (r_min by the rate model in force) or map (the exact
+    /// mean-rate map).
     #[arg(long, value_enum, default_value_t = QosArg::Model)]
     pub qos: QosArg,
     /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
@@ -206,6 +234,14 @@ impl PlannerArgs {
             obstacles: match self.obstacles {
                 ObstaclesArg::Segments => irsbot::plan::ObstacleMode::Segments,
                 ObstaclesArg::Waypoints => irsbot::plan::ObstacleMode::Waypoints,
+            },
+            rate_model: match self.rate_model {
+                RateModelArg::Paper => irsbot::rate_model::RateModelKind::Paper,
+                RateModelArg::LosAware => irsbot::rate_model::RateModelKind::LosAware,
+            },
+            starts: match self.starts {
+                StartsArg::Multi => irsbot::plan::Starts::Multi,
+                StartsArg::Paper => irsbot::plan::Starts::Paper,
             },
             ..Default::default()
         }

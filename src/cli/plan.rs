@@ -46,26 +46,26 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     };
     let w = super::load_world(&args.world, &overrides)?;
     let qos_opts = args.planner.qos_options()?;
-    let radio = RadioStage::build(&w);
-    let stage = PlanStage::build(&w, &radio, &args.planner.plan_options(), &qos_opts);
-    let (map, fit) = (&radio.map, &radio.fit);
-    let (map_ms, fit_ms, plan_ms) = (radio.map_ms, radio.fit_ms, stage.plan_ms);
+    let opts = args.planner.plan_options();
+    // The map only where something needs it: the paper's fit, or the figure.
+    let mut radio = RadioStage::build_for(&w, opts.rate_model, false);
+    let stage = PlanStage::build(&w, &radio, &opts, &qos_opts);
+    let (map_ms, model_ms, plan_ms) = (radio.map_ms, stage.model_ms, stage.plan_ms);
     let qp = &stage.qos_plan;
     let p = &qp.plan;
 
     if let Some(png) = &args.png {
-        let initial_label = match p.initial {
-            Some(irsbot::plan::Initial::Me) => "initial (ME)",
-            Some(irsbot::plan::Initial::Mr) => "initial (MR)",
-            None => "best initial path (infeasible)",
-        };
+        let initial_label = p.initial.map_or_else(
+            || "best initial path (infeasible)".to_string(),
+            |i| format!("initial ({})", i.name()),
+        );
         let initial: &[irsbot::geometry::Vec2] = p
             .iterations
             .first()
             .map(|i| i.waypoints.as_slice())
             .unwrap_or(&[]);
         let mut overlays = vec![PathOverlay {
-            label: initial_label,
+            label: &initial_label,
             points: initial,
             color: (230, 120, 20),
         }];
@@ -83,6 +83,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             w.mission.rate_min_bps / 1e9,
             p.status
         );
+        let map = radio.ensure_map(&w);
         draw_map_png(&w, map, &overlays, &title, png)?;
     }
     let initial_map_rate = p.iterations.first().map(|i| {
@@ -90,6 +91,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     });
     let elapsed_ms = t_all.elapsed().as_secs_f64() * 1e3;
 
+    let gbps = |r: f64| r / 1e9;
     if args.json {
         let iterations: Vec<serde_json::Value> = p
             .iterations
@@ -108,13 +110,20 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "rate_min_bps": w.mission.rate_min_bps,
             "obstacles": stage.options.obstacles,
             "feasible": p.feasible,
+            "rate_model": stage.options.rate_model,
+            "average": stage.promise.average,
+            "subsamples": stage.promise.subsamples,
             "initial": p.initial,
+            "starts": p.starts,
+            "rate_bound_bps": p.rate_bound_bps,
             "status": p.status,
             "message": p.message,
             "iterations": iterations,
             "energy_j": p.energy_j,
             "avg_rate_bps_model": p.avg_rate_bps_model,
             "avg_rate_bps_map": p.avg_rate_bps_map,
+            "avg_rate_bps_map_waypoints": p.avg_rate_bps_map_waypoints,
+            "avg_rate_bps_map_integral": p.avg_rate_bps_map_integral,
             "avg_rate_bps_mean": stage.mean_rate_bps,
             "qos": qp.qos,
             "qos_margin_bps": qp.margin_bps,
@@ -123,21 +132,22 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "initial_waypoints": p.iterations.first().map(|i| xy(&i.waypoints)),
             "initial_avg_rate_bps_model": p.iterations.first().map(|i| i.avg_rate_bps),
             "initial_avg_rate_bps_map": initial_map_rate,
-            "fit": {
+            "fit": radio.fit.as_ref().map(|fit| serde_json::json!({
                 "domain": fit.domain,
                 "model": fit.model,
                 "rms_db": fit.rms_db,
                 "mean_db": fit.mean_db,
-            },
+            })),
             "map_ms": map_ms,
-            "fit_ms": fit_ms,
+            "model_ms": model_ms,
+            "graph_ms": p.graph_ms,
+            "sco_ms": p.sco_ms,
             "plan_ms": plan_ms,
             "elapsed_ms": elapsed_ms,
         });
         return super::print_json(&v);
     }
 
-    let gbps = |r: f64| r / 1e9;
     println!(
         "plan {:?} ({}): M = {}, r_min = {:.3} Gbit/s, obstacles {:?}",
         w.name,
@@ -146,19 +156,34 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         gbps(w.mission.rate_min_bps),
         stage.options.obstacles
     );
-    println!(
-        "  fit         {} domain, RMS {:.2} dB, bias {:+.2} dB (map {:.0} ms, fit {:.0} ms)",
-        format!("{:?}", fit.domain).to_lowercase(),
-        fit.rms_db,
-        fit.mean_db,
-        map_ms,
-        fit_ms
-    );
-    let initial = match p.initial {
-        Some(irsbot::plan::Initial::Me) => "ME",
-        Some(irsbot::plan::Initial::Mr) => "MR",
-        None => "none",
-    };
+    println!("  promise     {}", stage.promise.describe());
+    if let Some(fit) = &radio.fit {
+        println!(
+            "  fit         {} domain, RMS {:.2} dB, bias {:+.2} dB (map {:.0} ms, fit {:.0} ms)",
+            format!("{:?}", fit.domain).to_lowercase(),
+            fit.rms_db,
+            fit.mean_db,
+            map_ms,
+            model_ms
+        );
+    }
+    for s in &p.starts {
+        println!(
+            "  start       {:<10} {:>9.2} J, promised {:.4} Gbit/s{}",
+            s.initial.name(),
+            s.initial_energy_j,
+            gbps(s.initial_avg_rate_bps),
+            match &s.status {
+                Some(st) => format!(
+                    " → SCO {:.2} J in {} iteration(s), {:?}",
+                    s.energy_j, s.iterations, st
+                ),
+                None if s.feasible => " (not optimised)".to_string(),
+                None => " (below r_min)".to_string(),
+            }
+        );
+    }
+    let initial = p.initial.map_or("none", |i| i.name());
     println!(
         "  result      {} — initial {initial}, status {:?}",
         if p.feasible { "feasible" } else { "INFEASIBLE" },
@@ -185,10 +210,12 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         }
     }
     println!(
-        "  final       energy {:.2} J, average rate {:.4} Gbit/s by the model, {:.4} Gbit/s on the exact map",
+        "  final       energy {:.2} J, average rate {:.4} Gbit/s by the model, {:.4} Gbit/s on the exact map ({:.4} at the waypoints, {:.4} as the time integral)",
         p.energy_j,
         gbps(p.avg_rate_bps_model),
-        gbps(p.avg_rate_bps_map)
+        gbps(p.avg_rate_bps_map),
+        gbps(p.avg_rate_bps_map_waypoints),
+        gbps(p.avg_rate_bps_map_integral)
     );
     if p.feasible && p.avg_rate_bps_map < w.mission.rate_min_bps {
         println!(
@@ -197,7 +224,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         );
     }
     println!(
-        "  time        plan {plan_ms:.1} ms, total {elapsed_ms:.0} ms; {} waypoints",
+        "  time        model {model_ms:.1} ms, graph {:.1} ms, SCO {:.1} ms, plan {plan_ms:.1} ms, total {elapsed_ms:.0} ms; {} waypoints",
+        p.graph_ms,
+        p.sco_ms,
         p.waypoints.len()
     );
     if let Some(png) = &args.png {

@@ -100,17 +100,26 @@ fn summary_text(world: &World, run: &Run) -> String {
         m.slot_s,
         world.sim.seed
     );
-    let _ = writeln!(
-        s,
-        "fit         eq. snr_max_est in the {} domain over {} free cells: RMS error {:.1} dB",
-        format!("{:?}", fit.domain).to_lowercase(),
-        fit.cells,
-        fit.rms_db
-    );
-    let initial = match p.initial {
-        Some(i) => format!("{i:?}").to_uppercase(),
-        None => "none".into(),
-    };
+    match fit {
+        Some(fit) => {
+            let _ = writeln!(
+                s,
+                "model       {}: eq. snr_max_est fitted in the {} domain over {} free cells, RMS error {:.1} dB",
+                run.plan.promise.describe(),
+                format!("{:?}", fit.domain).to_lowercase(),
+                fit.cells,
+                fit.rms_db
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "model       {}: the exact eq. snr_max_est of each LOS class (DESIGN §6)",
+                run.plan.promise.describe()
+            );
+        }
+    }
+    let initial = p.initial.map_or("none", |i| i.name());
     let _ = writeln!(
         s,
         "plan        {}, initial path {}: {}",
@@ -205,8 +214,8 @@ fn summary_text(world: &World, run: &Run) -> String {
     );
     let _ = writeln!(
         s,
-        "elapsed     {:.0} ms (map {:.0}, fit {:.0}, plan {:.0}, episode + recording {:.0})",
-        elapsed_ms, sm.map_ms, sm.fit_ms, sm.plan_ms, sm.episode_ms
+        "elapsed     {:.0} ms (map {:.0}, model {:.0}, plan {:.0} [graph {:.0}, SCO {:.0}], episode + recording {:.0})",
+        elapsed_ms, sm.map_ms, sm.model_ms, sm.plan_ms, sm.graph_ms, sm.sco_ms, sm.episode_ms
     );
     s
 }

@@ -8,7 +8,6 @@ use serde::Serialize;
 use super::ExperimentError;
 use crate::fit::FitReport;
 use crate::geometry::Vec2;
-use crate::pipeline::RadioStage;
 use crate::plan::graph::TimeGraph;
 use crate::plan::{self, PlanOptions, Problem};
 use crate::qos::{self, QosOptions};
@@ -74,9 +73,14 @@ pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, Experimen
                 irs_elements: Some(m as i64),
                 ..Default::default()
             })?;
-            let RadioStage { map, fit, .. } = RadioStage::build(&w);
+            let map = crate::radiomap::build_exact(&w);
+            let fit = crate::fit::fit_map(&w, &map, w.radio_map.fit_domain);
             let mut gm = g.clone();
             let pm = Problem::from_world(&w);
+            let promise = match cfg.plan.rate_model {
+                crate::rate_model::RateModelKind::Paper => plan::Promise::paper(fit.model),
+                crate::rate_model::RateModelKind::LosAware => plan::Promise::los_aware(&pm.env),
+            };
             let mr_path = gm.max_rate(&plan::node_map_rates(&pm, &gm.nodes));
             let plans = cfg
                 .rate_min_gbps
@@ -84,7 +88,7 @@ pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, Experimen
                 .map(|&r| -> Result<(f64, qos::QosPlan), ExperimentError> {
                     // r_min in bit/s as the world's validation converts it (Gbit/s · 1e9).
                     let pr = pm.with_rate_min_bps(r * 1e9);
-                    Ok((r, qos::plan_with_qos(&pr, &fit.model, &cfg.plan, &cfg.qos)))
+                    Ok((r, qos::plan_with_qos(&pr, &promise, &cfg.plan, &cfg.qos)))
                 })
                 .collect::<Result<_, ExperimentError>>()?;
             Ok(CaseM {

@@ -14,7 +14,8 @@ use std::time::Instant;
 
 use crate::cancel::CancelToken;
 use crate::fit::{fit_map, FitReport};
-use crate::plan::{Plan, PlanOptions, Problem};
+use crate::plan::{Plan, PlanOptions, Problem, Promise};
+use crate::rate_model::RateModelKind;
 use crate::qos::{plan_with_qos, QosOptions, QosPlan};
 use crate::radiomap::{build_exact, RadioMap};
 use crate::record::{RecordError, Recorder};
@@ -80,13 +81,15 @@ fn check(cancel: &CancelToken, stage: &str) -> Result<(), PipelineError> {
 }
 
 /// The radio stage: the exact mean map of a world and eq. snr_max_est fitted to it. It
-/// depends on the world's radio, geometry and M only, so a sweep shares one per M.
+/// depends on the world's radio, geometry and M only, so a sweep shares one per M. Either
+/// is left out where nothing needs it ([`RadioStage::build_for`]): the LOS-aware planner
+/// needs neither, a recording or a figure needs the map.
 #[derive(Debug, Clone)]
 pub struct RadioStage {
     /// The exact mean radio map.
-    pub map: RadioMap,
-    /// The fitted rate model and its residuals.
-    pub fit: FitReport,
+    pub map: Option<RadioMap>,
+    /// The fitted rate model and its residuals (the paper's rate model).
+    pub fit: Option<FitReport>,
     /// Time to build the map (ms).
     pub map_ms: f64,
     /// Time to fit the model (ms).
@@ -96,17 +99,37 @@ pub struct RadioStage {
 impl RadioStage {
     /// Builds the map and fits the model in the world's fit domain.
     pub fn build(world: &World) -> RadioStage {
+        RadioStage::build_for(world, RateModelKind::Paper, true)
+    }
+
+    /// What planning with `kind` needs, and the map if `need_map`: the paper's rate model
+    /// needs the map and its fit; the LOS-aware one neither (its coefficients are exact).
+    pub fn build_for(world: &World, kind: RateModelKind, need_map: bool) -> RadioStage {
+        let need_fit = kind == RateModelKind::Paper;
         let t = Instant::now();
-        let map = build_exact(world);
+        let map = (need_map || need_fit).then(|| build_exact(world));
         let map_ms = ms(t);
         let t = Instant::now();
-        let fit = fit_map(world, &map, world.radio_map.fit_domain);
+        let fit = match (&map, need_fit) {
+            (Some(m), true) => Some(fit_map(world, m, world.radio_map.fit_domain)),
+            _ => None,
+        };
         RadioStage {
             map,
             fit,
             map_ms,
             fit_ms: ms(t),
         }
+    }
+
+    /// The map, building it if this stage was built without one.
+    pub fn ensure_map(&mut self, world: &World) -> &RadioMap {
+        if self.map.is_none() {
+            let t = Instant::now();
+            self.map = Some(build_exact(world));
+            self.map_ms += ms(t);
+        }
+        self.map.as_ref().expect("built above")
     }
 }
 
@@ -121,12 +144,18 @@ pub struct PlanStage {
     /// (1/K)·Σ E[B·log2(1 + SNR*)] at the plan's waypoints, the mean over fading of the rate
     /// (bit/s; eq. avg_rate, default fading pool).
     pub mean_rate_bps: f64,
+    /// The promise planned on.
+    pub promise: Promise,
+    /// Time to build the rate model: the fit's time for the paper's, the exact coefficients'
+    /// for the LOS-aware one (ms).
+    pub model_ms: f64,
     /// Time to plan (ms).
     pub plan_ms: f64,
 }
 
 impl PlanStage {
-    /// Plans `world` (its r_min) on `radio`'s model.
+    /// Plans `world` (its r_min) with `opts.rate_model`: the paper's uses `radio`'s fit (fitted
+    /// here if `radio` has none), the LOS-aware one the exact class models of the world.
     pub fn build(
         world: &World,
         radio: &RadioStage,
@@ -135,7 +164,24 @@ impl PlanStage {
     ) -> PlanStage {
         let t = Instant::now();
         let problem = Problem::from_world(world);
-        let qos_plan = plan_with_qos(&problem, &radio.fit.model, opts, qos);
+        let promise = match opts.rate_model {
+            RateModelKind::Paper => {
+                let model = match &radio.fit {
+                    Some(f) => f.model,
+                    None => {
+                        let map = radio.map.clone().unwrap_or_else(|| build_exact(world));
+                        fit_map(world, &map, world.radio_map.fit_domain).model
+                    }
+                };
+                Promise::paper(model)
+            }
+            RateModelKind::LosAware => Promise::los_aware(&problem.env),
+        };
+        let model_ms = match (opts.rate_model, &radio.fit) {
+            (RateModelKind::Paper, Some(_)) => radio.fit_ms,
+            _ => ms(t),
+        };
+        let qos_plan = plan_with_qos(&problem, &promise, opts, qos);
         let plan_ms = ms(t);
         let mean_rate_bps =
             crate::qos::mean_rate_average_bps(&problem.env, &qos_plan.plan.waypoints);
@@ -143,6 +189,8 @@ impl PlanStage {
             qos_plan,
             options: opts.clone(),
             mean_rate_bps,
+            promise,
+            model_ms,
             plan_ms,
         }
     }
@@ -214,7 +262,15 @@ pub fn simulate(
     };
     // On an error the recorder is dropped, which removes its temporary file.
     let mut rec = Recorder::create(path).map_err(output)?;
-    rec.write_maps(&radio.map);
+    let built;
+    let map = match &radio.map {
+        Some(m) => m,
+        None => {
+            built = build_exact(world);
+            &built
+        }
+    };
+    rec.write_maps(map);
     rec.write_plan(p, world.robot.antenna_height_m * 0.1);
     let episode = if p.feasible {
         let ep = run_episode(world, &p.waypoints, &eo, &mut rec).map_err(interrupted)?;
@@ -227,7 +283,7 @@ pub fn simulate(
         None
     };
     check(cancel, "the recording")?;
-    record_episode_metadata(&mut rec, world, &summary).map_err(output)?;
+    record_episode_metadata(&mut rec, world, &summary, &plan.promise.describe()).map_err(output)?;
     let messages = rec.message_count();
     let written = rec.finish().map_err(output)?;
     summary.recording = Some(written.display().to_string());
@@ -248,6 +304,7 @@ fn record_episode_metadata(
     rec: &mut Recorder,
     world: &World,
     s: &EpisodeSummary,
+    plan_rate_model: &str,
 ) -> Result<(), RecordError> {
     let opt = |x: Option<f64>| x.map_or_else(|| "none".to_string(), |v| v.to_string());
     let entries: BTreeMap<String, String> = [
@@ -264,10 +321,7 @@ fn record_episode_metadata(
         ("irs_elements", s.irs_elements.to_string()),
         ("rate_min_gbps", s.rate_min_gbps.to_string()),
         ("seed", s.seed.to_string()),
-        (
-            "rate_model",
-            "paper (eq. snr_max_est fitted to the exact map)".to_string(),
-        ),
+        ("rate_model", plan_rate_model.to_string()),
         ("qos", s.qos.clone()),
         ("plan_status", format!("{:?}", s.plan_status).to_lowercase()),
         ("feasible", s.feasible.to_string()),
@@ -322,7 +376,7 @@ impl Run {
 /// run's.
 pub fn run(world: &World, opts: &Options) -> Result<Run, PipelineError> {
     let t0 = Instant::now();
-    let radio = RadioStage::build(world);
+    let radio = RadioStage::build_for(world, opts.plan.rate_model, opts.recording.is_some());
     check(&opts.cancel, "the radio map")?;
     let plan = PlanStage::build(world, &radio, &opts.plan, &opts.qos);
     check(&opts.cancel, "planning")?;

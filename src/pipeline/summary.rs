@@ -7,7 +7,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::{PlanStage, RadioStage};
-use crate::plan::{Initial, ObstacleMode, PlanStatus};
+use crate::plan::{Initial, ObstacleMode, PlanStatus, Starts};
+use crate::rate_model::RateModelKind;
 use crate::sim::Episode;
 use crate::world::World;
 
@@ -29,6 +30,10 @@ pub struct EpisodeSummary {
     pub seed: u64,
     /// Obstacle linearisation of P4.
     pub obstacles: ObstacleMode,
+    /// The rate model planned on (`paper` or `los-aware`).
+    pub rate_model: RateModelKind,
+    /// The initial paths (`multi` or `paper`).
+    pub starts: Starts,
     /// QoS options' name (`model`, `map`, `model+p0.95`, …).
     pub qos: String,
     /// True when the plan meets r_min by the promise in force.
@@ -45,8 +50,9 @@ pub struct EpisodeSummary {
     pub qos_margin_gbps: f64,
     /// Plans the QoS search computed.
     pub qos_plans_computed: usize,
-    /// RMS error of the fitted model against the exact map (dB).
-    pub fit_rms_db: f64,
+    /// RMS error of the fitted model against the exact map (dB; `None` when the plan did not
+    /// use a fitted model).
+    pub fit_rms_db: Option<f64>,
     /// No episode was simulated (infeasible plan).
     pub episode_skipped: bool,
     /// Planned energy, eq. en_mot (J).
@@ -61,10 +67,13 @@ pub struct EpisodeSummary {
     pub energy_gap_waiting_j: Option<f64>,
     /// Energy fed back while braking (J, ≤ 0).
     pub energy_regenerated_j: Option<f64>,
-    /// Average rate of the plan by the fitted model (bit/s).
+    /// Average rate of the plan by the promise in force (its rate model and average; bit/s).
     pub avg_rate_bps_model: f64,
-    /// Average rate of the plan on the exact mean-SNR map (bit/s).
+    /// Average rate of the plan on the exact mean-SNR map, with the promise's samples and
+    /// average (bit/s).
     pub avg_rate_bps_map_planned: f64,
+    /// Time average of the exact-map rate along the planned segments (bit/s).
+    pub avg_rate_bps_map_integral_planned: f64,
     /// Average over the plan's waypoints of the mean rate over fading (bit/s).
     pub avg_rate_bps_mean_planned: f64,
     /// Average exact-map rate along the realised path (bit/s).
@@ -97,9 +106,15 @@ pub struct EpisodeSummary {
     pub recording: Option<String>,
     /// Building the radio map (ms).
     pub map_ms: f64,
-    /// Fitting the model (ms).
+    /// Fitting the model (ms; 0 when no fit was needed).
     pub fit_ms: f64,
-    /// Planning (ms).
+    /// Building the rate model: the fit, or the exact class coefficients (ms).
+    pub model_ms: f64,
+    /// The time-expanded graph and the initial paths (ms, the last plan of a QoS search).
+    pub graph_ms: f64,
+    /// The SCO runs (ms, the last plan of a QoS search).
+    pub sco_ms: f64,
+    /// Planning, the QoS search included (ms).
     pub plan_ms: f64,
     /// Simulating and recording the episode (ms).
     pub episode_ms: f64,
@@ -125,6 +140,8 @@ impl EpisodeSummary {
             rate_min_bps: world.mission.rate_min_bps,
             seed,
             obstacles: plan.options.obstacles,
+            rate_model: plan.options.rate_model,
+            starts: plan.options.starts,
             qos: qp.qos.clone(),
             feasible: p.feasible,
             initial: p.initial,
@@ -133,7 +150,10 @@ impl EpisodeSummary {
             plan_iterations: p.iterations.len(),
             qos_margin_gbps: qp.margin_bps / 1e9,
             qos_plans_computed: qp.plans_computed,
-            fit_rms_db: radio.fit.rms_db,
+            fit_rms_db: match plan.options.rate_model {
+                RateModelKind::Paper => radio.fit.as_ref().map(|f| f.rms_db),
+                RateModelKind::LosAware => None,
+            },
             episode_skipped: true,
             energy_planned_j: p.energy_j,
             energy_realised_j: None,
@@ -143,6 +163,7 @@ impl EpisodeSummary {
             energy_regenerated_j: None,
             avg_rate_bps_model: p.avg_rate_bps_model,
             avg_rate_bps_map_planned: p.avg_rate_bps_map,
+            avg_rate_bps_map_integral_planned: p.avg_rate_bps_map_integral,
             avg_rate_bps_mean_planned: plan.mean_rate_bps,
             avg_rate_bps_map: None,
             avg_rate_bps_realised: None,
@@ -160,6 +181,9 @@ impl EpisodeSummary {
             recording: None,
             map_ms: radio.map_ms,
             fit_ms: radio.fit_ms,
+            model_ms: plan.model_ms,
+            graph_ms: p.graph_ms,
+            sco_ms: p.sco_ms,
             plan_ms: plan.plan_ms,
             episode_ms: 0.0,
             elapsed_ms: 0.0,
@@ -193,12 +217,12 @@ impl EpisodeSummary {
     }
 
     /// Every number of the summary that is a float, by name (for the finiteness check).
-    fn floats(&self) -> [(&'static str, Option<f64>); 25] {
+    fn floats(&self) -> [(&'static str, Option<f64>); 29] {
         [
             ("rate_min_gbps", Some(self.rate_min_gbps)),
             ("rate_min_bps", Some(self.rate_min_bps)),
             ("qos_margin_gbps", Some(self.qos_margin_gbps)),
-            ("fit_rms_db", Some(self.fit_rms_db)),
+            ("fit_rms_db", self.fit_rms_db),
             ("energy_planned_j", Some(self.energy_planned_j)),
             ("energy_realised_j", self.energy_realised_j),
             ("energy_gap_j", self.energy_gap_j),
@@ -208,6 +232,10 @@ impl EpisodeSummary {
             (
                 "avg_rate_bps_map_planned",
                 Some(self.avg_rate_bps_map_planned),
+            ),
+            (
+                "avg_rate_bps_map_integral_planned",
+                Some(self.avg_rate_bps_map_integral_planned),
             ),
             (
                 "avg_rate_bps_mean_planned",
@@ -223,6 +251,9 @@ impl EpisodeSummary {
             ("max_waypoint_error_m", self.max_waypoint_error_m),
             ("map_ms", Some(self.map_ms)),
             ("fit_ms", Some(self.fit_ms)),
+            ("model_ms", Some(self.model_ms)),
+            ("graph_ms", Some(self.graph_ms)),
+            ("sco_ms", Some(self.sco_ms)),
             ("plan_ms", Some(self.plan_ms)),
             ("episode_ms", Some(self.episode_ms)),
             ("elapsed_ms", Some(self.elapsed_ms)),

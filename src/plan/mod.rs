@@ -5,12 +5,33 @@ use serde::{Deserialize, Serialize};
 
 use crate::fit::SnrModel;
 use crate::geometry::{EllipticCylinder, Vec2};
+use crate::rate_model::RateModelKind;
 
 pub mod graph;
 pub mod problem;
+pub mod promise;
 pub mod sco;
 
 pub use problem::Problem;
+pub use promise::{Promise, RateModel};
+
+impl From<&SnrModel> for Promise {
+    fn from(m: &SnrModel) -> Promise {
+        Promise::paper(*m)
+    }
+}
+
+impl From<SnrModel> for Promise {
+    fn from(m: SnrModel) -> Promise {
+        Promise::paper(m)
+    }
+}
+
+impl From<&Promise> for Promise {
+    fn from(p: &Promise) -> Promise {
+        *p
+    }
+}
 
 /// How the obstacle constraint Con_Ob is linearised in P4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -23,13 +44,41 @@ pub enum ObstacleMode {
     Waypoints,
 }
 
+/// Which initial paths Algorithm 1 starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Starts {
+    /// ME, the Lagrangian DP and MR on the node rates of the model in force; SCO from each
+    /// feasible one, the cheapest result wins.
+    #[default]
+    Multi,
+    /// The paper's rule: ME if it meets r_min by the model, else MR (on the exact map's node
+    /// rates), else infeasible.
+    Paper,
+}
+
 /// Planner options beyond the world file.
 #[derive(Debug, Clone, Default)]
 pub struct PlanOptions {
     /// Obstacle linearisation.
     pub obstacles: ObstacleMode,
+    /// The rate model promised on (`--rate-model`).
+    pub rate_model: RateModelKind,
+    /// The initial paths (`--starts`).
+    pub starts: Starts,
     /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
     pub solver: SolverOverrides,
+}
+
+impl PlanOptions {
+    /// The paper's planner: its fitted rate model and its ME-else-MR starts.
+    pub fn paper() -> PlanOptions {
+        PlanOptions {
+            rate_model: RateModelKind::Paper,
+            starts: Starts::Paper,
+            ..PlanOptions::default()
+        }
+    }
 }
 
 /// Overrides of the P4 solve, to reproduce solver trouble on purpose: the planner must then
@@ -52,6 +101,39 @@ pub enum Initial {
     /// Maximum rate.
     #[serde(rename = "MR")]
     Mr,
+    /// The Lagrangian DP: least Σ energy − λ·Σ rate, λ the smallest that meets r_min.
+    #[serde(rename = "Lagrangian")]
+    Lagrangian,
+}
+
+impl Initial {
+    /// `ME`, `MR` or `Lagrangian`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Initial::Me => "ME",
+            Initial::Mr => "MR",
+            Initial::Lagrangian => "Lagrangian",
+        }
+    }
+}
+
+/// What became of one initial path.
+#[derive(Debug, Clone, Serialize)]
+pub struct StartReport {
+    /// The initial path.
+    pub initial: Initial,
+    /// Energy of the initial path (J).
+    pub initial_energy_j: f64,
+    /// Its promised average rate (bit/s).
+    pub initial_avg_rate_bps: f64,
+    /// Whether it meets r_min by the promise (only feasible starts are optimised).
+    pub feasible: bool,
+    /// Energy after SCO (J; the initial energy when not optimised).
+    pub energy_j: f64,
+    /// SCO iterations run.
+    pub iterations: usize,
+    /// How SCO ended (`None` when not optimised).
+    pub status: Option<PlanStatus>,
 }
 
 /// How planning ended.
@@ -77,6 +159,9 @@ pub struct Iterate {
     pub avg_rate_bps: f64,
     /// Wall-clock time of the P4 solve (ms; 0 for the initial path).
     pub solve_ms: f64,
+    /// Average rate of the iterate on the exact mean map, with the promise's samples and
+    /// average (bit/s): equal to `avg_rate_bps` for the LOS-aware promise.
+    pub avg_rate_bps_map: f64,
     /// Waypoints q_0..q_K.
     #[serde(skip)]
     pub waypoints: Vec<Vec2>,
@@ -109,8 +194,24 @@ pub struct Plan {
     pub energy_j: f64,
     /// Average rate of the final waypoints by the fitted model (bit/s).
     pub avg_rate_bps_model: f64,
-    /// Average rate of the final waypoints on the exact mean map (bit/s).
+    /// Average rate of the final waypoints on the exact mean map, with the promise's samples
+    /// and average (bit/s; for the paper's promise, eq. avg_rate at the waypoints).
     pub avg_rate_bps_map: f64,
+    /// The trapezoid average of the exact-map rate at the waypoints (bit/s).
+    pub avg_rate_bps_map_waypoints: f64,
+    /// The time average of the exact-map rate along the straight segments, (1/(KΔt))·∫ r dt
+    /// ([`promise::INTEGRAL_SUBSAMPLES`] sub-intervals per segment; bit/s).
+    pub avg_rate_bps_map_integral: f64,
+    /// The promise planned on ([`Promise::describe`]).
+    pub promise: String,
+    /// Every initial path tried, in the order ME, Lagrangian, MR.
+    pub starts: Vec<StartReport>,
+    /// When infeasible: the best promised average of any graph walk found (bit/s), below r_min.
+    pub rate_bound_bps: Option<f64>,
+    /// Time to build the graph and find the initial paths (ms).
+    pub graph_ms: f64,
+    /// Time of the SCO runs (ms, wall clock; parallel starts overlap).
+    pub sco_ms: f64,
 }
 
 /// The obstacle the planner uses for `o`, for a robot of radius `r` and safety d_s.
@@ -137,17 +238,14 @@ pub fn planning_obstacle(o: &EllipticCylinder, r: f64, safety: f64) -> EllipticC
 /// Relative tolerance of the post-solve checks (solver accuracy is ~1e-8).
 pub const CHECK_REL_TOL: f64 = 1e-6;
 
-/// Average rate of a path by the fitted model, eq. avg_rate2: (1/K)·Σ_{k=0..K} r*(d_i,k, d_a,k)
-/// (bit/s).
-pub fn model_average_rate_bps(problem: &Problem, model: &SnrModel, waypoints: &[Vec2]) -> f64 {
-    let rates: Vec<f64> = waypoints
-        .iter()
-        .map(|&q| {
-            let (di, da) = sco::link_distances(problem, q);
-            model.rate_bps(di, da)
-        })
-        .collect();
-    crate::radio::paper_average_rate_bps(&rates)
+/// Average rate of a path by the promise (bit/s): for the paper's, eq. avg_rate2 of the
+/// fitted model, (1/K)·Σ_{k=0..K} r*(d_i,k, d_a,k).
+pub fn model_average_rate_bps(
+    problem: &Problem,
+    promise: impl Into<Promise>,
+    waypoints: &[Vec2],
+) -> f64 {
+    promise.into().average_rate_bps(problem, waypoints)
 }
 
 /// Average rate of a path on the exact mean radio map: the paper's average (eq. avg_rate)
@@ -161,16 +259,28 @@ pub fn map_average_rate_bps(problem: &Problem, waypoints: &[Vec2]) -> f64 {
     crate::radio::paper_average_rate_bps(&rates)
 }
 
+/// The exact mean-map rate of a path with the promise's samples and average (bit/s).
+pub fn map_average_like_bps(problem: &Problem, promise: &Promise, waypoints: &[Vec2]) -> f64 {
+    let env = &problem.env;
+    let rates: Vec<f64> = promise
+        .samples(waypoints)
+        .iter()
+        .map(|s| env.mean_map_rate_bps(s.p))
+        .collect();
+    promise.average.average(&rates)
+}
+
 /// Every way `waypoints` violates P3's constraints (empty when feasible), with the relative
 /// tolerance [`CHECK_REL_TOL`]: K+1 points, the fixed ends (Con_Traj), D_max (Con_Dist),
 /// r̄* ≥ r_min by the fitted model (con_Rate3), the room, and Con_Ob at every waypoint (and, in
 /// [`ObstacleMode::Segments`], along every segment, exactly).
 pub fn violations(
     problem: &Problem,
-    model: &SnrModel,
+    promise: impl Into<Promise>,
     waypoints: &[Vec2],
     mode: ObstacleMode,
 ) -> Vec<String> {
+    let promise = promise.into();
     let mut out = Vec::new();
     let k = problem.mission.timeslots;
     if waypoints.len() != k + 1 {
@@ -236,11 +346,11 @@ pub fn violations(
             }
         }
     }
-    let rate = model_average_rate_bps(problem, model, waypoints);
+    let rate = promise.average_rate_bps(problem, waypoints);
     let r_min = problem.mission.rate_min_bps;
     if rate < r_min * (1.0 - CHECK_REL_TOL) {
         out.push(format!(
-            "model average rate {:.6} Gbit/s < r_min = {:.6} Gbit/s",
+            "promised average rate {:.6} Gbit/s < r_min = {:.6} Gbit/s",
             rate / 1e9,
             r_min / 1e9
         ));
@@ -264,24 +374,37 @@ pub fn node_map_rates(problem: &Problem, nodes: &[Vec2]) -> Vec<f64> {
         .collect()
 }
 
-fn iterate(problem: &Problem, model: &SnrModel, waypoints: Vec<Vec2>, solve_ms: f64) -> Iterate {
+fn iterate(problem: &Problem, promise: &Promise, waypoints: Vec<Vec2>, solve_ms: f64) -> Iterate {
     Iterate {
         energy_j: problem
             .robot
             .energy
             .path_energy_j(&waypoints, problem.mission.slot_s),
-        avg_rate_bps: model_average_rate_bps(problem, model, &waypoints),
+        avg_rate_bps: promise.average_rate_bps(problem, &waypoints),
+        avg_rate_bps_map: map_average_like_bps(problem, promise, &waypoints),
         solve_ms,
         waypoints,
     }
 }
 
-/// Plans a trajectory for `world` with the fitted model `model`: problem P3 by Algorithm 1.
+/// Milliseconds since `t`.
+fn ms(t: std::time::Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Plans a trajectory for `problem` on the rate promise `promise` (a [`Promise`], or a fitted
+/// [`SnrModel`] for the paper's): problem P3 by Algorithm 1.
 ///
-/// 1. Initial solutions on the time-expanded graph ([`graph::TimeGraph`]): ME (least energy,
-///    eq. en_mot) and, if ME misses r_min by the model, MR (largest summed exact mean map
-///    rate, `RadioEnv::mean_map_rate_bps` at the graph nodes). Neither meeting r_min gives
-///    [`PlanStatus::Infeasible`] with the best path and rate found.
+/// 1. Initial solutions on the time-expanded graph ([`graph::TimeGraph`]).
+///    - [`Starts::Paper`]: ME (least energy, eq. en_mot) and, if ME misses r_min by the
+///      promise, MR (largest summed exact mean map rate at the graph nodes). Neither meeting
+///      r_min gives [`PlanStatus::Infeasible`] with the best path and rate found.
+///    - [`Starts::Multi`]: ME, the Lagrangian DP (least Σ energy − λ·Σ rate, λ the smallest
+///      whose walk meets r_min) and MR, all on the node rates of the promise's own model.
+///      SCO runs from every feasible one (in parallel) and the cheapest result is the plan.
+///      When none is feasible, MR — the walk of largest summed node rate by that model, the
+///      best any graph walk can promise at the waypoints — is below r_min: the plan is
+///      [`PlanStatus::Infeasible`] with that bound ([`Plan::rate_bound_bps`]).
 /// 2. SCO: P4 ([`sco::solve_p4`]) around the previous iterate until
 ///    |E_j − E_{j−1}|/E_{j−1} ≤ ε (DESIGN §3.6) or N_it iterations. Every new iterate is
 ///    checked against P3's constraints ([`violations`]); a failed solve or a rejected iterate
@@ -290,7 +413,9 @@ fn iterate(problem: &Problem, model: &SnrModel, waypoints: Vec<Vec2>, solve_ms: 
 /// Infeasibility and solver trouble are data in the [`Plan`], never panics or errors.
 /// `Plan.waypoints` has K+1 points (slot times k·Δt), except when no graph path exists at
 /// all (start or goal blocked, goal out of reach), when it is empty.
-pub fn plan(problem: &Problem, model: &SnrModel, opts: &PlanOptions) -> Plan {
+pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) -> Plan {
+    let promise = promise.into();
+    let t_graph = std::time::Instant::now();
     let r_min = problem.mission.rate_min_bps;
     let mut result = Plan {
         feasible: false,
@@ -304,11 +429,19 @@ pub fn plan(problem: &Problem, model: &SnrModel, opts: &PlanOptions) -> Plan {
         energy_j: 0.0,
         avg_rate_bps_model: 0.0,
         avg_rate_bps_map: 0.0,
+        avg_rate_bps_map_waypoints: 0.0,
+        avg_rate_bps_map_integral: 0.0,
+        promise: promise.describe(),
+        starts: Vec::new(),
+        rate_bound_bps: None,
+        graph_ms: 0.0,
+        sco_ms: 0.0,
     };
     let mut g = match graph::TimeGraph::build(problem) {
         Ok(g) => g,
         Err(e) => {
             result.message = format!("no initial path: {e}");
+            result.graph_ms = ms(t_graph);
             return result;
         }
     };
@@ -322,78 +455,183 @@ pub fn plan(problem: &Problem, model: &SnrModel, opts: &PlanOptions) -> Plan {
     } else {
         String::new()
     };
-    let me = g.min_energy(problem);
-    if me.is_none() {
+    let Some(me) = g.min_energy(problem) else {
         result.message = "no initial path: the goal cannot be reached from the start within \
                           K slots on the time-expanded graph"
             .into();
+        result.graph_ms = ms(t_graph);
         return result;
-    }
-    let me_rate = me
-        .as_ref()
-        .map(|p| model_average_rate_bps(problem, model, p));
-    result.me_path = me.clone();
-    let mut start: Option<(Initial, Vec<Vec2>)> = None;
-    let mut best: Option<(f64, Vec<Vec2>)> = None;
-    if let (Some(p), Some(r)) = (me, me_rate) {
-        if r >= r_min {
-            start = Some((Initial::Me, p));
-        } else {
-            best = Some((r, p));
+    };
+    let rate_of = |p: &[Vec2]| promise.average_rate_bps(problem, p);
+    let energy_of = |p: &[Vec2]| {
+        problem
+            .robot
+            .energy
+            .path_energy_j(p, problem.mission.slot_s)
+    };
+    result.me_path = Some(me.clone());
+    // The candidate starts, in the order ME, Lagrangian, MR: (initial, path, promised rate).
+    let mut candidates: Vec<(Initial, Vec<Vec2>, f64)> = Vec::new();
+    let me_rate = rate_of(&me);
+    candidates.push((Initial::Me, me, me_rate));
+    match opts.starts {
+        Starts::Paper => {
+            if me_rate < r_min {
+                let node_rate = node_map_rates(problem, &g.nodes);
+                if let Some(p) = g.max_rate(&node_rate) {
+                    result.mr_path = Some(p.clone());
+                    let r = rate_of(&p);
+                    candidates.push((Initial::Mr, p, r));
+                }
+            }
         }
-    }
-    if start.is_none() {
-        let node_rate = node_map_rates(problem, &g.nodes);
-        let mr = g.max_rate(&node_rate);
-        result.mr_path = mr.clone();
-        if let Some(p) = mr {
-            let r = model_average_rate_bps(problem, model, &p);
-            if r >= r_min {
-                start = Some((Initial::Mr, p));
-            } else if best.as_ref().is_none_or(|(b, _)| r > *b) {
-                best = Some((r, p));
+        Starts::Multi => {
+            if me_rate < r_min {
+                let node_rate = promise.node_rates(problem, &g.nodes);
+                if let Some((p, _lambda)) =
+                    lagrangian_start_tmp(&mut g, problem, &node_rate, |p| rate_of(p) >= r_min, 40)
+                {
+                    let r = rate_of(&p);
+                    candidates.push((Initial::Lagrangian, p, r));
+                }
+                if let Some(p) = g.max_rate(&node_rate) {
+                    result.mr_path = Some(p.clone());
+                    let r = rate_of(&p);
+                    candidates.push((Initial::Mr, p, r));
+                }
             }
         }
     }
-    let Some((initial, q0)) = start else {
-        let (rate, path) = best.unwrap_or((0.0, Vec::new()));
-        result.message = format!(
-            "infeasible: no initial path meets r_min = {:.3} Gbit/s by the fitted model; \
-             the best found averages {:.3} Gbit/s",
-            r_min / 1e9,
-            rate / 1e9
-        ) + &coarse_note;
+    result.graph_ms = ms(t_graph);
+    for (initial, p, r) in &candidates {
+        let e = energy_of(p);
+        result.starts.push(StartReport {
+            initial: *initial,
+            initial_energy_j: e,
+            initial_avg_rate_bps: *r,
+            feasible: *r >= r_min,
+            energy_j: e,
+            iterations: 0,
+            status: None,
+        });
+    }
+    // The paper's rule optimises one start: ME if feasible, else MR. Multi optimises all the
+    // feasible ones.
+    let chosen: Vec<usize> = match opts.starts {
+        Starts::Paper => candidates
+            .iter()
+            .position(|(_, _, r)| *r >= r_min)
+            .into_iter()
+            .collect(),
+        Starts::Multi => (0..candidates.len())
+            .filter(|&i| candidates[i].2 >= r_min)
+            .collect(),
+    };
+    if chosen.is_empty() {
+        // The best path found: the one of largest promised rate.
+        let best = candidates
+            .iter()
+            .enumerate()
+            .fold(None::<usize>, |b, (i, c)| match b {
+                Some(j) if candidates[j].2 >= c.2 => Some(j),
+                _ => Some(i),
+            });
+        let (rate, path) = best.map_or((0.0, Vec::new()), |i| {
+            (candidates[i].2, candidates[i].1.clone())
+        });
+        let bound = match opts.starts {
+            Starts::Multi => result
+                .starts
+                .iter()
+                .find(|s| s.initial == Initial::Mr)
+                .map(|s| s.initial_avg_rate_bps),
+            Starts::Paper => None,
+        };
+        result.rate_bound_bps = bound;
+        result.message = match bound {
+            Some(b) => format!(
+                "infeasible: r_min = {:.3} Gbit/s is above what any walk of the time-expanded \
+                 graph promises ({}): the largest summed node rate (MR) averages {:.3} Gbit/s",
+                r_min / 1e9,
+                promise.describe(),
+                b / 1e9
+            ),
+            None => format!(
+                "infeasible: no initial path meets r_min = {:.3} Gbit/s by the {} promise; \
+                 the best found averages {:.3} Gbit/s",
+                r_min / 1e9,
+                promise.kind().name(),
+                rate / 1e9
+            ),
+        } + &coarse_note;
         if !path.is_empty() {
-            let it = iterate(problem, model, path, 0.0);
-            result.energy_j = it.energy_j;
-            result.avg_rate_bps_model = it.avg_rate_bps;
-            result.avg_rate_bps_map = map_average_rate_bps(problem, &it.waypoints);
-            result.waypoints = it.waypoints.clone();
+            let it = iterate(problem, &promise, path, 0.0);
+            fill_final(&mut result, problem, &promise, &it);
             result.iterations.push(it);
         }
         return result;
+    }
+    let t_sco = std::time::Instant::now();
+    let runs: Vec<(usize, Vec<Iterate>, PlanStatus, String)> = {
+        use rayon::prelude::*;
+        chosen
+            .par_iter()
+            .map(|&i| {
+                let mut iters = vec![iterate(problem, &promise, candidates[i].1.clone(), 0.0)];
+                let (status, message) = sco_loop(problem, &promise, opts, &mut iters);
+                (i, iters, status, message)
+            })
+            .collect()
     };
+    result.sco_ms = ms(t_sco);
+    // The cheapest final iterate wins; ties go to the earlier start (ME, Lagrangian, MR).
+    let mut win = 0;
+    for (j, (i, iters, status, _)) in runs.iter().enumerate() {
+        let last = iters.last().expect("the initial iterate is there");
+        let s = &mut result.starts[*i];
+        s.energy_j = last.energy_j;
+        s.iterations = iters.len() - 1;
+        s.status = Some(status.clone());
+        let best = runs[win].1.last().expect("the initial iterate is there");
+        if last.energy_j < best.energy_j {
+            win = j;
+        }
+    }
+    let (i, iters, status, message) = runs.into_iter().nth(win).expect("one run at least");
     result.feasible = true;
-    result.initial = Some(initial);
-    result.iterations.push(iterate(problem, model, q0, 0.0));
-    let (status, message) = sco_loop(problem, model, opts, &mut result.iterations);
+    result.initial = Some(candidates[i].0);
+    result.iterations = iters;
     result.status = status;
     result.message = message + &coarse_note;
     let last = result
         .iterations
         .last()
-        .expect("the initial iterate was pushed above");
-    result.waypoints = last.waypoints.clone();
-    result.energy_j = last.energy_j;
-    result.avg_rate_bps_model = last.avg_rate_bps;
-    result.avg_rate_bps_map = map_average_rate_bps(problem, &result.waypoints);
+        .expect("the initial iterate was pushed above")
+        .clone();
+    fill_final(&mut result, problem, &promise, &last);
     result
+}
+
+/// Sets the plan's final waypoints and figures from iterate `it`.
+fn fill_final(result: &mut Plan, problem: &Problem, promise: &Promise, it: &Iterate) {
+    result.waypoints = it.waypoints.clone();
+    result.energy_j = it.energy_j;
+    result.avg_rate_bps_model = it.avg_rate_bps;
+    result.avg_rate_bps_map = match promise.model {
+        // The paper's figure, bit for bit: eq. avg_rate of the exact map at the waypoints.
+        RateModel::Fitted(_) => map_average_rate_bps(problem, &it.waypoints),
+        RateModel::Classes(_) => it.avg_rate_bps_map,
+    };
+    result.avg_rate_bps_map_waypoints =
+        promise::map_time_average_bps(&problem.env, &it.waypoints, 1);
+    result.avg_rate_bps_map_integral =
+        promise::map_time_average_bps(&problem.env, &it.waypoints, promise::INTEGRAL_SUBSAMPLES);
 }
 
 /// Algorithm 1's SCO loop from `iters[0]`, appending accepted iterates.
 fn sco_loop(
     problem: &Problem,
-    model: &SnrModel,
+    promise: &Promise,
     opts: &PlanOptions,
     iters: &mut Vec<Iterate>,
 ) -> (PlanStatus, String) {
@@ -414,7 +652,7 @@ fn sco_loop(
         let prev = &iters[iters.len() - 1];
         let sol = sco::solve_p4_with(
             problem,
-            model,
+            promise,
             &prev.waypoints,
             opts.obstacles,
             trust,
@@ -432,7 +670,7 @@ fn sco_loop(
                 ),
             );
         }
-        let v = violations(problem, model, &sol.waypoints, opts.obstacles);
+        let v = violations(problem, promise, &sol.waypoints, opts.obstacles);
         if !v.is_empty() {
             return (
                 PlanStatus::SolverFailed,
@@ -446,7 +684,7 @@ fn sco_loop(
             );
         }
         let e_prev = prev.energy_j;
-        let it = iterate(problem, model, sol.waypoints, sol.solve_ms);
+        let it = iterate(problem, promise, sol.waypoints, sol.solve_ms);
         let e_new = it.energy_j;
         iters.push(it);
         let rel = (e_new - e_prev).abs() / e_prev.abs().max(f64::MIN_POSITIVE);
@@ -461,4 +699,15 @@ fn sco_loop(
         PlanStatus::MaxIterations,
         format!("stopped at N_it = {max_it} iterations without meeting the tolerance {tol}"),
     )
+}
+
+// TEMPORARY until the graph's Lagrangian DP lands.
+fn lagrangian_start_tmp(
+    _g: &mut graph::TimeGraph,
+    _problem: &Problem,
+    _node_rate: &[f64],
+    _feasible: impl Fn(&[Vec2]) -> bool,
+    _n: usize,
+) -> Option<(Vec<Vec2>, f64)> {
+    None
 }

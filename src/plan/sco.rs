@@ -33,7 +33,7 @@ use clarabel::solver::{
 
 use super::ObstacleMode;
 use super::Problem;
-use crate::fit::SnrModel;
+use super::promise::Promise;
 use crate::geometry::{EllipticCylinder, Vec2};
 
 /// The result of one P4 solve.
@@ -101,22 +101,22 @@ impl Builder {
     }
 }
 
-/// Builds and solves P4 around `prev` (q_0..q_K, K ≥ 2) for `world` and `model`, with trust
-/// region `trust_m`.
+/// Builds and solves P4 around `prev` (q_0..q_K, K ≥ 2) for `problem` and the rate promise
+/// `promise`, with trust region `trust_m`.
 pub fn solve_p4(
     problem: &Problem,
-    model: &SnrModel,
+    promise: &Promise,
     prev: &[Vec2],
     mode: ObstacleMode,
     trust_m: f64,
 ) -> P4Solution {
-    solve_p4_with(problem, model, prev, mode, trust_m, None)
+    solve_p4_with(problem, promise, prev, mode, trust_m, None)
 }
 
 /// [`solve_p4`] with clarabel's iteration limit replaced by `max_iter` (when `Some`).
 pub fn solve_p4_with(
     problem: &Problem,
-    model: &SnrModel,
+    promise: &Promise,
     prev: &[Vec2],
     mode: ObstacleMode,
     trust_m: f64,
@@ -136,38 +136,72 @@ pub fn solve_p4_with(
     let zr = problem.robot.antenna_height_m;
     let ap = problem.access_point.site;
     let irs = problem.irs.site;
+    // The affine form of a sample's coordinate dd: (entries −c·x on the variable waypoints,
+    // Σ c·q of the fixed ones), so that slack = b − A·x is the coordinate itself.
+    let sample_affine = |smp: &super::promise::Sample, dd: usize| {
+        let mut ent: Vec<(usize, f64)> = Vec::new();
+        let mut fixed = 0.0;
+        for (k, c) in [(smp.seg, 1.0 - smp.tau), (smp.seg + 1, smp.tau)] {
+            if c == 0.0 {
+                continue;
+            }
+            if is_var(k) {
+                ent.push((xi(k) + dd, -c));
+            } else {
+                fixed += c * prev[k][dd];
+            }
+        }
+        (ent, fixed)
+    };
 
-    // Rate weights at the previous iterate (eq. grad_rate, paired per DESIGN §3.3).
-    let mut rate_const = -(k_slots as f64) * problem.mission.rate_min_bps;
-    let mut w_a = vec![0.0; k_slots + 1];
-    let mut w_i = vec![0.0; k_slots + 1];
-    for (k, &q) in prev.iter().enumerate() {
-        let (di, da) = link_distances(problem, q);
-        let r0 = model.rate_bps(di, da);
-        if is_var(k) {
-            let (gi, ga) = model.rate_gradient(di, da);
-            w_i[k] = (-gi).max(0.0);
-            w_a[k] = (-ga).max(0.0);
-            rate_const += r0 + w_i[k] * di + w_a[k] * da;
+    // Rate weights at the previous iterate (eq. grad_rate, paired per DESIGN §3.3), one per
+    // sample of the promise (the waypoints for the paper's). Each sample is the point
+    // c0·q_seg + c1·q_{seg+1}; a sample none of whose waypoints is a variable is a constant.
+    let samples = promise.samples(prev);
+    let n_samples = samples.len();
+    let denom = (n_samples.max(2) - 1) as f64;
+    let mut rate_const = -denom * problem.mission.rate_min_bps;
+    let mut w_a = vec![0.0; n_samples];
+    let mut w_i = vec![0.0; n_samples];
+    let mut classes = Vec::with_capacity(n_samples);
+    let sample_var = |smp: &super::promise::Sample| {
+        (smp.tau < 1.0 && is_var(smp.seg)) || (smp.tau > 0.0 && is_var(smp.seg + 1))
+    };
+    for (i, smp) in samples.iter().enumerate() {
+        let los = if promise.is_los_aware() {
+            problem.env.los(smp.p)
         } else {
-            rate_const += r0;
+            crate::radio::LosState { ap: true, irs: true }
+        };
+        classes.push(los);
+        let model = promise.model_for(los);
+        let omega = promise.average.raw_weight(i, n_samples);
+        let (di, da) = link_distances(problem, smp.p);
+        let r0 = model.rate_bps(di, da);
+        if sample_var(smp) {
+            let (gi, ga) = model.rate_gradient(di, da);
+            w_i[i] = omega * (-gi).max(0.0);
+            w_a[i] = omega * (-ga).max(0.0);
+            rate_const += omega * r0 + w_i[i] * di + w_a[i] * da;
+        } else {
+            rate_const += omega * r0;
         }
     }
     // Distance epigraph variables only where their weight is positive.
     let mut ncols = nq + k_slots;
-    let mut ta_col = vec![usize::MAX; k_slots + 1];
-    let mut ti_col = vec![usize::MAX; k_slots + 1];
-    for k in 1..k_slots {
-        if w_a[k] > 0.0 {
-            ta_col[k] = ncols;
+    let mut ta_col = vec![usize::MAX; n_samples];
+    let mut ti_col = vec![usize::MAX; n_samples];
+    for i in 0..n_samples {
+        if w_a[i] > 0.0 {
+            ta_col[i] = ncols;
             ncols += 1;
         }
-        if w_i[k] > 0.0 {
-            ti_col[k] = ncols;
+        if w_i[i] > 0.0 {
+            ti_col[i] = ncols;
             ncols += 1;
         }
     }
-    let rate_row_needed = (1..k_slots).any(|k| w_a[k] > 0.0 || w_i[k] > 0.0);
+    let rate_row_needed = (0..n_samples).any(|i| w_a[i] > 0.0 || w_i[i] > 0.0);
 
     // Objective: ½xᵀPx with P = (2c1/Δt)·LᵀL per coordinate (upper triangle), c.
     let a2 = 2.0 * e.c1 / dt;
@@ -210,12 +244,12 @@ pub fn solve_p4_with(
     if rate_row_needed {
         let scale = 1.0 / problem.radio.bandwidth_hz;
         let mut ent = Vec::new();
-        for k in 1..k_slots {
-            if ta_col[k] != usize::MAX {
-                ent.push((ta_col[k], w_a[k] * scale));
+        for i in 0..n_samples {
+            if ta_col[i] != usize::MAX {
+                ent.push((ta_col[i], w_a[i] * scale));
             }
-            if ti_col[k] != usize::MAX {
-                ent.push((ti_col[k], w_i[k] * scale));
+            if ti_col[i] != usize::MAX {
+                ent.push((ti_col[i], w_i[i] * scale));
             }
         }
         bld.row(&ent, rate_const * scale);
@@ -304,15 +338,17 @@ pub fn solve_p4_with(
         bld.row(&[(xi(k) + 1, -1.0)], -prev[k].y);
         cones.push(SupportedConeT::SecondOrderConeT(3));
     }
-    // Distance epigraphs t ≥ ‖(q_k − q_site, z_site − z_r)‖.
-    for k in 1..k_slots {
-        for (col, site) in [(ta_col[k], ap), (ti_col[k], irs)] {
+    // Distance epigraphs t ≥ ‖(p_i − q_site, z_site − z_r)‖ of each sample p_i.
+    for (i, smp) in samples.iter().enumerate() {
+        for (col, site) in [(ta_col[i], ap), (ti_col[i], irs)] {
             if col == usize::MAX {
                 continue;
             }
             bld.row(&[(col, -1.0)], 0.0);
-            bld.row(&[(xi(k), -1.0)], -site.position_m.x);
-            bld.row(&[(xi(k) + 1, -1.0)], -site.position_m.y);
+            for dd in 0..2 {
+                let (ent, fixed) = sample_affine(smp, dd);
+                bld.row(&ent, -site.position_m[dd] + fixed);
+            }
             bld.row(&[], site.height_m - zr);
             cones.push(SupportedConeT::SecondOrderConeT(4));
         }

@@ -8,7 +8,6 @@ use super::map::{
 };
 use super::{color, gbps_label, world_tag, xy_chart, DrawResult, Mark, Series};
 use crate::experiments::paper::PaperStudy;
-use crate::plan;
 
 pub(super) fn draw_init<DB: DrawingBackend>(
     s: &PaperStudy,
@@ -101,11 +100,9 @@ where
             !p.feasible,
             path_width(i, s.cases.len()),
         )?;
-        let init = match p.initial {
-            Some(plan::Initial::Me) => "from ME",
-            Some(plan::Initial::Mr) => "from MR",
-            None => "infeasible",
-        };
+        let init = p
+            .initial
+            .map_or_else(|| "infeasible".to_string(), |i| format!("from {}", i.name()));
         legend.push((
             Mark::Line(color(i), !p.feasible),
             format!("M = {} ({init}), {:.0} J", c.m, p.energy_j),
@@ -135,10 +132,7 @@ where
                 .enumerate()
                 .map(|(k, it)| (k as f64, it.energy_j))
                 .collect();
-            let init = match qp.plan.initial {
-                Some(plan::Initial::Me) => "ME",
-                _ => "MR",
-            };
+            let init = qp.plan.initial.map_or("none", |i| i.name());
             series.push((
                 format!("M = {}, r_min = {} Gbit/s ({init})", c.m, gbps_label(*r)),
                 color(i),
