@@ -11,6 +11,8 @@
 //! affine, so the ray parameter is unchanged), and the height of the segment, affine along it,
 //! is compared with the cylinder height at both ends of the chord.
 
+pub mod shadow;
+
 use nalgebra::{Matrix2, Vector2, Vector3};
 use rapier2d_f64::parry::math::Vector as PVec;
 use rapier2d_f64::parry::query::{Ray, RayCast};

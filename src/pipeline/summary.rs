@@ -30,9 +30,12 @@ pub struct EpisodeSummary {
     pub seed: u64,
     /// Obstacle linearisation of P4.
     pub obstacles: ObstacleMode,
-    /// The rate model planned on (`paper` or `los-aware`).
+    /// The rate model planned on (`paper` or `los-aware`; rows written before it existed were
+    /// planned on the paper's).
+    #[serde(default = "paper_rate_model")]
     pub rate_model: RateModelKind,
-    /// The initial paths (`multi` or `paper`).
+    /// The initial paths (`multi` or `paper`; `paper` for rows written before it existed).
+    #[serde(default = "paper_starts")]
     pub starts: Starts,
     /// QoS options' name (`model`, `map`, `model+p0.95`, …).
     pub qos: String,
@@ -73,6 +76,7 @@ pub struct EpisodeSummary {
     /// average (bit/s).
     pub avg_rate_bps_map_planned: f64,
     /// Time average of the exact-map rate along the planned segments (bit/s).
+    #[serde(default)]
     pub avg_rate_bps_map_integral_planned: f64,
     /// Average over the plan's waypoints of the mean rate over fading (bit/s).
     pub avg_rate_bps_mean_planned: f64,
@@ -109,10 +113,13 @@ pub struct EpisodeSummary {
     /// Fitting the model (ms; 0 when no fit was needed).
     pub fit_ms: f64,
     /// Building the rate model: the fit, or the exact class coefficients (ms).
+    #[serde(default)]
     pub model_ms: f64,
     /// The time-expanded graph and the initial paths (ms, the last plan of a QoS search).
+    #[serde(default)]
     pub graph_ms: f64,
     /// The SCO runs (ms, the last plan of a QoS search).
+    #[serde(default)]
     pub sco_ms: f64,
     /// Planning, the QoS search included (ms).
     pub plan_ms: f64,
@@ -121,6 +128,14 @@ pub struct EpisodeSummary {
     /// The whole run (ms; in a sweep, this episode's share: the shared map and plan are in
     /// `map_ms`, `fit_ms` and `plan_ms`).
     pub elapsed_ms: f64,
+}
+
+fn paper_rate_model() -> RateModelKind {
+    RateModelKind::Paper
+}
+
+fn paper_starts() -> Starts {
+    Starts::Paper
 }
 
 impl EpisodeSummary {

@@ -7,6 +7,7 @@ use crate::fit::SnrModel;
 use crate::geometry::{EllipticCylinder, Vec2};
 use crate::rate_model::RateModelKind;
 
+pub mod chance;
 pub mod graph;
 pub mod problem;
 pub mod promise;
@@ -66,6 +67,8 @@ pub struct PlanOptions {
     pub rate_model: RateModelKind,
     /// The initial paths (`--starts`).
     pub starts: Starts,
+    /// The chance constraint P(episode average ≥ r_min) ≥ P ([`chance`]), when set.
+    pub chance_confidence: Option<f64>,
     /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
     pub solver: SolverOverrides,
 }
@@ -462,7 +465,24 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
         result.graph_ms = ms(t_graph);
         return result;
     };
-    let rate_of = |p: &[Vec2]| promise.average_rate_bps(problem, p);
+    let chance = opts.chance_confidence.map(|pc| {
+        chance::Chance::new(
+            pc,
+            problem.env.m,
+            problem.env.n,
+            chance::CHANCE_POOL_DRAWS,
+            chance::CHANCE_POOL_SEED,
+        )
+    });
+    // The promised rate of a path; with the chance constraint, the smaller of the promise
+    // and the chance value (E A − z·σ_A), so that "≥ r_min" means both hold.
+    let rate_of = |p: &[Vec2]| {
+        let r = promise.average_rate_bps(problem, p);
+        match &chance {
+            Some(ch) => r.min(sco::chance_rate_bps(problem, &promise, ch, p)),
+            None => r,
+        }
+    };
     let energy_of = |p: &[Vec2]| {
         problem
             .robot
@@ -578,7 +598,8 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
             .par_iter()
             .map(|&i| {
                 let mut iters = vec![iterate(problem, &promise, candidates[i].1.clone(), 0.0)];
-                let (status, message) = sco_loop(problem, &promise, opts, &mut iters);
+                let (status, message) =
+                    sco_loop(problem, &promise, opts, chance.as_ref(), &mut iters);
                 (i, iters, status, message)
             })
             .collect()
@@ -633,6 +654,7 @@ fn sco_loop(
     problem: &Problem,
     promise: &Promise,
     opts: &PlanOptions,
+    chance: Option<&chance::Chance>,
     iters: &mut Vec<Iterate>,
 ) -> (PlanStatus, String) {
     let k = problem.mission.timeslots;
@@ -648,16 +670,44 @@ fn sco_loop(
             "K = 1: the straight start-goal segment is the only path".into(),
         );
     }
+    let r_min = problem.mission.rate_min_bps;
     for j in 1..=max_it {
         let prev = &iters[iters.len() - 1];
-        let sol = sco::solve_p4_with(
-            problem,
-            promise,
-            &prev.waypoints,
-            opts.obstacles,
-            trust,
-            opts.solver.max_iter,
-        );
+        // With the chance constraint, whose σ term is linearised only to first order
+        // (plan::chance), an iterate whose exact chance value slips below r_min is retried
+        // with half the trust region (at most 4 times), then the last iterate is kept.
+        let mut t_j = trust;
+        let mut halvings = 0;
+        let sol = loop {
+            let sol = sco::solve_p4_with(
+                problem,
+                promise,
+                &prev.waypoints,
+                opts.obstacles,
+                t_j,
+                opts.solver.max_iter,
+                chance,
+            );
+            let Some(ch) = chance else { break sol };
+            if sol.waypoints.is_empty()
+                || sco::chance_rate_bps(problem, promise, ch, &sol.waypoints)
+                    >= r_min * (1.0 - CHECK_REL_TOL)
+            {
+                break sol;
+            }
+            if halvings == 4 {
+                return (
+                    PlanStatus::Converged,
+                    format!(
+                        "stopped at iteration {j}: the chance constraint's linearisation \
+                         overshot at every trust region down to {t_j:.3} m; kept iterate {}",
+                        iters.len() - 1
+                    ),
+                );
+            }
+            halvings += 1;
+            t_j *= 0.5;
+        };
         let accepted = matches!(sol.status, clarabel::solver::SolverStatus::Solved)
             || matches!(sol.status, clarabel::solver::SolverStatus::AlmostSolved);
         if !accepted || sol.waypoints.is_empty() {

@@ -6,6 +6,7 @@
 //! Built once from a validated [`World`]; changing r_min ([`Problem::with_rate_min_bps`])
 //! copies it and re-validates nothing, which the QoS margin search relies on.
 
+use crate::geometry::shadow::{shadows_of, Shadow};
 use crate::geometry::{EllipticCylinder, Vec2};
 use crate::radio::RadioEnv;
 use crate::world::{AccessPoint, Irs, Mission, PlannerSettings, Radio, Robot, World};
@@ -38,11 +39,15 @@ pub struct Problem {
     pub planning_obstacles: Vec<EllipticCylinder>,
     /// The exact radio environment (mean map rates at the graph nodes and waypoints).
     pub env: RadioEnv,
+    /// The obstacles' shadows seen from the robot antenna (DESIGN §6.2): `[AP, IRS]`, each
+    /// the shadows of the obstacles that cast one.
+    pub shadows: [Vec<Shadow>; 2],
 }
 
 impl Problem {
     /// The planning problem of a validated world.
     pub fn from_world(w: &World) -> Problem {
+        let env = RadioEnv::new(w);
         Problem {
             room_m: w.room_m,
             robot: w.robot.clone(),
@@ -57,7 +62,13 @@ impl Problem {
                 .iter()
                 .map(|o| planning_obstacle(o, w.robot.radius_m, w.planner.safety))
                 .collect(),
-            env: RadioEnv::new(w),
+            shadows: [env.ap, env.irs].map(|site| {
+                shadows_of(&w.obstacles, site, w.robot.antenna_height_m)
+                    .into_iter()
+                    .map(|(_, s)| s)
+                    .collect()
+            }),
+            env,
         }
     }
 

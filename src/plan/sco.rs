@@ -33,8 +33,16 @@ use clarabel::solver::{
 
 use super::ObstacleMode;
 use super::Problem;
-use super::promise::Promise;
+use super::chance::Chance;
+use super::promise::{Promise, Sample};
 use crate::geometry::{EllipticCylinder, Vec2};
+
+/// How far a LOS sample is kept from a shadow beyond its supporting line (m): the exact
+/// LOS test must see the ray clear, not grazing.
+pub const SHADOW_MARGIN_M: f64 = 1e-6;
+
+/// How far inside its shadow's cone a NLOS sample is kept (in the cone's units, λ − ‖·‖).
+pub const SHADOW_MARGIN_CONE: f64 = 1e-7;
 
 /// The result of one P4 solve.
 #[derive(Debug, Clone)]
@@ -56,6 +64,88 @@ pub fn link_distances(problem: &Problem, q: Vec2) -> (f64, f64) {
         problem.irs.site.distance_m(q, z),
         problem.access_point.site.distance_m(q, z),
     )
+}
+
+/// True when `p` is certainly farther than `reach` from the shadow `sh`: a bounded shadow lies
+/// in the capsule of radius λ_max·(larger semi-axis) around the segment joining the centres of
+/// its nearest and farthest homothets (each homothet E_λ is in the disc of radius λ·a about
+/// its centre, which moves along that segment). Unbounded shadows are never skipped.
+fn shadow_far(sh: &crate::geometry::shadow::Shadow, p: Vec2, reach: f64) -> bool {
+    let lm = sh.lambda_max();
+    if !lm.is_finite() {
+        return false;
+    }
+    let o = sh.obstacle();
+    let s = sh.site();
+    let c0 = s + sh.lambda_min() * (o.center - s);
+    let c1 = s + lm * (o.center - s);
+    let d = c1 - c0;
+    let t = if d.norm_squared() > 0.0 {
+        ((p - c0).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let r = lm * o.semi_axes[0].max(o.semi_axes[1]);
+    (p - (c0 + t * d)).norm() - r > reach
+}
+
+/// The fading block of a sample: the slot it lies in (the last waypoint, at t = K·Δt, opens
+/// block K, as in the simulation).
+pub fn sample_block(s: &Sample) -> usize {
+    if s.tau < 1.0 {
+        s.seg
+    } else {
+        s.seg + 1
+    }
+}
+
+/// The chance constraint's per-sample data (block, ω, model, d_i, d_a).
+fn chance_args<'a>(
+    problem: &Problem,
+    promise: &'a Promise,
+    samples: &[Sample],
+    classes: &[crate::radio::LosState],
+) -> Vec<(usize, f64, &'a crate::fit::SnrModel, f64, f64)> {
+    let n = samples.len();
+    samples
+        .iter()
+        .zip(classes)
+        .enumerate()
+        .map(|(i, (s, &los))| {
+            let (di, da) = link_distances(problem, s.p);
+            (
+                sample_block(s),
+                promise.average.raw_weight(i, n),
+                promise.model_for(los),
+                di,
+                da,
+            )
+        })
+        .collect()
+}
+
+/// The chance-constrained average of a path, (E A − z·σ_A) over the pool of `chance`
+/// ([`crate::plan::chance`]; bit/s): the path meets `--qos-confidence` when it is ≥ r_min.
+pub fn chance_rate_bps(
+    problem: &Problem,
+    promise: &Promise,
+    chance: &Chance,
+    waypoints: &[Vec2],
+) -> f64 {
+    let samples = promise.samples(waypoints);
+    let classes: Vec<crate::radio::LosState> = samples
+        .iter()
+        .map(|s| {
+            if promise.is_los_aware() {
+                problem.env.los(s.p)
+            } else {
+                crate::radio::LosState { ap: true, irs: true }
+            }
+        })
+        .collect();
+    let args = chance_args(problem, promise, &samples, &classes);
+    let (g, _) = chance.evaluate(&args);
+    g / (samples.len().max(2) - 1) as f64
 }
 
 /// A lower bound of the Euclidean distance (m) from any point where f ≥ `f_val` to the
@@ -105,12 +195,12 @@ impl Builder {
 /// `promise`, with trust region `trust_m`.
 pub fn solve_p4(
     problem: &Problem,
-    promise: &Promise,
+    promise: impl Into<Promise>,
     prev: &[Vec2],
     mode: ObstacleMode,
     trust_m: f64,
 ) -> P4Solution {
-    solve_p4_with(problem, promise, prev, mode, trust_m, None)
+    solve_p4_with(problem, &promise.into(), prev, mode, trust_m, None, None)
 }
 
 /// [`solve_p4`] with clarabel's iteration limit replaced by `max_iter` (when `Some`).
@@ -121,6 +211,7 @@ pub fn solve_p4_with(
     mode: ObstacleMode,
     trust_m: f64,
     max_iter: Option<u32>,
+    chance: Option<&Chance>,
 ) -> P4Solution {
     let t0 = std::time::Instant::now();
     let k_slots = prev.len() - 1;
@@ -187,21 +278,80 @@ pub fn solve_p4_with(
             rate_const += omega * r0;
         }
     }
-    // Distance epigraph variables only where their weight is positive.
+    // The chance constraint's linearisation (plan::chance): G0 + Σ ∂G/∂d·(d − d0) ≥ D·r_min,
+    // i.e. Σ c_i·t_i ≤ G0 + Σ c_i·d0_i − D·r_min with c = −∂G/∂d ≥ 0.
+    let mut c_a = vec![0.0; n_samples];
+    let mut c_i = vec![0.0; n_samples];
+    let mut chance_const = 0.0;
+    if let Some(ch) = chance {
+        let args = chance_args(problem, promise, &samples, &classes);
+        let (g0, grad) = ch.evaluate(&args);
+        chance_const = g0 - denom * problem.mission.rate_min_bps;
+        for (i, smp) in samples.iter().enumerate() {
+            if sample_var(smp) {
+                let (di, da) = (args[i].3, args[i].4);
+                c_i[i] = (-grad[i][0]).max(0.0);
+                c_a[i] = (-grad[i][1]).max(0.0);
+                chance_const += c_i[i] * di + c_a[i] * da;
+            }
+        }
+    }
+    // Distance epigraph variables only where a weight is positive.
     let mut ncols = nq + k_slots;
     let mut ta_col = vec![usize::MAX; n_samples];
     let mut ti_col = vec![usize::MAX; n_samples];
     for i in 0..n_samples {
-        if w_a[i] > 0.0 {
+        if w_a[i] > 0.0 || c_a[i] > 0.0 {
             ta_col[i] = ncols;
             ncols += 1;
         }
-        if w_i[i] > 0.0 {
+        if w_i[i] > 0.0 || c_i[i] > 0.0 {
             ti_col[i] = ncols;
             ncols += 1;
         }
     }
     let rate_row_needed = (0..n_samples).any(|i| w_a[i] > 0.0 || w_i[i] > 0.0);
+
+    // LOS classes frozen for this P4 (DESIGN §6.2): a sample NLOS to a site stays in the
+    // shadow (of one obstacle) that contains it, by the cone ‖L·p + λ·u + w‖ ≤ λ with its own
+    // λ ∈ [1, λ_max]; a sample LOS to a site stays out of every shadow of that site that it
+    // could reach within the trust region, by the supporting half-plane at the shadow's point
+    // nearest to it. The previous iterate satisfies both, so P4 stays feasible there.
+    let reach_los = 1.05 * trust_m + 1e-3;
+    let mut cone_of: Vec<(usize, usize, usize)> = Vec::new(); // (sample, site, shadow)
+    let mut lambda_col: Vec<usize> = Vec::new();
+    let mut los_planes: Vec<(usize, Vec2, f64)> = Vec::new(); // (sample, n, h): n·p ≥ h
+    if promise.is_los_aware() {
+        for (i, smp) in samples.iter().enumerate() {
+            if !sample_var(smp) {
+                continue;
+            }
+            for site in 0..2 {
+                let clear = if site == 0 { classes[i].ap } else { classes[i].irs };
+                let shadows = &problem.shadows[site];
+                if clear {
+                    for sh in shadows {
+                        if shadow_far(sh, smp.p, reach_los) {
+                            continue;
+                        }
+                        if let Some((n, h)) = sh.supporting_half_plane(smp.p) {
+                            if n.dot(&smp.p) - h <= reach_los {
+                                los_planes.push((i, n, h + SHADOW_MARGIN_M));
+                            }
+                        }
+                    }
+                } else if let Some(j) = shadows.iter().position(|sh| sh.lambda_for(smp.p).is_some())
+                {
+                    cone_of.push((i, site, j));
+                    lambda_col.push(ncols);
+                    ncols += 1;
+                }
+                // NLOS without a containing shadow (the two exact tests disagree on the
+                // boundary): no constraint; the NLOS model is below the LOS one for d ≥ 1 m,
+                // so the promise stays a lower bound.
+            }
+        }
+    }
 
     // Objective: ½xᵀPx with P = (2c1/Δt)·LᵀL per coordinate (upper triangle), c.
     let a2 = 2.0 * e.c1 / dt;
@@ -253,6 +403,19 @@ pub fn solve_p4_with(
             }
         }
         bld.row(&ent, rate_const * scale);
+    }
+    if chance.is_some() {
+        let scale = 1.0 / problem.radio.bandwidth_hz;
+        let mut ent = Vec::new();
+        for i in 0..n_samples {
+            if ta_col[i] != usize::MAX {
+                ent.push((ta_col[i], c_a[i] * scale));
+            }
+            if ti_col[i] != usize::MAX {
+                ent.push((ti_col[i], c_i[i] * scale));
+            }
+        }
+        bld.row(&ent, chance_const * scale);
     }
     let reach = 1.05 * trust_m + 1e-3;
     // Half-plane g·q ≥ h (unit g) on variable waypoint k: −g·q_k ≤ −h.
@@ -308,6 +471,28 @@ pub fn solve_p4_with(
             bld.row(&[(xi(k) + 1, 1.0)], d - r);
         }
     }
+    // LOS half-planes n·p ≥ h on the samples: −n·(Σ c·q) ≤ −h + n·(fixed part).
+    for &(i, n, h) in &los_planes {
+        let mut ent = Vec::new();
+        let mut b = -h;
+        for dd in 0..2 {
+            let (e, fixed) = sample_affine(&samples[i], dd);
+            for (col, v) in e {
+                ent.push((col, n[dd] * v));
+            }
+            b += n[dd] * fixed;
+        }
+        bld.row(&ent, b);
+    }
+    // λ bounds of the NLOS cones: λ_min ≤ λ ≤ λ_max.
+    for (&(_, site, j), &col) in cone_of.iter().zip(&lambda_col) {
+        let sh = &problem.shadows[site][j];
+        bld.row(&[(col, -1.0)], -sh.lambda_min());
+        let lm = sh.lambda_max();
+        if lm.is_finite() {
+            bld.row(&[(col, 1.0)], lm);
+        }
+    }
     let n_nonneg = bld.b.len();
     let mut cones: Vec<SupportedConeT<f64>> = vec![SupportedConeT::NonnegativeConeT(n_nonneg)];
     // ---- second-order cones ----
@@ -352,6 +537,25 @@ pub fn solve_p4_with(
             bld.row(&[], site.height_m - zr);
             cones.push(SupportedConeT::SecondOrderConeT(4));
         }
+    }
+    // NLOS cones ‖L·p + λ·u + w‖ ≤ λ − ε (ε keeps the sample strictly inside the shadow).
+    for (&(i, site, j), &col) in cone_of.iter().zip(&lambda_col) {
+        let sh = &problem.shadows[site][j];
+        bld.row(&[(col, -1.0)], -SHADOW_MARGIN_CONE);
+        for r in 0..2 {
+            let mut ent = Vec::new();
+            let mut b = sh.w()[r];
+            for dd in 0..2 {
+                let (e, fixed) = sample_affine(&samples[i], dd);
+                for (c2, v) in e {
+                    ent.push((c2, sh.l()[(r, dd)] * v));
+                }
+                b += sh.l()[(r, dd)] * fixed;
+            }
+            ent.push((col, -sh.u()[r]));
+            bld.row(&ent, b);
+        }
+        cones.push(SupportedConeT::SecondOrderConeT(3));
     }
     let nrows = bld.b.len();
     let a_mat = CscMatrix::new_from_triplets(nrows, ncols, bld.ri, bld.ci, bld.v);

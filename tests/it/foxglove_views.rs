@@ -256,9 +256,10 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
     };
     assert_eq!(z(&snr), Some(topics::RADIO_MAP_Z_M));
     assert_eq!(z(&los), Some(topics::LOS_MAP_Z_M));
-    let cells = run.radio.map.len();
+    let map = run.radio.map.as_ref().expect("a recorded run has its map");
+    let cells = map.len();
     assert_eq!(los.data.len(), 5 * cells);
-    for (i, c) in run.radio.map.class.iter().enumerate() {
+    for (i, c) in map.class.iter().enumerate() {
         let (r, g, b) = c.rgb();
         assert_eq!(los.data[5 * i..5 * i + 5], [r, g, b, 150, *c as u8]);
     }

@@ -32,7 +32,7 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
         &m,
         &PlanOptions {
             obstacles: ObstacleMode::Waypoints,
-            ..Default::default()
+            ..PlanOptions::paper()
         },
     );
     assert!(paper_form.feasible, "{}", paper_form.message);
@@ -56,7 +56,7 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
     )
     .is_empty());
 
-    let safe = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
+    let safe = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
     assert!(safe.feasible, "{}", safe.message);
     for (j, it) in safe.iterations.iter().enumerate() {
         let (f, d) = worst_segment(&w, &it.waypoints);

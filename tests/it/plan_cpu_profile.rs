@@ -67,6 +67,6 @@ fn cpu_profile() {
             ObstacleMode::Segments,
             1.0
         )),
-        per(n, || plan(&Problem::from_world(&w), &m, &PlanOptions::default())),
+        per(n, || plan(&Problem::from_world(&w), &m, &PlanOptions::paper())),
     );
 }

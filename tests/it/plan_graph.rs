@@ -90,7 +90,7 @@ fn a_fine_grid_is_coarsened_to_keep_memory_bounded() {
     let p = irsbot::plan::plan(
         &Problem::from_world(&w),
         &m,
-        &irsbot::plan::PlanOptions::default(),
+        &irsbot::plan::PlanOptions::paper(),
     );
     assert!(p.message.contains("coarsened"), "{}", p.message);
 }

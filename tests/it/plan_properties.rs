@@ -52,7 +52,7 @@ fn iterates_are_feasible_and_energy_never_increases_on_the_paper_world() {
             &los_model(&w),
             &PlanOptions {
                 obstacles: mode,
-                ..Default::default()
+                ..PlanOptions::paper()
             },
         );
         assert!(
@@ -86,7 +86,7 @@ fn stopping_rule_uses_the_absolute_relative_change() {
     let p = plan(
         &Problem::from_world(&w),
         &los_model(&w),
-        &PlanOptions::default(),
+        &PlanOptions::paper(),
     );
     let tol = w.planner.tolerance;
     let rel: Vec<f64> = p
@@ -113,7 +113,7 @@ fn no_obstacles_and_no_rate_gives_the_constant_speed_straight_line() {
     let p = plan(
         &Problem::from_world(&w),
         &los_model(&w),
-        &PlanOptions::default(),
+        &PlanOptions::paper(),
     );
     assert!(p.feasible, "{}", p.message);
     let k = w.mission.timeslots as f64;
@@ -141,7 +141,7 @@ fn no_obstacles_and_no_rate_gives_the_constant_speed_straight_line() {
 fn unreachable_rate_is_reported_infeasible_with_the_best_rate() {
     let w = edited(&paper(), |f| f.mission.rate_min_gbps = 50.0);
     let m = los_model(&w);
-    let p = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
+    let p = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
     assert!(!p.feasible);
     assert_eq!(p.status, PlanStatus::Infeasible);
     assert!(p.initial.is_none());
@@ -296,13 +296,13 @@ fn plans_are_bit_identical_across_runs_and_thread_counts() {
             .chain(p.iterations.iter().map(|i| i.energy_j.to_bits()))
             .collect()
     };
-    let a = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
-    let b = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
+    let a = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
+    let b = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .expect("pool")
-        .install(|| plan(&Problem::from_world(&w), &m, &PlanOptions::default()));
+        .install(|| plan(&Problem::from_world(&w), &m, &PlanOptions::paper()));
     assert_eq!(bits(&a), bits(&b));
     assert_eq!(bits(&a), bits(&one));
     assert_eq!(a.initial, one.initial);
@@ -319,7 +319,7 @@ fn tiny_horizons_work() {
             f.mission.rate_min_gbps = 0.1;
         });
         let m = los_model(&w);
-        let p = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
+        let p = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
         assert!(p.feasible, "K = {k}: {}", p.message);
         assert_eq!(p.waypoints.len(), k as usize + 1);
         check_all_iterates(&w, &p, ObstacleMode::Segments);

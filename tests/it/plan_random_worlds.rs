@@ -65,7 +65,7 @@ proptest! {
         prop_assume!(w.is_some(), "invalid world");
         let w = w.unwrap();
         let model = plan_common::los_model(&w);
-        let p = plan(&Problem::from_world(&w), &model, &PlanOptions::default());
+        let p = plan(&Problem::from_world(&w), &model, &PlanOptions::paper());
         if p.feasible {
             // The message says how Algorithm 1 ended.
             prop_assert!(

@@ -10,7 +10,7 @@ use std::path::Path;
 use irsbot::fit::fit_map;
 use irsbot::geometry::Vec2;
 use irsbot::plan::Problem;
-use irsbot::plan::{plan, Initial, PlanOptions};
+use irsbot::plan::{plan, PlanOptions};
 use irsbot::radiomap::build_exact;
 use irsbot::world::{Overrides, World};
 
@@ -54,14 +54,10 @@ fn results_table() {
                 let p = plan(
                     &Problem::from_world(&w),
                     &fit.model,
-                    &PlanOptions::default(),
+                    &PlanOptions::paper(),
                 );
                 let ms = t.elapsed().as_secs_f64() * 1e3;
-                let initial = match p.initial {
-                    Some(Initial::Me) => "ME",
-                    Some(Initial::Mr) => "MR",
-                    None => "—",
-                };
+                let initial = p.initial.map_or("—", |i| i.name());
                 let e0 = p.iterations.first().map_or(f64::NAN, |i| i.energy_j);
                 println!(
                     "| {m} | {r:.1} | {:.1} | {initial} | {:?} | {} | {e0:.1} | {:.1} | {:.3} | {:.3} | {:.2} | {ms:.0} |",
@@ -135,7 +131,7 @@ fn obstacle_mode_table() {
                 &fit.model,
                 &PlanOptions {
                     obstacles: mode,
-                    ..Default::default()
+                    ..PlanOptions::paper()
                 },
             );
             println!(

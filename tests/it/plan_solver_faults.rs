@@ -9,7 +9,7 @@ use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions, PlanStatus, Solv
 fn with(solver: SolverOverrides) -> PlanOptions {
     PlanOptions {
         solver,
-        ..Default::default()
+        ..PlanOptions::paper()
     }
 }
 
@@ -46,7 +46,7 @@ fn an_infeasible_trust_region_keeps_the_initial_path() {
 fn a_tiny_iteration_limit_is_reported_not_hidden() {
     let w = plan_common::paper();
     let m = plan_common::los_model(&w);
-    let normal = plan(&Problem::from_world(&w), &m, &PlanOptions::default());
+    let normal = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
     assert!(normal.iterations.len() > 1, "{}", normal.message);
     let p = plan(
         &Problem::from_world(&w),

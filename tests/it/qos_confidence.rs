@@ -23,7 +23,9 @@ const SEEDS: usize = 12;
 /// (episodes meeting r_min, planned energy of the plan).
 fn sweep(out: &Path, qos: &[&str]) -> (usize, f64) {
     let o = Command::new(env!("CARGO_BIN_EXE_irsbot"))
+        // The paper's rate model: the margin bisection of issue 5 wraps it.
         .args(["sweep", "worlds/paper.toml", "--irs-elements", "0"])
+        .args(["--rate-model", "paper", "--starts", "paper"])
         .args([
             "--rmin-gbps",
             "1.4",

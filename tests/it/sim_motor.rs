@@ -48,7 +48,7 @@ proptest! {
         let f_ss_int = d.coulomb_friction_n * t_end + d.viscous_friction_nspm * iv;
         let copper = d.alpha() * m * a * (2.0 * f_ss_int + m * a * t_end);
         let predicted = steady + work + copper;
-        prop_assert!((measured - predicted).abs() < 1e-3 * predicted,
+        prop_assert!((measured - predicted).abs() < 1e-3 * predicted.abs(),
             "measured {} J, predicted {} J", measured, predicted);
     }
 

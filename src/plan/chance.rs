@@ -1,0 +1,230 @@
+//! The chance constraint of `--qos-confidence P` (issue 10 §5): P(episode average ≥ r_min) ≥ P.
+//!
+//! **Model.** Slot b's fading is one draw f_b of the statistics (‖h̃_r‖₁, |b̃ᵀh̃_d|, ‖h̃_d‖²),
+//! independent across slots (one coherence block per slot). A sample i of the promise at
+//! distances (d_i, d_a) in block b has the rate R_i(f_b) = B·log2(1 + SNR_i(f_b)), where SNR_i
+//! is the promise's model with each of its three terms scaled by the draw's statistic over its
+//! mean (X²/E X², XY/E XY, Z/E Z): for the exact class models this *is* eq. snr_max for that
+//! draw. The episode average is A = (1/D)·Σ_b S_b with S_b = Σ_{i∈b} ω_i R_i(f_b), so
+//! E A = (1/D)·Σ_b E S_b and Var A = (1/D²)·Σ_b Var S_b (blocks independent). By the central
+//! limit theorem over the K blocks, P(A ≥ r_min) ≈ Φ((E A − r_min)/σ_A), so
+//!
+//!   G = Σ_b E S_b − z_P·√(Σ_b Var S_b) ≥ D·r_min,    z_P = Φ⁻¹(P),
+//!
+//! is the constraint. Means and variances over fading are taken on a fixed, seeded pool of
+//! draws (common random numbers: G is a deterministic, smooth function of the distances).
+//!
+//! **Linearisation.** P4 bounds the first-order expansion of G in the sample distances, as
+//! con_Rate4 does: E S_b is convex in the distances (each draw's rate is, by Lemma 2), so its
+//! tangent under-estimates it; the σ term's tangent is only a first-order approximation. So
+//! the planner checks the exact G of every new iterate and halves the trust region when the
+//! approximation let it slip below D·r_min (see `plan::sco_loop`).
+
+use crate::fit::SnrModel;
+use crate::radio::FadingStats;
+
+/// Fading draws of the planner's pool for the chance constraint.
+pub const CHANCE_POOL_DRAWS: usize = 1024;
+
+/// Seed of that pool (independent of the verification draws and of the episode seeds).
+pub const CHANCE_POOL_SEED: u64 = 0xc4a9_ce00;
+
+/// The chance constraint's data: z_P and the draws as per-term factors.
+#[derive(Debug, Clone)]
+pub struct Chance {
+    /// The probability P.
+    pub confidence: f64,
+    /// z_P = Φ⁻¹(P).
+    pub z: f64,
+    /// Per draw, the factors (X²/E X², XY/E XY, Z/E Z) of the IRS, cross and direct terms.
+    pub factors: Vec<[f64; 3]>,
+}
+
+/// The standard normal quantile Φ⁻¹(p) (Acklam's rational approximation, relative error below
+/// 1.2·10⁻⁹ on (0, 1)).
+pub fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e+01,
+        2.209460984245205e+02,
+        -2.759285104469687e+02,
+        1.383_577_518_672_69e2,
+        -3.066479806614716e+01,
+        2.506628277459239e+00,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e+01,
+        1.615858368580409e+02,
+        -1.556989798598866e+02,
+        6.680131188771972e+01,
+        -1.328068155288572e+01,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-03,
+        -3.223964580411365e-01,
+        -2.400758277161838e+00,
+        -2.549732539343734e+00,
+        4.374664141464968e+00,
+        2.938163982698783e+00,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-03,
+        3.224671290700398e-01,
+        2.445134137142996e+00,
+        3.754408661907416e+00,
+    ];
+    let lo = 0.02425;
+    if p <= 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    if p >= 1.0 {
+        return f64::INFINITY;
+    }
+    if p < lo {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - lo {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        -normal_quantile(1.0 - p)
+    }
+}
+
+impl Chance {
+    /// The constraint for probability `confidence` with `m` IRS elements and `n` antennas, on
+    /// a pool of `draws` seeded with `seed`.
+    pub fn new(confidence: f64, m: usize, n: usize, draws: usize, seed: u64) -> Chance {
+        let (mf, nf) = (m as f64, n as f64);
+        let pi4 = std::f64::consts::FRAC_PI_4;
+        let e_x2 = mf + mf * (mf - 1.0) * pi4;
+        let e_xy = mf * pi4;
+        let ratio = |x: f64, e: f64| if e > 0.0 { x / e } else { 0.0 };
+        let factors = crate::qos::fading_pool(m, n, draws.max(2), seed)
+            .iter()
+            .map(|f: &FadingStats| {
+                [
+                    ratio(f.hr_l1 * f.hr_l1, e_x2),
+                    ratio(f.hr_l1 * f.proj_abs, e_xy),
+                    ratio(f.hd_norm2, nf),
+                ]
+            })
+            .collect();
+        Chance {
+            confidence,
+            z: normal_quantile(confidence),
+            factors,
+        }
+    }
+
+    /// Per draw, the rate of `model` at distances (d_i, d_a) and its partial derivatives
+    /// (∂R/∂d_i, ∂R/∂d_a), appended to `out`.
+    fn rates(&self, model: &SnrModel, d_i: f64, d_a: f64, out: &mut Vec<[f64; 3]>) {
+        let gi = d_i.powf(-model.nu);
+        let ga = d_a.powf(-model.mu);
+        let cross = (gi * ga).sqrt();
+        let (ta, tb, tc) = (model.a * gi, model.b * cross, model.c * ga);
+        // ∂/∂d_i of each term: −ν·a·gi/d_i, −½ν·b·cross/d_i, 0; ∂/∂d_a: 0, −½μ·b·cross/d_a,
+        // −μ·c·ga/d_a.
+        let (dai, dbi) = (-model.nu * ta / d_i, -0.5 * model.nu * tb / d_i);
+        let (dba, dca) = (-0.5 * model.mu * tb / d_a, -model.mu * tc / d_a);
+        let k = model.bandwidth_hz / std::f64::consts::LN_2;
+        let s = model.snr_scale;
+        for f in &self.factors {
+            let snr = s * (f[0] * ta + f[1] * tb + f[2] * tc);
+            let inv = k * s / (1.0 + snr);
+            out.push([
+                k * snr.ln_1p(),
+                inv * (f[0] * dai + f[1] * dbi),
+                inv * (f[1] * dba + f[2] * dca),
+            ]);
+        }
+    }
+
+    /// G = Σ_b E S_b − z·√(Σ_b Var S_b) and its gradient in each sample's (d_i, d_a), for
+    /// samples (block, weight ω, model, d_i, d_a) sorted by block.
+    pub fn evaluate(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> (f64, Vec<[f64; 2]>) {
+        let nd = self.factors.len();
+        let inv_n = 1.0 / nd as f64;
+        let mut sum_mean = 0.0;
+        let mut sum_var = 0.0;
+        // ∂(Σ E S)/∂d and ∂(Σ Var S)/∂d per sample.
+        let mut g_mean = vec![[0.0; 2]; samples.len()];
+        let mut g_var = vec![[0.0; 2]; samples.len()];
+        let mut per: Vec<Vec<[f64; 3]>> = Vec::new();
+        let mut i = 0;
+        while i < samples.len() {
+            let b = samples[i].0;
+            let mut j = i;
+            while j < samples.len() && samples[j].0 == b {
+                j += 1;
+            }
+            per.clear();
+            for &(_, _, m, di, da) in &samples[i..j] {
+                let mut v = Vec::with_capacity(nd);
+                self.rates(m, di, da, &mut v);
+                per.push(v);
+            }
+            // S_b per draw.
+            let sb: Vec<f64> = (0..nd)
+                .map(|d| {
+                    samples[i..j]
+                        .iter()
+                        .zip(&per)
+                        .map(|(s, v)| s.1 * v[d][0])
+                        .sum()
+                })
+                .collect();
+            let mean = sb.iter().sum::<f64>() * inv_n;
+            let var = sb.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() * inv_n;
+            sum_mean += mean;
+            sum_var += var;
+            for (o, (s, v)) in samples[i..j].iter().zip(&per).enumerate() {
+                let w = s.1;
+                let mut gm = [0.0; 2];
+                let mut gv = [0.0; 2];
+                for d in 0..nd {
+                    let c = sb[d] - mean;
+                    for t in 0..2 {
+                        gm[t] += w * v[d][1 + t];
+                        gv[t] += 2.0 * c * w * v[d][1 + t];
+                    }
+                }
+                for t in 0..2 {
+                    g_mean[i + o][t] = gm[t] * inv_n;
+                    g_var[i + o][t] = gv[t] * inv_n;
+                }
+            }
+            i = j;
+        }
+        let sigma = sum_var.sqrt();
+        let g = sum_mean - self.z * sigma;
+        let dsig = if sigma > 0.0 { 0.5 / sigma } else { 0.0 };
+        let grad = g_mean
+            .iter()
+            .zip(&g_var)
+            .map(|(m, v)| [m[0] - self.z * dsig * v[0], m[1] - self.z * dsig * v[1]])
+            .collect();
+        (g, grad)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_quantile_matches_known_values() {
+        for (p, z) in [
+            (0.5, 0.0),
+            (0.95, 1.6448536269514722),
+            (0.99, 2.3263478740408408),
+            (0.9, 1.2815515655446004),
+            (0.01, -2.3263478740408408),
+        ] {
+            assert!((normal_quantile(p) - z).abs() < 1.2e-9 * z.abs().max(1.0), "{p}");
+        }
+    }
+}
