@@ -13,9 +13,12 @@
 //! **Time coarsening.** When D_max is small against the grid (long horizons: K = 300 with the
 //! paper's deadline gives D_max = 0.3 m on a 0.5 m grid, and the graph would have no edges),
 //! one graph step spans `m` slots, m the smallest integer with m·D_max ≥ 2√2·resolution.
-//! The K slots are split into K' = ⌊K/m⌋ graph steps (the first K mod m of them span m + 1
-//! slots), and every graph edge is cut into equal sub-segments, one per slot, so each slot
-//! still moves at most D_max along a clear segment. ME then charges each edge the exact energy
+//! The K slots are shared out over K' = ⌊K/m⌋ graph steps as evenly as possible: step j spans
+//! n_j ∈ {⌊K/K'⌋, ⌈K/K'⌉} slots (the first K mod K' steps the longer ones), Σ n_j = K, and
+//! n_j ≥ m since K'·m ≤ K. Every graph edge (length ≤ m·D_max) is cut into n_j equal
+//! sub-segments, one per slot, so each slot still moves at most D_max along a clear segment
+//! and a walk expands to exactly K+1 waypoints. (A step of n_j > m slots could reach farther
+//! than m·D_max; the graph keeps the reach of m slots for all steps.) ME then charges each edge the exact energy
 //! of its n sub-slots, n·e(L/n); MR counts the rate of a graph node once per slot spent
 //! reaching it (the rate along the sub-segments is not evaluated). With m = 1 (the paper's
 //! K = 30 world) the graph is exactly the paper's.
@@ -114,15 +117,21 @@ impl TimeGraph {
                 (want / d_max).ceil() as usize
             }
             .clamp(1, k_slots.max(1));
+            // K' = ⌊K/m⌋ ≥ 1 graph steps share all K slots as evenly as possible: the first
+            // K mod K' span ⌈K/K'⌉ slots, the others ⌊K/K'⌋ ≥ m (K'·m ≤ K), so every
+            // sub-slot of an edge of length ≤ m·D_max moves at most D_max. With m = 1 every
+            // step spans one slot: the paper's graph.
             let k_graph = (k_slots / m).max(1);
-            let extra = k_slots - k_graph * m;
+            let (base, extra) = (k_slots / k_graph, k_slots % k_graph);
             let reach = m as f64 * d_max;
             let entries = (w / h) * (d / h) * std::f64::consts::PI * (reach / h + 1.0).powi(2);
             if entries > MAX_EDGE_ENTRIES {
                 h *= (entries / MAX_EDGE_ENTRIES).powf(0.25).max(1.05);
                 continue;
             }
-            let slots: Vec<usize> = (0..k_graph).map(|j| m + usize::from(j < extra)).collect();
+            let slots: Vec<usize> = (0..k_graph)
+                .map(|j| base + usize::from(j < extra))
+                .collect();
             break (slots, reach);
         };
 

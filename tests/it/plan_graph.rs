@@ -8,6 +8,7 @@ use irsbot::plan::node_map_rates;
 use irsbot::plan::Problem;
 use irsbot::world::World;
 use plan_common::{edited, paper, world};
+use proptest::prelude::*;
 
 fn check_path(w: &World, p: &[irsbot::geometry::Vec2]) {
     assert_eq!(p.len(), w.mission.timeslots + 1);
@@ -93,4 +94,79 @@ fn a_fine_grid_is_coarsened_to_keep_memory_bounded() {
         &irsbot::plan::PlanOptions::default(),
     );
     assert!(p.message.contains("coarsened"), "{}", p.message);
+}
+
+/// A 20 × 12 m room without obstacles, AP and IRS on the long walls, K slots of 1 s at
+/// `v_max` (so D_max = v_max m), graph grid `h`.
+fn open_room(k: usize, v_max: f64, h: f64, start: [f64; 2], goal: [f64; 2]) -> World {
+    let base = paper();
+    let mut f = base.file.clone();
+    f.room.size_m = [20.0, 12.0];
+    f.access_point.position_m = [10.0, 12.0];
+    f.irs.position_m = [10.0, 0.0];
+    f.obstacles.clear();
+    f.robot.start_m = start;
+    f.robot.goal_m = goal;
+    f.robot.v_max_mps = v_max;
+    f.mission.timeslots = k as i64;
+    f.mission.slot_s = 1.0;
+    f.planner.graph_resolution_m = h;
+    World::from_parts(f, String::new(), base.source.clone()).expect("open-room world is valid")
+}
+
+#[test]
+fn coarsening_spreads_every_slot_over_the_graph_steps() {
+    // K = 5, D_max = 1 m on a 0.8 m grid: m = ⌈2√2·0.8/1⌉ = 3, so K' = ⌊5/3⌋ = 1 graph step,
+    // which must span all 5 slots (5 mod 3 = 2 > ⌊5/3⌋ = 1 once gave it only 4).
+    let w = open_room(5, 1.0, 0.8, [5.0, 6.0], [7.5, 6.0]);
+    let problem = Problem::from_world(&w);
+    let mut g = TimeGraph::build(&problem).expect("graph");
+    assert_eq!(g.step_slots, vec![5]);
+    let me = g.min_energy(&problem).expect("ME");
+    check_path(&w, &me);
+    // One step start → goal in 5 equal slots: E = c1L²/(5Δt) + c2L + 5c3Δt.
+    let e = w.robot.energy;
+    let l = 2.5;
+    let want = e.c1 * l * l / 5.0 + e.c2 * l + 5.0 * e.c3;
+    let got = e.path_energy_j(&me, 1.0);
+    assert!((got - want).abs() <= 1e-12 * want, "{got} vs {want}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+    /// Whatever the coarsening, the graph steps cover exactly the K slots (each at least m)
+    /// and ME and MR expand to K+1 waypoints, every slot moving at most D_max.
+    #[test]
+    fn coarsened_walks_cover_every_slot(
+        // Small K and coarse grids (u near 1: m = 3) often: K = 5, m = 3 is where the first
+        // coarsening dropped a slot.
+        k in prop_oneof![1usize..=8, 1usize..=40],
+        v_max in 0.3..3.0f64,
+        u in prop_oneof![0.0..1.0f64, 0.75..1.0f64],
+        s in (0.0..1.0f64, 0.0..1.0f64),
+        dir in 0.0..std::f64::consts::TAU,
+        frac in 0.0..1.0f64,
+    ) {
+        let d_max = v_max; // slot_s = 1 s
+        let h = 0.3 + u * (d_max - 0.3);
+        let start = [1.0 + s.0 * 18.0, 1.0 + s.1 * 10.0];
+        // ≤ K·D_max/4 ≤ K'·m·D_max/2: an obstacle-free walk exists in K' graph steps.
+        let dist = frac * k as f64 * d_max / 4.0;
+        let goal = [
+            (start[0] + dist * dir.cos()).clamp(1.0, 19.0),
+            (start[1] + dist * dir.sin()).clamp(1.0, 11.0),
+        ];
+        let w = open_room(k, v_max, h, start, goal);
+        let problem = Problem::from_world(&w);
+        let mut g = TimeGraph::build(&problem).expect("graph");
+        prop_assert_eq!(g.step_slots.iter().sum::<usize>(), k);
+        let lo = *g.step_slots.iter().min().unwrap();
+        let hi = *g.step_slots.iter().max().unwrap();
+        prop_assert!(hi - lo <= 1, "{:?}", g.step_slots);
+        prop_assert!(lo as f64 * d_max >= g.step_reach_m * (1.0 - 1e-12), "{:?}", g.step_slots);
+        let me = g.min_energy(&problem).expect("ME");
+        check_path(&w, &me);
+        let mr = g.max_rate(&node_map_rates(&problem, &g.nodes)).expect("MR");
+        check_path(&w, &mr);
+    }
 }
