@@ -53,6 +53,13 @@ pub const MAX_IRS_ELEMENTS: usize = 1 << 16;
 /// Largest number of AP antennas N.
 pub const MAX_AP_ANTENNAS: usize = 4096;
 
+/// Least height difference between the robot antenna and the AP or the IRS (m): the 1 m
+/// reference distance of the path-loss model ρ·d^−exponent, so that every 3D robot–site
+/// distance is ≥ 1 m wherever the robot is. Worlds closer than this are rejected, not
+/// clamped: d ↦ max(d, 1) would put a concave kink in the rate as a function of the distance
+/// and break the tangent lower bound of Lemma 2.
+pub const MIN_SITE_HEIGHT_GAP_M: f64 = 1.0;
+
 /// A problem with a world file, or with a value that overrides one of its fields.
 #[derive(Debug, thiserror::Error)]
 pub enum WorldError {

@@ -1,7 +1,8 @@
 //! The validator: every value of a parsed world file checked against its allowed range and
-//! against the geometry (inside the room, clear of the obstacles, below the AP); the first
-//! problem becomes a [`WorldError`] naming the file, the field with its line and column, and
-//! the problem.
+//! against the geometry (inside the room, clear of the obstacles, below the AP, the AP and IRS
+//! at least the 1 m reference distance of the path loss above or below the robot antenna:
+//! [`super::MIN_SITE_HEIGHT_GAP_M`]); the first problem becomes a [`WorldError`] naming the
+//! file, the field with its line and column, and the problem.
 use std::fmt;
 use std::path::Path;
 
@@ -131,11 +132,24 @@ impl Validator<'_> {
                 ));
             }
         }
+        // The path loss ρ·d^−exponent is the 1 m reference gain ρ scaled by distance, valid
+        // for d ≥ 1 m only. Every robot–site distance is at least the height difference, so
+        // |z_site − z_r| ≥ 1 m keeps every position of the room inside the model. Rejected,
+        // not clamped: a clamp d ↦ max(d, 1) would put a concave kink in the rate as a
+        // function of the distance and break Lemma 2's tangent lower bound.
         for (field, z) in [("access_point.height_m", z_a), ("irs.height_m", z_i)] {
-            if (z - z_r).abs() < 1e-6 {
+            let gap = z - z_r;
+            if gap.abs() < MIN_SITE_HEIGHT_GAP_M {
+                // Rounded for the message (5 − 4.6 is 0.40000000000000036 in binary).
+                let shown = (gap.abs() * 1e6).round() / 1e6;
+                let side = if gap >= 0.0 { "above" } else { "below" };
                 return Err(self.err(
                     field,
-                    format!("equals the robot antenna height {z_r} m; the 3D link geometry needs them apart"),
+                    format!(
+                        "{z} m is {shown} m {side} the robot antenna (robot.antenna_height_m = \
+                         {z_r}); the path-loss model needs ≥ {MIN_SITE_HEIGHT_GAP_M} m, its \
+                         reference distance"
+                    ),
                 ));
             }
         }

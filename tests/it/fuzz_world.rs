@@ -40,6 +40,10 @@ fn sane(w: &World) {
     let problem = Problem::from_world(w);
     assert!(problem.is_free(w.robot.start_m) && problem.is_free(w.robot.goal_m));
     assert!((w.robot.goal_m - w.robot.start_m).norm() <= w.deadline_s() * w.robot.v_max_mps + 1e-9);
+    // Every robot–site distance is at least the 1 m reference distance of the path loss.
+    for z in [w.access_point.site.height_m, w.irs.site.height_m] {
+        assert!((z - w.robot.antenna_height_m).abs() >= irsbot::world::MIN_SITE_HEIGHT_GAP_M);
+    }
 }
 
 fn number() -> impl Strategy<Value = String> {

@@ -159,6 +159,28 @@ const BAD: &[(&str, &str, &str, &str)] = &[
         "access_point.height_m",
         "greater than zero",
     ),
+    // A robot–site distance below the 1 m reference distance of the path-loss model.
+    (
+        "antenna_height_m = 0.5",
+        "antenna_height_m = 4.6",
+        "access_point.height_m",
+        "5 m is 0.4 m above the robot antenna (robot.antenna_height_m = 4.6); the path-loss \
+         model needs ≥ 1 m, its reference distance",
+    ),
+    (
+        "height_m = 2.5",
+        "height_m = 0.9",
+        "irs.height_m",
+        "0.9 m is 0.4 m above the robot antenna",
+    ),
+    (
+        "height_m = 2.5",
+        "height_m = 0.1",
+        "irs.height_m",
+        "0.1 m is 0.4 m below the robot antenna",
+    ),
+    // Exactly 1 m apart (the IRS at 2.5 m over a 1.5 m antenna) is allowed.
+    ("antenna_height_m = 0.5", "antenna_height_m = 1.5", "", ""),
     (
         "antennas = 16",
         "antennas = 0",
