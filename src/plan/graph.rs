@@ -22,6 +22,12 @@
 //! of its n sub-slots, n·e(L/n); MR counts the rate of a graph node once per slot spent
 //! reaching it (the rate along the sub-segments is not evaluated). With m = 1 (the paper's
 //! K = 30 world) the graph is exactly the paper's.
+//!
+//! **Between ME and MR** ([`TimeGraph::lagrangian`], DESIGN §6): the same DP minimising
+//! Σ energy − λ·Σ rate traces, as λ grows from 0 (ME) to ∞ (a max-rate walk), the lower convex
+//! hull of the (energy, rate) points of the graph's walks; [`TimeGraph::lagrangian_start`]
+//! bisects λ for the cheapest hull walk that is feasible, which meets a rate target at far
+//! lower energy than MR.
 
 use super::Problem;
 use crate::geometry::Vec2;
@@ -489,10 +495,138 @@ impl TimeGraph {
     /// MR: the walk of largest summed rate, `node_rate[v]` per slot spent reaching node v
     /// (the start's own rate is common to every walk). Returns q_0..q_K.
     pub fn max_rate(&mut self, node_rate: &[f64]) -> Option<Vec<Vec2>> {
+        let walk = self.max_rate_walk(node_rate)?;
+        Some(self.waypoints(&walk))
+    }
+
+    /// MR's walk of graph nodes.
+    fn max_rate_walk(&mut self, node_rate: &[f64]) -> Option<Vec<usize>> {
         self.build_all_edges();
         // Rates are ~1e9 bit/s; a tiny length penalty (far below one bit/s per metre) breaks
         // ties between equal-rate walks towards the shorter one.
         let (walk, _) = self.best_walk(|_, _| true, Some(node_rate), 0.0, 1e-3)?;
+        Some(walk)
+    }
+
+    /// Σ_j n_j·node_rate[v_j] of a walk of graph nodes (the start excluded): the quantity MR
+    /// maximises.
+    fn walk_rate(&self, walk: &[usize], node_rate: &[f64]) -> f64 {
+        walk[1..]
+            .iter()
+            .zip(&self.step_slots)
+            .map(|(&v, &n)| n as f64 * node_rate[v])
+            .sum()
+    }
+
+    /// The Lagrangian DP (DESIGN §6, "Initial paths"): the walk minimising
+    /// Σ energy − λ·Σ_j n_j·node_rate[v_j], the energy charged as in [`TimeGraph::min_energy`]
+    /// (each edge n·e(L/n)) and the rate as in [`TimeGraph::max_rate`] (per slot spent
+    /// reaching a node; the start's own rate is common to every walk). Exact (the plain
+    /// layered DP over every node); λ = 0 is ME, λ → ∞ a max-rate walk (the least energy
+    /// among them). `lambda` (≥ 0) is in J per bit/s·slot. Returns q_0..q_K.
+    ///
+    /// For λ₁ < λ₂ the optima satisfy (λ₂ − λ₁)(R₂ − R₁) ≥ 0 and E₂ − E₁ ≥ λ₁(R₂ − R₁) ≥ 0:
+    /// energy and rate are non-decreasing in λ. The walks found, over all λ, are the vertices
+    /// of the lower convex hull of the (Σ rate, energy) points of all graph walks (minimising
+    /// E − λR is a supporting line of slope λ); a walk on the Pareto front but inside the hull
+    /// is never found. Still, a hull walk that meets a rate target is feasible at far lower
+    /// energy than MR, which buys the last bit/s at any price.
+    pub fn lagrangian(
+        &mut self,
+        problem: &Problem,
+        node_rate: &[f64],
+        lambda: f64,
+    ) -> Option<Vec<Vec2>> {
+        let walk = self.lagrangian_walk(problem, node_rate, lambda)?;
         Some(self.waypoints(&walk))
+    }
+
+    /// [`TimeGraph::lagrangian`]'s walk of graph nodes.
+    fn lagrangian_walk(
+        &mut self,
+        problem: &Problem,
+        node_rate: &[f64],
+        lambda: f64,
+    ) -> Option<Vec<usize>> {
+        debug_assert!(lambda >= 0.0 && lambda.is_finite(), "λ = {lambda}");
+        self.build_all_edges();
+        let e = problem.robot.energy;
+        let dt = problem.mission.slot_s;
+        // best_walk maximises Σ [n·reward − (a/n)L² − bL]: with reward λ·rate, a = c1/Δt and
+        // b = c2 that is −(Σ energy − λ·Σ rate) up to the constant c3·K·Δt. λ = 0 passes no
+        // reward at all, so the walk is ME's bit for bit.
+        let reward: Option<Vec<f64>> =
+            (lambda != 0.0).then(|| node_rate.iter().map(|r| lambda * r).collect());
+        let (walk, _) = self.best_walk(|_, _| true, reward.as_deref(), e.c1 / dt, e.c2)?;
+        Some(walk)
+    }
+
+    /// The Lagrangian initial path: the walk of [`TimeGraph::lagrangian`] for the smallest λ
+    /// whose walk is `feasible` (e.g. "meets r_min by the fitted model"), and that λ.
+    ///
+    /// λ = 0 (ME) first; if ME is not feasible, λ is doubled from the scale
+    /// λ₀ = E_ME / R_ME (ME's energy over its Σ rate) until the walk is feasible, then
+    /// bisected `max_bisections` times between the last infeasible and the first feasible λ
+    /// (the bracket shrinks to 2^−max_bisections of its first width). `None` when no walk
+    /// exists, or when λ reaches a max-rate walk (Σ rate ≥ MR's, or after 64 doublings)
+    /// without a feasible walk. The bisection assumes feasibility is monotone in λ, as it is
+    /// for "Σ rate ≥ target" (rate is non-decreasing in λ); otherwise it still returns a
+    /// feasible walk, with a λ that is locally, not globally, smallest.
+    pub fn lagrangian_start(
+        &mut self,
+        problem: &Problem,
+        node_rate: &[f64],
+        feasible: impl Fn(&[Vec2]) -> bool,
+        max_bisections: usize,
+    ) -> Option<(Vec<Vec2>, f64)> {
+        const MAX_DOUBLINGS: usize = 64;
+        let me = self.lagrangian_walk(problem, node_rate, 0.0)?;
+        let me_pts = self.waypoints(&me);
+        if feasible(&me_pts) {
+            return Some((me_pts, 0.0));
+        }
+        let mr = self.max_rate_walk(node_rate)?;
+        let r_max = self.walk_rate(&mr, node_rate);
+        let e_me = problem
+            .robot
+            .energy
+            .path_energy_j(&me_pts, problem.mission.slot_s);
+        let r_me = self.walk_rate(&me, node_rate);
+        let scale = if r_me > 0.0 { r_me } else { r_max };
+        if !(scale > 0.0 && e_me > 0.0) {
+            // No rate anywhere: every λ gives ME.
+            return None;
+        }
+        let (mut lo, mut hi) = (0.0, e_me / scale);
+        let mut best = None;
+        for _ in 0..MAX_DOUBLINGS {
+            let walk = self.lagrangian_walk(problem, node_rate, hi)?;
+            let pts = self.waypoints(&walk);
+            if feasible(&pts) {
+                best = Some(pts);
+                break;
+            }
+            if walk == mr || self.walk_rate(&walk, node_rate) >= r_max {
+                return None;
+            }
+            lo = hi;
+            hi *= 2.0;
+        }
+        let mut best = best?;
+        for _ in 0..max_bisections {
+            let mid = 0.5 * (lo + hi);
+            if !(mid > lo && mid < hi) {
+                break;
+            }
+            let walk = self.lagrangian_walk(problem, node_rate, mid)?;
+            let pts = self.waypoints(&walk);
+            if feasible(&pts) {
+                hi = mid;
+                best = pts;
+            } else {
+                lo = mid;
+            }
+        }
+        Some((best, hi))
     }
 }

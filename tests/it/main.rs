@@ -18,6 +18,7 @@ mod plan_common;
 mod plan_corner_cut;
 mod plan_cpu_profile;
 mod plan_graph;
+mod plan_lagrangian;
 mod plan_properties;
 mod plan_random_worlds;
 mod plan_results;
