@@ -34,6 +34,7 @@ mod sim_episode;
 mod sim_motor;
 mod sim_physics;
 mod sim_record;
+mod stats_bounds;
 mod study_figures;
 mod study_frontier;
 mod sweep_cli;

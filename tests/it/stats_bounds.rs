@@ -1,0 +1,170 @@
+//! One-sided lower confidence bounds of a success probability (DESIGN §8): Wilson's score
+//! bound and the exact Clopper–Pearson bound, the normal quantile under Wilson, known values,
+//! edge cases and coverage on synthetic Bernoulli experiments.
+//!
+//! DESIGN §8's figures are Clopper–Pearson's: with every trial a success the one-sided 95%
+//! bound is 0.05^(1/n), 0.7411 at 10/10 and 0.9505 at 59/59 (58/58 gives 0.9497). Wilson's
+//! bound is n/(n + z²) there: 0.7871 at 10/10, and 52/52 (0.9505) already reach 0.95.
+
+use irsbot::experiments::stats::{
+    clopper_pearson_lower_bound, normal_quantile, wilson_lower_bound,
+};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[test]
+fn normal_quantile_matches_reference_values() {
+    // Reference: Wichura's AS241 (Python's statistics.NormalDist.inv_cdf, ~1e-16). Acklam's
+    // approximation is within 1.15e-9 relative.
+    let cases: [(f64, f64); 10] = [
+        (0.5, 0.0),
+        (0.6, 0.2533471031357998),
+        (0.9, 1.2815515655446008),
+        (0.95, 1.6448536269514715),
+        (0.975, 1.9599639845400536),
+        (0.999, 3.090232306167813),
+        (0.02425, -1.9729610513118845),
+        (0.01, -2.3263478740408408),
+        (1e-10, -6.361340902404056),
+        (1.0 - 1e-10, 6.361340889697421),
+    ];
+    for (p, want) in cases {
+        let got = normal_quantile(p);
+        assert!(
+            (got - want).abs() <= 1.2e-9 * want.abs().max(1e-9),
+            "Φ⁻¹({p}) = {got}, want {want}"
+        );
+    }
+    // Antisymmetry up to the approximation's error (1 − p is exact for these p).
+    for p in [0.1, 0.3, 0.01, 1e-6] {
+        let (a, b) = (normal_quantile(p), normal_quantile(1.0 - p));
+        assert!((a + b).abs() <= 2.4e-9 * b.abs(), "{p}: {a} vs {b}");
+    }
+    assert_eq!(normal_quantile(0.0), f64::NEG_INFINITY);
+    assert_eq!(normal_quantile(1.0), f64::INFINITY);
+    assert!(normal_quantile(f64::NAN).is_nan());
+}
+
+#[test]
+fn known_values_and_design_section_8() {
+    let close = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol;
+    // Wilson, one-sided 95% (z = 1.6449): n/(n + z²) at n/n.
+    let w = wilson_lower_bound(10, 10, 0.95);
+    assert!(close(w, 0.7870580299165931, 1e-8), "{w}");
+    assert!(close(
+        wilson_lower_bound(59, 59, 0.95),
+        0.9561539644147508,
+        1e-8
+    ));
+    assert!(wilson_lower_bound(52, 52, 0.95) >= 0.95);
+    assert!(wilson_lower_bound(51, 51, 0.95) < 0.95);
+    assert!(close(
+        wilson_lower_bound(5, 10, 0.95),
+        0.26927182113826736,
+        1e-8
+    ));
+    assert!(close(
+        wilson_lower_bound(1, 10, 0.95),
+        0.02263490873086719,
+        1e-8
+    ));
+    // Clopper–Pearson: α^(1/n) at n/n: DESIGN §8's 0.74 and 59/59.
+    let cp = |s, n| clopper_pearson_lower_bound(s, n, 0.95);
+    assert!(
+        close(cp(10, 10), 0.05f64.powf(0.1), 1e-12),
+        "{}",
+        cp(10, 10)
+    );
+    assert!(cp(59, 59) >= 0.95 && cp(58, 58) < 0.95);
+    // 1/10 (exact: 1 − 0.95^(1/10), the root of 1 − (1 − p)^10 = 0.05).
+    assert!(
+        close(cp(1, 10), 1.0 - 0.95f64.powf(0.1), 1e-12),
+        "{}",
+        cp(1, 10)
+    );
+    // Clopper–Pearson is the more conservative of the two here.
+    for (s, n) in [(10, 10), (59, 59), (5, 10), (1, 10), (90, 100)] {
+        assert!(cp(s, n) <= wilson_lower_bound(s, n, 0.95), "{s}/{n}");
+    }
+}
+
+#[test]
+fn edge_cases() {
+    for f in [wilson_lower_bound, clopper_pearson_lower_bound] {
+        assert_eq!(f(0, 0, 0.95), 0.0, "n = 0 bounds nothing");
+        assert_eq!(f(0, 10, 0.95), 0.0, "0 successes");
+        assert_eq!(f(0, 1000, 0.99), 0.0);
+        for n in [1usize, 2, 10, 1000] {
+            for s in 0..=n.min(20) {
+                let b = f(s, n, 0.95);
+                assert!((0.0..=s as f64 / n as f64).contains(&b), "{s}/{n}: {b}");
+            }
+            // More confidence, a lower bound; more successes, a higher one.
+            assert!(f(n, n, 0.99) <= f(n, n, 0.95));
+            if n >= 2 {
+                assert!(f(n - 1, n, 0.95) <= f(n, n, 0.95));
+            }
+        }
+    }
+}
+
+/// Σ of the binomial pmf over the s with bound(s) ≤ p: the exact coverage.
+fn exact_coverage(bound: impl Fn(usize) -> f64, n: usize, p: f64) -> f64 {
+    let mut ln_c = 0.0f64; // ln C(n, s)
+    let mut cov = 0.0;
+    for s in 0..=n {
+        if s > 0 {
+            ln_c += ((n - s + 1) as f64).ln() - (s as f64).ln();
+        }
+        if bound(s) <= p {
+            cov += (ln_c + s as f64 * p.ln() + (n - s) as f64 * (1.0 - p).ln()).exp();
+        }
+    }
+    cov
+}
+
+/// Coverage on synthetic Bernoulli experiments. Over N = 4000 seeded experiments per (p, n),
+/// the Monte Carlo coverage has standard error √(c(1−c)/N) ≤ 0.0037 for c ≥ 0.94. Wilson's
+/// coverage is approximate: its exact coverage (summed binomial pmf) here is 0.942 at
+/// (0.5, 20) and (0.9, 100), 0.952–1 elsewhere; the test asks for ≥ 0.93 exact, ≥ 0.93 by
+/// Monte Carlo (3.2 SE below the lowest exact value) and Monte Carlo within 4 SE of exact.
+/// Clopper–Pearson is exact-conservative: its exact coverage is ≥ 0.95 for every (p, n).
+#[test]
+fn bounds_cover_the_true_probability() {
+    const N: usize = 4000;
+    let mut rng = ChaCha8Rng::seed_from_u64(20240607);
+    for p in [0.5, 0.9, 0.97] {
+        for n in [20usize, 100] {
+            for (name, exact_min) in [("wilson", 0.93), ("clopper-pearson", 0.95 - 1e-12)] {
+                let table: Vec<f64> = (0..=n)
+                    .map(|s| match name {
+                        "wilson" => wilson_lower_bound(s, n, 0.95),
+                        _ => clopper_pearson_lower_bound(s, n, 0.95),
+                    })
+                    .collect();
+                let exact = exact_coverage(|s| table[s], n, p);
+                let mut covered = 0usize;
+                for _ in 0..N {
+                    let s = (0..n).filter(|_| rng.random::<f64>() < p).count();
+                    covered += usize::from(table[s] <= p);
+                }
+                let mc = covered as f64 / N as f64;
+                let se = (exact * (1.0 - exact) / N as f64)
+                    .sqrt()
+                    .max(1.0 / N as f64);
+                assert!(
+                    exact >= exact_min,
+                    "{name} p = {p} n = {n}: exact coverage {exact}"
+                );
+                assert!(
+                    mc >= 0.93,
+                    "{name} p = {p} n = {n}: coverage {mc} (exact {exact})"
+                );
+                assert!(
+                    (mc - exact).abs() <= 4.0 * se,
+                    "{name} p = {p} n = {n}: Monte Carlo {mc} vs exact {exact} (SE {se})"
+                );
+            }
+        }
+    }
+}
