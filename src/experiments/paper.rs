@@ -39,6 +39,8 @@ pub struct CaseM {
     pub map: RadioMap,
     /// The fit of eq. snr_max_est to it.
     pub fit: FitReport,
+    /// The promise the plans were made on.
+    pub promise: plan::Promise,
     /// The MR initial path (largest summed exact map rate on the graph).
     pub mr_path: Option<Vec<Vec2>>,
     /// One plan per r_min of the configuration, in its order.
@@ -96,6 +98,7 @@ pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, Experimen
                 world: w,
                 map,
                 fit,
+                promise,
                 mr_path,
                 plans,
             })
@@ -161,8 +164,9 @@ impl PaperStudy {
                     energy_j: p.energy_j,
                     rate_model_gbps: p.avg_rate_bps_model / 1e9,
                     rate_map_gbps: p.avg_rate_bps_map / 1e9,
-                    rate_mean_gbps: qos::mean_rate_average_bps(
+                    rate_mean_gbps: qos::mean_rate_average_like_bps(
                         &RadioEnv::new(&c.world),
+                        &c.promise,
                         &p.waypoints,
                     ) / 1e9,
                     qos_margin_gbps: qp.margin_bps / 1e9,

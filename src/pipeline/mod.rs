@@ -141,8 +141,9 @@ pub struct PlanStage {
     pub qos_plan: QosPlan,
     /// The options it was planned with.
     pub options: PlanOptions,
-    /// (1/K)·Σ E[B·log2(1 + SNR*)] at the plan's waypoints, the mean over fading of the rate
-    /// (bit/s; eq. avg_rate, default fading pool).
+    /// The mean over fading of the rate, E[B·log2(1 + SNR*)], at the promise's samples of the
+    /// plan, averaged as the promise averages (bit/s; default fading pool; for the paper's
+    /// promise eq. avg_rate at the waypoints).
     pub mean_rate_bps: f64,
     /// The promise planned on.
     pub promise: Promise,
@@ -183,8 +184,11 @@ impl PlanStage {
         };
         let qos_plan = plan_with_qos(&problem, &promise, opts, qos);
         let plan_ms = ms(t);
-        let mean_rate_bps =
-            crate::qos::mean_rate_average_bps(&problem.env, &qos_plan.plan.waypoints);
+        let mean_rate_bps = crate::qos::mean_rate_average_like_bps(
+            &problem.env,
+            &promise,
+            &qos_plan.plan.waypoints,
+        );
         PlanStage {
             qos_plan,
             options: opts.clone(),

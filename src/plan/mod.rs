@@ -217,6 +217,18 @@ pub struct Plan {
     pub sco_ms: f64,
 }
 
+/// What the planner adds to the robot's radius when it grows the obstacles (m): room for the
+/// tracker's error. A plan may touch its planning ellipse (an optimum of P4 often does), and
+/// a tracker a few µm off would then touch the obstacle; 2 cm is ten times the largest tracking
+/// error of the shipped worlds' episodes near an obstacle. The paper's obstacles are large
+/// enough for √d_s to win over the radius and are unchanged by it.
+pub const TRACKING_MARGIN_M: f64 = 0.02;
+
+/// The radius the planner keeps clear for a robot of radius `r` (m): r + [`TRACKING_MARGIN_M`].
+pub fn planning_radius_m(r: f64) -> f64 {
+    r + TRACKING_MARGIN_M
+}
+
 /// The obstacle the planner uses for `o`, for a robot of radius `r` and safety d_s.
 ///
 /// The paper's constraint (q−q_c)ᵀP⁻¹(q−q_c) ≥ d_s keeps the robot's centre outside the
@@ -237,6 +249,10 @@ pub fn planning_obstacle(o: &EllipticCylinder, r: f64, safety: f64) -> EllipticC
         *o
     }
 }
+
+/// Bisections of the Lagrangian multiplier λ after bracketing: the start only has to be
+/// feasible and cheap, SCO refines it; each bisection is one DP over the graph (~10 ms).
+pub const LAGRANGIAN_BISECTIONS: usize = 6;
 
 /// Relative tolerance of the post-solve checks (solver accuracy is ~1e-8).
 pub const CHECK_REL_TOL: f64 = 1e-6;
@@ -509,7 +525,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
             if me_rate < r_min {
                 let node_rate = promise.node_rates(problem, &g.nodes);
                 if let Some((p, _lambda)) =
-                    lagrangian_start_tmp(&mut g, problem, &node_rate, |p| rate_of(p) >= r_min, 40)
+                    g.lagrangian_start(problem, &node_rate, |p| rate_of(p) >= r_min, LAGRANGIAN_BISECTIONS)
                 {
                     let r = rate_of(&p);
                     candidates.push((Initial::Lagrangian, p, r));
@@ -749,15 +765,4 @@ fn sco_loop(
         PlanStatus::MaxIterations,
         format!("stopped at N_it = {max_it} iterations without meeting the tolerance {tol}"),
     )
-}
-
-// TEMPORARY until the graph's Lagrangian DP lands.
-fn lagrangian_start_tmp(
-    _g: &mut graph::TimeGraph,
-    _problem: &Problem,
-    _node_rate: &[f64],
-    _feasible: impl Fn(&[Vec2]) -> bool,
-    _n: usize,
-) -> Option<(Vec<Vec2>, f64)> {
-    None
 }

@@ -343,7 +343,7 @@ impl Validator<'_> {
         }
         for (i, o) in built.iter().enumerate() {
             let at = |name: &str| format!("obstacle[{i}].{name}");
-            let po = planning_obstacle(o, radius, ds);
+            let po = planning_obstacle(o, crate::plan::planning_radius_m(radius), ds);
             for (field, q) in [("robot.start_m", start), ("robot.goal_m", goal)] {
                 if o.quad_form(q) < 1.0 {
                     return Err(

@@ -28,6 +28,10 @@ struct Run {
     irs_elements: Option<i64>,
     #[serde(default)]
     rate_min_gbps: Option<f64>,
+    /// "paper": the paper's rate model and starts (the defect demonstrations); default: what
+    /// `irsbot run` plans with.
+    #[serde(default)]
+    planner: Option<String>,
     /// "straight": the start-goal line at constant speed, fed directly to the tracker.
     #[serde(default)]
     waypoints: Option<String>,
@@ -91,10 +95,15 @@ fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
         Some(w) => panic!("{}: unknown waypoints {w}", file.display()),
         None => {
             // The pipeline `irsbot run` uses: map, fit, plan with the QoS options, episode.
+            let base = match run.planner.as_deref() {
+                None => PlanOptions::default(),
+                Some("paper") => PlanOptions::paper(),
+                Some(p) => panic!("{}: unknown planner {p}", file.display()),
+            };
             let opts = pipeline::Options {
                 plan: PlanOptions {
                     obstacles: mode,
-                    ..Default::default()
+                    ..base
                 },
                 ..Default::default()
             };
