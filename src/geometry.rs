@@ -10,11 +10,16 @@
 //! against a unit ball after the affine map of the ellipse to the unit circle (the map is
 //! affine, so the ray parameter is unchanged), and the height of the segment, affine along it,
 //! is compared with the cylinder height at both ends of the chord.
+//!
+//! [`shadow`] describes the floor points an obstacle hides from a site as a convex set and a
+//! second-order cone (DESIGN §6.2).
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 use rapier2d_f64::parry::math::Vector as PVec;
 use rapier2d_f64::parry::query::{Ray, RayCast};
 use rapier2d_f64::parry::shape::Ball;
+
+pub mod shadow;
 
 /// A point or vector on the floor plan (m).
 pub type Vec2 = Vector2<f64>;

@@ -29,6 +29,7 @@ mod radio_findings;
 mod radio_map;
 mod radio_montecarlo;
 mod regression;
+mod shadow;
 mod sim_episode;
 mod sim_motor;
 mod sim_physics;
