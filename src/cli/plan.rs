@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use irsbot::experiments::figures::{draw_map_png, PathOverlay};
+use irsbot::experiments::figures::{draw_plan_png, PathOverlay};
 use irsbot::pipeline::{PlanStage, RadioStage};
 use irsbot::world::Overrides;
 
@@ -83,7 +83,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             w.mission.rate_min_bps / 1e9,
             p.status
         );
-        draw_map_png(&w, map, &overlays, &title, png)?;
+        draw_plan_png(&w, map, &overlays, &title, png)?;
     }
     let initial_map_rate = p.iterations.first().map(|i| {
         irsbot::plan::map_average_rate_bps(&irsbot::plan::Problem::from_world(&w), &i.waypoints)

@@ -43,6 +43,30 @@ fn plan_json_has_the_issue_fields_and_a_png_is_written() {
     let bytes = std::fs::read(&png).expect("the PNG exists");
     assert_eq!(&bytes[1..4], b"PNG");
     let _ = std::fs::remove_file(&png);
+    // The AP and IRS shadows are drawn: their outlines in the exact NLOS-to-AP and NLOS-to-IRS
+    // colours (no map cell has them: a cell's tint is mixed with grey), and their legend patches.
+    let mut dec = png::Decoder::new(std::io::Cursor::new(&bytes))
+        .read_info()
+        .unwrap();
+    let mut px = vec![0u8; dec.output_buffer_size()];
+    let info = dec.next_frame(&mut px).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    let count = |(r, g, b): (u8, u8, u8)| {
+        px[..info.buffer_size()]
+            .chunks_exact(3)
+            .filter(|c| c == &[r, g, b])
+            .count()
+    };
+    use irsbot::experiments::figures::map::{shadow_patch, SHADOW_RGB};
+    for rgb in SHADOW_RGB {
+        let outline = count(rgb);
+        let c = shadow_patch(rgb);
+        let patch = count((c.0, c.1, c.2));
+        // Outlines: several shadows, each over 100 px of perimeter; the legend patch is
+        // 24 × 14 px inside a 1 px black frame.
+        assert!(outline >= 300, "{rgb:?}: {outline} outline pixels");
+        assert!(patch >= 22 * 12, "{rgb:?}: {patch} legend-patch pixels");
+    }
 }
 
 #[test]

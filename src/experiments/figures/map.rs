@@ -1,12 +1,14 @@
 //! The one map-drawing module: the room in metres, radio-map cells (grey scale of the mean SNR
 //! in dB, tinted by LOS class in the paper's colours: yellow NLOS to the AP, blue NLOS to the
 //! IRS, green NLOS to both, untinted LOS to both), obstacles, AP, IRS, start and goal, paths,
-//! and the legend panel with a colour bar.
+//! the obstacles' shadows (`irsbot plan --png`: translucent, yellow for the AP, blue for the
+//! IRS), and the legend panel with a colour bar.
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{world_tag, Chart, DrawResult, Mark, PathOverlay};
-use crate::geometry::Vec2;
+use crate::geometry::shadow::shadows_of;
+use crate::geometry::{Vec2, Vec3};
 use crate::radio::LosClass;
 use crate::radiomap::RadioMap;
 use crate::world::{linear_to_db, World};
@@ -142,6 +144,60 @@ where
             .unwrap_or(WHITE)
     };
     draw_cells(chart, world, 1.0, &f)
+}
+
+/// Opacity of a drawn shadow.
+const SHADOW_ALPHA: f64 = 0.3;
+
+/// The shadow colour of each site (AP, IRS): the colour of its NLOS class.
+pub const SHADOW_RGB: [(u8, u8, u8); 2] = [LosClass::NlosAp.rgb(), LosClass::NlosIrs.rgb()];
+
+/// A shadow's translucent fill as it looks over white (the legend patch).
+pub fn shadow_patch((r, g, b): (u8, u8, u8)) -> RGBColor {
+    let l = |c: u8| (255.0 - SHADOW_ALPHA * (255.0 - c as f64)).round() as u8;
+    RGBColor(l(r), l(g), l(b))
+}
+
+/// The shadows of every obstacle for the AP and for the IRS (DESIGN §6.2; robot antenna
+/// height), clipped to the room: translucent fills with a 1 px outline in the site's NLOS
+/// colour ([`SHADOW_RGB`]). Their legend entries, for [`draw_legend`].
+pub(super) fn draw_shadows<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    world: &World,
+) -> DrawResult<Vec<(Mark, String)>>
+where
+    DB::ErrorType: 'static,
+{
+    let room = Vec2::new(world.room_m[0], world.room_m[1]);
+    let sites = [world.access_point.site, world.irs.site];
+    for (site, (r, g, b)) in sites.iter().zip(SHADOW_RGB) {
+        let c = RGBColor(r, g, b);
+        let at = Vec3::new(site.position_m.x, site.position_m.y, site.height_m);
+        for (_, sh) in shadows_of(&world.obstacles, at, world.robot.antenna_height_m) {
+            let poly = sh.boundary_polygon(Vec2::zeros(), room, 144);
+            if poly.len() < 3 {
+                continue;
+            }
+            let pts: Vec<(f64, f64)> = poly.iter().map(|p| (p.x, p.y)).collect();
+            chart.draw_series(std::iter::once(Polygon::new(
+                pts.clone(),
+                c.mix(SHADOW_ALPHA).filled(),
+            )))?;
+            let mut closed = pts;
+            closed.push(closed[0]);
+            chart.draw_series(std::iter::once(PathElement::new(closed, c.stroke_width(1))))?;
+        }
+    }
+    Ok(vec![
+        (
+            Mark::Patch(shadow_patch(SHADOW_RGB[0])),
+            "shadow of the AP".to_string(),
+        ),
+        (
+            Mark::Patch(shadow_patch(SHADOW_RGB[1])),
+            "shadow of the IRS".to_string(),
+        ),
+    ])
 }
 
 /// Obstacles (filled outline), AP, IRS, start and goal with text labels.
@@ -306,13 +362,14 @@ where
     Ok(())
 }
 
-/// The radio map figure: cells, world, `overlays` (paths with legend entries) and the colour
-/// bar; `title` replaces the default caption.
+/// The radio map figure: cells, the shadows when `shadows`, world, `overlays` (paths with
+/// legend entries) and the colour bar; `title` replaces the default caption.
 pub(super) fn draw_radio_map<DB: DrawingBackend>(
     world: &World,
     map: &RadioMap,
     overlays: &[PathOverlay<'_>],
     title: Option<&str>,
+    shadows: bool,
     root: &DrawingArea<DB, Shift>,
 ) -> DrawResult<()>
 where
@@ -345,8 +402,12 @@ where
         None => WHITE,
     };
     draw_cells(&mut chart, world, 0.5, &f)?;
+    let mut entries = if shadows {
+        draw_shadows(&mut chart, world)?
+    } else {
+        Vec::new()
+    };
     draw_world(&mut chart, world)?;
-    let mut entries = Vec::new();
     for (i, ov) in overlays.iter().enumerate() {
         let c = RGBColor(ov.color.0, ov.color.1, ov.color.2);
         draw_path(
@@ -377,7 +438,7 @@ where
             "NLOS to both".to_string(),
         ),
     ];
-    let paths = entries.len() as u32;
+    let paths = entries.len() as u32; // shadow and path rows
     let entries: Vec<(Mark, String)> = classes.into_iter().chain(entries).collect();
     draw_legend(&side, &entries, false)?;
     // The colour bar sits below the legend's rows (24 px each).

@@ -161,7 +161,24 @@ pub fn draw_map_png(
     out: &Path,
 ) -> Result<(), FigureError> {
     save_png(
-        &Fig::Map(world, map, overlays, Some(title)),
+        &Fig::Map(world, map, overlays, Some(title), false),
+        out,
+        map::map_size(world),
+    )
+}
+
+/// [`draw_map_png`] with the shadows of every obstacle for the AP and for the IRS drawn
+/// beneath the paths (translucent, in the NLOS-to-AP and NLOS-to-IRS colours; DESIGN §6.2):
+/// the map of `irsbot plan --png`.
+pub fn draw_plan_png(
+    world: &World,
+    map: &RadioMap,
+    overlays: &[PathOverlay<'_>],
+    title: &str,
+    out: &Path,
+) -> Result<(), FigureError> {
+    save_png(
+        &Fig::Map(world, map, overlays, Some(title), true),
         out,
         map::map_size(world),
     )
@@ -207,6 +224,7 @@ enum Fig<'a> {
         &'a RadioMap,
         &'a [PathOverlay<'a>],
         Option<&'a str>,
+        bool,
     ),
 }
 
@@ -239,7 +257,7 @@ where
         Fig::Energy(rows, w) => sweep::draw_energy(rows, w, root),
         Fig::Rate(rows, w) => sweep::draw_rate(rows, w, root),
         Fig::Frontier(rows, w, p) => sweep::draw_frontier(rows, w, *p, root),
-        Fig::Map(w, m, o, t) => map::draw_radio_map(w, m, o, *t, root),
+        Fig::Map(w, m, o, t, sh) => map::draw_radio_map(w, m, o, *t, *sh, root),
     }
 }
 
@@ -288,7 +306,7 @@ pub fn write_paper_figures(study: &PaperStudy, dir: &Path) -> Result<Vec<PathBuf
     out.extend(save(&Fig::EnIt(study), dir, "en_it", (1000, 620))?);
     if let Some(c) = study.cases.iter().max_by_key(|c| c.m) {
         out.extend(save(
-            &Fig::Map(&c.world, &c.map, &[], None),
+            &Fig::Map(&c.world, &c.map, &[], None, false),
             dir,
             "radio_map",
             size,
