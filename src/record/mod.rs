@@ -38,7 +38,8 @@ use std::sync::Arc;
 use foxglove::messages::{
     line_primitive, log, Color, CubePrimitive, CylinderPrimitive, FrameTransform, Grid,
     LinePrimitive, Log, PackedElementField, Point3, Pose, PoseInFrame, Quaternion, SceneEntity,
-    SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp, Vector2, Vector3,
+    SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp, TriangleListPrimitive, Vector2,
+    Vector3,
 };
 use foxglove::{Channel, Context, McapWriteOptions, McapWriterHandle, RawChannel};
 

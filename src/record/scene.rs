@@ -2,6 +2,7 @@
 //! and LOS maps, and the plan with its initial path and iterates.
 use super::messages::*;
 use super::*;
+use crate::geometry::shadow::shadows_of;
 
 impl Recorder {
     /// Logs the static scene of `world` on `/scene` at time 0 (also done by the episode's
@@ -87,6 +88,37 @@ impl Recorder {
         };
         let ap = world.access_point.site;
         let irs = world.irs.site;
+        // The shadows of the obstacles for each site (DESIGN §6.2), translucent, in the colour
+        // of the site's NLOS class: one triangle fan per shadow, just above the floor.
+        for (id, s, class) in [
+            ("shadows-ap", ap, crate::radio::LosClass::NlosAp),
+            ("shadows-irs", irs, crate::radio::LosClass::NlosIrs),
+        ] {
+            let (r, g, b) = class.rgb();
+            let color = rgba(r as f64 / 255.0, g as f64 / 255.0, b as f64 / 255.0, 0.35);
+            let mut e = entity(id, 0.0);
+            let at = crate::geometry::Vec3::new(s.position_m.x, s.position_m.y, s.height_m);
+            let room = Vec2::new(w, h);
+            for (_, sh) in shadows_of(&world.obstacles, at, world.robot.antenna_height_m) {
+                let poly = sh.boundary_polygon(Vec2::zeros(), room, 96);
+                if poly.len() < 3 {
+                    continue;
+                }
+                let z = topics::SHADOW_Z_M;
+                let points = (1..poly.len() - 1)
+                    .flat_map(|k| [poly[0], poly[k], poly[k + 1]])
+                    .map(|p| p3(p.x, p.y, z))
+                    .collect();
+                e.triangles.push(TriangleListPrimitive {
+                    pose: pose_xyz_yaw(0.0, 0.0, 0.0, 0.0),
+                    points,
+                    color,
+                    colors: Vec::new(),
+                    indices: Vec::new(),
+                });
+            }
+            entities.push(e);
+        }
         entities.push(site(
             "ap",
             &format!("AP (N = {})", world.access_point.antennas),

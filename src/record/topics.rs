@@ -36,6 +36,10 @@ pub const REFERENCE: &str = "/reference";
 /// `/events`.
 pub const RADIO_MAP_RANGE_DB: (f64, f64) = (-30.0, 50.0);
 
+/// Height of the shadow triangles of `/scene` above the floor (m): between the floor's top
+/// (z = 0) and `/radio_map`, so that a map drawn over them hides them.
+pub const SHADOW_Z_M: f64 = 0.002;
+
 /// Height of `/radio_map` and `/los_map` above the floor (m): apart, so they do not flicker
 /// together when both are shown.
 pub const RADIO_MAP_Z_M: f64 = 0.004;

@@ -262,6 +262,53 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
         let (r, g, b) = c.rgb();
         assert_eq!(los.data[5 * i..5 * i + 5], [r, g, b, 150, *c as u8]);
     }
+    // The shadows of /scene: one entity per site, triangle fans between the floor and the
+    // grids, translucent, in the site's NLOS colour; every triangle's centroid has no line of
+    // sight to that site (the fans are inscribed in the shadows).
+    let scene = foxglove::messages::SceneUpdate::decode(rec.messages[topics::SCENE][0].as_slice())
+        .expect("scene");
+    assert!(0.0 < topics::SHADOW_Z_M && topics::SHADOW_Z_M < topics::RADIO_MAP_Z_M);
+    let z_r = world.robot.antenna_height_m;
+    for (id, site, class) in [
+        (
+            "shadows-ap",
+            world.access_point.site,
+            irsbot::radio::LosClass::NlosAp,
+        ),
+        (
+            "shadows-irs",
+            world.irs.site,
+            irsbot::radio::LosClass::NlosIrs,
+        ),
+    ] {
+        let e = scene
+            .entities
+            .iter()
+            .find(|e| e.id == id)
+            .unwrap_or_else(|| panic!("no entity {id}"));
+        assert!(!e.triangles.is_empty(), "{id}");
+        let at = irsbot::geometry::Vec3::new(site.position_m.x, site.position_m.y, site.height_m);
+        for t in &e.triangles {
+            let c = t.color.as_ref().expect("colour");
+            let (r, g, b) = class.rgb();
+            assert_eq!(
+                [c.r, c.g, c.b],
+                [r as f64 / 255.0, g as f64 / 255.0, b as f64 / 255.0]
+            );
+            assert!(c.a > 0.0 && c.a < 1.0);
+            assert!(t.points.len() >= 3 && t.points.len() % 3 == 0);
+            assert!(t.points.iter().all(|p| p.z == topics::SHADOW_Z_M));
+            for tri in t.points.chunks_exact(3) {
+                let x = (tri[0].x + tri[1].x + tri[2].x) / 3.0;
+                let y = (tri[0].y + tri[1].y + tri[2].y) / 3.0;
+                let q = irsbot::geometry::Vec3::new(x, y, z_r);
+                assert!(
+                    !irsbot::geometry::line_of_sight(&world.obstacles, q, at),
+                    "{id}: ({x}, {y})"
+                );
+            }
+        }
+    }
     // The map is inside the layout's colour range: no radio warning.
     let events: Vec<foxglove::messages::Log> = rec.messages[topics::EVENTS]
         .iter()
