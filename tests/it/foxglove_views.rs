@@ -267,7 +267,7 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
     // sight to that site (the fans are inscribed in the shadows).
     let scene = foxglove::messages::SceneUpdate::decode(rec.messages[topics::SCENE][0].as_slice())
         .expect("scene");
-    assert!(0.0 < topics::SHADOW_Z_M && topics::SHADOW_Z_M < topics::RADIO_MAP_Z_M);
+    const _: () = assert!(0.0 < topics::SHADOW_Z_M && topics::SHADOW_Z_M < topics::RADIO_MAP_Z_M);
     let z_r = world.robot.antenna_height_m;
     for (id, site, class) in [
         (
