@@ -10,6 +10,9 @@
 //! against a unit ball after the affine map of the ellipse to the unit circle (the map is
 //! affine, so the ray parameter is unchanged), and the height of the segment, affine along it,
 //! is compared with the cylinder height at both ends of the chord.
+//!
+//! [`shadow`] describes the floor points an obstacle hides from a site as a convex set and a
+//! second-order cone (DESIGN §6.2).
 
 pub mod shadow;
 

@@ -407,13 +407,24 @@ fn convex_hull(mut pts: Vec<Vec2>) -> Vec<Vec2> {
 /// Sutherland–Hodgman clipping of a convex polygon to an axis-aligned rectangle.
 fn clip_to_rect(poly: &[Vec2], lo: Vec2, hi: Vec2) -> Vec<Vec2> {
     // Each edge of the box as (axis, bound, keep-greater).
-    let edges = [(0, lo.x, true), (0, hi.x, false), (1, lo.y, true), (1, hi.y, false)];
+    let edges = [
+        (0, lo.x, true),
+        (0, hi.x, false),
+        (1, lo.y, true),
+        (1, hi.y, false),
+    ];
     let mut out = poly.to_vec();
     for (axis, bound, greater) in edges {
         if out.is_empty() {
             break;
         }
-        let inside = |p: &Vec2| if greater { p[axis] >= bound } else { p[axis] <= bound };
+        let inside = |p: &Vec2| {
+            if greater {
+                p[axis] >= bound
+            } else {
+                p[axis] <= bound
+            }
+        };
         let input = std::mem::take(&mut out);
         for i in 0..input.len() {
             let (a, b) = (input[i], input[(i + 1) % input.len()]);
