@@ -150,6 +150,19 @@ pub fn fit_points(
     bandwidth_hz: f64,
     domain: FitDomain,
 ) -> FitReport {
+    fit_points_with(points, with_irs, snr_scale, bandwidth_hz, domain, &[])
+}
+
+/// [`fit_points`] with `extra_exponents` added to the coarse (ν, μ) grid (values outside
+/// [`EXPONENT_BOUNDS`] or already on the grid are ignored).
+fn fit_points_with(
+    points: &[(f64, f64, f64)],
+    with_irs: bool,
+    snr_scale: f64,
+    bandwidth_hz: f64,
+    domain: FitDomain,
+    extra_exponents: &[f64],
+) -> FitReport {
     let samples: Vec<Sample> = points
         .iter()
         .filter(|(di, da, s)| {
@@ -188,22 +201,48 @@ pub fn fit_points(
     let problem = Problem { with_irs, domain };
     let mut evaluations = 0usize;
 
-    // Coarse grid over (ν, μ) on a regular subsample, with the exact inner solve.
+    // Coarse grid over (ν, μ) on a regular subsample, with the exact inner solve. The basis
+    // functions d_i^−ν and d_a^−μ are tabulated once per grid exponent, and the inner problems
+    // run in parallel (each one sequentially, so the result does not depend on the threads).
     let stride = samples.len().div_ceil(COARSE_SAMPLES).max(1);
     let coarse: Vec<Sample> = samples.iter().step_by(stride).copied().collect();
     let steps = 11;
     let (lo, hi) = EXPONENT_BOUNDS;
-    let grid: Vec<f64> = (0..steps)
+    let mut grid: Vec<f64> = (0..steps)
         .map(|k| lo + (hi - lo) * k as f64 / (steps - 1) as f64)
         .collect();
-    let nus: Vec<f64> = if with_irs { grid.clone() } else { vec![0.0] };
-    let mut starts: Vec<(f64, [f64; 5])> = Vec::new();
-    for &nu in &nus {
-        for &mu in &grid {
-            let (abc, cost, ev) = problem.inner(&coarse, nu, mu);
-            evaluations += ev * coarse.len();
-            starts.push((cost, [abc[0], abc[1], abc[2], nu, mu]));
+    for &e in extra_exponents {
+        if (lo..=hi).contains(&e) && !grid.contains(&e) {
+            grid.push(e);
         }
+    }
+    let nus: Vec<f64> = if with_irs { grid.clone() } else { vec![0.0] };
+    let table = |e: f64, ln: fn(&Sample) -> f64| -> Vec<f64> {
+        coarse.iter().map(|s| (-e * ln(s)).exp()).collect()
+    };
+    let gi_tab: Vec<Vec<f64>> = nus.iter().map(|&nu| table(nu, |s| s.ln_di)).collect();
+    let ga_tab: Vec<Vec<f64>> = grid.iter().map(|&mu| table(mu, |s| s.ln_da)).collect();
+    let pairs: Vec<(usize, usize)> = (0..nus.len())
+        .flat_map(|i| (0..grid.len()).map(move |j| (i, j)))
+        .collect();
+    let inner: Vec<([f64; 3], f64, usize)> = pairs
+        .par_iter()
+        .map(|&(i, j)| {
+            let basis: Vec<Basis> = coarse
+                .iter()
+                .zip(gi_tab[i].iter().zip(&ga_tab[j]))
+                .map(|(s, (&gi, &ga))| Basis {
+                    g: [gi, (gi * ga).sqrt(), ga],
+                    y: s.y,
+                })
+                .collect();
+            problem.inner(&basis)
+        })
+        .collect();
+    let mut starts: Vec<(f64, [f64; 5])> = Vec::new();
+    for (&(i, j), (abc, cost, ev)) in pairs.iter().zip(inner) {
+        evaluations += ev * coarse.len();
+        starts.push((cost, [abc[0], abc[1], abc[2], nus[i], grid[j]]));
     }
     starts.sort_by(|a, b| a.0.total_cmp(&b.0));
 
@@ -222,10 +261,15 @@ pub fn fit_points(
             evaluations += ev * samples.len();
             best = Some((cost, x));
         } else {
-            best = Some((problem.cost(&samples, &x0), x0));
+            best = Some((problem.full(&samples, &x0).cost, x0));
         }
     }
-    let (cost, x) = best.unwrap_or((f64::INFINITY, [0.0; 5]));
+    let (cost, mut x) = best.unwrap_or((f64::INFINITY, [0.0; 5]));
+    // With ν̂ = 0 and Ĉ = 0 the cross term B̂ d_i^0 d_a^−μ̂/2 is a direct term: write it as
+    // one (Ĉ = B̂, μ̂/2), the same function, so the degenerate fit has one representation.
+    if x[3] == 0.0 && x[2] == 0.0 && x[1] > 0.0 {
+        x = [x[0], 0.0, x[1], 0.0, 0.5 * x[4]];
+    }
     model.a = x[0];
     model.b = x[1];
     model.c = x[2];
@@ -300,16 +344,6 @@ impl Normal {
         }
     }
 
-    fn add(&mut self, o: &Normal) {
-        for (a, b) in self.jtj.iter_mut().zip(&o.jtj) {
-            *a += b;
-        }
-        for (a, b) in self.jtr.iter_mut().zip(&o.jtr) {
-            *a += b;
-        }
-        self.cost += o.cost;
-    }
-
     fn push(&mut self, j: &[f64], r: f64) {
         let k = self.k;
         for a in 0..k {
@@ -331,21 +365,74 @@ impl Normal {
     }
 }
 
+/// One sample of the coarse grid at fixed (ν, μ): the three basis functions
+/// d_i^−ν, (d_i^−ν d_a^−μ)^½, d_a^−μ and the target, so that the inner problem in (A, B, C)
+/// needs no exponential.
+#[derive(Debug, Clone, Copy)]
+struct Basis {
+    g: [f64; 3],
+    y: f64,
+}
+
+/// Second-order sums of one point of the full problem in all five parameters: JᵀJ, the
+/// Newton matrix JᵀJ + Σ r∇²r, Jᵀr and rᵀr (upper triangles, 5 × 5 row-major).
+#[derive(Debug, Clone)]
+struct Full {
+    jtj: [f64; 25],
+    hess: [f64; 25],
+    jtr: [f64; 5],
+    cost: f64,
+}
+
+impl Full {
+    fn zero() -> Full {
+        Full {
+            jtj: [0.0; 25],
+            hess: [0.0; 25],
+            jtr: [0.0; 5],
+            cost: 0.0,
+        }
+    }
+
+    fn add(&mut self, o: &Full) {
+        for (a, b) in self.jtj.iter_mut().zip(&o.jtj) {
+            *a += b;
+        }
+        for (a, b) in self.hess.iter_mut().zip(&o.hess) {
+            *a += b;
+        }
+        for (a, b) in self.jtr.iter_mut().zip(&o.jtr) {
+            *a += b;
+        }
+        self.cost += o.cost;
+    }
+
+    /// (JᵀJ, Newton matrix, Jᵀr) restricted to `vars`, full symmetric k × k.
+    fn project(&self, vars: &[usize]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let k = vars.len();
+        let mut jtj = vec![0.0; k * k];
+        let mut hess = vec![0.0; k * k];
+        for (a, &va) in vars.iter().enumerate() {
+            for (b, &vb) in vars.iter().enumerate() {
+                let (lo, hi) = (va.min(vb), va.max(vb));
+                jtj[a * k + b] = self.jtj[lo * 5 + hi];
+                hess[a * k + b] = self.hess[lo * 5 + hi];
+            }
+        }
+        let jtr = vars.iter().map(|&v| self.jtr[v]).collect();
+        (jtj, hess, jtr)
+    }
+}
+
 impl Problem {
-    /// Residual and its gradient with respect to (A, B, C, ν, μ) of one sample.
+    /// Residual and its gradient with respect to the free (A, B, C) of one coarse-grid sample
+    /// (`k` = 3, or 1 for Ĉ alone). Bit for bit the residual of the full problem at the same
+    /// parameters.
     #[inline]
-    fn residual(&self, s: &Sample, x: &[f64; 5]) -> (f64, [f64; 5]) {
-        let gi = (-x[3] * s.ln_di).exp();
-        let ga = (-x[4] * s.ln_da).exp();
-        let gc = (gi * ga).sqrt();
+    fn basis_residual(&self, s: &Basis, x: &[f64; 3], k: usize) -> (f64, [f64; 3]) {
+        let [gi, gc, ga] = s.g;
         let m = x[0] * gi + x[1] * gc + x[2] * ga;
-        let dm = [
-            gi,
-            gc,
-            ga,
-            -s.ln_di * (x[0] * gi + 0.5 * x[1] * gc),
-            -s.ln_da * (x[2] * ga + 0.5 * x[1] * gc),
-        ];
+        let dm = if k == 3 { [gi, gc, ga] } else { [ga, 0.0, 0.0] };
         match self.domain {
             FitDomain::Linear => {
                 let inv = 1.0 / s.y;
@@ -356,7 +443,7 @@ impl Problem {
                     let inv = 1.0 / m;
                     (DB_PER_LN * (m / s.y).ln(), dm.map(|d| DB_PER_LN * d * inv))
                 } else {
-                    (f64::INFINITY, [0.0; 5])
+                    (f64::INFINITY, [0.0; 3])
                 }
             }
         }
@@ -379,118 +466,87 @@ impl Problem {
         v
     }
 
-    /// Normal equations over `samples` at `x` for the parameters `vars`, summed in fixed
-    /// chunks (deterministic whatever the thread count).
-    fn normal(&self, samples: &[Sample], x: &[f64; 5], vars: &[usize]) -> Normal {
-        let k = vars.len();
-        let parts: Vec<Normal> = samples
-            .par_chunks(CHUNK)
-            .map(|chunk| {
-                let mut n = Normal::zero(k);
-                let mut j = vec![0.0; k];
-                for s in chunk {
-                    let (r, g) = self.residual(s, x);
-                    for (jj, &v) in j.iter_mut().zip(vars) {
-                        *jj = g[v];
-                    }
-                    n.push(&j, r);
-                }
-                n
-            })
-            .collect();
-        let mut total = Normal::zero(k);
-        for p in &parts {
-            total.add(p);
+    /// Normal equations of the inner problem over `basis` at (A, B, C) = `x` (sequential:
+    /// the inner problems themselves run in parallel).
+    fn basis_normal(&self, basis: &[Basis], x: &[f64; 3], k: usize) -> Normal {
+        let mut n = Normal::zero(k);
+        for s in basis {
+            let (r, g) = self.basis_residual(s, x, k);
+            n.push(&g[..k], r);
         }
-        total.symmetrise();
-        total
+        n.symmetrise();
+        n
     }
 
-    /// Residual sum of squares at `x`.
-    fn cost(&self, samples: &[Sample], x: &[f64; 5]) -> f64 {
-        let parts: Vec<f64> = samples
-            .par_chunks(CHUNK)
-            .map(|chunk| {
-                chunk
-                    .iter()
-                    .map(|s| {
-                        let r = self.residual(s, x).0;
-                        r * r
-                    })
-                    .sum::<f64>()
-            })
-            .collect();
-        parts.iter().sum()
-    }
-
-    /// Bounds of parameter `v`.
-    fn bounds(v: usize) -> (f64, f64) {
-        if v >= 3 {
-            EXPONENT_BOUNDS
-        } else {
-            (0.0, f64::INFINITY)
-        }
-    }
-
-    /// The inner problem of variable projection: the best (A, B, C) ≥ 0 for fixed (ν, μ),
-    /// its residual sum of squares, and the number of passes over the samples.
-    fn inner(&self, samples: &[Sample], nu: f64, mu: f64) -> ([f64; 3], f64, usize) {
+    /// The inner problem of variable projection: the best (A, B, C) ≥ 0 for fixed (ν, μ)
+    /// (given as the basis functions at the samples), its residual sum of squares, and the
+    /// number of passes over the samples.
+    fn inner(&self, basis: &[Basis]) -> ([f64; 3], f64, usize) {
         // The linear-domain problem is linear least squares: one exact box-QP step from 0.
         let lin = Problem {
             with_irs: self.with_irs,
             domain: FitDomain::Linear,
         };
-        let vars = self.vars(false);
-        let x0 = [0.0, 0.0, 0.0, nu, mu];
-        let n = lin.normal(samples, &x0, &vars);
-        let d = box_qp(&n, &x0, &vars, 0.0);
-        let mut x = x0;
-        for (&v, dv) in vars.iter().zip(&d) {
-            x[v] = (x0[v] + dv).max(0.0);
-        }
+        let k = if self.with_irs { 3 } else { 1 };
+        let to_abc = |u: &[f64]| -> [f64; 3] {
+            if k == 3 {
+                [u[0], u[1], u[2]]
+            } else {
+                [0.0, 0.0, u[0]]
+            }
+        };
+        let vars: Vec<usize> = if k == 3 { vec![0, 1, 2] } else { vec![2] };
+        let n = lin.basis_normal(basis, &[0.0; 3], k);
+        let zero = [0.0; 5];
+        let d =
+            box_qp(&n.jtj, &n.jtj, &n.jtr, &zero, &vars, 0.0, true).unwrap_or_else(|| vec![0.0; k]);
+        let mut u: Vec<f64> = d.iter().map(|dv| dv.max(0.0)).collect();
         let mut passes = 1;
-        if x[..3].iter().all(|&c| c == 0.0) {
+        if u.iter().all(|&c| c == 0.0) {
             // Degenerate (should not happen with positive data): start from Ĉ alone.
-            x[2] = 1.0;
+            u[k - 1] = 1.0;
         }
+        let mut x = to_abc(&u);
+        let cost;
         if self.domain == FitDomain::Db {
-            let (xr, _, p) = self.levenberg_marquardt(samples, x, &vars, 10);
+            let (xr, c, p) = self.inner_gauss_newton(basis, x, k, 10);
             x = xr;
+            cost = c;
             passes += p;
+        } else {
+            cost = self.basis_normal(basis, &x, k).cost;
+            passes += 1;
         }
-        let cost = self.cost(samples, &x);
-        ([x[0], x[1], x[2]], cost, passes + 1)
+        (x, cost, passes)
     }
 
-    /// Joint refinement in all free parameters (bounded Levenberg–Marquardt).
-    fn refine(&self, samples: &[Sample], x: [f64; 5]) -> ([f64; 5], f64, usize) {
-        let vars = self.vars(true);
-        self.levenberg_marquardt(samples, x, &vars, 100)
-    }
-
-    /// Bounded Levenberg–Marquardt with Marquardt's diagonal scaling; each step solves the
-    /// damped, box-constrained Gauss–Newton subproblem exactly ([`box_qp`]).
-    fn levenberg_marquardt(
+    /// Bounded Levenberg–Marquardt (Gauss–Newton matrix, Marquardt's diagonal scaling) of the
+    /// inner problem in (A, B, C) ≥ 0; each step solves the damped, box-constrained
+    /// subproblem exactly ([`box_qp`]).
+    fn inner_gauss_newton(
         &self,
-        samples: &[Sample],
-        mut x: [f64; 5],
-        vars: &[usize],
+        basis: &[Basis],
+        mut x: [f64; 3],
+        k: usize,
         max_iter: usize,
-    ) -> ([f64; 5], f64, usize) {
+    ) -> ([f64; 3], f64, usize) {
+        let vars: Vec<usize> = if k == 3 { vec![0, 1, 2] } else { vec![2] };
         let mut passes = 0;
         let mut lambda = 1e-3;
-        let mut n = self.normal(samples, &x, vars);
+        let mut n = self.basis_normal(basis, &x, k);
         passes += 1;
         let mut cost = n.cost;
         for _ in 0..max_iter {
             if !cost.is_finite() || cost == 0.0 {
                 break;
             }
-            let d = box_qp(&n, &x, vars, lambda);
+            let mut x5 = [0.0; 5];
+            x5[..3].copy_from_slice(&x);
+            let d = box_qp(&n.jtj, &n.jtj, &n.jtr, &x5, &vars, lambda, true)
+                .unwrap_or_else(|| vec![0.0; k]);
             let mut xn = x;
             for (&v, dv) in vars.iter().zip(&d) {
-                let (lo, hi) = Self::bounds(v);
-                xn[v] = (x[v] + dv).clamp(lo, hi);
+                xn[v] = (x[v] + dv).max(0.0);
             }
             let moved = vars
                 .iter()
@@ -498,15 +554,16 @@ impl Problem {
             if !moved {
                 break;
             }
-            let cn = self.cost(samples, &xn);
+            // The normal equations at the trial point carry its cost: one pass per trial.
+            let nn = self.basis_normal(basis, &xn, k);
             passes += 1;
+            let cn = nn.cost;
             if cn < cost {
                 let rel = (cost - cn) / cost;
                 x = xn;
                 cost = cn;
                 lambda = (lambda / 3.0).max(1e-12);
-                n = self.normal(samples, &x, vars);
-                passes += 1;
+                n = nn;
                 if rel < 1e-12 {
                     break;
                 }
@@ -519,18 +576,209 @@ impl Problem {
         }
         (x, cost, passes)
     }
+
+    /// Residual sums of the full problem at `x` with the second-order term Σ r∇²r, summed
+    /// in fixed chunks (deterministic whatever the thread count).
+    fn full(&self, samples: &[Sample], x: &[f64; 5]) -> Full {
+        let parts: Vec<Full> = samples
+            .par_chunks(CHUNK)
+            .map(|chunk| {
+                let mut f = Full::zero();
+                for s in chunk {
+                    self.push_full(&mut f, s, x);
+                }
+                f
+            })
+            .collect();
+        let mut total = Full::zero();
+        for p in &parts {
+            total.add(p);
+        }
+        total
+    }
+
+    /// Adds one sample to `f`: its residual r, gradient ∇r and r∇²r.
+    #[inline]
+    fn push_full(&self, f: &mut Full, s: &Sample, x: &[f64; 5]) {
+        let (li, la) = (s.ln_di, s.ln_da);
+        let gi = (-x[3] * li).exp();
+        let ga = (-x[4] * la).exp();
+        let gc = (gi * ga).sqrt();
+        let (ti, tc, ta) = (x[0] * gi, x[1] * gc, x[2] * ga);
+        let m = ti + tc + ta;
+        let dm = [gi, gc, ga, -li * (ti + 0.5 * tc), -la * (ta + 0.5 * tc)];
+        // ∇²m: the non-zero entries of the upper triangle.
+        let d2m = [
+            (0, 3, -li * gi),
+            (1, 3, -0.5 * li * gc),
+            (1, 4, -0.5 * la * gc),
+            (2, 4, -la * ga),
+            (3, 3, li * li * (ti + 0.25 * tc)),
+            (3, 4, 0.25 * li * la * tc),
+            (4, 4, la * la * (ta + 0.25 * tc)),
+        ];
+        // r, ∇r = w·∇m, and r∇²r = w2·∇²m + wo·∇r∇rᵀ.
+        let (r, w, w2, wo) = match self.domain {
+            FitDomain::Linear => {
+                let inv = 1.0 / s.y;
+                let r = m * inv - 1.0;
+                (r, inv, r * inv, 0.0)
+            }
+            FitDomain::Db => {
+                if m > 0.0 {
+                    let inv = 1.0 / m;
+                    let r = DB_PER_LN * (m / s.y).ln();
+                    (r, DB_PER_LN * inv, r * DB_PER_LN * inv, -r / DB_PER_LN)
+                } else {
+                    f.cost = f64::INFINITY;
+                    return;
+                }
+            }
+        };
+        let j = dm.map(|d| d * w);
+        for a in 0..5 {
+            f.jtr[a] += j[a] * r;
+            for b in a..5 {
+                let o = j[a] * j[b];
+                f.jtj[a * 5 + b] += o;
+                f.hess[a * 5 + b] += (1.0 + wo) * o;
+            }
+        }
+        for (a, b, v) in d2m {
+            f.hess[a * 5 + b] += w2 * v;
+        }
+        f.cost += r * r;
+    }
+
+    /// Bounds of parameter `v`.
+    fn bounds(v: usize) -> (f64, f64) {
+        if v >= 3 {
+            EXPONENT_BOUNDS
+        } else {
+            (0.0, f64::INFINITY)
+        }
+    }
+
+    /// Joint refinement in all free parameters from `x` ([`Problem::newton`]).
+    fn refine(&self, samples: &[Sample], x: [f64; 5]) -> ([f64; 5], f64, usize) {
+        let vars = self.vars(true);
+        self.newton(samples, x, &vars, 100)
+    }
+
+    /// Bounded Levenberg–Marquardt on the Newton matrix JᵀJ + Σ r∇²r (falling back to the
+    /// Gauss–Newton matrix JᵀJ wherever the damped Newton matrix is not positive definite),
+    /// with Marquardt's scaling diag(JᵀJ); each step solves the damped, box-constrained
+    /// quadratic subproblem exactly ([`box_qp`]). With the second-order term the iteration
+    /// converges quadratically at a minimum with large residuals too, where Gauss–Newton
+    /// alone crawls along the (C, μ) valley.
+    ///
+    /// Stops when the next step would change the residuals by ‖JΔ‖² ≤ 1e-15·rᵀr (the cost
+    /// is then stationary to rounding of its own sum), when the residuals vanish to
+    /// 1e-14 per sample (noise-free data), on a step that moves nothing, or when the damping
+    /// exceeds 1e12.
+    fn newton(
+        &self,
+        samples: &[Sample],
+        mut x: [f64; 5],
+        vars: &[usize],
+        max_iter: usize,
+    ) -> ([f64; 5], f64, usize) {
+        let mut passes = 1;
+        let mut lambda = 1e-3;
+        let mut f = self.full(samples, &x);
+        let mut cost = f.cost;
+        let floor = 1e-28 * samples.len() as f64;
+        for _ in 0..max_iter {
+            if !cost.is_finite() || cost <= floor {
+                break;
+            }
+            let (jtj, hess, jtr) = f.project(vars);
+            // Newton step in the variables not held at a bound by the gradient (the curvature
+            // across an active bound does not matter and need not be positive).
+            let held = |a: usize| {
+                let (lo, hi) = Self::bounds(vars[a]);
+                (x[vars[a]] <= lo && jtr[a] > 0.0) || (x[vars[a]] >= hi && jtr[a] < 0.0)
+            };
+            let sub: Vec<usize> = (0..vars.len()).filter(|&a| !held(a)).collect();
+            let newton_step = (!sub.is_empty())
+                .then(|| {
+                    let sv: Vec<usize> = sub.iter().map(|&a| vars[a]).collect();
+                    let pick = |m: &[f64]| -> Vec<f64> {
+                        let k = vars.len();
+                        sub.iter()
+                            .flat_map(|&a| sub.iter().map(move |&b| m[a * k + b]))
+                            .collect()
+                    };
+                    let g: Vec<f64> = sub.iter().map(|&a| jtr[a]).collect();
+                    let ds = box_qp(&pick(&hess), &pick(&jtj), &g, &x, &sv, lambda, false)?;
+                    let mut d = vec![0.0; vars.len()];
+                    for (&a, v) in sub.iter().zip(ds) {
+                        d[a] = v;
+                    }
+                    Some(d)
+                })
+                .flatten();
+            let d = newton_step
+                .or_else(|| box_qp(&jtj, &jtj, &jtr, &x, vars, lambda, true))
+                .unwrap_or_else(|| vec![0.0; vars.len()]);
+            let mut xn = x;
+            for (&v, dv) in vars.iter().zip(&d) {
+                let (lo, hi) = Self::bounds(v);
+                xn[v] = (x[v] + dv).clamp(lo, hi);
+            }
+            let k = vars.len();
+            let step: Vec<f64> = vars.iter().map(|&v| xn[v] - x[v]).collect();
+            let mut q = 0.0;
+            for a in 0..k {
+                for b in 0..k {
+                    q += step[a] * jtj[a * k + b] * step[b];
+                }
+            }
+            let moved = vars
+                .iter()
+                .any(|&v| (xn[v] - x[v]).abs() > 1e-15 * x[v].abs().max(1e-300));
+            if !moved || q <= 1e-15 * cost {
+                break;
+            }
+            let fnew = self.full(samples, &xn);
+            passes += 1;
+            if fnew.cost < cost {
+                x = xn;
+                cost = fnew.cost;
+                f = fnew;
+                lambda = (lambda / 3.0).max(1e-12);
+            } else {
+                lambda *= 4.0;
+                if lambda > 1e12 {
+                    break;
+                }
+            }
+        }
+        (x, cost, passes)
+    }
 }
 
-/// Solves the damped, box-constrained Gauss–Newton subproblem
-/// min_δ ‖Jδ + r‖² + λ·Σ_j (JᵀJ)_jj δ_j²  s.t.  lo ≤ x + δ ≤ hi
-/// exactly, by enumerating which variables sit at which bound (at most 3⁵ small systems):
-/// the problem is a strictly convex QP, so the best feasible stationary point of all active
-/// sets is its minimum. The variables are equilibrated by √(JᵀJ)_jj first.
-fn box_qp(n: &Normal, x: &[f64; 5], vars: &[usize], lambda: f64) -> Vec<f64> {
-    let k = n.k;
+/// Solves the damped, box-constrained quadratic subproblem
+/// min_δ 2gᵀδ + δᵀHδ + λ·Σ_j D_jj δ_j²  s.t.  lo ≤ x + δ ≤ hi
+/// (H = `h`, k × k row-major, g = `g`, D = the diagonal of `d`) exactly, by enumerating which
+/// variables sit at which bound (at most 3⁵ small systems): the problem is a strictly convex QP,
+/// so the best feasible stationary point of all active sets is its minimum. The variables are
+/// equilibrated by √D_jj first. `gn`: H is the Gauss–Newton matrix JᵀJ = `d` itself, damped
+/// as H_jj(1 + λ). Otherwise, when the damped H is not positive definite (so the enumeration
+/// would not find the minimum), returns None.
+fn box_qp(
+    h_in: &[f64],
+    d: &[f64],
+    g_in: &[f64],
+    x: &[f64; 5],
+    vars: &[usize],
+    lambda: f64,
+    gn: bool,
+) -> Option<Vec<f64>> {
+    let k = vars.len();
     let scale: Vec<f64> = (0..k)
         .map(|a| {
-            let d = n.jtj[a * k + a];
+            let d = d[a * k + a];
             if d > 0.0 {
                 1.0 / d.sqrt()
             } else {
@@ -538,18 +786,26 @@ fn box_qp(n: &Normal, x: &[f64; 5], vars: &[usize], lambda: f64) -> Vec<f64> {
             }
         })
         .collect();
-    // Scaled problem: δ = S u; H = S JᵀJ S + λ diag(S JᵀJ S) (+ tiny ridge), g = S Jᵀr.
+    // Scaled problem: δ = S u; H = S h S + λ diag(S D S) (+ tiny ridge), g = S g.
     let mut h = vec![0.0; k * k];
     for a in 0..k {
         for b in 0..k {
-            h[a * k + b] = scale[a] * n.jtj[a * k + b] * scale[b];
+            h[a * k + b] = scale[a] * h_in[a * k + b] * scale[b];
         }
     }
     for a in 0..k {
-        let d = h[a * k + a];
-        h[a * k + a] = d * (1.0 + lambda) + 1e-14;
+        let v = h[a * k + a];
+        h[a * k + a] = if gn {
+            v * (1.0 + lambda)
+        } else {
+            v + lambda * (scale[a] * d[a * k + a] * scale[a])
+        } + 1e-14;
     }
-    let g: Vec<f64> = (0..k).map(|a| scale[a] * n.jtr[a]).collect();
+    if !gn {
+        let m = nalgebra::DMatrix::<f64>::from_row_slice(k, k, &h);
+        m.cholesky()?;
+    }
+    let g: Vec<f64> = (0..k).map(|a| scale[a] * g_in[a]).collect();
     // Bounds on u.
     let bounds: Vec<(f64, f64)> = (0..k)
         .map(|a| {
@@ -628,7 +884,7 @@ fn box_qp(n: &Normal, x: &[f64; 5], vars: &[usize], lambda: f64) -> Vec<f64> {
         }
     }
     let u = best.map(|b| b.1).unwrap_or_else(|| vec![0.0; k]);
-    (0..k).map(|a| u[a] * scale[a]).collect()
+    Some((0..k).map(|a| u[a] * scale[a]).collect())
 }
 
 #[cfg(test)]
