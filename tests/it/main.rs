@@ -9,6 +9,7 @@ mod bad_worlds;
 mod determinism;
 mod episode_cli;
 mod faults;
+mod fit_per_class;
 mod foxglove_views;
 mod fuzz_world;
 mod geometry;
