@@ -42,10 +42,10 @@ fn bench(c: &mut Criterion) {
     let map = build_exact(&world);
     let fit = fit_map(&world, &map, world.radio_map.fit_domain);
     let problem = Problem::from_world(&world);
-    let the_plan = plan(&problem, &fit.model, &PlanOptions::paper());
+    let the_plan = plan(&problem, fit.model, &PlanOptions::paper());
     assert!(the_plan.feasible);
     g.bench_function("paper_plan_only", |b| {
-        b.iter(|| black_box(plan(&problem, &fit.model, &PlanOptions::paper())))
+        b.iter(|| black_box(plan(&problem, fit.model, &PlanOptions::paper())))
     });
     g.bench_function("paper_sim_and_record", |b| {
         b.iter(|| {

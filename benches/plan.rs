@@ -65,7 +65,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             black_box(solve_p4(
                 &pw,
-                &m,
+                m,
                 black_box(&me),
                 ObstacleMode::Segments,
                 w.planner.trust_region_m,
@@ -79,7 +79,7 @@ fn benches(c: &mut Criterion) {
             g.sample_size(10);
         }
         g.bench_function(format!("plan_k{k}"), |b| {
-            b.iter(|| black_box(plan(black_box(&pwk), &m, &PlanOptions::paper())))
+            b.iter(|| black_box(plan(black_box(&pwk), m, &PlanOptions::paper())))
         });
     }
     // The calibrated world as written (M = 64, r_min = 2 Gbit/s): ME is accepted.
@@ -88,7 +88,7 @@ fn benches(c: &mut Criterion) {
     let mc = model(&wc);
     g.sample_size(50);
     g.bench_function("plan_k30_calibrated_me", |b| {
-        b.iter(|| black_box(plan(black_box(&pwc), &mc, &PlanOptions::paper())))
+        b.iter(|| black_box(plan(black_box(&pwc), mc, &PlanOptions::paper())))
     });
     g.finish();
 }

@@ -104,6 +104,9 @@ pub struct QosPlan {
     pub mean_rate_bps: f64,
     /// Estimated fraction of episodes meeting r_min (Monte Carlo, when computed).
     pub success_estimate: Option<f64>,
+    /// The verification of a chance-constrained plan on fading draws independent of the
+    /// planner's pool (LOS-aware `--qos-confidence`; [`verify_chance`]).
+    pub verification: Option<ChanceVerification>,
     /// Plans computed.
     pub plans_computed: usize,
     /// Whether the QoS requirement holds for the returned plan.
@@ -222,6 +225,9 @@ pub fn plan_with_qos(
     q: &QosOptions,
 ) -> QosPlan {
     let promise: Promise = promise.into();
+    if let (Some(pc), true) = (q.confidence, promise.is_los_aware()) {
+        return plan_chance_constrained(problem, &promise, opts, q, pc);
+    }
     let r_min = problem.mission.rate_min_bps;
     let env = &problem.env;
     let pool = if q.is_model() {
@@ -234,13 +240,13 @@ pub fn plan_with_qos(
     let mut attempt = |delta: f64| -> (Plan, bool, f64, Option<f64>) {
         computed += 1;
         let p = if delta == 0.0 {
-            plan(problem, &promise, opts)
+            plan(problem, promise, opts)
         } else {
             // The target goes through Gbit/s as a world override once did, so the margins
             // searched (and every documented QoS number) stay bit for bit what they were.
             plan(
                 &problem.with_rate_min_bps(((r_min + delta) / 1e9) * 1e9),
-                &promise,
+                promise,
                 opts,
             )
         };
@@ -267,6 +273,7 @@ pub fn plan_with_qos(
         target_bps: r_min + delta,
         mean_rate_bps: mean,
         success_estimate: frac,
+        verification: None,
         plans_computed: n,
         qos_held: ok,
     };
@@ -347,4 +354,137 @@ pub fn plan_with_qos(
     );
     let n = computed;
     pack(hp, hi, true, hmean, hfrac, n)
+}
+
+/// Verification trials of a chance-constrained plan (episodes evaluated at the planned path).
+pub const VERIFY_TRIALS: usize = 1000;
+
+/// Seed of the verification draws (independent of the planner's pool,
+/// [`crate::plan::chance::CHANCE_POOL_SEED`], and of the episode seeds).
+pub const VERIFY_SEED: u64 = 0x7e51_f1ed;
+
+/// How a chance-constrained plan fared on independent fading draws.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ChanceVerification {
+    /// Episodes evaluated.
+    pub trials: usize,
+    /// Episodes whose time-averaged rate met r_min.
+    pub successes: usize,
+    /// successes / trials.
+    pub success: f64,
+    /// The one-sided 95% Wilson lower bound of the success probability.
+    pub lower_bound: f64,
+    /// The probability the planner's constraint was set to (above P, see
+    /// [`planning_confidence`]).
+    pub planned_for: f64,
+}
+
+/// The probability to plan for so that a plan meeting it exactly would show, over
+/// [`VERIFY_TRIALS`] independent trials, a 95% Wilson lower bound ≥ `p`: the smallest p′ on
+/// a 0.0005 grid with wilson(⌊p′·n⌋, n) ≥ p, at most 0.9995. (A plan at exactly P would
+/// verify at P with its bound below P half of the time; DESIGN §8.)
+pub fn planning_confidence(p: f64) -> f64 {
+    let n = VERIFY_TRIALS;
+    let start = (p * 2000.0).ceil() as u32;
+    for i in start..1999 {
+        let x = f64::from(i) / 2000.0;
+        let k = (x * n as f64).floor() as usize;
+        if crate::experiments::stats::wilson_lower_bound(k, n, 0.95) >= p {
+            return x;
+        }
+    }
+    0.9995
+}
+
+/// `trials` episodes at the planned path, each slot's fading a fresh draw (seeded with
+/// `seed`, independent of the planner's pool): the time average of the rate over the
+/// promise's samples (all samples of a slot share its draw), against r_min.
+pub fn verify_chance(
+    problem: &Problem,
+    promise: &Promise,
+    waypoints: &[Vec2],
+    trials: usize,
+    seed: u64,
+    planned_for: f64,
+) -> ChanceVerification {
+    let env = &problem.env;
+    let samples = promise.samples(waypoints);
+    let links: Vec<crate::radio::Link> = samples.iter().map(|s| env.link(s.p)).collect();
+    let blocks: Vec<usize> = samples.iter().map(crate::plan::sco::sample_block).collect();
+    let n_blocks = blocks.last().map_or(0, |b| b + 1);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let r_min = problem.mission.rate_min_bps;
+    let mut successes = 0usize;
+    let mut rates = vec![0.0; samples.len()];
+    for _ in 0..trials {
+        let draws: Vec<FadingStats> = (0..n_blocks)
+            .map(|_| FadingStats::draw(&mut rng, env.m, env.n))
+            .collect();
+        for (i, l) in links.iter().enumerate() {
+            rates[i] = env.rate_bps(env.snr(l, &draws[blocks[i]]));
+        }
+        if promise.average.average(&rates) >= r_min {
+            successes += 1;
+        }
+    }
+    let success = successes as f64 / trials.max(1) as f64;
+    ChanceVerification {
+        trials,
+        successes,
+        success,
+        lower_bound: crate::experiments::stats::wilson_lower_bound(successes, trials, 0.95),
+        planned_for,
+    }
+}
+
+/// `--qos-confidence P` with the LOS-aware promise: one plan with the chance constraint
+/// P(A ≥ r_min) ≥ P′ ([`crate::plan::chance`], P′ = [`planning_confidence`]\(P\)) in P4, no
+/// margin search, then [`verify_chance`] on independent draws.
+fn plan_chance_constrained(
+    problem: &Problem,
+    promise: &Promise,
+    opts: &PlanOptions,
+    q: &QosOptions,
+    p: f64,
+) -> QosPlan {
+    let planned_for = planning_confidence(p);
+    let o = PlanOptions {
+        chance_confidence: Some(planned_for),
+        ..opts.clone()
+    };
+    let mut plan_out = plan(problem, promise, &o);
+    let v = (!plan_out.waypoints.is_empty()).then(|| {
+        verify_chance(
+            problem,
+            promise,
+            &plan_out.waypoints,
+            VERIFY_TRIALS,
+            VERIFY_SEED,
+            planned_for,
+        )
+    });
+    let held = plan_out.feasible && v.is_some_and(|v| v.lower_bound >= p);
+    if let Some(v) = &v {
+        plan_out.message = format!(
+            "{} (QoS {}: chance constraint at P' = {planned_for}; {} of {} independent \
+             episodes at the planned path met r_min, 95% lower bound {:.4})",
+            plan_out.message,
+            q.name(),
+            v.successes,
+            v.trials,
+            v.lower_bound
+        );
+    }
+    let mean = mean_rate_average_like_bps(&problem.env, promise, &plan_out.waypoints);
+    QosPlan {
+        qos: q.name(),
+        margin_bps: 0.0,
+        target_bps: problem.mission.rate_min_bps,
+        mean_rate_bps: mean,
+        success_estimate: v.map(|v| v.success),
+        verification: v,
+        plans_computed: 1,
+        qos_held: held,
+        plan: plan_out,
+    }
 }

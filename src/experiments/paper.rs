@@ -90,7 +90,7 @@ pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, Experimen
                 .map(|&r| -> Result<(f64, qos::QosPlan), ExperimentError> {
                     // r_min in bit/s as the world's validation converts it (Gbit/s · 1e9).
                     let pr = pm.with_rate_min_bps(r * 1e9);
-                    Ok((r, qos::plan_with_qos(&pr, &promise, &cfg.plan, &cfg.qos)))
+                    Ok((r, qos::plan_with_qos(&pr, promise, &cfg.plan, &cfg.qos)))
                 })
                 .collect::<Result<_, ExperimentError>>()?;
             Ok(CaseM {

@@ -15,9 +15,9 @@ use std::time::Instant;
 use crate::cancel::CancelToken;
 use crate::fit::{fit_map, FitReport};
 use crate::plan::{Plan, PlanOptions, Problem, Promise};
-use crate::rate_model::RateModelKind;
 use crate::qos::{plan_with_qos, QosOptions, QosPlan};
 use crate::radiomap::{build_exact, RadioMap};
+use crate::rate_model::RateModelKind;
 use crate::record::{RecordError, Recorder};
 use crate::sim::{run_episode, Episode, EpisodeOptions, PhysicsScene, SimError, TrackerGains};
 use crate::world::World;
@@ -182,7 +182,7 @@ impl PlanStage {
             (RateModelKind::Paper, Some(_)) => radio.fit_ms,
             _ => ms(t),
         };
-        let qos_plan = plan_with_qos(&problem, &promise, opts, qos);
+        let qos_plan = plan_with_qos(&problem, promise, opts, qos);
         let plan_ms = ms(t);
         let mean_rate_bps = crate::qos::mean_rate_average_like_bps(
             &problem.env,

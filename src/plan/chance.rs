@@ -224,7 +224,10 @@ mod tests {
             (0.9, 1.2815515655446004),
             (0.01, -2.3263478740408408),
         ] {
-            assert!((normal_quantile(p) - z).abs() < 1.2e-9 * z.abs().max(1.0), "{p}");
+            assert!(
+                (normal_quantile(p) - z).abs() < 1.2e-9 * z.abs().max(1.0),
+                "{p}"
+            );
         }
     }
 }

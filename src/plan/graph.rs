@@ -548,6 +548,19 @@ impl TimeGraph {
         node_rate: &[f64],
         lambda: f64,
     ) -> Option<Vec<usize>> {
+        self.lagrangian_walk_capped(problem, node_rate, lambda, None)
+    }
+
+    /// [`TimeGraph::lagrangian_walk`] on the nodes whose motion-energy lower bound
+    /// ([`TimeGraph::motion_lower_bounds`]) in their layer is at most `cap` (J), when given:
+    /// exact for every λ whose walk costs at most `cap` (each node of such a walk passes).
+    fn lagrangian_walk_capped(
+        &mut self,
+        problem: &Problem,
+        node_rate: &[f64],
+        lambda: f64,
+        cap: Option<(&[f64], f64)>,
+    ) -> Option<Vec<usize>> {
         debug_assert!(lambda >= 0.0 && lambda.is_finite(), "λ = {lambda}");
         self.build_all_edges();
         let e = problem.robot.energy;
@@ -557,8 +570,56 @@ impl TimeGraph {
         // reward at all, so the walk is ME's bit for bit.
         let reward: Option<Vec<f64>> =
             (lambda != 0.0).then(|| node_rate.iter().map(|r| lambda * r).collect());
-        let (walk, _) = self.best_walk(|_, _| true, reward.as_deref(), e.c1 / dt, e.c2)?;
+        let n = self.nodes.len();
+        let keep = |j: usize, v: usize| cap.is_none_or(|(lb, u)| lb[j * n + v] <= u);
+        let (walk, _) = self.best_walk(keep, reward.as_deref(), e.c1 / dt, e.c2)?;
         Some(walk)
+    }
+
+    /// The motion energy of a walk (J): Σ over graph steps of n_j·e(L/n_j) without c3, the
+    /// quantity [`TimeGraph::motion_lower_bounds`] bounds.
+    fn walk_motion_energy(&self, problem: &Problem, walk: &[usize]) -> f64 {
+        let e = problem.robot.energy;
+        let dt = problem.mission.slot_s;
+        walk.windows(2)
+            .zip(&self.step_slots)
+            .map(|(w, &nj)| {
+                let l = (self.nodes[w[1]] - self.nodes[w[0]]).norm();
+                e.c1 / (nj as f64 * dt) * l * l + e.c2 * l
+            })
+            .sum()
+    }
+
+    /// Per layer j = 0..K' and node v (index j·n + v), a lower bound of the motion energy
+    /// of any walk through v at layer j: c1/Δt·(a²/k + b²/(K−k)) + c2·(a + b) with a, b the
+    /// distances to the start and the goal and k the slots elapsed (Jensen on each side).
+    fn motion_lower_bounds(&self, problem: &Problem) -> Vec<f64> {
+        let e = problem.robot.energy;
+        let dt = problem.mission.slot_s;
+        let k_total: usize = self.step_slots.iter().sum();
+        let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
+        let side = |d: f64, n: f64| {
+            if n > 0.0 {
+                d * d / n
+            } else if d > 1e-12 {
+                f64::INFINITY
+            } else {
+                0.0
+            }
+        };
+        let mut out = Vec::with_capacity((self.steps() + 1) * self.nodes.len());
+        let mut k = 0usize;
+        for j in 0..=self.steps() {
+            if j > 0 {
+                k += self.step_slots[j - 1];
+            }
+            let rest = (k_total - k) as f64;
+            for q in &self.nodes {
+                let (a, b) = ((q - qs).norm(), (qg - q).norm());
+                out.push(e.c1 / dt * (side(a, k as f64) + side(b, rest)) + e.c2 * (a + b));
+            }
+        }
+        out
     }
 
     /// The Lagrangian initial path: the walk of [`TimeGraph::lagrangian`] for the smallest λ
@@ -580,13 +641,19 @@ impl TimeGraph {
         max_bisections: usize,
     ) -> Option<(Vec<Vec2>, f64)> {
         const MAX_DOUBLINGS: usize = 64;
-        let me = self.lagrangian_walk(problem, node_rate, 0.0)?;
+        // Every Lagrangian walk costs at most MR's motion energy (E_λ − λR_λ ≤ E_MR − λR_MR
+        // and R_λ ≤ R_MR, up to MR's 1e-3 bit/s/m tie-break), so the DPs below run on the nodes
+        // whose energy bound admits that cost: exact, and far fewer nodes.
+        let mr = self.max_rate_walk(node_rate)?;
+        let r_max = self.walk_rate(&mr, node_rate);
+        let lb = self.motion_lower_bounds(problem);
+        let cap_j = self.walk_motion_energy(problem, &mr) * (1.0 + 1e-9) + 1e-6;
+        let cap = Some((lb.as_slice(), cap_j));
+        let me = self.lagrangian_walk_capped(problem, node_rate, 0.0, cap)?;
         let me_pts = self.waypoints(&me);
         if feasible(&me_pts) {
             return Some((me_pts, 0.0));
         }
-        let mr = self.max_rate_walk(node_rate)?;
-        let r_max = self.walk_rate(&mr, node_rate);
         let e_me = problem
             .robot
             .energy
@@ -600,7 +667,7 @@ impl TimeGraph {
         let (mut lo, mut hi) = (0.0, e_me / scale);
         let mut best = None;
         for _ in 0..MAX_DOUBLINGS {
-            let walk = self.lagrangian_walk(problem, node_rate, hi)?;
+            let walk = self.lagrangian_walk_capped(problem, node_rate, hi, cap)?;
             let pts = self.waypoints(&walk);
             if feasible(&pts) {
                 best = Some(pts);
@@ -618,7 +685,7 @@ impl TimeGraph {
             if !(mid > lo && mid < hi) {
                 break;
             }
-            let walk = self.lagrangian_walk(problem, node_rate, mid)?;
+            let walk = self.lagrangian_walk_capped(problem, node_rate, mid, cap)?;
             let pts = self.waypoints(&walk);
             if feasible(&pts) {
                 hi = mid;

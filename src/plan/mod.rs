@@ -252,7 +252,7 @@ pub fn planning_obstacle(o: &EllipticCylinder, r: f64, safety: f64) -> EllipticC
 
 /// Bisections of the Lagrangian multiplier λ after bracketing: the start only has to be
 /// feasible and cheap, SCO refines it; each bisection is one DP over the graph (~10 ms).
-pub const LAGRANGIAN_BISECTIONS: usize = 6;
+pub const LAGRANGIAN_BISECTIONS: usize = 4;
 
 /// Relative tolerance of the post-solve checks (solver accuracy is ~1e-8).
 pub const CHECK_REL_TOL: f64 = 1e-6;
@@ -524,9 +524,12 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
         Starts::Multi => {
             if me_rate < r_min {
                 let node_rate = promise.node_rates(problem, &g.nodes);
-                if let Some((p, _lambda)) =
-                    g.lagrangian_start(problem, &node_rate, |p| rate_of(p) >= r_min, LAGRANGIAN_BISECTIONS)
-                {
+                if let Some((p, _lambda)) = g.lagrangian_start(
+                    problem,
+                    &node_rate,
+                    |p| rate_of(p) >= r_min,
+                    LAGRANGIAN_BISECTIONS,
+                ) {
                     let r = rate_of(&p);
                     candidates.push((Initial::Lagrangian, p, r));
                 }

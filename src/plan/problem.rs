@@ -60,7 +60,13 @@ impl Problem {
             planning_obstacles: w
                 .obstacles
                 .iter()
-                .map(|o| planning_obstacle(o, super::planning_radius_m(w.robot.radius_m), w.planner.safety))
+                .map(|o| {
+                    planning_obstacle(
+                        o,
+                        super::planning_radius_m(w.robot.radius_m),
+                        w.planner.safety,
+                    )
+                })
                 .collect(),
             shadows: [env.ap, env.irs].map(|site| {
                 shadows_of(&w.obstacles, site, w.robot.antenna_height_m)

@@ -164,7 +164,11 @@ pub fn samples_of(waypoints: &[Vec2], s: usize) -> Vec<Sample> {
     if waypoints.len() < 2 {
         return waypoints
             .iter()
-            .map(|&p| Sample { seg: 0, tau: 0.0, p })
+            .map(|&p| Sample {
+                seg: 0,
+                tau: 0.0,
+                p,
+            })
             .collect();
     }
     let k = waypoints.len() - 1;

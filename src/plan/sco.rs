@@ -31,10 +31,10 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use super::ObstacleMode;
-use super::Problem;
 use super::chance::Chance;
 use super::promise::{Promise, Sample};
+use super::ObstacleMode;
+use super::Problem;
 use crate::geometry::{EllipticCylinder, Vec2};
 
 /// How far a LOS sample is kept from a shadow beyond its supporting line (m): the exact
@@ -139,7 +139,10 @@ pub fn chance_rate_bps(
             if promise.is_los_aware() {
                 problem.env.los(s.p)
             } else {
-                crate::radio::LosState { ap: true, irs: true }
+                crate::radio::LosState {
+                    ap: true,
+                    irs: true,
+                }
             }
         })
         .collect();
@@ -262,7 +265,10 @@ pub fn solve_p4_with(
         let los = if promise.is_los_aware() {
             problem.env.los(smp.p)
         } else {
-            crate::radio::LosState { ap: true, irs: true }
+            crate::radio::LosState {
+                ap: true,
+                irs: true,
+            }
         };
         classes.push(los);
         let model = promise.model_for(los);
@@ -327,7 +333,11 @@ pub fn solve_p4_with(
                 continue;
             }
             for site in 0..2 {
-                let clear = if site == 0 { classes[i].ap } else { classes[i].irs };
+                let clear = if site == 0 {
+                    classes[i].ap
+                } else {
+                    classes[i].irs
+                };
                 let shadows = &problem.shadows[site];
                 if clear {
                     for sh in shadows {

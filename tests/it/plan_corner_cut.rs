@@ -29,7 +29,7 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
 
     let paper_form = plan(
         &Problem::from_world(&w),
-        &m,
+        m,
         &PlanOptions {
             obstacles: ObstacleMode::Waypoints,
             ..PlanOptions::paper()
@@ -39,7 +39,7 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
     // Every waypoint is outside (what the paper's form guarantees) ...
     assert!(violations(
         &Problem::from_world(&w),
-        &m,
+        m,
         &paper_form.waypoints,
         ObstacleMode::Waypoints
     )
@@ -50,13 +50,13 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
     assert!(d < -0.05, "waypoint-only plan: signed distance {d} m");
     assert!(!violations(
         &Problem::from_world(&w),
-        &m,
+        m,
         &paper_form.waypoints,
         ObstacleMode::Segments
     )
     .is_empty());
 
-    let safe = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
+    let safe = plan(&Problem::from_world(&w), m, &PlanOptions::paper());
     assert!(safe.feasible, "{}", safe.message);
     for (j, it) in safe.iterations.iter().enumerate() {
         let (f, d) = worst_segment(&w, &it.waypoints);

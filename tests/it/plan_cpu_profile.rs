@@ -62,11 +62,11 @@ fn cpu_profile() {
         per(n, || node_map_rates(&Problem::from_world(&w), &g.nodes)),
         per(n, || g.max_rate(&r)),
         per(n, || sco::solve_p4(&Problem::from_world(&w),
-            &m,
+            m,
             &mr,
             ObstacleMode::Segments,
             1.0
         )),
-        per(n, || plan(&Problem::from_world(&w), &m, &PlanOptions::paper())),
+        per(n, || plan(&Problem::from_world(&w), m, &PlanOptions::paper())),
     );
 }

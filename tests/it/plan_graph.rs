@@ -90,7 +90,7 @@ fn a_fine_grid_is_coarsened_to_keep_memory_bounded() {
     let m = plan_common::los_model(&w);
     let p = irsbot::plan::plan(
         &Problem::from_world(&w),
-        &m,
+        m,
         &irsbot::plan::PlanOptions::paper(),
     );
     assert!(p.message.contains("coarsened"), "{}", p.message);

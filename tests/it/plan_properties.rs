@@ -20,7 +20,7 @@ fn check_all_iterates(w: &World, p: &Plan, mode: ObstacleMode) {
     let m = los_model(w);
     assert!(p.feasible, "{}", p.message);
     for (j, it) in p.iterations.iter().enumerate() {
-        let v = violations(&Problem::from_world(w), &m, &it.waypoints, mode);
+        let v = violations(&Problem::from_world(w), m, &it.waypoints, mode);
         assert!(v.is_empty(), "iterate {j}: {v:?}");
         assert_eq!(it.waypoints.len(), w.mission.timeslots + 1);
     }
@@ -49,7 +49,7 @@ fn iterates_are_feasible_and_energy_never_increases_on_the_paper_world() {
         let w = edited(&base, |f| f.mission.rate_min_gbps = rmin);
         let p = plan(
             &Problem::from_world(&w),
-            &los_model(&w),
+            los_model(&w),
             &PlanOptions {
                 obstacles: mode,
                 ..PlanOptions::paper()
@@ -85,7 +85,7 @@ fn stopping_rule_uses_the_absolute_relative_change() {
     let w = edited(&paper(), |f| f.mission.rate_min_gbps = 1.5);
     let p = plan(
         &Problem::from_world(&w),
-        &los_model(&w),
+        los_model(&w),
         &PlanOptions::paper(),
     );
     let tol = w.planner.tolerance;
@@ -112,7 +112,7 @@ fn no_obstacles_and_no_rate_gives_the_constant_speed_straight_line() {
     });
     let p = plan(
         &Problem::from_world(&w),
-        &los_model(&w),
+        los_model(&w),
         &PlanOptions::paper(),
     );
     assert!(p.feasible, "{}", p.message);
@@ -141,7 +141,7 @@ fn no_obstacles_and_no_rate_gives_the_constant_speed_straight_line() {
 fn unreachable_rate_is_reported_infeasible_with_the_best_rate() {
     let w = edited(&paper(), |f| f.mission.rate_min_gbps = 50.0);
     let m = los_model(&w);
-    let p = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
+    let p = plan(&Problem::from_world(&w), m, &PlanOptions::paper());
     assert!(!p.feasible);
     assert_eq!(p.status, PlanStatus::Infeasible);
     assert!(p.initial.is_none());
@@ -149,12 +149,12 @@ fn unreachable_rate_is_reported_infeasible_with_the_best_rate() {
     assert_eq!(p.waypoints.len(), w.mission.timeslots + 1);
     let me = model_average_rate_bps(
         &Problem::from_world(&w),
-        &m,
+        m,
         p.me_path.as_ref().expect("ME path"),
     );
     let mr = model_average_rate_bps(
         &Problem::from_world(&w),
-        &m,
+        m,
         p.mr_path.as_ref().expect("MR path"),
     );
     assert!(p.avg_rate_bps_model > 0.0);
@@ -162,7 +162,7 @@ fn unreachable_rate_is_reported_infeasible_with_the_best_rate() {
     // The best path is still collision-free; it only misses the rate.
     let v = violations(
         &Problem::from_world(&w),
-        &m,
+        m,
         &p.waypoints,
         ObstacleMode::Segments,
     );
@@ -296,13 +296,13 @@ fn plans_are_bit_identical_across_runs_and_thread_counts() {
             .chain(p.iterations.iter().map(|i| i.energy_j.to_bits()))
             .collect()
     };
-    let a = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
-    let b = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
+    let a = plan(&Problem::from_world(&w), m, &PlanOptions::paper());
+    let b = plan(&Problem::from_world(&w), m, &PlanOptions::paper());
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .expect("pool")
-        .install(|| plan(&Problem::from_world(&w), &m, &PlanOptions::paper()));
+        .install(|| plan(&Problem::from_world(&w), m, &PlanOptions::paper()));
     assert_eq!(bits(&a), bits(&b));
     assert_eq!(bits(&a), bits(&one));
     assert_eq!(a.initial, one.initial);
@@ -319,7 +319,7 @@ fn tiny_horizons_work() {
             f.mission.rate_min_gbps = 0.1;
         });
         let m = los_model(&w);
-        let p = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
+        let p = plan(&Problem::from_world(&w), m, &PlanOptions::paper());
         assert!(p.feasible, "K = {k}: {}", p.message);
         assert_eq!(p.waypoints.len(), k as usize + 1);
         check_all_iterates(&w, &p, ObstacleMode::Segments);

@@ -65,7 +65,7 @@ proptest! {
         prop_assume!(w.is_some(), "invalid world");
         let w = w.unwrap();
         let model = plan_common::los_model(&w);
-        let p = plan(&Problem::from_world(&w), &model, &PlanOptions::paper());
+        let p = plan(&Problem::from_world(&w), model, &PlanOptions::paper());
         if p.feasible {
             // The message says how Algorithm 1 ended.
             prop_assert!(
@@ -81,7 +81,7 @@ proptest! {
                 PlanStatus::Converged | PlanStatus::MaxIterations | PlanStatus::SolverFailed
             ));
             for it in &p.iterations {
-                let v = violations(&Problem::from_world(&w), &model, &it.waypoints, ObstacleMode::Segments);
+                let v = violations(&Problem::from_world(&w), model, &it.waypoints, ObstacleMode::Segments);
                 prop_assert!(v.is_empty(), "{:?} ({})", v, p.message);
             }
             for x in p.iterations.windows(2) {
@@ -96,7 +96,7 @@ proptest! {
             );
             prop_assert!(p.initial.is_none());
             if !p.waypoints.is_empty() {
-                let v = violations(&Problem::from_world(&w), &model, &p.waypoints, ObstacleMode::Segments);
+                let v = violations(&Problem::from_world(&w), model, &p.waypoints, ObstacleMode::Segments);
                 prop_assert!(v.iter().all(|s| s.contains("r_min")), "{:?}", v);
             }
         }

@@ -51,11 +51,7 @@ fn results_table() {
                     })
                     .expect("r_min override");
                 let t = std::time::Instant::now();
-                let p = plan(
-                    &Problem::from_world(&w),
-                    &fit.model,
-                    &PlanOptions::paper(),
-                );
+                let p = plan(&Problem::from_world(&w), fit.model, &PlanOptions::paper());
                 let ms = t.elapsed().as_secs_f64() * 1e3;
                 let initial = p.initial.map_or("—", |i| i.name());
                 let e0 = p.iterations.first().map_or(f64::NAN, |i| i.energy_j);
@@ -128,7 +124,7 @@ fn obstacle_mode_table() {
         for mode in [ObstacleMode::Segments, ObstacleMode::Waypoints] {
             let p = plan(
                 &Problem::from_world(&w),
-                &fit.model,
+                fit.model,
                 &PlanOptions {
                     obstacles: mode,
                     ..PlanOptions::paper()

@@ -19,7 +19,7 @@ fn an_infeasible_trust_region_keeps_the_initial_path() {
     let m = plan_common::los_model(&w);
     let p = plan(
         &Problem::from_world(&w),
-        &m,
+        m,
         &with(SolverOverrides {
             trust_region_m: Some(-1.0),
             ..Default::default()
@@ -34,7 +34,7 @@ fn an_infeasible_trust_region_keeps_the_initial_path() {
     assert_eq!(p.waypoints, p.iterations[0].waypoints);
     assert!(violations(
         &Problem::from_world(&w),
-        &m,
+        m,
         &p.waypoints,
         ObstacleMode::Segments
     )
@@ -46,11 +46,11 @@ fn an_infeasible_trust_region_keeps_the_initial_path() {
 fn a_tiny_iteration_limit_is_reported_not_hidden() {
     let w = plan_common::paper();
     let m = plan_common::los_model(&w);
-    let normal = plan(&Problem::from_world(&w), &m, &PlanOptions::paper());
+    let normal = plan(&Problem::from_world(&w), m, &PlanOptions::paper());
     assert!(normal.iterations.len() > 1, "{}", normal.message);
     let p = plan(
         &Problem::from_world(&w),
-        &m,
+        m,
         &with(SolverOverrides {
             max_iter: Some(1),
             ..Default::default()
@@ -63,7 +63,7 @@ fn a_tiny_iteration_limit_is_reported_not_hidden() {
     for it in &p.iterations {
         assert!(violations(
             &Problem::from_world(&w),
-            &m,
+            m,
             &it.waypoints,
             ObstacleMode::Segments
         )

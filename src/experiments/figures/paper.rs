@@ -100,9 +100,10 @@ where
             !p.feasible,
             path_width(i, s.cases.len()),
         )?;
-        let init = p
-            .initial
-            .map_or_else(|| "infeasible".to_string(), |i| format!("from {}", i.name()));
+        let init = p.initial.map_or_else(
+            || "infeasible".to_string(),
+            |i| format!("from {}", i.name()),
+        );
         legend.push((
             Mark::Line(color(i), !p.feasible),
             format!("M = {} ({init}), {:.0} J", c.m, p.energy_j),
