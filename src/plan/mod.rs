@@ -618,7 +618,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
             .map(|&i| {
                 let mut iters = vec![iterate(problem, &promise, candidates[i].1.clone(), 0.0)];
                 let (status, message) =
-                    sco_loop(problem, &promise, opts, chance.as_ref(), &mut iters);
+                    sco_loop(problem, &promise, opts, chance.as_ref(), None, &mut iters);
                 (i, iters, status, message)
             })
             .collect()
@@ -637,7 +637,37 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
             win = j;
         }
     }
-    let (i, iters, status, message) = runs.into_iter().nth(win).expect("one run at least");
+    let (i, mut iters, mut status, mut message) =
+        runs.into_iter().nth(win).expect("one run at least");
+    // Multi-start polishes the winner: SCO goes on from it until |ΔE|/E ≤ ε/10 (or N_it in
+    // all), since several starts end within ε of each other and the stopping rule, not the
+    // optimum, then decides which wins. The paper's rule (one start) stops at ε as written.
+    if opts.starts == Starts::Multi && status == PlanStatus::Converged {
+        let before = iters.len();
+        let t_polish = std::time::Instant::now();
+        let (st, msg) = sco_loop(
+            problem,
+            &promise,
+            opts,
+            chance.as_ref(),
+            Some(problem.planner.tolerance / 10.0),
+            &mut iters,
+        );
+        result.sco_ms += ms(t_polish);
+        // At a converged point P4 may return the same path up to the solver's accuracy
+        // (~1e-8), a hair dearer: polishing never keeps a dearer iterate.
+        if iters.len() > before && iters[iters.len() - 1].energy_j > iters[before - 1].energy_j
+        {
+            iters.truncate(before);
+        }
+        if iters.len() > before {
+            status = st;
+            message = format!("{message}; polished: {msg}");
+        }
+        let s = &mut result.starts[i];
+        s.energy_j = iters.last().expect("kept").energy_j;
+        s.iterations = iters.len() - 1;
+    }
     result.feasible = true;
     result.initial = Some(candidates[i].0);
     result.iterations = iters;
@@ -674,11 +704,12 @@ fn sco_loop(
     promise: &Promise,
     opts: &PlanOptions,
     chance: Option<&chance::Chance>,
+    tolerance: Option<f64>,
     iters: &mut Vec<Iterate>,
 ) -> (PlanStatus, String) {
     let k = problem.mission.timeslots;
     let max_it = problem.planner.max_iterations;
-    let tol = problem.planner.tolerance;
+    let tol = tolerance.unwrap_or(problem.planner.tolerance);
     let trust = opts
         .solver
         .trust_region_m
@@ -690,7 +721,7 @@ fn sco_loop(
         );
     }
     let r_min = problem.mission.rate_min_bps;
-    for j in 1..=max_it {
+    for j in iters.len()..=max_it {
         let prev = &iters[iters.len() - 1];
         // With the chance constraint, whose σ term is linearised only to first order
         // (plan::chance), an iterate whose exact chance value slips below r_min is retried

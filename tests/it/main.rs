@@ -20,6 +20,7 @@ mod plan_corner_cut;
 mod plan_cpu_profile;
 mod plan_graph;
 mod plan_lagrangian;
+mod plan_los_aware;
 mod plan_properties;
 mod plan_random_worlds;
 mod plan_results;

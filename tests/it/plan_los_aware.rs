@@ -1,0 +1,261 @@
+//! The LOS-aware planner (issue 10): the exact per-class model, a promise that is the exact
+//! map's, multi-start that is never worse than the paper's starts, certified infeasibility,
+//! and the chance constraint of `--qos-confidence`.
+
+use irsbot::fit::fit_map;
+use irsbot::geometry::Vec2;
+use irsbot::plan::chance::Chance;
+use irsbot::plan::{plan, ObstacleMode, PlanOptions, PlanStatus, Problem, Promise};
+use irsbot::qos::{plan_with_qos, QosOptions};
+use irsbot::radio::RadioEnv;
+use irsbot::radiomap::build_exact;
+use irsbot::rate_model::exact_class_models;
+use irsbot::world::{Overrides, World};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn world(file: &str, m: i64, r_gbps: f64) -> World {
+    World::from_file(file)
+        .expect("world")
+        .with_overrides(&Overrides {
+            irs_elements: Some(m),
+            rate_min_gbps: Some(r_gbps),
+            seed: None,
+        })
+        .expect("overrides")
+}
+
+/// Within each LOS class the paper's closed-form mean SNR is eq. snr_max_est with the exact
+/// coefficients of DESIGN §6.1: the class model at the point's own class is the exact-map rate
+/// (both are sums of the same three terms; only the rounding order differs: 1e-12).
+#[test]
+fn the_class_model_of_a_point_is_the_exact_map_rate() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for file in ["worlds/paper.toml", "worlds/paper-calibrated.toml"] {
+        for m in [0, 16, 64] {
+            let w = world(file, m, 1.0);
+            let env = RadioEnv::new(&w);
+            let models = exact_class_models(&env);
+            let problem = Problem::from_world(&w);
+            let mut seen = [false; 4];
+            for _ in 0..4000 {
+                let q = Vec2::new(
+                    rng.random_range(0.0..w.room_m[0]),
+                    rng.random_range(0.0..w.room_m[1]),
+                );
+                let link = env.link(q);
+                seen[irsbot::radio::LosClass::of(link.los) as usize] = true;
+                let exact = env.mean_map_rate_bps(q);
+                let model = models.of(link.los).rate_bps(link.d_i_m, link.d_a_m);
+                assert!(
+                    (model - exact).abs() <= 1e-12 * exact,
+                    "{file} M={m} at {q:?}: model {model}, map {exact}"
+                );
+                let promised = Promise::los_aware(&env).rate_bps(&problem, q);
+                assert_eq!(promised, model);
+            }
+            assert!(seen.iter().filter(|s| **s).count() >= 3, "{file}: {seen:?}");
+        }
+    }
+}
+
+/// The LOS-aware plan's promise is the exact map: every iterate's promised average equals
+/// the exact-map average of its samples (1e-9 relative: the same numbers, classes frozen by the
+/// shadow constraints), the energy never increases (Theorem 1 per P4, with the class rule of
+/// `plan::sco`), r_min holds, and the time integral is reported beside it.
+#[test]
+fn the_los_aware_promise_is_the_exact_map_and_energy_never_increases() {
+    for (file, m, r) in [
+        ("worlds/paper-calibrated.toml", 64, 2.5),
+        ("worlds/paper-calibrated.toml", 0, 2.0),
+        ("worlds/paper.toml", 64, 1.5),
+    ] {
+        let w = world(file, m, r);
+        let problem = Problem::from_world(&w);
+        let promise = Promise::los_aware(&problem.env);
+        let p = plan(&problem, promise, &PlanOptions::default());
+        assert!(p.feasible, "{file} M={m} r={r}: {}", p.message);
+        assert!(
+            matches!(p.status, PlanStatus::Converged | PlanStatus::MaxIterations),
+            "{file}: {:?} {}",
+            p.status,
+            p.message
+        );
+        let r_min = problem.mission.rate_min_bps;
+        for (j, it) in p.iterations.iter().enumerate() {
+            assert!(
+                (it.avg_rate_bps - it.avg_rate_bps_map).abs() <= 1e-9 * it.avg_rate_bps_map,
+                "{file} iterate {j}: promised {} vs map {}",
+                it.avg_rate_bps,
+                it.avg_rate_bps_map
+            );
+            assert!(it.avg_rate_bps >= r_min * (1.0 - 1e-6), "{file} iterate {j}");
+        }
+        for w2 in p.iterations.windows(2) {
+            assert!(
+                w2[1].energy_j <= w2[0].energy_j * (1.0 + 1e-9),
+                "{file}: energy rose {} -> {}",
+                w2[0].energy_j,
+                w2[1].energy_j
+            );
+        }
+        assert_eq!(p.avg_rate_bps_model, p.avg_rate_bps_map);
+        assert!(p.avg_rate_bps_map_integral > 0.0);
+        let v = irsbot::plan::violations(&problem, promise, &p.waypoints, ObstacleMode::Segments);
+        assert!(v.is_empty(), "{file}: {v:?}");
+    }
+}
+
+/// Multi-start with the paper's rate model is never worse than the paper's ME-else-MR rule
+/// (issue 10 §7: the calibrated world, waypoint obstacles, M ∈ {0, 64, 128} × r_min ∈
+/// {2.0, 2.5}), and reaches at most 1610.8 J at M = 128, r_min = 2.5 (a second MR start's
+/// result reported in the issue; the paper's rule ends at 1688 J there).
+#[test]
+fn multi_start_is_never_worse_than_the_paper_starts() {
+    for m in [0, 64, 128] {
+        let w = world("worlds/paper-calibrated.toml", m, 2.0);
+        let map = build_exact(&w);
+        let fit = fit_map(&w, &map, w.radio_map.fit_domain);
+        for r in [2.0, 2.5] {
+            let problem = Problem::from_world(&w).with_rate_min_bps(r * 1e9);
+            let paper_opts = PlanOptions {
+                obstacles: ObstacleMode::Waypoints,
+                ..PlanOptions::paper()
+            };
+            let multi_opts = PlanOptions {
+                starts: irsbot::plan::Starts::Multi,
+                ..paper_opts.clone()
+            };
+            let a = plan(&problem, fit.model, &paper_opts);
+            let b = plan(&problem, fit.model, &multi_opts);
+            assert!(a.feasible && b.feasible, "M={m} r={r}");
+            assert!(
+                b.energy_j <= a.energy_j * (1.0 + 1e-9),
+                "M={m} r={r}: multi {} J > paper starts {} J",
+                b.energy_j,
+                a.energy_j
+            );
+            if m == 128 && r == 2.5 {
+                assert!(b.energy_j <= 1610.8, "M=128 r=2.5: {} J", b.energy_j);
+            }
+        }
+    }
+}
+
+/// "Infeasible" is certified: it is returned only when MR — the walk of largest summed node
+/// rate by the promise's own model, the best any graph walk can promise at the waypoints — is
+/// below r_min, and that bound is reported; just below the bound the plan is feasible.
+#[test]
+fn infeasible_only_above_the_graph_bound() {
+    let w = world("worlds/paper-calibrated.toml", 64, 4.0);
+    let problem = Problem::from_world(&w);
+    let promise = Promise {
+        subsamples: 1,
+        ..Promise::los_aware(&problem.env)
+    };
+    let p = plan(&problem, promise, &PlanOptions::default());
+    assert!(!p.feasible);
+    assert_eq!(p.status, PlanStatus::Infeasible);
+    let bound = p.rate_bound_bps.expect("a bound");
+    assert!(bound < problem.mission.rate_min_bps, "{bound}");
+    assert!(p.message.contains("any walk"), "{}", p.message);
+    let below = problem.with_rate_min_bps(bound * (1.0 - 1e-6));
+    let q = plan(&below, promise, &PlanOptions::default());
+    assert!(q.feasible, "at the bound: {}", q.message);
+}
+
+/// The chance constraint's linearisation (plan::chance): the mean part is a tangent, the σ part
+/// first order, so the error of the first-order expansion of G over a displacement δ of the
+/// distances is O(δ²): halving δ divides it by about 4 (≤ 1/3 asserted, allowing the third-order
+/// term at these δ).
+#[test]
+fn the_chance_linearisation_is_second_order_accurate() {
+    let w = world("worlds/paper-calibrated.toml", 64, 2.0);
+    let env = RadioEnv::new(&w);
+    let models = exact_class_models(&env);
+    let ch = Chance::new(0.95, env.m, env.n, 1024, 3);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    // 31 samples, one per block, in random classes and places.
+    let base: Vec<(usize, f64, usize, f64, f64)> = (0..31)
+        .map(|b| {
+            (
+                b,
+                if b == 0 || b == 30 { 0.5 } else { 1.0 },
+                rng.random_range(0..4usize),
+                rng.random_range(3.0..30.0),
+                rng.random_range(4.0..40.0),
+            )
+        })
+        .collect();
+    let dirs: Vec<[f64; 2]> = (0..31)
+        .map(|_| [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)])
+        .collect();
+    let eval = |scale: f64| {
+        let args: Vec<_> = base
+            .iter()
+            .zip(&dirs)
+            .map(|(&(b, om, c, di, da), d)| {
+                (
+                    b,
+                    om,
+                    &models.models[c],
+                    di + scale * d[0],
+                    da + scale * d[1],
+                )
+            })
+            .collect();
+        ch.evaluate(&args)
+    };
+    let (g0, grad) = eval(0.0);
+    let err = |delta: f64| {
+        let (g, _) = eval(delta);
+        let lin: f64 = g0
+            + grad
+                .iter()
+                .zip(&dirs)
+                .map(|(gr, d)| delta * (gr[0] * d[0] + gr[1] * d[1]))
+                .sum::<f64>();
+        (g - lin).abs()
+    };
+    let (e1, e2) = (err(0.4), err(0.2));
+    assert!(e1 > 0.0);
+    assert!(e2 <= e1 / 3.0, "error {e1} at 0.4 m, {e2} at 0.2 m");
+}
+
+/// `--qos-confidence 0.95` with the LOS-aware promise: one plan with the chance constraint,
+/// verified on 1000 fading draws independent of the planner's pool; its 95% Wilson lower bound
+/// is at least 0.95, and the plan costs more than the plain one.
+#[test]
+fn the_chance_constrained_plan_verifies_on_independent_draws() {
+    let w = world("worlds/paper-calibrated.toml", 64, 2.3);
+    let problem = Problem::from_world(&w);
+    let promise = Promise::los_aware(&problem.env);
+    let plain = plan(&problem, promise, &PlanOptions::default());
+    let q = QosOptions {
+        confidence: Some(0.95),
+        ..QosOptions::default()
+    };
+    let qp = plan_with_qos(&problem, promise, &PlanOptions::default(), &q);
+    assert!(qp.plan.feasible, "{}", qp.plan.message);
+    let v = qp.verification.expect("verified");
+    assert_eq!(v.trials, 1000);
+    assert!(v.lower_bound >= 0.95, "{v:?}");
+    assert!(qp.qos_held);
+    assert!(qp.plan.energy_j > plain.energy_j);
+    // Another seed gives other draws of the same success probability: the two estimates
+    // differ by less than 4 standard errors of their difference, √2·√(p(1 − p)/n).
+    let again = irsbot::qos::verify_chance(
+        &problem,
+        &promise,
+        &qp.plan.waypoints,
+        1000,
+        12345,
+        v.planned_for,
+    );
+    let p_hat = 0.5 * (v.success + again.success);
+    let se = (2.0 * p_hat * (1.0 - p_hat) / 1000.0).sqrt();
+    assert!(
+        (again.success - v.success).abs() <= 4.0 * se,
+        "{v:?} vs {again:?}"
+    );
+}
