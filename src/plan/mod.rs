@@ -656,8 +656,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
         result.sco_ms += ms(t_polish);
         // At a converged point P4 may return the same path up to the solver's accuracy
         // (~1e-8), a hair dearer: polishing never keeps a dearer iterate.
-        if iters.len() > before && iters[iters.len() - 1].energy_j > iters[before - 1].energy_j
-        {
+        if iters.len() > before && iters[iters.len() - 1].energy_j > iters[before - 1].energy_j {
             iters.truncate(before);
         }
         if iters.len() > before {

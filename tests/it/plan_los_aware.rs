@@ -89,7 +89,10 @@ fn the_los_aware_promise_is_the_exact_map_and_energy_never_increases() {
                 it.avg_rate_bps,
                 it.avg_rate_bps_map
             );
-            assert!(it.avg_rate_bps >= r_min * (1.0 - 1e-6), "{file} iterate {j}");
+            assert!(
+                it.avg_rate_bps >= r_min * (1.0 - 1e-6),
+                "{file} iterate {j}"
+            );
         }
         for w2 in p.iterations.windows(2) {
             assert!(
@@ -103,7 +106,10 @@ fn the_los_aware_promise_is_the_exact_map_and_energy_never_increases() {
         // The promise tracks the time integral along the straight segments (issue 10 §3: to
         // within 1%, what the sub-sampling is for).
         let gap = (p.avg_rate_bps_map_integral - p.avg_rate_bps_model) / p.avg_rate_bps_model;
-        assert!(gap.abs() <= 0.01, "{file}: integral {gap:+.4} of the promise");
+        assert!(
+            gap.abs() <= 0.01,
+            "{file}: integral {gap:+.4} of the promise"
+        );
         let v = irsbot::plan::violations(&problem, promise, &p.waypoints, ObstacleMode::Segments);
         assert!(v.is_empty(), "{file}: {v:?}");
     }
