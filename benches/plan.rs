@@ -93,5 +93,51 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(planner, benches);
+/// Issue 10 §6: the whole `irsbot plan worlds/paper-calibrated.toml --irs-elements 64
+/// --rmin-gbps 2.5` with the default LOS-aware model (problem set-up included: it needs no
+/// map and no fit), with `--qos-confidence 0.95`, and the paper's fit and the exact map it
+/// needs.
+fn issue10(c: &mut Criterion) {
+    use irsbot::plan::Promise;
+    use irsbot::qos::{plan_with_qos, QosOptions};
+    let w = load("paper-calibrated")
+        .with_overrides(&irsbot::world::Overrides {
+            irs_elements: Some(64),
+            rate_min_gbps: Some(2.5),
+            seed: None,
+        })
+        .expect("world");
+    let mut g = c.benchmark_group("plan_issue10");
+    g.sample_size(20);
+    g.bench_function("los_aware_calibrated_m64_r2.5", |b| {
+        b.iter(|| {
+            let p = Problem::from_world(black_box(&w));
+            let promise = Promise::los_aware(&p.env);
+            black_box(plan(&p, promise, &PlanOptions::default()))
+        })
+    });
+    g.sample_size(10);
+    g.bench_function("los_aware_confidence_0.95_calibrated_m64_r2.5", |b| {
+        let q = QosOptions {
+            confidence: Some(0.95),
+            ..QosOptions::default()
+        };
+        b.iter(|| {
+            let p = Problem::from_world(black_box(&w));
+            let promise = Promise::los_aware(&p.env);
+            black_box(plan_with_qos(&p, promise, &PlanOptions::default(), &q))
+        })
+    });
+    let map = build_exact(&w);
+    g.sample_size(20);
+    g.bench_function("exact_map_calibrated_m64", |b| {
+        b.iter(|| black_box(build_exact(black_box(&w))))
+    });
+    g.bench_function("paper_fit_calibrated_m64", |b| {
+        b.iter(|| black_box(fit_map(black_box(&w), &map, w.radio_map.fit_domain)))
+    });
+    g.finish();
+}
+
+criterion_group!(planner, benches, issue10);
 criterion_main!(planner);
