@@ -76,6 +76,20 @@ pub struct TimeGraph {
     /// Grid spacing used (m): `planner.graph_resolution_m`, or coarser when the neighbour
     /// lists would exceed [`MAX_EDGE_ENTRIES`].
     pub resolution_m: f64,
+    /// ME's walk, kept by [`TimeGraph::min_energy`] for the Lagrangian search.
+    me_walk: Option<Vec<usize>>,
+    /// MR's walk and a fingerprint of the node rates it was computed for.
+    mr_cache: Option<(u64, Vec<usize>)>,
+}
+
+/// A fingerprint of a node-rate vector (FNV-1a over the bits): MR is cached per vector.
+fn fingerprint(rates: &[f64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for r in rates {
+        h ^= r.to_bits();
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h ^ rates.len() as u64
 }
 
 /// Why no graph could be built.
@@ -203,6 +217,8 @@ impl TimeGraph {
             step_slots,
             step_reach_m: reach,
             resolution_m: h,
+            me_walk: None,
+            mr_cache: None,
             cell,
             nx,
             ny,
@@ -475,7 +491,11 @@ impl TimeGraph {
                 self.best_walk(|j, v| lb(j, v) <= u, None, e.c1 / dt, e.c2)
             };
             match found {
-                Some((walk, v)) if all || -v <= u => return Some(self.waypoints(&walk)),
+                Some((walk, v)) if all || -v <= u => {
+                    let pts = self.waypoints(&walk);
+                    self.me_walk = Some(walk);
+                    return Some(pts);
+                }
                 _ if all => return None,
                 _ => slack *= 2.0,
             }
@@ -501,10 +521,17 @@ impl TimeGraph {
 
     /// MR's walk of graph nodes.
     fn max_rate_walk(&mut self, node_rate: &[f64]) -> Option<Vec<usize>> {
+        let key = fingerprint(node_rate);
+        if let Some((k, w)) = &self.mr_cache {
+            if *k == key {
+                return Some(w.clone());
+            }
+        }
         self.build_all_edges();
         // Rates are ~1e9 bit/s; a tiny length penalty (far below one bit/s per metre) breaks
         // ties between equal-rate walks towards the shorter one.
         let (walk, _) = self.best_walk(|_, _| true, Some(node_rate), 0.0, 1e-3)?;
+        self.mr_cache = Some((key, walk.clone()));
         Some(walk)
     }
 
@@ -625,10 +652,12 @@ impl TimeGraph {
     /// The Lagrangian initial path: the walk of [`TimeGraph::lagrangian`] for the smallest λ
     /// whose walk is `feasible` (e.g. "meets r_min by the fitted model"), and that λ.
     ///
-    /// λ = 0 (ME) first; if ME is not feasible, λ is doubled from the scale
-    /// λ₀ = E_ME / R_ME (ME's energy over its Σ rate) until the walk is feasible, then
-    /// bisected `max_bisections` times between the last infeasible and the first feasible λ
-    /// (the bracket shrinks to 2^−max_bisections of its first width). `None` when no walk
+    /// λ = 0 (ME, the walk [`TimeGraph::min_energy`] found if it ran) first; if ME is not
+    /// feasible, λ starts at the slope λ₀ = (E_MR − E_ME)/(R_MR − R_ME) of the chord from ME to
+    /// MR and is doubled until the walk is feasible (the bracket is [0, λ₀] when λ₀ already
+    /// is), then bisected at most `max_bisections` times between the last infeasible and the
+    /// first feasible λ, stopping once the bracket is within 2% of λ. MR's walk is cached per
+    /// node-rate vector, so [`TimeGraph::max_rate`] after this costs nothing. `None` when no walk
     /// exists, or when λ reaches a max-rate walk (Σ rate ≥ MR's, or after 64 doublings)
     /// without a feasible walk. The bisection assumes feasibility is monotone in λ, as it is
     /// for "Σ rate ≥ target" (rate is non-decreasing in λ); otherwise it still returns a
@@ -649,22 +678,34 @@ impl TimeGraph {
         let lb = self.motion_lower_bounds(problem);
         let cap_j = self.walk_motion_energy(problem, &mr) * (1.0 + 1e-9) + 1e-6;
         let cap = Some((lb.as_slice(), cap_j));
-        let me = self.lagrangian_walk_capped(problem, node_rate, 0.0, cap)?;
+        // ME: the walk min_energy found, when it ran on this graph (λ = 0 otherwise).
+        let me = match self.me_walk.clone() {
+            Some(w) => w,
+            None => self.lagrangian_walk_capped(problem, node_rate, 0.0, cap)?,
+        };
         let me_pts = self.waypoints(&me);
         if feasible(&me_pts) {
             return Some((me_pts, 0.0));
         }
-        let e_me = problem
-            .robot
-            .energy
-            .path_energy_j(&me_pts, problem.mission.slot_s);
-        let r_me = self.walk_rate(&me, node_rate);
-        let scale = if r_me > 0.0 { r_me } else { r_max };
-        if !(scale > 0.0 && e_me > 0.0) {
+        let (e_me, r_me) = (
+            self.walk_motion_energy(problem, &me),
+            self.walk_rate(&me, node_rate),
+        );
+        let e_mr = self.walk_motion_energy(problem, &mr);
+        // The first λ: the slope of the chord from ME to MR in the (Σ rate, energy) plane,
+        // the multiplier at which both cost the same; the walk there is a vertex of the lower
+        // hull between them. Then bracket: down to 0 if it is feasible, else doubling up.
+        let lambda0 = if r_max > r_me && e_mr > e_me {
+            (e_mr - e_me) / (r_max - r_me)
+        } else if r_me > 0.0 {
+            e_me / r_me
+        } else if r_max > 0.0 {
+            e_me.max(1e-9) / r_max
+        } else {
             // No rate anywhere: every λ gives ME.
             return None;
-        }
-        let (mut lo, mut hi) = (0.0, e_me / scale);
+        };
+        let (mut lo, mut hi) = (0.0, lambda0);
         let mut best = None;
         for _ in 0..MAX_DOUBLINGS {
             let walk = self.lagrangian_walk_capped(problem, node_rate, hi, cap)?;
@@ -682,7 +723,8 @@ impl TimeGraph {
         let mut best = best?;
         for _ in 0..max_bisections {
             let mid = 0.5 * (lo + hi);
-            if !(mid > lo && mid < hi) {
+            // A bracket within 2% of λ changes the walk little: stop.
+            if !(mid > lo && mid < hi) || hi - lo <= 0.02 * hi {
                 break;
             }
             let walk = self.lagrangian_walk_capped(problem, node_rate, mid, cap)?;

@@ -340,18 +340,9 @@ pub fn solve_p4_with(
                 };
                 let shadows = &problem.shadows[site];
                 if clear {
-                    for sh in shadows {
-                        if shadow_far(sh, smp.p, reach_los) {
-                            continue;
-                        }
-                        if let Some((n, h)) = sh.supporting_half_plane(smp.p) {
-                            if n.dot(&smp.p) - h <= reach_los {
-                                los_planes.push((i, n, h + SHADOW_MARGIN_M));
-                            }
-                        }
-                    }
-                } else if let Some(j) = shadows.iter().position(|sh| sh.lambda_for(smp.p).is_some())
-                {
+                    continue;
+                }
+                if let Some(j) = shadows.iter().position(|sh| sh.lambda_for(smp.p).is_some()) {
                     cone_of.push((i, site, j));
                     lambda_col.push(ncols);
                     ncols += 1;
@@ -359,6 +350,66 @@ pub fn solve_p4_with(
                 // NLOS without a containing shadow (the two exact tests disagree on the
                 // boundary): no constraint; the NLOS model is below the LOS one for d ≥ 1 m,
                 // so the promise stays a lower bound.
+            }
+        }
+        // LOS samples, per segment, site and reachable shadow. When every sample of the
+        // segment is LOS to the site, one half-plane on the segment's two waypoints keeps the
+        // whole segment (hence every sample) out of that shadow, by convexity: the supporting
+        // half-plane at the sample nearest the shadow, used when the previous segment lies in
+        // it (so the previous iterate stays feasible). Otherwise each LOS sample gets its own.
+        let s_sub = promise.subsamples.max(1);
+        let clear_of = |i: usize, site: usize| {
+            if site == 0 {
+                classes[i].ap
+            } else {
+                classes[i].irs
+            }
+        };
+        for k in 0..k_slots {
+            let (i0, i1) = (k * s_sub, ((k + 1) * s_sub).min(n_samples - 1));
+            for site in 0..2 {
+                let all_clear = (i0..=i1).all(|i| clear_of(i, site));
+                for sh in &problem.shadows[site] {
+                    let mut planes: Vec<(usize, Vec2, f64)> = Vec::new();
+                    for i in i0..=i1 {
+                        let p = samples[i].p;
+                        if !clear_of(i, site) || !sample_var(&samples[i]) {
+                            continue;
+                        }
+                        if shadow_far(sh, p, reach_los) {
+                            continue;
+                        }
+                        if let Some((n, h)) = sh.supporting_half_plane(p) {
+                            if n.dot(&p) - h <= reach_los {
+                                planes.push((i, n, h + SHADOW_MARGIN_M));
+                            }
+                        }
+                    }
+                    if planes.is_empty() {
+                        continue;
+                    }
+                    if all_clear {
+                        let nearest = planes
+                            .iter()
+                            .copied()
+                            .min_by(|a, b| {
+                                let da = a.1.dot(&samples[a.0].p) - a.2;
+                                let db = b.1.dot(&samples[b.0].p) - b.2;
+                                da.total_cmp(&db)
+                            })
+                            .expect("not empty");
+                        let (_, n, h) = nearest;
+                        if n.dot(&prev[k]) >= h && n.dot(&prev[k + 1]) >= h {
+                            for i in [i0, i1] {
+                                if sample_var(&samples[i]) {
+                                    los_planes.push((i, n, h));
+                                }
+                            }
+                            continue;
+                        }
+                    }
+                    los_planes.extend(planes);
+                }
             }
         }
     }
