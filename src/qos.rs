@@ -11,8 +11,9 @@
 //!   *rate*, (1/K)·Σ_k E[B·log2(1 + SNR*(q_k))] (the paper's average, eq. avg_rate, of the
 //!   per-waypoint mean rate; exact LOS per waypoint).
 //! - [`QosOptions::confidence`] = P: the smallest δ whose plan meets r_min in at least a
-//!   fraction P of simulated episodes: the realised average rate is drawn by Monte Carlo over
-//!   fresh per-slot fading at the planned waypoints (no physics; the tracking error is ignored).
+//!   fraction P of simulated episodes: the realised throughput, the time average of the rate
+//!   along the planned segments, is drawn by Monte Carlo over fresh per-slot fading (no
+//!   physics; the tracking error is ignored).
 //!
 //! The expectation over fading uses a fixed, seeded pool of [`FadingStats`] draws (common random
 //! numbers: the estimate is a deterministic, smooth function of the path). SNR* depends on the
@@ -179,9 +180,14 @@ fn mean_rate_average_with_pool(env: &RadioEnv, waypoints: &[Vec2], pool: &[Fadin
     paper_average_rate_bps(&r)
 }
 
-/// Estimated fraction of episodes whose realised average rate (eq. avg_rate over fresh fading
-/// per slot at the waypoints) is ≥ `r_min_bps`: `episodes` Monte Carlo episodes, each slot's
-/// fading drawn uniformly from `pool` by a generator seeded with `seed`.
+/// Sub-intervals per segment of the margin search's estimates: the episode's verdict is the
+/// time integral of the rate along the path (DESIGN §7), which these samples track.
+pub const ESTIMATE_SUBSAMPLES: usize = 8;
+
+/// Estimated fraction of episodes whose realised throughput — the time average of the rate
+/// along the planned segments ([`ESTIMATE_SUBSAMPLES`] per segment, trapezoid), each slot's
+/// samples sharing one fading draw — is ≥ `r_min_bps`: `episodes` Monte Carlo episodes, each
+/// slot's draw taken uniformly from `pool` by a generator seeded with `seed` (no physics).
 pub fn success_fraction(
     env: &RadioEnv,
     waypoints: &[Vec2],
@@ -194,21 +200,39 @@ pub fn success_fraction(
     if waypoints.is_empty() || pool.is_empty() || episodes == 0 {
         return 0.0;
     }
-    let table = rate_table(env, waypoints, pool);
+    let samples = crate::plan::promise::samples_of(waypoints, ESTIMATE_SUBSAMPLES);
+    let pts: Vec<Vec2> = samples.iter().map(|s| s.p).collect();
+    let table = rate_table(env, &pts, pool);
+    let blocks: Vec<usize> = samples.iter().map(crate::plan::sco::sample_block).collect();
+    let n_blocks = blocks.last().map_or(0, |b| b + 1);
+    let n = samples.len();
+    let avg = crate::rate_model::Averaging::Trapezoid;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_c0de);
-    let denom = (waypoints.len().max(2) - 1) as f64;
     let mut met = 0usize;
+    let mut pick = vec![0usize; n_blocks];
     for _ in 0..episodes {
-        let mut s = 0.0;
-        for row in &table {
-            s += row[rng.random_range(0..row.len())];
+        for p in pick.iter_mut() {
+            *p = rng.random_range(0..pool.len());
         }
-        let avg = if waypoints.len() < 2 { s } else { s / denom };
-        if avg >= r_min_bps {
+        let mut s = 0.0;
+        for (i, row) in table.iter().enumerate() {
+            s += avg.raw_weight(i, n) * row[pick[blocks[i]]];
+        }
+        if s / (n.max(2) - 1) as f64 >= r_min_bps {
             met += 1;
         }
     }
     met as f64 / episodes as f64
+}
+
+/// The time average along the planned segments of the mean rate over `pool` (bit/s): what
+/// `--qos map` holds to r_min.
+fn mean_rate_integral_with_pool(env: &RadioEnv, waypoints: &[Vec2], pool: &[FadingStats]) -> f64 {
+    let r: Vec<f64> = crate::plan::promise::samples_of(waypoints, ESTIMATE_SUBSAMPLES)
+        .iter()
+        .map(|s| mean_rate_with_error_bps(env, s.p, pool).0)
+        .collect();
+    crate::rate_model::Averaging::Trapezoid.average(&r)
 }
 
 /// Plans `problem` (its `mission.rate_min_bps` is r_min) with the QoS options `q`.
@@ -253,7 +277,7 @@ pub fn plan_with_qos(
         if q.is_model() {
             return (p.clone(), p.feasible, 0.0, None);
         }
-        let mean = mean_rate_average_with_pool(env, &p.waypoints, &pool);
+        let mean = mean_rate_integral_with_pool(env, &p.waypoints, &pool);
         let mut ok = p.feasible;
         if q.mode == QosMode::Map {
             ok &= mean >= r_min;

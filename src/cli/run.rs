@@ -170,12 +170,13 @@ fn summary_text(world: &World, run: &Run) -> String {
     );
     let _ = writeln!(
         s,
-        "rate        model {} | exact map along the realised path {} (plan: {}) | realised {} \
-         Gbit/s vs r_min {}: QoS {}",
+        "rate        promised {} | exact map along the realised path {} (plan: {}) | realised {} \
+         Gbit/s (bits delivered over K·Δt; {} at the slot instants) vs r_min {}: QoS {}",
         gbps(p.avg_rate_bps_model),
         gbps(ep.avg_rate_bps_map),
         gbps(p.avg_rate_bps_map),
         gbps(ep.avg_rate_bps_realised),
+        gbps(ep.avg_rate_bps_realised_waypoints),
         gbps(ep.rate_min_bps),
         if ep.qos_met { "met" } else { "MISSED" }
     );

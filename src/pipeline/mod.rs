@@ -235,6 +235,7 @@ pub fn simulate(
     let p = plan.plan();
     let mut summary = EpisodeSummary::new(world, seed, radio, plan);
     let eo = EpisodeOptions {
+        averaging: Some(plan.promise.average),
         seed,
         gains,
         cancel: cancel.clone(),

@@ -80,11 +80,23 @@ pub struct EpisodeSummary {
     pub avg_rate_bps_map_integral_planned: f64,
     /// Average over the plan's waypoints of the mean rate over fading (bit/s).
     pub avg_rate_bps_mean_planned: f64,
-    /// Average exact-map rate along the realised path (bit/s).
+    /// Time average of the exact-map rate along the realised path, (1/(KΔt))·∫ r_map dt over
+    /// the physics steps (bit/s).
     pub avg_rate_bps_map: Option<f64>,
-    /// Realised average rate (bit/s).
+    /// Realised throughput, bits delivered over K·Δt: the time integral of the realised rate
+    /// over the physics steps, with each slot's fading (DESIGN §7; bit/s).
     pub avg_rate_bps_realised: Option<f64>,
-    /// Realised average rate ≥ r_min.
+    /// Bits delivered, ∫ r dt (bit).
+    #[serde(default)]
+    pub bits_delivered: Option<f64>,
+    /// The realised rates at the K+1 slot instants, with the plan's averaging (bit/s).
+    #[serde(default)]
+    pub avg_rate_bps_realised_waypoints: Option<f64>,
+    /// The exact-map rates at the slot instants of the realised path, with the plan's
+    /// averaging (bit/s).
+    #[serde(default)]
+    pub avg_rate_bps_map_waypoints: Option<f64>,
+    /// Realised throughput ≥ r_min.
     pub qos_met: Option<bool>,
     /// Contacts, obstacles and walls.
     pub collisions: Option<usize>,
@@ -182,6 +194,9 @@ impl EpisodeSummary {
             avg_rate_bps_mean_planned: plan.mean_rate_bps,
             avg_rate_bps_map: None,
             avg_rate_bps_realised: None,
+            bits_delivered: None,
+            avg_rate_bps_realised_waypoints: None,
+            avg_rate_bps_map_waypoints: None,
             qos_met: None,
             collisions: None,
             obstacle_collisions: None,
@@ -215,6 +230,9 @@ impl EpisodeSummary {
         self.energy_regenerated_j = Some(e.energy_regenerated_j);
         self.avg_rate_bps_map = Some(e.avg_rate_bps_map);
         self.avg_rate_bps_realised = Some(e.avg_rate_bps_realised);
+        self.bits_delivered = Some(e.bits_delivered);
+        self.avg_rate_bps_realised_waypoints = Some(e.avg_rate_bps_realised_waypoints);
+        self.avg_rate_bps_map_waypoints = Some(e.avg_rate_bps_map_waypoints);
         self.qos_met = Some(e.qos_met);
         self.collisions = Some(e.collision_count());
         self.obstacle_collisions = Some(e.obstacle_collisions);
@@ -232,7 +250,7 @@ impl EpisodeSummary {
     }
 
     /// Every number of the summary that is a float, by name (for the finiteness check).
-    fn floats(&self) -> [(&'static str, Option<f64>); 29] {
+    fn floats(&self) -> [(&'static str, Option<f64>); 32] {
         [
             ("rate_min_gbps", Some(self.rate_min_gbps)),
             ("rate_min_bps", Some(self.rate_min_bps)),
@@ -258,6 +276,15 @@ impl EpisodeSummary {
             ),
             ("avg_rate_bps_map", self.avg_rate_bps_map),
             ("avg_rate_bps_realised", self.avg_rate_bps_realised),
+            ("bits_delivered", self.bits_delivered),
+            (
+                "avg_rate_bps_realised_waypoints",
+                self.avg_rate_bps_realised_waypoints,
+            ),
+            (
+                "avg_rate_bps_map_waypoints",
+                self.avg_rate_bps_map_waypoints,
+            ),
             ("first_collision_s", self.first_collision_s),
             ("deepest_penetration_m", self.deepest_penetration_m),
             ("min_clearance_m", self.min_clearance_m),

@@ -183,11 +183,14 @@ impl EpisodeObserver for Recorder {
             level,
             sources::QOS,
             &format!(
-                "QoS {qos}: realised average rate {:.3} Gbit/s vs r_min {:.3} Gbit/s \
-                 (exact map along the realised path {:.3} Gbit/s)",
+                "QoS {qos}: realised throughput {:.3} Gbit/s (bits delivered over K·Δt) vs \
+                 r_min {:.3} Gbit/s (exact map along the realised path {:.3} Gbit/s; at the \
+                 slot instants {:.3} realised, {:.3} on the map)",
                 e.avg_rate_bps_realised / 1e9,
                 e.rate_min_bps / 1e9,
-                e.avg_rate_bps_map / 1e9
+                e.avg_rate_bps_map / 1e9,
+                e.avg_rate_bps_realised_waypoints / 1e9,
+                e.avg_rate_bps_map_waypoints / 1e9
             ),
         );
         self.event(

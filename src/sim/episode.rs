@@ -29,6 +29,9 @@ pub struct EpisodeOptions {
     pub gains: TrackerGains,
     /// Checked every step: once cancelled, the episode stops with [`SimError::Interrupted`].
     pub cancel: CancelToken,
+    /// How the slot-instant rates are averaged into the `_waypoints` figures (the plan's own
+    /// averaging; the paper's by default).
+    pub averaging: Option<crate::rate_model::Averaging>,
 }
 
 /// Why an episode could not run.
@@ -104,6 +107,9 @@ pub struct Telemetry {
     pub rate_bps: f64,
     /// Running paper average of the slot rates so far (bit/s).
     pub avg_rate_bps: f64,
+    /// Running time average of the realised rate, bits delivered so far over the time so far
+    /// (bit/s; the verdict is this at t = K·Δt).
+    pub throughput_bps: f64,
     /// r_min (bit/s).
     pub rate_min_bps: f64,
     /// LOS robot→AP.
@@ -202,13 +208,22 @@ pub struct Episode {
     pub energy_waiting_planned_j: f64,
     /// The drive's electronics power P0 (W).
     pub electronics_power_w: f64,
-    /// Paper average (eq. avg_rate) of the realised slot rates (bit/s).
+    /// Realised throughput: bits delivered over K·Δt, (1/(KΔt))·∫ r dt over the physics
+    /// steps, r from the true position and the fading of the current slot (DESIGN §7; bit/s).
     pub avg_rate_bps_realised: f64,
-    /// Paper average of the exact-mean-map rates along the realised path (bit/s).
+    /// The same time integral of the exact-mean-map rate along the realised path (bit/s).
     pub avg_rate_bps_map: f64,
+    /// ∫ r dt of the realised rate (bit): the numerator of `avg_rate_bps_realised`.
+    pub bits_delivered: f64,
+    /// The realised rates at the K+1 slot instants, averaged as the plan averages them (the
+    /// paper's eq. avg_rate unless told otherwise; bit/s).
+    pub avg_rate_bps_realised_waypoints: f64,
+    /// The exact-map rates at the slot instants along the realised path, averaged likewise
+    /// (bit/s).
+    pub avg_rate_bps_map_waypoints: f64,
     /// r_min (bit/s).
     pub rate_min_bps: f64,
-    /// Realised average rate ≥ r_min.
+    /// Realised throughput (the time integral) ≥ r_min.
     pub qos_met: bool,
     /// Every contact, in time order.
     pub collisions: Vec<CollisionRecord>,
@@ -330,6 +345,8 @@ pub fn run_episode(
     let mut fading_slot = 0usize;
 
     let mut energy = 0.0;
+    let mut bits = 0.0;
+    let mut map_bits = 0.0;
     let mut regen = 0.0;
     let mut energy_at_slot = 0.0;
     let mut slots: Vec<SlotSample> = Vec::with_capacity(k_slots + 1);
@@ -444,6 +461,7 @@ pub fn run_episode(
                 snr_db: 10.0 * snr.max(1e-30).log10(),
                 rate_bps: rate,
                 avg_rate_bps: paper_average_rate_bps(&slot_rates),
+                throughput_bps: if t > 0.0 { bits / t } else { rate },
                 rate_min_bps: world.mission.rate_min_bps,
                 los_ap: link.los.ap,
                 los_irs: link.los.irs,
@@ -463,6 +481,14 @@ pub fn run_episode(
         }
         if n == steps {
             break;
+        }
+        // Throughput over [t_n, t_n + dt): the rate at the state after n steps with the
+        // fading of the slot containing t_n (rectangle rule; the position moves < 2 cm per
+        // 5 ms step at 3 m/s).
+        {
+            let link = env.link(q);
+            bits += env.rate_bps(env.snr(&link, &fading)) * dt;
+            map_bits += env.rate_bps(env.mean_snr(&link)) * dt;
         }
         if opts.cancel.is_cancelled() {
             return Err(SimError::Interrupted { t_s: t });
@@ -538,7 +564,11 @@ pub fn run_episode(
         active.sort_by_key(|(c, _)| *c);
     }
 
-    let avg_real = paper_average_rate_bps(&slot_rates);
+    let duration_s = steps as f64 * dt;
+    let avg_real = bits / duration_s;
+    let avg = opts
+        .averaging
+        .unwrap_or(crate::rate_model::Averaging::Paper);
     let waiting: Vec<&SlotSample> = slots.iter().filter(|s| s.waiting).collect();
     let final_pos = scene.position();
     let episode = Episode {
@@ -553,7 +583,10 @@ pub fn run_episode(
         energy_waiting_planned_j: waiting.iter().map(|s| s.energy_planned_j).sum(),
         electronics_power_w: drive.electronics_power_w,
         avg_rate_bps_realised: avg_real,
-        avg_rate_bps_map: paper_average_rate_bps(&map_rates),
+        avg_rate_bps_map: map_bits / duration_s,
+        bits_delivered: bits,
+        avg_rate_bps_realised_waypoints: avg.average(&slot_rates),
+        avg_rate_bps_map_waypoints: avg.average(&map_rates),
         rate_min_bps: world.mission.rate_min_bps,
         qos_met: avg_real >= world.mission.rate_min_bps,
         obstacle_collisions: collisions

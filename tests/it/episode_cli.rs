@@ -127,13 +127,14 @@ fn run_paper_text_summary_states_the_json_numbers() {
             100.0 * gap / sm.energy_planned_j
         ),
         format!(
-            "realised {:.3} Gbit/s vs r_min {:.3}: QoS {}",
+            "realised {:.3} Gbit/s (bits delivered over K·Δt; {:.3} at the slot instants) vs r_min {:.3}: QoS {}",
             sm.avg_rate_bps_realised.unwrap() / 1e9,
+            sm.avg_rate_bps_realised_waypoints.unwrap() / 1e9,
             sm.rate_min_bps / 1e9,
             if sm.qos_met.unwrap() { "met" } else { "MISSED" }
         ),
         format!(
-            "model {:.3} | exact map along the realised path {:.3} (plan: {:.3})",
+            "promised {:.3} | exact map along the realised path {:.3} (plan: {:.3})",
             sm.avg_rate_bps_model / 1e9,
             sm.avg_rate_bps_map.unwrap() / 1e9,
             sm.avg_rate_bps_map_planned / 1e9

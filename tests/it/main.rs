@@ -33,6 +33,7 @@ mod radio_map;
 mod radio_montecarlo;
 mod regression;
 mod shadow;
+mod shadow_world;
 mod sim_episode;
 mod sim_motor;
 mod sim_physics;
