@@ -49,7 +49,8 @@ pub struct FrontierPoint {
     pub irs_elements: usize,
     /// Largest r_min of the sweep that is feasible by the model (Gbit/s).
     pub feasible_max_gbps: Option<f64>,
-    /// Largest r_min of the sweep met in at least `confidence` of the seeds (Gbit/s).
+    /// Largest r_min of the sweep whose one-sided 95% lower bound of the probability of being
+    /// met is at least `confidence` (Gbit/s).
     pub met_max_gbps: Option<f64>,
 }
 
@@ -64,8 +65,11 @@ pub struct CellStats {
     pub seeds: usize,
     /// Feasible by the model.
     pub feasible: bool,
-    /// Seeds whose realised average rate met r_min (an infeasible plan meets nothing).
+    /// Seeds whose realised throughput met r_min (an infeasible plan meets nothing).
     pub met: usize,
+    /// The one-sided 95% Wilson lower bound of the probability of meeting r_min, from `met` of
+    /// `seeds` (DESIGN §8).
+    pub met_lower_bound: f64,
     /// Model rate of the plan (Gbit/s).
     pub rate_model_gbps: f64,
     /// Exact mean-SNR map rate of the plan (Gbit/s).
@@ -107,6 +111,11 @@ pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
                 seeds: g.len(),
                 feasible: g.iter().any(|r| r.feasible),
                 met: g.iter().filter(|r| r.qos_met == Some(true)).count(),
+                met_lower_bound: wilson_lower_bound(
+                    g.iter().filter(|r| r.qos_met == Some(true)).count(),
+                    g.len(),
+                    0.95,
+                ),
                 rate_model_gbps: mean(&model).unwrap_or(0.0) / 1e9,
                 rate_map_gbps: mean(&maps).map(|x| x / 1e9),
                 rate_realised_mean_gbps: mean(&real).map(|x| x / 1e9),
@@ -119,7 +128,9 @@ pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
 }
 
 /// The QoS frontier per M: the largest swept r_min feasible by the model, and the largest
-/// met by at least a fraction `confidence` of the seeds.
+/// whose probability of being met is at least `confidence` with 95% confidence: the one-sided
+/// Wilson lower bound of met/seeds is ≥ `confidence` (DESIGN §8; 10 seeds can never show
+/// more than 0.787, 59 of 59 are needed for 0.95 by Clopper–Pearson, 52 by Wilson).
 pub fn frontier(rows: &[EpisodeSummary], confidence: f64) -> Vec<FrontierPoint> {
     let cells = cell_stats(rows);
     let mut ms: Vec<usize> = cells.iter().map(|c| c.irs_elements).collect();
@@ -137,9 +148,7 @@ pub fn frontier(rows: &[EpisodeSummary], confidence: f64) -> Vec<FrontierPoint> 
             FrontierPoint {
                 irs_elements: m,
                 feasible_max_gbps: max_of(&|c| c.feasible),
-                met_max_gbps: max_of(&|c| {
-                    c.seeds > 0 && c.met as f64 >= confidence * c.seeds as f64 - 1e-9
-                }),
+                met_max_gbps: max_of(&|c| c.seeds > 0 && c.met_lower_bound >= confidence),
             }
         })
         .collect()

@@ -1,7 +1,7 @@
 //! The sweep statistics behind the figures: per-(M, r_min) cells and the QoS frontier, on
 //! synthetic rows whose answers are known.
 
-use irsbot::experiments::stats::{cell_stats, frontier};
+use irsbot::experiments::stats::{cell_stats, frontier, wilson_lower_bound};
 use irsbot::EpisodeSummary;
 
 /// A sweep line as `irsbot sweep` writes it, read back through the type that wrote it.
@@ -38,14 +38,15 @@ fn row(m: usize, r: f64, seed: u64, feasible: bool, realised: Option<f64>) -> Ep
 #[test]
 fn frontier_takes_the_largest_feasible_and_the_largest_met_r_min() {
     let mut rows = Vec::new();
-    for s in 0..20 {
-        // M = 0: feasible at 1 and 2; met always at 1, in 19/20 seeds at 2 (95%).
+    for s in 0..100 {
+        // M = 0: feasible at 1 and 2; met always at 1, in 99/100 seeds at 2 (Wilson's
+        // one-sided 95% bound 0.956).
         rows.push(row(0, 1.0, s, true, Some(1.1)));
         rows.push(row(0, 2.0, s, true, Some(if s == 3 { 1.9 } else { 2.1 })));
         rows.push(row(0, 3.0, s, false, None));
-        // M = 64: feasible at 3 but met only at 1; 2 is met in 18/20 (90%).
+        // M = 64: feasible at 3 but met only at 1 and 2; 2 is met in 96/100 (bound 0.914).
         rows.push(row(64, 1.0, s, true, Some(1.2)));
-        rows.push(row(64, 2.0, s, true, Some(if s < 2 { 1.8 } else { 2.2 })));
+        rows.push(row(64, 2.0, s, true, Some(if s < 4 { 1.8 } else { 2.2 })));
         rows.push(row(64, 3.0, s, true, Some(2.5)));
     }
     let f = frontier(&rows, 0.95);
@@ -58,8 +59,11 @@ fn frontier_takes_the_largest_feasible_and_the_largest_met_r_min() {
         (f[1].irs_elements, f[1].feasible_max_gbps, f[1].met_max_gbps),
         (64, Some(3.0), Some(1.0))
     );
-    // At 90% confidence M = 64 reaches 2.
+    // At 90% M = 64 reaches 2 (bound 0.914); with 20 seeds nothing reaches 95% even when
+    // all are met (20/20: bound 0.881), and the frontier says so.
     assert_eq!(frontier(&rows, 0.9)[1].met_max_gbps, Some(2.0));
+    let few: Vec<EpisodeSummary> = rows.iter().filter(|r| r.seed < 20).cloned().collect();
+    assert_eq!(frontier(&few, 0.95)[0].met_max_gbps, None);
 
     let cells = cell_stats(&rows);
     assert_eq!(cells.len(), 6);
@@ -67,8 +71,14 @@ fn frontier_takes_the_largest_feasible_and_the_largest_met_r_min() {
         .iter()
         .find(|c| c.irs_elements == 64 && c.rate_min_gbps == 2.0)
         .unwrap();
-    assert_eq!((c.seeds, c.met), (20, 18));
-    let mean = (2.0 * 1.8 + 18.0 * 2.2) / 20.0;
+    assert_eq!((c.seeds, c.met), (100, 96));
+    assert_eq!(c.met_lower_bound, wilson_lower_bound(96, 100, 0.95));
+    assert!(
+        (c.met_lower_bound - 0.914).abs() < 1e-3,
+        "{}",
+        c.met_lower_bound
+    );
+    let mean = (4.0 * 1.8 + 96.0 * 2.2) / 100.0;
     assert!((c.rate_realised_mean_gbps.unwrap() - mean).abs() < 1e-12);
     assert_eq!(c.rate_realised_min_gbps, Some(1.8));
     let inf = cells
