@@ -48,6 +48,13 @@ struct Expect {
     deepest_penetration_below_m: Option<f64>,
     min_clearance_above_m: Option<f64>,
     min_clearance_below_m: Option<f64>,
+    /// |exact-map throughput along the realised path − the plan's own time integral| over the
+    /// latter, at most this (%): the robot delivers the radio the plan promised.
+    rate_map_integral_within_pct: Option<f64>,
+    /// Realised throughput (bits over K·Δt) at least this (Gbit/s).
+    throughput_above_gbps: Option<f64>,
+    /// (realised − planned)/planned energy at most this (%).
+    energy_gap_below_pct: Option<f64>,
 }
 
 fn corpus() -> Vec<PathBuf> {
@@ -85,6 +92,7 @@ fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
         Some("waypoints") => ObstacleMode::Waypoints,
         Some(o) => panic!("{}: unknown obstacles mode {o}", file.display()),
     };
+    let mut plan_integral: Option<f64> = None;
     let (feasible, ep): (bool, Option<Episode>) = match run.waypoints.as_deref() {
         Some("straight") => {
             let wps = straight(&world);
@@ -108,6 +116,7 @@ fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
                 ..Default::default()
             };
             let run = pipeline::run(&world, &opts).expect("pipeline");
+            plan_integral = Some(run.plan.plan().avg_rate_bps_map_integral);
             (run.plan.plan().feasible, run.report.episode)
         }
     };
@@ -151,6 +160,39 @@ fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
             ));
         }
     }
+    if let Some(pct) = e.rate_map_integral_within_pct {
+        match plan_integral {
+            Some(p) => {
+                let d = 100.0 * (ep.avg_rate_bps_map - p).abs() / p;
+                if d > pct {
+                    fails.push(format!(
+                        "exact-map throughput along the realised path {:.4} Gbit/s is {d:.2}% \
+                         from the plan's {:.4} Gbit/s, expected within {pct}%",
+                        ep.avg_rate_bps_map / 1e9,
+                        p / 1e9
+                    ));
+                }
+            }
+            None => fails.push("rate_map_integral_within_pct needs a planned run".into()),
+        }
+    }
+    if let Some(g) = e.throughput_above_gbps {
+        if ep.avg_rate_bps_realised < g * 1e9 {
+            fails.push(format!(
+                "realised throughput {:.4} Gbit/s, expected ≥ {g}",
+                ep.avg_rate_bps_realised / 1e9
+            ));
+        }
+    }
+    if let Some(g) = e.energy_gap_below_pct {
+        let gap = 100.0 * ep.energy_gap_j() / ep.energy_planned_j;
+        if gap >= g {
+            fails.push(format!(
+                "energy gap {gap:+.2}% (planned {:.1} J, realised {:.1} J), expected < {g}%",
+                ep.energy_planned_j, ep.energy_realised_j
+            ));
+        }
+    }
     let clear = ep.min_clearance_m.unwrap_or(f64::INFINITY);
     if let Some(c) = e.min_clearance_above_m {
         if clear <= c {
@@ -183,6 +225,27 @@ fn regression_corpus() {
         }
     }
     assert!(runs >= 12, "{runs} runs");
+    // Every world of worlds/ is in the corpus (issue 11 §6).
+    let named: Vec<String> = files
+        .iter()
+        .map(|f| {
+            let ex: ExpectFile = toml::from_str(&std::fs::read_to_string(f).unwrap()).unwrap();
+            let w = f.parent().unwrap().join(&ex.world);
+            std::fs::canonicalize(w).unwrap().display().to_string()
+        })
+        .collect();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds");
+    for e in std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()) {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let c = std::fs::canonicalize(&p).unwrap().display().to_string();
+            assert!(
+                named.contains(&c),
+                "{} has no expectations in worlds/regression/",
+                p.display()
+            );
+        }
+    }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
