@@ -198,7 +198,8 @@ pub struct Episode {
     pub energy_realised_j: f64,
     /// Planned energy of the waypoints, eq. en_mot (J).
     pub energy_planned_j: f64,
-    /// Energy the drive fed back while braking, ∫min(V·i, 0) dt (J, ≤ 0; included above).
+    /// Energy credited back while braking, η·∫min(V·i, 0) dt with η =
+    /// `robot.drive.regen_efficiency` (J, ≤ 0; included above).
     pub energy_regenerated_j: f64,
     /// Number of waiting slots in the plan.
     pub waiting_slots: usize,
@@ -326,6 +327,7 @@ pub fn run_episode(
         .map(|w| energy_model.slot_energy_j((w[1] - w[0]).norm(), slot_s))
         .collect();
     let radius = world.robot.radius_m;
+    let eta = world.robot.drive.regen_efficiency;
     let room_diag = (world.room_m[0].powi(2) + world.room_m[1].powi(2)).sqrt();
 
     observer.start(&EpisodeStart {
@@ -523,8 +525,17 @@ pub fn run_episode(
         } else {
             Vec2::zeros()
         };
-        energy += out.power_w * dt;
-        regen += (out.power_w - drive.electronics_power_w).min(0.0) * dt;
+        // ∫(V·i + P0) dt with the drive's output held over the step (the current follows the
+        // voltage at once, the force is constant over the step); braking power V·i < 0 is
+        // credited at robot.drive.regen_efficiency.
+        let p_motor = out.power_w - drive.electronics_power_w;
+        let credited = if p_motor < 0.0 {
+            eta * p_motor
+        } else {
+            p_motor
+        };
+        energy += (drive.electronics_power_w + credited) * dt;
+        regen += credited.min(0.0) * dt;
         last_out = out;
 
         let touching = scene.step(f_drive + f_fric);

@@ -191,6 +191,7 @@ mod tests {
                 viscous_friction_nspm: 4.0,
                 voltage_max_v: 48.0,
                 current_max_a: 20.0,
+                regen_efficiency: 0.0,
             },
         )
     }

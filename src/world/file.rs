@@ -85,6 +85,8 @@ pub struct DriveFile {
     pub voltage_max_v: f64,
     /// Motor current limit (A).
     pub current_max_a: f64,
+    /// Fraction of the braking power (V·i < 0) fed back and credited, in [0, 1].
+    pub regen_efficiency: f64,
 }
 
 impl Default for DriveFile {
@@ -93,6 +95,7 @@ impl Default for DriveFile {
             viscous_friction_nspm: 4.0,
             voltage_max_v: 48.0,
             current_max_a: 20.0,
+            regen_efficiency: 0.0,
         }
     }
 }

@@ -251,6 +251,7 @@ impl World {
                     viscous_friction_nspm: f.robot.drive.viscous_friction_nspm,
                     voltage_max_v: f.robot.drive.voltage_max_v,
                     current_max_a: f.robot.drive.current_max_a,
+                    regen_efficiency: f.robot.drive.regen_efficiency,
                 },
             },
             access_point: AccessPoint {

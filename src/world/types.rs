@@ -61,6 +61,8 @@ impl EnergyModel {
 pub struct DriveSettings {
     /// Viscous friction b (N·s/m).
     pub viscous_friction_nspm: f64,
+    /// Fraction of the braking power credited back (regenerative braking), in [0, 1].
+    pub regen_efficiency: f64,
     /// Voltage limit (V).
     pub voltage_max_v: f64,
     /// Current limit (A).

@@ -99,6 +99,13 @@ impl Validator<'_> {
         )?;
         self.positive("robot.drive.voltage_max_v", r.drive.voltage_max_v)?;
         self.positive("robot.drive.current_max_a", r.drive.current_max_a)?;
+        let eta = self.non_negative("robot.drive.regen_efficiency", r.drive.regen_efficiency)?;
+        if eta > 1.0 {
+            return Err(self.err(
+                "robot.drive.regen_efficiency",
+                format!("{eta} is not a fraction in [0, 1]"),
+            ));
+        }
         for (field, q) in [("robot.start_m", start), ("robot.goal_m", goal)] {
             if !(q.x >= radius && q.y >= radius && q.x <= w - radius && q.y <= h - radius) {
                 return Err(self.err(

@@ -149,3 +149,39 @@ fn same_seed_same_episode_bit_for_bit() {
     assert_ne!(a.avg_rate_bps_realised, c.avg_rate_bps_realised);
     assert_eq!(a.energy_realised_j.to_bits(), c.energy_realised_j.to_bits());
 }
+
+/// `robot.drive.regen_efficiency` η credits η of the braking energy: the realised energy is
+/// affine in η, E(η) = E(0) + η·R with R = ∫min(V·i, 0) dt ≤ 0 the braking energy (the motion
+/// does not depend on η), and `energy_regenerated_j` is η·R.
+#[test]
+fn regenerative_braking_is_credited_at_its_efficiency() {
+    // Fast, then slow, then fast: the drive brakes in between.
+    let a = Vec2::new(10.0, 5.0);
+    let mut wps = line(a, Vec2::new(16.0, 5.0), 2);
+    wps.extend(
+        line(Vec2::new(16.0, 5.0), Vec2::new(16.5, 5.0), 2)
+            .into_iter()
+            .skip(1),
+    );
+    wps.extend(
+        line(Vec2::new(16.5, 5.0), Vec2::new(22.5, 5.0), 2)
+            .into_iter()
+            .skip(1),
+    );
+    let base = paper_for(&wps);
+    let with = |eta: f64| {
+        let mut f = base.file.clone();
+        f.robot.drive.regen_efficiency = eta;
+        let text = toml::to_string(&f).expect("serialise");
+        let w = World::from_str_named(&text, std::path::Path::new("regen.toml")).expect("valid");
+        run(&w, &wps)
+    };
+    let (e0, e5, e1) = (with(0.0), with(0.5), with(1.0));
+    assert_eq!(e0.energy_regenerated_j, 0.0);
+    let r = e1.energy_regenerated_j;
+    assert!(r < -0.1, "the drive never braked: {r} J");
+    let tol = 1e-9 * e0.energy_realised_j;
+    assert!((e1.energy_realised_j - (e0.energy_realised_j + r)).abs() <= tol);
+    assert!((e5.energy_realised_j - (e0.energy_realised_j + 0.5 * r)).abs() <= tol);
+    assert!((e5.energy_regenerated_j - 0.5 * r).abs() <= tol);
+}

@@ -56,6 +56,18 @@ fn every_shipped_world_is_valid() {
 /// (what to replace, replacement, field the message must name, words it must contain)
 const BAD: &[(&str, &str, &str, &str)] = &[
     (
+        "[robot.energy]",
+        "[robot.drive]\nregen_efficiency = 1.5\n\n[robot.energy]",
+        "robot.drive.regen_efficiency",
+        "not a fraction in [0, 1]",
+    ),
+    (
+        "[robot.energy]",
+        "[robot.drive]\nregen_efficiency = -0.1\n\n[robot.energy]",
+        "robot.drive.regen_efficiency",
+        "must not be negative",
+    ),
+    (
         "size_m = [50.0, 30.0]",
         "size_m = [50.0, 0.0]",
         "room.size_m",
