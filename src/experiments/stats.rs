@@ -215,6 +215,17 @@ pub fn normal_quantile(p: f64) -> f64 {
     }
 }
 
+/// The arguments' check shared by the bounds: panics on `successes > n` or a `confidence`
+/// outside (0, 1); true when the bound is 0 (no trial or no success).
+fn trivial_bound(successes: usize, n: usize, confidence: f64) -> bool {
+    assert!(successes <= n, "{successes} successes of {n} trials");
+    assert!(
+        confidence > 0.0 && confidence < 1.0,
+        "confidence {confidence} is not in (0, 1)"
+    );
+    n == 0 || successes == 0
+}
+
 /// Wilson's one-sided lower confidence bound of a success probability from `successes` of
 /// `n` trials: the smallest p with (p̂ − p)/√(p(1−p)/n) ≤ z, z = Φ⁻¹(`confidence`)
 /// ([`normal_quantile`]; 1.6449 at 0.95):
@@ -224,12 +235,7 @@ pub fn normal_quantile(p: f64) -> f64 {
 /// # Panics
 /// If `successes > n` or `confidence` is not in (0, 1).
 pub fn wilson_lower_bound(successes: usize, n: usize, confidence: f64) -> f64 {
-    assert!(successes <= n, "{successes} successes of {n} trials");
-    assert!(
-        confidence > 0.0 && confidence < 1.0,
-        "confidence {confidence} is not in (0, 1)"
-    );
-    if n == 0 || successes == 0 {
+    if trivial_bound(successes, n, confidence) {
         return 0.0;
     }
     let z = normal_quantile(confidence);
@@ -249,12 +255,7 @@ pub fn wilson_lower_bound(successes: usize, n: usize, confidence: f64) -> f64 {
 /// # Panics
 /// If `successes > n` or `confidence` is not in (0, 1).
 pub fn clopper_pearson_lower_bound(successes: usize, n: usize, confidence: f64) -> f64 {
-    assert!(successes <= n, "{successes} successes of {n} trials");
-    assert!(
-        confidence > 0.0 && confidence < 1.0,
-        "confidence {confidence} is not in (0, 1)"
-    );
-    if n == 0 || successes == 0 {
+    if trivial_bound(successes, n, confidence) {
         return 0.0;
     }
     let alpha = 1.0 - confidence;

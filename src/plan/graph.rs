@@ -456,27 +456,11 @@ impl TimeGraph {
         let a: Vec<f64> = self.nodes.iter().map(|q| (q - qs).norm()).collect();
         let b: Vec<f64> = self.nodes.iter().map(|q| (qg - q).norm()).collect();
         let widest = a.iter().zip(&b).map(|(x, y)| x + y).fold(0.0f64, f64::max);
-        // Slots elapsed before layer j, for the per-layer bound.
-        let mut elapsed = vec![0usize; self.steps() + 1];
-        for j in 1..=self.steps() {
-            elapsed[j] = elapsed[j - 1] + self.step_slots[j - 1];
-        }
-        // Lower bound of the motion energy of any walk at v after k of the K slots:
-        // c1/Δt·(a²/k + b²/(K−k)) + c2·(a + b) (Jensen on each side of v).
-        let lb = |j: usize, v: usize| {
-            let k = elapsed[j] as f64;
-            let rest = k_total as f64 - k;
-            let side = |d: f64, n: f64| {
-                if n > 0.0 {
-                    d * d / n
-                } else if d > 1e-12 {
-                    f64::INFINITY
-                } else {
-                    0.0
-                }
-            };
-            e.c1 / dt * (side(a[v], k) + side(b[v], rest)) + e.c2 * (a[v] + b[v])
-        };
+        // Lower bound of the motion energy of any walk at v in layer j (Jensen on each side
+        // of v): the table of [`TimeGraph::motion_lower_bounds`].
+        let table = self.motion_lower_bounds(problem);
+        let n_nodes = self.nodes.len();
+        let lb = |j: usize, v: usize| table[j * n_nodes + v];
         let mut slack = 0.05;
         loop {
             let limit = dsg * (1.0 + slack);

@@ -394,13 +394,15 @@ pub fn run_episode(
             fading = draw(block);
             fading_slot = block;
         }
+        // The links at the state after n steps: for the throughput integral (every step but
+        // the last) and the samples below.
+        let link = env.link(q);
         if is_slot || n % tel_every == 0 || n == steps {
-            let link = env.link(q);
             let snr = env.snr(&link, &fading);
             let rate = env.rate_bps(snr);
             if is_slot {
                 let k = next_slot;
-                let map_rate = env.mean_map_rate_bps(q);
+                let map_rate = env.rate_bps(env.mean_snr(&link));
                 slot_rates.push(rate);
                 map_rates.push(map_rate);
                 let (e_slot, e_plan, waiting) = if k == 0 {
@@ -487,11 +489,8 @@ pub fn run_episode(
         // Throughput over [t_n, t_n + dt): the rate at the state after n steps with the
         // fading of the slot containing t_n (rectangle rule; the position moves < 2 cm per
         // 5 ms step at 3 m/s).
-        {
-            let link = env.link(q);
-            bits += env.rate_bps(env.snr(&link, &fading)) * dt;
-            map_bits += env.rate_bps(env.mean_snr(&link)) * dt;
-        }
+        bits += env.rate_bps(env.snr(&link, &fading)) * dt;
+        map_bits += env.rate_bps(env.mean_snr(&link)) * dt;
         if opts.cancel.is_cancelled() {
             return Err(SimError::Interrupted { t_s: t });
         }
