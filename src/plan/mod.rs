@@ -505,6 +505,13 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
             .energy
             .path_energy_j(p, problem.mission.slot_s)
     };
+    // "Meets r_min": the promise first, the (dearer) chance value only if the promise holds.
+    let meets = |p: &[Vec2]| {
+        promise.average_rate_bps(problem, p) >= r_min
+            && chance
+                .as_ref()
+                .is_none_or(|ch| sco::chance_rate_bps(problem, &promise, ch, p) >= r_min)
+    };
     result.me_path = Some(me.clone());
     // The candidate starts, in the order ME, Lagrangian, MR: (initial, path, promised rate).
     let mut candidates: Vec<(Initial, Vec<Vec2>, f64)> = Vec::new();
@@ -524,12 +531,9 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
         Starts::Multi => {
             if me_rate < r_min {
                 let node_rate = promise.node_rates(problem, &g.nodes);
-                if let Some((p, _lambda)) = g.lagrangian_start(
-                    problem,
-                    &node_rate,
-                    |p| rate_of(p) >= r_min,
-                    LAGRANGIAN_BISECTIONS,
-                ) {
+                if let Some((p, _lambda)) =
+                    g.lagrangian_start(problem, &node_rate, |p| meets(p), LAGRANGIAN_BISECTIONS)
+                {
                     let r = rate_of(&p);
                     candidates.push((Initial::Lagrangian, p, r));
                 }

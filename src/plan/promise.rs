@@ -25,7 +25,7 @@ use crate::rate_model::{exact_class_models, Averaging, ClassModels, RateModelKin
 /// Sub-intervals per segment of the LOS-aware promise (DESIGN §7: the promise tracks the time
 /// integral the simulation measures). Measured on both paper worlds (M ∈ {0, 64}, r_min ∈
 /// {1.5, 2.0, 2.3}): the 64-point time integral of the plan is 1.3–2.0% below the promise with
-/// 4, 0.5–1.3% with 6 and 0.3–0.9% with 8 sub-intervals; SCO time grows about linearly.
+/// 4, 0.5–1.3% with 6 and 0.2–0.9% with 8 sub-intervals; SCO time grows about linearly.
 pub const LOS_AWARE_SUBSAMPLES: usize = 8;
 
 /// Sub-intervals per segment used to estimate the time integral of the exact-map rate along a
