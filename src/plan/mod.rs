@@ -456,6 +456,15 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
         graph_ms: 0.0,
         sco_ms: 0.0,
     };
+    if let Some(pc) = opts.chance_confidence {
+        if !(pc > 0.0 && pc < 1.0) {
+            result.message = format!(
+                "PlanOptions::chance_confidence = {pc} is not a probability strictly between 0 \
+                 and 1: nothing was planned"
+            );
+            return result;
+        }
+    }
     let mut g = match graph::TimeGraph::build(problem) {
         Ok(g) => g,
         Err(e) => {

@@ -268,3 +268,20 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
         "{v:?} vs {again:?}"
     );
 }
+
+/// A chance confidence outside (0, 1) through the library (the command line refuses it with
+/// exit 2) plans nothing and says why, instead of planning with an infinite z.
+#[test]
+fn a_chance_confidence_outside_zero_one_is_refused() {
+    let w = world("worlds/paper-calibrated.toml", 64, 2.3);
+    let problem = Problem::from_world(&w);
+    for pc in [1.5, 0.0, f64::NAN] {
+        let o = PlanOptions {
+            chance_confidence: Some(pc),
+            ..PlanOptions::default()
+        };
+        let p = plan(&problem, Promise::los_aware(&problem.env), &o);
+        assert!(!p.feasible && p.waypoints.is_empty(), "{pc}");
+        assert!(p.message.contains("chance_confidence"), "{}", p.message);
+    }
+}
