@@ -84,7 +84,7 @@ pub struct EpisodeSummary {
     /// the physics steps (bit/s).
     pub avg_rate_bps_map: Option<f64>,
     /// Realised throughput, bits delivered over K·Δt: the time integral of the realised rate
-    /// over the physics steps, with each slot's fading (DESIGN §7; bit/s).
+    /// over the physics steps, with the fading of each coherence block (DESIGN §7; bit/s).
     pub avg_rate_bps_realised: Option<f64>,
     /// Bits delivered, ∫ r dt (bit).
     #[serde(default)]

@@ -23,7 +23,8 @@ pub const STICTION_SPEED_MPS: f64 = 1e-3;
 /// Options of an episode beyond the world file.
 #[derive(Debug, Clone, Default)]
 pub struct EpisodeOptions {
-    /// Seed of the fading draws (slot k uses ChaCha8 stream k of this seed).
+    /// Seed of the fading draws (fading block b, one per `radio.coherence_s`, by default one
+    /// per slot, uses ChaCha8 stream b of this seed).
     pub seed: u64,
     /// Tracking-controller gains.
     pub gains: TrackerGains,
@@ -71,8 +72,10 @@ pub struct EpisodeStart<'a> {
 pub struct Telemetry {
     /// Simulation time (s).
     pub t_s: f64,
-    /// Current slot k (the fading block in use).
+    /// Current slot k.
     pub slot: usize,
+    /// Current fading block b = ⌊t/`radio.coherence_s`⌋ (the slot, by default).
+    pub fading_block: usize,
     /// Robot position x (m).
     pub x_m: f64,
     /// Robot position y (m).
@@ -101,7 +104,7 @@ pub struct Telemetry {
     pub energy_j: f64,
     /// Planned energy so far (J; linear within a slot).
     pub energy_planned_j: f64,
-    /// Realised SNR* with the slot's fading draw (dB).
+    /// Realised SNR* with the fading draw of the current block (dB).
     pub snr_db: f64,
     /// Realised rate (bit/s).
     pub rate_bps: f64,
@@ -140,7 +143,7 @@ pub struct SlotSample {
     pub los_ap: bool,
     /// LOS robot→IRS.
     pub los_irs: bool,
-    /// SNR* of this slot's fading draw, linear.
+    /// SNR* of the fading draw in force at the slot time, linear.
     pub snr: f64,
     /// Rate of this slot's draw (bit/s).
     pub rate_bps: f64,
@@ -210,7 +213,7 @@ pub struct Episode {
     /// The drive's electronics power P0 (W).
     pub electronics_power_w: f64,
     /// Realised throughput: bits delivered over K·Δt, (1/(KΔt))·∫ r dt over the physics
-    /// steps, r from the true position and the fading of the current slot (DESIGN §7; bit/s).
+    /// steps, r from the true position and the fading of the current coherence block (DESIGN §7; bit/s).
     pub avg_rate_bps_realised: f64,
     /// The same time integral of the exact-mean-map rate along the realised path (bit/s).
     pub avg_rate_bps_map: f64,
@@ -296,6 +299,7 @@ pub fn run_episode(
         return Err(SimError::Waypoints("a waypoint is not finite".into()));
     }
     let slot_s = world.mission.slot_s;
+    let coherence_s = world.radio.coherence_s;
     let dt = world.sim.step_s;
     let drive = DcDrive::from_energy_model(&world.robot.energy, &world.robot.drive)?;
     let reference = Reference::new(waypoints, slot_s);
@@ -389,7 +393,8 @@ pub fn run_episode(
         }
 
         let is_slot = next_slot <= k_slots && n == slot_step(next_slot);
-        let block = ((t / slot_s + 1e-9).floor() as usize).min(k_slots);
+        let slot_now = ((t / slot_s + 1e-9).floor() as usize).min(k_slots);
+        let block = (t / coherence_s + 1e-9).floor() as usize;
         if block != fading_slot {
             fading = draw(block);
             fading_slot = block;
@@ -447,7 +452,8 @@ pub fn run_episode(
             }
             let tel = Telemetry {
                 t_s: t,
-                slot: block,
+                slot: slot_now,
+                fading_block: block,
                 x_m: q.x,
                 y_m: q.y,
                 ref_x_m: q_ref.x,
@@ -487,7 +493,7 @@ pub fn run_episode(
             break;
         }
         // Throughput over [t_n, t_n + dt): the rate at the state after n steps with the
-        // fading of the slot containing t_n (rectangle rule; the position moves < 2 cm per
+        // fading of the coherence block containing t_n (rectangle rule; the position moves < 2 cm per
         // 5 ms step at 3 m/s).
         bits += env.rate_bps(env.snr(&link, &fading)) * dt;
         map_bits += env.rate_bps(env.mean_snr(&link)) * dt;

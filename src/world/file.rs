@@ -144,6 +144,10 @@ pub struct RadioFile {
     pub irs_ap_exponent: f64,
     /// Path loss at 1 m of the IRS→AP link (dB): γ² = 10^(−loss/10) d_ia^−exponent.
     pub irs_ap_reference_loss_db: f64,
+    /// Coherence time of the small-scale fading (s): the simulation draws a new fading
+    /// realisation every `coherence_s` (DESIGN §7). Absent: one block per slot (`slot_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coherence_s: Option<f64>,
 }
 
 /// `[radio_map]`

@@ -277,6 +277,7 @@ impl World {
                 exponent_nlos: f.radio.exponent_nlos,
                 irs_ap_exponent: f.radio.irs_ap_exponent,
                 rho_irs_ap: db_to_linear(-f.radio.irs_ap_reference_loss_db),
+                coherence_s: f.radio.coherence_s.unwrap_or(f.mission.slot_s),
             },
             radio_map: RadioMapSettings {
                 resolution_m: f.radio_map.resolution_m,

@@ -123,6 +123,9 @@ pub struct Radio {
     pub irs_ap_exponent: f64,
     /// ρ_ia: path gain at 1 m of the IRS→AP link (linear).
     pub rho_irs_ap: f64,
+    /// Coherence time of the fading in the simulation (s): `radio.coherence_s`, or the slot
+    /// length when the file gives none.
+    pub coherence_s: f64,
 }
 
 impl Radio {

@@ -310,6 +310,15 @@ impl Validator<'_> {
                 ),
             ));
         }
+        if let Some(c) = f.radio.coherence_s {
+            let c = self.positive("radio.coherence_s", c)?;
+            if c < step {
+                return Err(self.err(
+                    "radio.coherence_s",
+                    format!("{c} s is shorter than the physics step sim.step_s = {step} s"),
+                ));
+            }
+        }
         if k as f64 * slot / step > 5.0e7 {
             return Err(self.err(
                 "sim.step_s",

@@ -185,3 +185,50 @@ fn regenerative_braking_is_credited_at_its_efficiency() {
     assert!((e5.energy_realised_j - (e0.energy_realised_j + 0.5 * r)).abs() <= tol);
     assert!((e5.energy_regenerated_j - 0.5 * r).abs() <= tol);
 }
+
+/// `radio.coherence_s`: given as the slot length it is the default, bit for bit; shorter, the
+/// fading block in force is ⌊t/coherence_s⌋ (a new ChaCha8 stream per block), so the slot
+/// instants see other draws while the motion is the same.
+#[test]
+fn coherence_time_sets_the_fading_blocks() {
+    #[derive(Default)]
+    struct Blocks(Vec<(f64, usize, usize)>);
+    impl irsbot::sim::EpisodeObserver for Blocks {
+        fn telemetry(&mut self, t: &irsbot::sim::Telemetry) {
+            self.0.push((t.t_s, t.slot, t.fading_block));
+        }
+    }
+    let wps = line(Vec2::new(5.0, 15.0), Vec2::new(25.0, 15.0), 10);
+    let base = paper_for(&wps);
+    let with = |c: f64| {
+        let mut f = base.file.clone();
+        f.radio.coherence_s = Some(c);
+        let text = toml::to_string(&f).expect("serialise");
+        World::from_str_named(&text, std::path::Path::new("coh.toml")).expect("valid")
+    };
+    let same = with(base.mission.slot_s);
+    let a = run(&base, &wps);
+    let b = run(&same, &wps);
+    assert_eq!(
+        serde_json::to_string(&a).unwrap(),
+        serde_json::to_string(&b).unwrap()
+    );
+    let quarter = with(0.25 * base.mission.slot_s);
+    let mut obs = Blocks::default();
+    let q = run_episode(&quarter, &wps, &EpisodeOptions::default(), &mut obs).expect("episode");
+    for &(t, slot, block) in &obs.0 {
+        let want = (t / (0.25 * base.mission.slot_s) + 1e-9).floor() as usize;
+        assert_eq!(block, want, "t = {t}");
+        assert_eq!(
+            slot,
+            ((t / base.mission.slot_s + 1e-9).floor() as usize).min(10)
+        );
+    }
+    // Same motion and energy; at t = k·Δt block 4k is in force, which is stream 4k, not k.
+    assert_eq!(q.energy_realised_j.to_bits(), a.energy_realised_j.to_bits());
+    assert!(q.slots[1..]
+        .iter()
+        .zip(&a.slots[1..])
+        .all(|(x, y)| x.rate_bps != y.rate_bps));
+    assert_eq!(q.slots[0].rate_bps.to_bits(), a.slots[0].rate_bps.to_bits());
+}

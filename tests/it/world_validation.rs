@@ -56,6 +56,18 @@ fn every_shipped_world_is_valid() {
 /// (what to replace, replacement, field the message must name, words it must contain)
 const BAD: &[(&str, &str, &str, &str)] = &[
     (
+        "[radio]\n",
+        "[radio]\ncoherence_s = 0.001\n",
+        "radio.coherence_s",
+        "shorter than the physics step",
+    ),
+    (
+        "[radio]\n",
+        "[radio]\ncoherence_s = -1.0\n",
+        "radio.coherence_s",
+        "greater than zero",
+    ),
+    (
         "[robot.energy]",
         "[robot.drive]\nregen_efficiency = 1.5\n\n[robot.energy]",
         "robot.drive.regen_efficiency",
