@@ -194,6 +194,37 @@ pub enum StartsArg {
     Paper,
 }
 
+/// `--energy-model`: the energy the planner minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EnergyModelArg {
+    /// Eq. en_mot plus the acceleration term of the blended reference (plan::accel).
+    Drive,
+    /// Eq. en_mot alone, the paper's.
+    Paper,
+}
+
+/// `--replan`: receding-horizon replanning during an episode (issue 11 §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ReplanArg {
+    /// Open loop: the initial plan is tracked to the end.
+    #[default]
+    Off,
+    /// Re-solve the remaining slots at every slot boundary.
+    Slot,
+    /// Re-solve only where the plan in force no longer meets the bit budget left.
+    Shortfall,
+}
+
+impl From<ReplanArg> for irsbot::pipeline::ReplanMode {
+    fn from(a: ReplanArg) -> Self {
+        match a {
+            ReplanArg::Off => irsbot::pipeline::ReplanMode::Off,
+            ReplanArg::Slot => irsbot::pipeline::ReplanMode::Slot,
+            ReplanArg::Shortfall => irsbot::pipeline::ReplanMode::Shortfall,
+        }
+    }
+}
+
 /// `--qos`: the promise the plan must keep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum QosArg {
@@ -214,6 +245,10 @@ pub struct PlannerArgs {
     /// paper (ME if feasible, else MR).
     #[arg(long, value_enum, default_value_t = StartsArg::Multi)]
     pub starts: StartsArg,
+    /// Energy minimised: drive (default: eq. en_mot plus the copper loss of the reference's
+    /// velocity changes, what the simulated robot spends) or paper (eq. en_mot alone).
+    #[arg(long, value_enum, default_value_t = EnergyModelArg::Drive)]
+    pub energy_model: EnergyModelArg,
     /// Obstacle linearisation in P4: segment-safe half-planes (default, DESIGN §3.2) or the
     /// paper's waypoint-only form.
     #[arg(long, value_enum, default_value_t = ObstaclesArg::Segments)]
@@ -242,6 +277,10 @@ impl PlannerArgs {
             starts: match self.starts {
                 StartsArg::Multi => irsbot::plan::Starts::Multi,
                 StartsArg::Paper => irsbot::plan::Starts::Paper,
+            },
+            energy_model: match self.energy_model {
+                EnergyModelArg::Drive => irsbot::plan::EnergyModelKind::Drive,
+                EnergyModelArg::Paper => irsbot::plan::EnergyModelKind::Paper,
             },
             ..Default::default()
         }

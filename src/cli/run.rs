@@ -29,6 +29,11 @@ pub struct RunArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Receding-horizon replanning: off (default), slot (re-solve the remaining slots at every
+    /// slot boundary from the robot's true position with the bit budget left) or shortfall
+    /// (only where the plan in force no longer meets that budget).
+    #[arg(long, value_enum, default_value_t = super::ReplanArg::Off)]
+    pub replan: super::ReplanArg,
 }
 
 /// Runs `irsbot run`: [`pipeline::run`], then the summary on stdout.
@@ -58,6 +63,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
         recording: Some(path),
+        replan: args.replan.into(),
         cancel,
         ..Default::default()
     };
@@ -150,6 +156,21 @@ fn summary_text(world: &World, run: &Run) -> String {
         return s;
     };
     let gap = ep.energy_gap_j();
+    if sm.replan != pipeline::ReplanMode::Off {
+        let times: Vec<f64> = ep.replans.iter().map(|r| r.solve_ms).collect();
+        let _ = writeln!(
+            s,
+            "replanning  {}: {} replan(s) ({} short of the budget left), re-solve mean {:.1} ms, \
+             max {:.1} ms; the initial plan was {:.1} J, the slots as executed {:.1} J",
+            sm.replan.name(),
+            ep.replans.len(),
+            ep.replans.iter().filter(|r| !r.feasible).count(),
+            times.iter().sum::<f64>() / times.len().max(1) as f64,
+            times.iter().copied().fold(0.0, f64::max),
+            ep.energy_planned_initial_j,
+            ep.energy_planned_j
+        );
+    }
     let _ = writeln!(
         s,
         "energy      planned {:.1} J, realised {:.1} J: gap {:+.1} J ({:+.2}%)",
@@ -158,15 +179,31 @@ fn summary_text(world: &World, run: &Run) -> String {
         gap,
         100.0 * gap / ep.energy_planned_j
     );
+    let b = &ep.energy_breakdown;
+    if ep.energy_planned_acceleration_j > 0.0 {
+        let _ = writeln!(
+            s,
+            "            planned = eq. en_mot {:.1} J + velocity changes {:.1} J (--energy-model \
+             drive); realised beyond en_mot: copper + work + braking = {:.1} J",
+            ep.energy_planned_j - ep.energy_planned_acceleration_j,
+            ep.energy_planned_acceleration_j,
+            b.copper_j + b.work_j + b.braking_j
+        );
+    }
     let _ = writeln!(
         s,
-        "            waiting slots: {} ({:+.1} J of the gap: at rest the drive draws P0 = {:.2} W, \
-         the plan charges c3 = {:.2} W); moving slots {:+.1} J (speed changes: m·a work, i²R)",
+        "            by cause (realised − en_mot): speed profile {:+.1} J (the speeds driven vs the plan's constant \
+         ones), copper {:+.1} J (i²R of accelerating and correcting), work {:+.1} J (m·a·v), \
+         braking {:+.1} J (not regenerated), waiting slots {:+.1} J ({} slot(s): at rest the \
+         drive draws P0 = {:.2} W, the plan charges c3 = {:.2} W)",
+        b.speed_profile_j,
+        b.copper_j,
+        b.work_j,
+        b.braking_j,
+        b.waiting_j,
         ep.waiting_slots,
-        ep.energy_gap_waiting_j(),
         ep.electronics_power_w,
-        world.robot.energy.c3,
-        gap - ep.energy_gap_waiting_j()
+        world.robot.energy.c3
     );
     let _ = writeln!(
         s,

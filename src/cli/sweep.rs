@@ -35,6 +35,11 @@ pub struct SweepArgs {
     /// Also write each episode's MCAP recording to `recordings/`.
     #[arg(long)]
     pub record: bool,
+    /// Receding-horizon replanning: off (default), slot (re-solve the remaining slots at every
+    /// slot boundary from the robot's true position with the bit budget left) or shortfall
+    /// (only where the plan in force no longer meets that budget).
+    #[arg(long, value_enum, default_value_t = super::ReplanArg::Off)]
+    pub replan: super::ReplanArg,
     /// Planner and QoS options.
     #[command(flatten)]
     pub planner: super::PlannerArgs,
@@ -104,6 +109,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
         record: args.record,
+        replan: args.replan.into(),
     };
     let grid = grid_of(&world, args, &options)?;
     let shard = match &args.shard {

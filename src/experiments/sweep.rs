@@ -493,6 +493,8 @@ pub struct SweepOptions {
     /// Also write each episode's recording to `recordings/` (the default name of
     /// [`pipeline::default_recording_path`]).
     pub record: bool,
+    /// Receding-horizon replanning in every episode.
+    pub replan: pipeline::ReplanMode,
 }
 
 impl SweepOptions {
@@ -504,12 +506,16 @@ impl SweepOptions {
                 .unwrap_or_default()
         };
         format!(
-            "obstacles={},qos={},qos_confidence={}",
+            "obstacles={},qos={},qos_confidence={},rate_model={},starts={},energy_model={},replan={}",
             name(serde_json::to_value(self.plan.obstacles)),
             name(serde_json::to_value(self.qos.mode)),
             self.qos
                 .confidence
-                .map_or("none".to_string(), |p| p.to_string())
+                .map_or("none".to_string(), |p| p.to_string()),
+            self.plan.rate_model.name(),
+            name(serde_json::to_value(self.plan.starts)),
+            self.plan.energy_model.name(),
+            self.replan.name()
         )
     }
 }
@@ -597,10 +603,13 @@ pub fn execute(
             w,
             radio,
             plan,
-            c.seed,
-            recording.as_deref(),
-            TrackerGains::default(),
-            cancel,
+            &pipeline::SimulateOptions {
+                seed: c.seed,
+                recording: recording.as_deref(),
+                gains: TrackerGains::default(),
+                replan: opts.replan,
+                cancel: cancel.clone(),
+            },
         )?;
         Ok(report.summary)
     };

@@ -19,11 +19,15 @@ use crate::qos::{plan_with_qos, QosOptions, QosPlan};
 use crate::radiomap::{build_exact, RadioMap};
 use crate::rate_model::RateModelKind;
 use crate::record::{RecordError, Recorder};
-use crate::sim::{run_episode, Episode, EpisodeOptions, PhysicsScene, SimError, TrackerGains};
+use crate::sim::{
+    run_episode_replanning, Episode, EpisodeOptions, PhysicsScene, SimError, TrackerGains,
+};
 use crate::world::World;
 
+mod replan;
 mod summary;
 
+pub use replan::{Receding, ReplanMode};
 pub use summary::EpisodeSummary;
 
 /// Why an episode could not be run to its end. An infeasible plan, a collision or a missed
@@ -61,6 +65,8 @@ pub struct Options {
     pub recording: Option<PathBuf>,
     /// Tracking-controller gains.
     pub gains: TrackerGains,
+    /// Receding-horizon replanning during the episode.
+    pub replan: ReplanMode,
     /// Raised to stop the run.
     pub cancel: CancelToken,
 }
@@ -147,6 +153,8 @@ pub struct PlanStage {
     pub mean_rate_bps: f64,
     /// The promise planned on.
     pub promise: Promise,
+    /// The planning problem of the world (what a replan starts from).
+    pub problem: Problem,
     /// Time to build the rate model: the fit's time for the paper's, the exact coefficients'
     /// for the LOS-aware one (ms).
     pub model_ms: f64,
@@ -194,9 +202,27 @@ impl PlanStage {
             options: opts.clone(),
             mean_rate_bps,
             promise,
+            problem,
             model_ms,
             plan_ms,
         }
+    }
+
+    /// The replanner of an episode tracking this plan: the plan's promise and options, the
+    /// chance constraint it was planned with (if any), and the paper's QoS margin.
+    pub fn receding(&self, mode: ReplanMode) -> Receding {
+        let qp = &self.qos_plan;
+        let chance = qp.verification.as_ref().map(|v| v.planned_for);
+        Receding::new(
+            mode,
+            self.problem.clone(),
+            self.promise,
+            PlanOptions {
+                chance_confidence: chance.or(self.options.chance_confidence),
+                ..self.options.clone()
+            },
+            if chance.is_some() { 0.0 } else { qp.margin_bps },
+        )
     }
 
     /// The plan.
@@ -218,26 +244,45 @@ pub struct EpisodeReport {
     pub messages: usize,
 }
 
-/// The episode stage: tracks `plan` in the physics with the fading of `seed`, recording to
-/// `recording` if given, and summarises. An infeasible plan is not simulated (its summary says
+/// How [`simulate`] runs an episode.
+#[derive(Debug, Clone, Default)]
+pub struct SimulateOptions<'a> {
+    /// Fading seed.
+    pub seed: u64,
+    /// Where to record (MCAP), if anywhere.
+    pub recording: Option<&'a Path>,
+    /// Tracking-controller gains.
+    pub gains: TrackerGains,
+    /// Receding-horizon replanning.
+    pub replan: ReplanMode,
+    /// Raised to stop the run.
+    pub cancel: CancelToken,
+}
+
+/// The episode stage: tracks `plan` in the physics with the fading of `o.seed` (replanning as
+/// `o.replan` says), recording to `o.recording` if given, and summarises. An infeasible plan is not simulated (its summary says
 /// `episode_skipped`) but is still recorded: the scene, the maps, the best path found and the
 /// planner's events, which is when a user most wants to look.
 pub fn simulate(
     world: &World,
     radio: &RadioStage,
     plan: &PlanStage,
-    seed: u64,
-    recording: Option<&Path>,
-    gains: TrackerGains,
-    cancel: &CancelToken,
+    o: &SimulateOptions<'_>,
 ) -> Result<EpisodeReport, PipelineError> {
     let t = Instant::now();
+    let (seed, recording, cancel) = (o.seed, o.recording, &o.cancel);
     let p = plan.plan();
     let mut summary = EpisodeSummary::new(world, seed, radio, plan);
+    summary.replan = o.replan;
+    let mut receding = plan.receding(o.replan);
     let eo = EpisodeOptions {
         averaging: Some(plan.promise.average),
+        acceleration: match plan.options.energy_model {
+            crate::plan::EnergyModelKind::Drive => plan.problem.acceleration,
+            crate::plan::EnergyModelKind::Paper => None,
+        },
         seed,
-        gains,
+        gains: o.gains,
         cancel: cancel.clone(),
     };
     let interrupted = |e: SimError| match e {
@@ -248,7 +293,8 @@ pub fn simulate(
     };
     let Some(path) = recording else {
         let episode = if p.feasible {
-            let ep = run_episode(world, &p.waypoints, &eo, &mut ()).map_err(interrupted)?;
+            let ep = run_episode_replanning(world, &p.waypoints, &eo, &mut (), &mut receding)
+                .map_err(interrupted)?;
             summary.add_episode(&ep, None, ms(t));
             Some(ep)
         } else {
@@ -278,7 +324,8 @@ pub fn simulate(
     rec.write_maps(map);
     rec.write_plan(p, world.robot.antenna_height_m * 0.1);
     let episode = if p.feasible {
-        let ep = run_episode(world, &p.waypoints, &eo, &mut rec).map_err(interrupted)?;
+        let ep = run_episode_replanning(world, &p.waypoints, &eo, &mut rec, &mut receding)
+            .map_err(interrupted)?;
         summary.add_episode(&ep, Some(path), ms(t));
         Some(ep)
     } else {
@@ -389,10 +436,13 @@ pub fn run(world: &World, opts: &Options) -> Result<Run, PipelineError> {
         world,
         &radio,
         &plan,
-        world.sim.seed,
-        opts.recording.as_deref(),
-        opts.gains,
-        &opts.cancel,
+        &SimulateOptions {
+            seed: world.sim.seed,
+            recording: opts.recording.as_deref(),
+            gains: opts.gains,
+            replan: opts.replan,
+            cancel: opts.cancel.clone(),
+        },
     )?;
     report.summary.elapsed_ms = ms(t0);
     Ok(Run {

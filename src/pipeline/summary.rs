@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{PlanStage, RadioStage};
+use super::{PlanStage, RadioStage, ReplanMode};
 use crate::plan::{Initial, ObstacleMode, PlanStatus, Starts};
 use crate::rate_model::RateModelKind;
 use crate::sim::Episode;
@@ -37,8 +37,16 @@ pub struct EpisodeSummary {
     /// The initial paths (`multi` or `paper`; `paper` for rows written before it existed).
     #[serde(default = "paper_starts")]
     pub starts: Starts,
+    /// The energy planned on (`drive` or `paper`; `paper` for rows written before it
+    /// existed).
+    #[serde(default = "paper_energy_model")]
+    pub energy_model: crate::plan::EnergyModelKind,
     /// QoS options' name (`model`, `map`, `model+p0.95`, …).
     pub qos: String,
+    /// Receding-horizon replanning (`off`, `slot`, `shortfall`; `off` for rows written before
+    /// it existed).
+    #[serde(default)]
+    pub replan: ReplanMode,
     /// True when the plan meets r_min by the promise in force.
     pub feasible: bool,
     /// Initial path of Algorithm 1.
@@ -58,16 +66,47 @@ pub struct EpisodeSummary {
     pub fit_rms_db: Option<f64>,
     /// No episode was simulated (infeasible plan).
     pub episode_skipped: bool,
-    /// Planned energy, eq. en_mot (J).
+    /// Planned energy of the initial plan (J): eq. en_mot, plus the acceleration term with
+    /// `energy_model` = `drive`.
     pub energy_planned_j: f64,
+    /// Planned energy of the slots as executed: each slot's by the plan in force when it began
+    /// (J; the initial plan's without replans).
+    #[serde(default)]
+    pub energy_planned_executed_j: Option<f64>,
+    /// Replans made during the episode.
+    #[serde(default)]
+    pub replans: Option<usize>,
+    /// Replans whose new plan missed the remaining budget by its promise (the best found was
+    /// tracked).
+    #[serde(default)]
+    pub replans_short: Option<usize>,
+    /// The slowest replan's re-solve (ms).
+    #[serde(default)]
+    pub replan_ms_max: Option<f64>,
+    /// The mean re-solve time of the replans (ms).
+    #[serde(default)]
+    pub replan_ms_mean: Option<f64>,
     /// Realised energy ∫(V·i + P0) dt (J).
     pub energy_realised_j: Option<f64>,
-    /// Realised minus planned energy (J).
+    /// Realised minus planned energy of the slots as executed (J).
     pub energy_gap_j: Option<f64>,
     /// Waiting slots of the plan.
     pub waiting_slots: Option<usize>,
     /// The part of the energy gap from the waiting slots (J).
     pub energy_gap_waiting_j: Option<f64>,
+    /// The gap's part from the speed profile driven vs the plan's constant speeds (J;
+    /// [`crate::sim::EnergyBreakdown`]).
+    #[serde(default)]
+    pub energy_gap_speed_profile_j: Option<f64>,
+    /// The gap's part from copper loss beyond steady motion (J).
+    #[serde(default)]
+    pub energy_gap_copper_j: Option<f64>,
+    /// The gap's part from mechanical work beyond friction (J).
+    #[serde(default)]
+    pub energy_gap_work_j: Option<f64>,
+    /// The gap's part from braking energy not credited back (J).
+    #[serde(default)]
+    pub energy_gap_braking_j: Option<f64>,
     /// Energy fed back while braking (J, ≤ 0).
     pub energy_regenerated_j: Option<f64>,
     /// Average rate of the plan by the promise in force (its rate model and average; bit/s).
@@ -146,6 +185,10 @@ fn paper_rate_model() -> RateModelKind {
     RateModelKind::Paper
 }
 
+fn paper_energy_model() -> crate::plan::EnergyModelKind {
+    crate::plan::EnergyModelKind::Paper
+}
+
 fn paper_starts() -> Starts {
     Starts::Paper
 }
@@ -169,6 +212,7 @@ impl EpisodeSummary {
             obstacles: plan.options.obstacles,
             rate_model: plan.options.rate_model,
             starts: plan.options.starts,
+            energy_model: plan.options.energy_model,
             qos: qp.qos.clone(),
             feasible: p.feasible,
             initial: p.initial,
@@ -181,12 +225,22 @@ impl EpisodeSummary {
                 RateModelKind::Paper => radio.fit.as_ref().map(|f| f.rms_db),
                 RateModelKind::LosAware => None,
             },
+            replan: ReplanMode::Off,
             episode_skipped: true,
             energy_planned_j: p.energy_j,
+            energy_planned_executed_j: None,
+            replans: None,
+            replans_short: None,
+            replan_ms_max: None,
+            replan_ms_mean: None,
             energy_realised_j: None,
             energy_gap_j: None,
             waiting_slots: None,
             energy_gap_waiting_j: None,
+            energy_gap_speed_profile_j: None,
+            energy_gap_copper_j: None,
+            energy_gap_work_j: None,
+            energy_gap_braking_j: None,
             energy_regenerated_j: None,
             avg_rate_bps_model: p.avg_rate_bps_model,
             avg_rate_bps_map_planned: p.avg_rate_bps_map,
@@ -225,8 +279,20 @@ impl EpisodeSummary {
         self.episode_skipped = false;
         self.energy_realised_j = Some(e.energy_realised_j);
         self.energy_gap_j = Some(e.energy_gap_j());
+        self.energy_planned_executed_j = Some(e.energy_planned_j);
+        self.replans = Some(e.replans.len());
+        self.replans_short = Some(e.replans.iter().filter(|r| !r.feasible).count());
+        let times: Vec<f64> = e.replans.iter().map(|r| r.solve_ms).collect();
+        self.replan_ms_max = times.iter().copied().reduce(f64::max);
+        self.replan_ms_mean =
+            (!times.is_empty()).then(|| times.iter().sum::<f64>() / times.len() as f64);
         self.waiting_slots = Some(e.waiting_slots);
         self.energy_gap_waiting_j = Some(e.energy_gap_waiting_j());
+        let b = &e.energy_breakdown;
+        self.energy_gap_speed_profile_j = Some(b.speed_profile_j);
+        self.energy_gap_copper_j = Some(b.copper_j);
+        self.energy_gap_work_j = Some(b.work_j);
+        self.energy_gap_braking_j = Some(b.braking_j);
         self.energy_regenerated_j = Some(e.energy_regenerated_j);
         self.avg_rate_bps_map = Some(e.avg_rate_bps_map);
         self.avg_rate_bps_realised = Some(e.avg_rate_bps_realised);
@@ -250,9 +316,19 @@ impl EpisodeSummary {
     }
 
     /// Every number of the summary that is a float, by name (for the finiteness check).
-    fn floats(&self) -> [(&'static str, Option<f64>); 32] {
+    fn floats(&self) -> [(&'static str, Option<f64>); 39] {
         [
+            (
+                "energy_gap_speed_profile_j",
+                self.energy_gap_speed_profile_j,
+            ),
+            ("energy_gap_copper_j", self.energy_gap_copper_j),
+            ("energy_gap_work_j", self.energy_gap_work_j),
+            ("energy_gap_braking_j", self.energy_gap_braking_j),
             ("rate_min_gbps", Some(self.rate_min_gbps)),
+            ("energy_planned_executed_j", self.energy_planned_executed_j),
+            ("replan_ms_max", self.replan_ms_max),
+            ("replan_ms_mean", self.replan_ms_mean),
             ("rate_min_bps", Some(self.rate_min_bps)),
             ("qos_margin_gbps", Some(self.qos_margin_gbps)),
             ("fit_rms_db", self.fit_rms_db),

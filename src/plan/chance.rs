@@ -68,6 +68,18 @@ impl Chance {
         }
     }
 
+    /// The planner's constraint for probability `confidence` on `problem`'s M and N, on the
+    /// pool of [`CHANCE_POOL_DRAWS`] draws seeded with [`CHANCE_POOL_SEED`].
+    pub fn for_problem(problem: &crate::plan::Problem, confidence: f64) -> Chance {
+        Chance::new(
+            confidence,
+            problem.env.m,
+            problem.env.n,
+            CHANCE_POOL_DRAWS,
+            CHANCE_POOL_SEED,
+        )
+    }
+
     /// Per draw, the rate of `model` at distances (d_i, d_a) and its partial derivatives
     /// (∂R/∂d_i, ∂R/∂d_a), appended to `out`.
     fn rates(&self, model: &SnrModel, d_i: f64, d_a: f64, out: &mut Vec<[f64; 3]>) {

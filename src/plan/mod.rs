@@ -7,6 +7,7 @@ use crate::fit::SnrModel;
 use crate::geometry::{EllipticCylinder, Vec2};
 use crate::rate_model::RateModelKind;
 
+pub mod accel;
 pub mod chance;
 pub mod graph;
 pub mod problem;
@@ -45,6 +46,28 @@ pub enum ObstacleMode {
     Waypoints,
 }
 
+/// The energy the planner minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EnergyModelKind {
+    /// Eq. en_mot plus the copper loss of the reference's velocity changes ([`accel`]): what
+    /// the simulated drive spends.
+    #[default]
+    Drive,
+    /// Eq. en_mot alone, the paper's.
+    Paper,
+}
+
+impl EnergyModelKind {
+    /// `drive` or `paper`.
+    pub fn name(self) -> &'static str {
+        match self {
+            EnergyModelKind::Drive => "drive",
+            EnergyModelKind::Paper => "paper",
+        }
+    }
+}
+
 /// Which initial paths Algorithm 1 starts from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -67,6 +90,8 @@ pub struct PlanOptions {
     pub rate_model: RateModelKind,
     /// The initial paths (`--starts`).
     pub starts: Starts,
+    /// The energy minimised (`--energy-model`).
+    pub energy_model: EnergyModelKind,
     /// The chance constraint P(episode average ≥ r_min) ≥ P ([`chance`]), when set.
     pub chance_confidence: Option<f64>,
     /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
@@ -74,11 +99,12 @@ pub struct PlanOptions {
 }
 
 impl PlanOptions {
-    /// The paper's planner: its fitted rate model and its ME-else-MR starts.
+    /// The paper's planner: its fitted rate model, its ME-else-MR starts and eq. en_mot.
     pub fn paper() -> PlanOptions {
         PlanOptions {
             rate_model: RateModelKind::Paper,
             starts: Starts::Paper,
+            energy_model: EnergyModelKind::Paper,
             ..PlanOptions::default()
         }
     }
@@ -395,10 +421,7 @@ pub fn node_map_rates(problem: &Problem, nodes: &[Vec2]) -> Vec<f64> {
 
 fn iterate(problem: &Problem, promise: &Promise, waypoints: Vec<Vec2>, solve_ms: f64) -> Iterate {
     Iterate {
-        energy_j: problem
-            .robot
-            .energy
-            .path_energy_j(&waypoints, problem.mission.slot_s),
+        energy_j: problem.path_energy_j(&waypoints),
         avg_rate_bps: promise.average_rate_bps(problem, &waypoints),
         avg_rate_bps_map: map_average_like_bps(problem, promise, &waypoints),
         solve_ms,
@@ -433,6 +456,7 @@ fn ms(t: std::time::Instant) -> f64 {
 /// `Plan.waypoints` has K+1 points (slot times k·Δt), except when no graph path exists at
 /// all (start or goal blocked, goal out of reach), when it is empty.
 pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) -> Plan {
+    let problem = &*problem.with_energy_model(opts.energy_model);
     let promise = promise.into();
     let t_graph = std::time::Instant::now();
     let r_min = problem.mission.rate_min_bps;
@@ -490,15 +514,9 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
         result.graph_ms = ms(t_graph);
         return result;
     };
-    let chance = opts.chance_confidence.map(|pc| {
-        chance::Chance::new(
-            pc,
-            problem.env.m,
-            problem.env.n,
-            chance::CHANCE_POOL_DRAWS,
-            chance::CHANCE_POOL_SEED,
-        )
-    });
+    let chance = opts
+        .chance_confidence
+        .map(|pc| chance::Chance::for_problem(problem, pc));
     // The promised rate of a path; with the chance constraint, the smaller of the promise
     // and the chance value (E A − z·σ_A), so that "≥ r_min" means both hold.
     let rate_of = |p: &[Vec2]| {
@@ -508,12 +526,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
             None => r,
         }
     };
-    let energy_of = |p: &[Vec2]| {
-        problem
-            .robot
-            .energy
-            .path_energy_j(p, problem.mission.slot_s)
-    };
+    let energy_of = |p: &[Vec2]| problem.path_energy_j(p);
     // "Meets r_min": the promise first, the (dearer) chance value only if the promise holds.
     let meets = |p: &[Vec2]| {
         promise.average_rate_bps(problem, p) >= r_min
@@ -692,6 +705,74 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
         .clone();
     fill_final(&mut result, problem, &promise, &last);
     result
+}
+
+/// Re-solves `problem` (the remaining slots of an episode, [`Problem::remaining`]) warm-started
+/// from `warm`, the plan in force from the robot's true position on (`warm[0]` is the start,
+/// K' + 1 points): Algorithm 1's SCO from `warm` at tolerance ε, with the rate model, obstacle
+/// mode and chance constraint of `opts`. P4 needs no feasible start: its tangent rows make
+/// the first iterate meet r_min' whenever P4 is solvable within the trust region of `warm`.
+/// When it is not (the budget left is out of reach of small moves, or `warm` has the wrong
+/// length), the whole planner runs on `problem` ([`plan`]), whose result is then feasible or
+/// the best path it found. `chance` is the constraint of `opts.chance_confidence`, built once
+/// by the caller ([`chance::Chance::for_problem`]) since an episode replans many times.
+pub fn replan(
+    problem: &Problem,
+    promise: impl Into<Promise>,
+    opts: &PlanOptions,
+    chance: Option<&chance::Chance>,
+    warm: &[Vec2],
+) -> Plan {
+    let problem = &*problem.with_energy_model(opts.energy_model);
+    let promise = promise.into();
+    let k = problem.mission.timeslots;
+    let warm_ok = warm.len() == k + 1
+        && (warm[0] - problem.robot.start_m).norm() <= 1e-9
+        && (warm[k] - problem.robot.goal_m).norm() <= 1e-9;
+    if warm_ok {
+        let t_sco = std::time::Instant::now();
+        let mut iters = vec![iterate(problem, &promise, warm.to_vec(), 0.0)];
+        let (status, message) = sco_loop(problem, &promise, opts, chance, None, &mut iters);
+        let last = iters.last().expect("the warm start is there").clone();
+        let r_min = problem.mission.rate_min_bps;
+        let meets = last.avg_rate_bps >= r_min * (1.0 - CHECK_REL_TOL)
+            && chance.is_none_or(|ch| {
+                sco::chance_rate_bps(problem, &promise, ch, &last.waypoints)
+                    >= r_min * (1.0 - CHECK_REL_TOL)
+            });
+        // Every iterate after the first passed `violations` in `sco_loop`; the warm start
+        // itself is checked here.
+        if meets
+            && (iters.len() > 1 || violations(problem, promise, warm, opts.obstacles).is_empty())
+        {
+            let mut result = Plan {
+                feasible: true,
+                initial: None,
+                status,
+                message: format!("warm start: {message}"),
+                iterations: Vec::new(),
+                waypoints: Vec::new(),
+                me_path: None,
+                mr_path: None,
+                energy_j: 0.0,
+                avg_rate_bps_model: 0.0,
+                avg_rate_bps_map: 0.0,
+                avg_rate_bps_map_waypoints: 0.0,
+                avg_rate_bps_map_integral: 0.0,
+                promise: promise.describe(),
+                starts: Vec::new(),
+                rate_bound_bps: None,
+                graph_ms: 0.0,
+                sco_ms: ms(t_sco),
+            };
+            fill_final(&mut result, problem, &promise, &last);
+            result.iterations = iters;
+            return result;
+        }
+    }
+    let mut p = plan(problem, promise, opts);
+    p.message = format!("warm start failed, planned afresh: {}", p.message);
+    p
 }
 
 /// Sets the plan's final waypoints and figures from iterate `it`.

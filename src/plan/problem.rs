@@ -6,11 +6,13 @@
 //! Built once from a validated [`World`]; changing r_min ([`Problem::with_rate_min_bps`])
 //! copies it and re-validates nothing, which the QoS margin search relies on.
 
+use super::EnergyModelKind;
 use crate::geometry::shadow::{shadows_of, Shadow};
 use crate::geometry::{EllipticCylinder, Vec2};
 use crate::radio::RadioEnv;
 use crate::world::{AccessPoint, Irs, Mission, PlannerSettings, Radio, Robot, World};
 
+use super::accel::AccelerationCost;
 use super::planning_obstacle;
 
 /// The planning problem P3 of a world.
@@ -42,6 +44,9 @@ pub struct Problem {
     /// The obstacles' shadows seen from the robot antenna (DESIGN §6.2): `[AP, IRS]`, each
     /// the shadows of the obstacles that cast one.
     pub shadows: [Vec<Shadow>; 2],
+    /// The acceleration term of the planned energy ([`super::accel`]); `None`: eq. en_mot
+    /// alone, the paper's energy (`--energy-model paper`, or a linear reference).
+    pub acceleration: Option<AccelerationCost>,
 }
 
 impl Problem {
@@ -75,6 +80,40 @@ impl Problem {
                     .collect()
             }),
             env,
+            acceleration: AccelerationCost::of_world(w),
+        }
+    }
+
+    /// The planned energy of `waypoints` (J): eq. en_mot, plus the acceleration term when
+    /// the problem has one.
+    pub fn path_energy_j(&self, waypoints: &[Vec2]) -> f64 {
+        let e = self
+            .robot
+            .energy
+            .path_energy_j(waypoints, self.mission.slot_s);
+        match &self.acceleration {
+            Some(a) => e + a.energy_j(waypoints, self.mission.slot_s),
+            None => e,
+        }
+    }
+
+    /// The acceleration term of `waypoints` (J; 0 without one).
+    pub fn acceleration_energy_j(&self, waypoints: &[Vec2]) -> f64 {
+        self.acceleration
+            .as_ref()
+            .map_or(0.0, |a| a.energy_j(waypoints, self.mission.slot_s))
+    }
+
+    /// The same problem planned on `model`'s energy: [`EnergyModelKind::Paper`] drops the
+    /// acceleration term.
+    pub fn with_energy_model(&self, model: EnergyModelKind) -> std::borrow::Cow<'_, Problem> {
+        match (model, &self.acceleration) {
+            (EnergyModelKind::Paper, Some(_)) => {
+                let mut p = self.clone();
+                p.acceleration = None;
+                std::borrow::Cow::Owned(p)
+            }
+            _ => std::borrow::Cow::Borrowed(self),
         }
     }
 
@@ -82,6 +121,26 @@ impl Problem {
     /// is validated again.
     pub fn with_rate_min_bps(&self, rate_min_bps: f64) -> Problem {
         let mut p = self.clone();
+        p.mission.rate_min_bps = rate_min_bps;
+        p
+    }
+
+    /// The problem of the remaining slots of an episode (receding horizon): from `start` (the
+    /// robot's true position, moving at `velocity`) to the same goal in `slots` slots, averaging `rate_min_bps` over
+    /// them. Nothing else changes and nothing is validated again.
+    pub fn remaining(
+        &self,
+        start: Vec2,
+        velocity: Vec2,
+        slots: usize,
+        rate_min_bps: f64,
+    ) -> Problem {
+        let mut p = self.clone();
+        if let Some(a) = &mut p.acceleration {
+            a.v0 = velocity;
+        }
+        p.robot.start_m = start;
+        p.mission.timeslots = slots;
         p.mission.rate_min_bps = rate_min_bps;
         p
     }

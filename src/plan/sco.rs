@@ -440,6 +440,34 @@ pub fn solve_p4_with(
     for k in 1..=k_slots {
         c[s_col(k)] = e.c2;
     }
+    // The acceleration term (plan::accel): β·‖Σ coef·q_k + const‖² per velocity change,
+    // i.e. ½xᵀ(2β·a·aᵀ)x + 2β·b·aᵀx per coordinate, with a the coefficients on the variable
+    // waypoints and b the constant with the fixed ones folded in.
+    if let Some(ac) = &problem.acceleration {
+        for jump in ac.jumps(k_slots, dt) {
+            for d in 0..2 {
+                let mut b = jump.constant[d];
+                let mut a: Vec<(usize, f64)> = Vec::new();
+                for &(k, coef) in &jump.coefs {
+                    if is_var(k) {
+                        a.push((xi(k) + d, coef));
+                    } else {
+                        b += coef * prev[k][d];
+                    }
+                }
+                for &(r, ar) in &a {
+                    c[r] += 2.0 * ac.beta * b * ar;
+                    for &(col, ac_) in &a {
+                        if r <= col {
+                            pi.push(r);
+                            pj.push(col);
+                            pv.push(2.0 * ac.beta * ar * ac_);
+                        }
+                    }
+                }
+            }
+        }
+    }
     let p_mat = CscMatrix::new_from_triplets(ncols, ncols, pi, pj, pv);
 
     let mut bld = Builder {

@@ -48,7 +48,9 @@ use crate::plan::Plan;
 use crate::radio::RadioEnv;
 use crate::radiomap::RadioMap;
 use crate::sim::physics::Contact;
-use crate::sim::{CollisionRecord, Episode, EpisodeObserver, EpisodeStart, SlotSample, Telemetry};
+use crate::sim::{
+    CollisionRecord, Episode, EpisodeObserver, EpisodeStart, ReplanRecord, SlotSample, Telemetry,
+};
 use crate::world::World;
 
 mod messages;

@@ -170,6 +170,62 @@ impl EpisodeObserver for Recorder {
         self.event(t_s, level, sources::PHYSICS, &msg);
     }
 
+    fn replan(&mut self, r: &ReplanRecord, waypoints: &[Vec2]) {
+        // The plan now in force replaces the entity `plan` of `/plan` from this time on (the
+        // slots already run, then the new remaining trajectory).
+        let z = self.env.as_ref().map_or(0.05, |env| 0.1 * env.z_r);
+        let mut e = entity("plan", r.t_s);
+        e.lines
+            .push(polyline(waypoints, z, 0.07, rgba(1.0, 0.9, 0.2, 1.0)));
+        for p in &waypoints[r.k..] {
+            e.spheres.push(SpherePrimitive {
+                pose: pose_xyz_yaw(p.x, p.y, z, 0.0),
+                size: Some(Vector3 {
+                    x: 0.12,
+                    y: 0.12,
+                    z: 0.12,
+                }),
+                color: rgba(1.0, 0.9, 0.2, 1.0),
+            });
+        }
+        self.plan.log_with_time(
+            &SceneUpdate {
+                deletions: Vec::new(),
+                entities: vec![e],
+            },
+            time_ns(r.t_s),
+        );
+        self.messages += 1;
+        let level = if r.feasible {
+            log::Level::Info
+        } else {
+            log::Level::Warning
+        };
+        // No wall-clock time here: the same episode records the same bytes.
+        self.event(
+            r.t_s,
+            level,
+            sources::PLANNER,
+            &format!(
+                "replan at slot {} ({}): {:.2} Gbit delivered, the remaining {} slot(s) must \
+                 average {:.3} Gbit/s; new plan {:.1} J, promised {:.3} Gbit/s{}: {}",
+                r.k,
+                r.reason,
+                r.bits_delivered / 1e9,
+                waypoints.len() - 1 - r.k,
+                r.rate_min_remaining_bps / 1e9,
+                r.energy_planned_j,
+                r.avg_rate_bps_promised / 1e9,
+                if r.feasible {
+                    ""
+                } else {
+                    " (best found, short of the budget)"
+                },
+                r.message
+            ),
+        );
+    }
+
     fn finish(&mut self, e: &Episode) {
         let t = e.sim_steps as f64 * e.step_s;
         let (level, qos) = if e.qos_met {

@@ -33,6 +33,9 @@ pub struct EpisodeOptions {
     /// How the slot-instant rates are averaged into the `_waypoints` figures (the plan's own
     /// averaging; the paper's by default).
     pub averaging: Option<crate::rate_model::Averaging>,
+    /// The planner's acceleration term ([`crate::plan::accel`]), when it planned with one: the
+    /// planned energy is then eq. en_mot plus this term of the waypoints as executed.
+    pub acceleration: Option<crate::plan::accel::AccelerationCost>,
 }
 
 /// Why an episode could not run.
@@ -171,6 +174,109 @@ pub struct CollisionRecord {
     pub max_depth_m: f64,
 }
 
+/// Where the realised energy departs from the plan's, step by step (J; the five parts sum to
+/// realised − planned, exactly up to rounding). In a moving slot the step's power is
+/// P0 + α·F² + F·v∥ (+ the braking power not credited), and the plan's is P_plan = eq. en_mot
+/// of the slot per second; with F_ss(v) = f_c + b·v the force that holds speed v (0 at rest)
+/// and P_ss(v) = P0 + α·F_ss² + F_ss·v the steady power at v (= c1v² + c2v + c3 for v > 0):
+///
+/// P − P_plan = [P_ss(|v|) − P_plan] + α(F² − F_ss²) + (F·v∥ − F_ss·|v|) + braking.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct EnergyBreakdown {
+    /// ∫ P_ss(|v|) − P_plan over the moving slots: the speed profile actually driven against
+    /// the plan's constant speeds (a varying speed costs more than its mean: c1·v² is convex;
+    /// a longer path costs more).
+    pub speed_profile_j: f64,
+    /// ∫ α(F² − F_ss²): copper loss of the forces beyond steady motion (accelerating,
+    /// correcting tracking errors).
+    pub copper_j: f64,
+    /// ∫ F·v∥ − F_ss·|v|: mechanical work beyond friction, the kinetic energy the drive puts
+    /// in (negative where friction alone would brake harder than the drive does).
+    pub work_j: f64,
+    /// ∫ (1 − η)·|V·i| over braking steps: braking energy not credited back.
+    pub braking_j: f64,
+    /// Realised minus planned energy of the waiting slots (the drive draws P0 at rest, the
+    /// plan charges c3).
+    pub waiting_j: f64,
+}
+
+impl EnergyBreakdown {
+    /// The sum of the parts: realised − planned energy (J).
+    pub fn total_j(&self) -> f64 {
+        self.speed_profile_j + self.copper_j + self.work_j + self.braking_j + self.waiting_j
+    }
+}
+
+/// The robot's state at a slot boundary t = k·Δt, as a [`Replanner`] sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct SlotState<'a> {
+    /// The slot boundary k (1 ≤ k < K).
+    pub k: usize,
+    /// k·Δt (s).
+    pub t_s: f64,
+    /// True position (m).
+    pub position: Vec2,
+    /// True velocity (m/s).
+    pub velocity: Vec2,
+    /// Bits delivered so far, ∫₀^t r dt of the realised rate (bit).
+    pub bits_delivered: f64,
+    /// The plan in force, q_0..q_K (q_0..q_{k−1} as executed).
+    pub waypoints: &'a [Vec2],
+}
+
+/// A new plan for the remaining slots, and what to log about it.
+#[derive(Debug, Clone)]
+pub struct Replanned {
+    /// q_k..q_K (K − k + 1 points): the first is the robot's true position, the last the goal.
+    pub waypoints: Vec<Vec2>,
+    /// The record of the replan.
+    pub record: ReplanRecord,
+}
+
+/// One replan of an episode (`/events`, the summary's `replans`).
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
+pub struct ReplanRecord {
+    /// The slot boundary k it was made at.
+    pub k: usize,
+    /// k·Δt (s).
+    pub t_s: f64,
+    /// The robot's position it started from (m).
+    pub position: [f64; 2],
+    /// The robot's speed then (m/s).
+    pub speed_mps: f64,
+    /// Bits delivered before it (bit).
+    pub bits_delivered: f64,
+    /// The rate the remaining slots must average, (K·Δt·r_min − bits delivered)/((K − k)·Δt)
+    /// (bit/s; ≤ 0 when the budget is already met).
+    pub rate_min_remaining_bps: f64,
+    /// Why it was made (`slot`, or `shortfall` with the projected throughput).
+    pub reason: String,
+    /// Planned energy of the remaining slots under the new plan (J).
+    pub energy_planned_j: f64,
+    /// Its promised average over the remaining slots (bit/s).
+    pub avg_rate_bps_promised: f64,
+    /// True when the new plan meets the remaining budget by its promise; otherwise it is the
+    /// best found (the largest promised rate).
+    pub feasible: bool,
+    /// How the re-solve went, for a person.
+    pub message: String,
+    /// Wall-clock time of the re-solve (ms; not deterministic, kept out of recordings).
+    pub solve_ms: f64,
+}
+
+/// Decides at each slot boundary whether to change the remaining plan (receding horizon).
+pub trait Replanner {
+    /// Called at every slot boundary 1 ≤ k < K, after the slot sample k. `None` keeps the plan.
+    fn replan(&mut self, state: &SlotState<'_>) -> Option<Replanned>;
+}
+
+/// Never replans.
+impl Replanner for () {
+    fn replan(&mut self, _state: &SlotState<'_>) -> Option<Replanned> {
+        None
+    }
+}
+
 /// Receives what an episode does, as it happens. All methods default to doing nothing.
 pub trait EpisodeObserver {
     /// Before the first step.
@@ -181,6 +287,8 @@ pub trait EpisodeObserver {
     fn slot(&mut self, _s: &SlotSample) {}
     /// A contact began (`end_s` is None) or ended.
     fn collision(&mut self, _c: &CollisionRecord, _t_s: f64) {}
+    /// The remaining plan was replaced: `waypoints` is q_0..q_K now in force.
+    fn replan(&mut self, _r: &ReplanRecord, _waypoints: &[Vec2]) {}
     /// After the last step.
     fn finish(&mut self, _e: &Episode) {}
 }
@@ -199,8 +307,17 @@ pub struct Episode {
     pub slot_s: f64,
     /// Realised energy ∫(V·i + P0) dt (J).
     pub energy_realised_j: f64,
-    /// Planned energy of the waypoints, eq. en_mot (J).
+    /// Planned energy of the slots as executed, eq. en_mot (J): each slot's energy by the plan
+    /// in force when it began (the initial plan's unless the episode replanned).
     pub energy_planned_j: f64,
+    /// Planned energy of the initial waypoints (J).
+    pub energy_planned_initial_j: f64,
+    /// The acceleration term in `energy_planned_j` (J; 0 when the plan has none).
+    pub energy_planned_acceleration_j: f64,
+    /// Every replan, in time order (none with `--replan off`).
+    pub replans: Vec<ReplanRecord>,
+    /// Realised − planned energy by cause.
+    pub energy_breakdown: EnergyBreakdown,
     /// Energy credited back while braking, η·∫min(V·i, 0) dt with η =
     /// `robot.drive.regen_efficiency` (J, ≤ 0; included above).
     pub energy_regenerated_j: f64,
@@ -286,6 +403,19 @@ pub fn run_episode(
     opts: &EpisodeOptions,
     observer: &mut dyn EpisodeObserver,
 ) -> Result<Episode, SimError> {
+    run_episode_replanning(world, waypoints, opts, observer, &mut ())
+}
+
+/// [`run_episode`] with a receding horizon: at every slot boundary 1 ≤ k < K, `replanner` may
+/// replace q_k..q_K by a new plan from the robot's true state (q_k becomes the true position,
+/// so the reference jumps to where the robot is and the tracking error restarts from 0).
+pub fn run_episode_replanning(
+    world: &World,
+    waypoints: &[Vec2],
+    opts: &EpisodeOptions,
+    observer: &mut dyn EpisodeObserver,
+    replanner: &mut dyn Replanner,
+) -> Result<Episode, SimError> {
     if waypoints.len() < 2 {
         return Err(SimError::Waypoints(format!(
             "need at least 2 waypoints, got {}",
@@ -302,13 +432,23 @@ pub fn run_episode(
     let coherence_s = world.radio.coherence_s;
     let dt = world.sim.step_s;
     let drive = DcDrive::from_energy_model(&world.robot.energy, &world.robot.drive)?;
-    let reference = Reference::new(waypoints, slot_s);
+    let mut wps: Vec<Vec2> = waypoints.to_vec();
+    let blend_s = world.sim.blend_s;
+    // The reference from slot `first` on, from velocity v0 (sim.blend_s; module docs).
+    let make_reference = |wps: &[Vec2], first: usize, v0: Vec2| {
+        if blend_s > 0.0 {
+            Reference::blended(wps, first, v0, slot_s, blend_s)
+        } else {
+            Reference::new(wps, slot_s)
+        }
+    };
+    let mut reference = make_reference(&wps, 0, Vec2::zeros());
     let k_slots = reference.slots();
     let steps = (reference.duration_s() / dt).round() as usize;
     let slot_step = |k: usize| ((k as f64 * slot_s) / dt).round() as usize;
     let tel_every = ((1.0 / (world.sim.telemetry_hz * dt)).round() as usize).max(1);
 
-    let mut scene = PhysicsScene::new(world, waypoints[0]);
+    let mut scene = PhysicsScene::new(world, wps[0]);
     // Headings are held while the robot (or its reference) is at rest: it starts facing its
     // first move, and a stop does not snap it to 0.
     let first_move = waypoints
@@ -326,10 +466,21 @@ pub fn run_episode(
     );
     let env = RadioEnv::new(world);
     let energy_model = world.robot.energy;
-    let planned_slot: Vec<f64> = waypoints
-        .windows(2)
-        .map(|w| energy_model.slot_energy_j((w[1] - w[0]).norm(), slot_s))
-        .collect();
+    let slot_energies = |w: &[Vec2]| -> Vec<f64> {
+        w.windows(2)
+            .map(|w| energy_model.slot_energy_j((w[1] - w[0]).norm(), slot_s))
+            .collect()
+    };
+    let mut planned_slot = slot_energies(&wps);
+    let accel_of = |w: &[Vec2]| {
+        opts.acceleration
+            .as_ref()
+            .map_or(0.0, |a| a.energy_j(w, slot_s))
+    };
+    let energy_planned_initial_j: f64 = planned_slot.iter().sum::<f64>() + accel_of(&wps);
+    let mut replans: Vec<ReplanRecord> = Vec::new();
+    let mut breakdown = EnergyBreakdown::default();
+    let alpha = drive.alpha();
     let radius = world.robot.radius_m;
     let eta = world.robot.drive.regen_efficiency;
     let room_diag = (world.room_m[0].powi(2) + world.room_m[1].powi(2)).sqrt();
@@ -375,7 +526,7 @@ pub fn run_episode(
         let t = n as f64 * dt;
         let q = scene.position();
         let v = scene.velocity();
-        let (q_ref, v_ref) = reference.at(t);
+        let (mut q_ref, mut v_ref) = reference.at(t);
 
         // Measurements of the state after n steps.
         let err = (q - q_ref).norm();
@@ -416,16 +567,16 @@ pub fn run_episode(
                     (
                         energy - energy_at_slot,
                         planned_slot[k - 1],
-                        (waypoints[k] - waypoints[k - 1]).norm() < WAITING_SLOT_M,
+                        (wps[k] - wps[k - 1]).norm() < WAITING_SLOT_M,
                     )
                 };
                 energy_at_slot = energy;
-                wp_err_max = wp_err_max.max((q - waypoints[k]).norm());
+                wp_err_max = wp_err_max.max((q - wps[k]).norm());
                 slots.push(SlotSample {
                     k,
                     t_s: t,
                     position: [q.x, q.y],
-                    waypoint: [waypoints[k].x, waypoints[k].y],
+                    waypoint: [wps[k].x, wps[k].y],
                     los_ap: link.los.ap,
                     los_irs: link.los.irs,
                     snr,
@@ -487,7 +638,41 @@ pub fn run_episode(
             }
         }
         if is_slot {
+            let k = next_slot;
             next_slot += 1;
+            if k >= 1 && k < k_slots {
+                let state = SlotState {
+                    k,
+                    t_s: t,
+                    position: q,
+                    velocity: v,
+                    bits_delivered: bits,
+                    waypoints: &wps,
+                };
+                if let Some(new) = replanner.replan(&state) {
+                    if new.waypoints.len() != k_slots - k + 1
+                        || new
+                            .waypoints
+                            .iter()
+                            .any(|p| !(p.x.is_finite() && p.y.is_finite()))
+                    {
+                        return Err(SimError::Waypoints(format!(
+                            "the replan at slot {k} gave {} waypoints (want {}, all finite)",
+                            new.waypoints.len(),
+                            k_slots - k + 1
+                        )));
+                    }
+                    wps.truncate(k);
+                    wps.extend_from_slice(&new.waypoints);
+                    reference = make_reference(&wps, k, v);
+                    (q_ref, v_ref) = reference.at(t);
+                    let tail = slot_energies(&wps[k..]);
+                    planned_slot.truncate(k);
+                    planned_slot.extend(tail);
+                    observer.replan(&new.record, &wps);
+                    replans.push(new.record);
+                }
+            }
         }
         if n == steps {
             break;
@@ -502,7 +687,11 @@ pub fn run_episode(
         }
 
         // Control: the tracker's force, through the drive, along its direction.
-        let f_cmd = tracker.force(q_ref, v_ref, q, v);
+        let f_cmd = if blend_s > 0.0 {
+            tracker.force_with_acceleration(q_ref, v_ref, reference.acceleration(t), q, v)
+        } else {
+            tracker.force(q_ref, v_ref, q, v)
+        };
         let mut f_mag = f_cmd.norm();
         // Nearly at rest, a force near or below the Coulomb friction moves the robot only by a
         // creep toward the breakaway point; the drive does not spend current on it (a 10%
@@ -541,6 +730,24 @@ pub fn run_episode(
         };
         energy += (drive.electronics_power_w + credited) * dt;
         regen += credited.min(0.0) * dt;
+        // The step's part of realised − planned energy, by cause (EnergyBreakdown).
+        let cur = ((t / slot_s + 1e-9).floor() as usize).min(k_slots - 1);
+        let p_plan = planned_slot[cur] / slot_s;
+        if (wps[cur + 1] - wps[cur]).norm() < WAITING_SLOT_M {
+            breakdown.waiting_j += (drive.electronics_power_w + credited - p_plan) * dt;
+        } else {
+            let speed = v.norm();
+            let f_ss = if speed > STICTION_SPEED_MPS {
+                drive.friction_n(speed)
+            } else {
+                0.0
+            };
+            let p_ss = drive.electronics_power_w + alpha * f_ss * f_ss + f_ss * speed;
+            breakdown.speed_profile_j += (p_ss - p_plan) * dt;
+            breakdown.copper_j += alpha * (out.force_n * out.force_n - f_ss * f_ss) * dt;
+            breakdown.work_j += (out.force_n * v.dot(&dir) - f_ss * speed) * dt;
+            breakdown.braking_j += (credited - p_motor) * dt;
+        }
         last_out = out;
 
         let touching = scene.step(f_drive + f_fric);
@@ -592,7 +799,11 @@ pub fn run_episode(
         sim_steps: steps,
         slot_s,
         energy_realised_j: energy,
-        energy_planned_j: planned_slot.iter().sum(),
+        energy_planned_j: planned_slot.iter().sum::<f64>() + accel_of(&wps),
+        energy_planned_acceleration_j: accel_of(&wps),
+        energy_planned_initial_j,
+        replans,
+        energy_breakdown: breakdown,
         energy_regenerated_j: regen,
         waiting_slots: waiting.len(),
         energy_waiting_realised_j: waiting.iter().map(|s| s.energy_j).sum(),
@@ -621,7 +832,7 @@ pub fn run_episode(
         rms_tracking_error_m: (err_sq / (steps + 1) as f64).sqrt(),
         max_tracking_error_m: err_max,
         max_waypoint_error_m: wp_err_max,
-        final_error_m: (final_pos - waypoints[k_slots]).norm(),
+        final_error_m: (final_pos - wps[k_slots]).norm(),
         saturated_steps,
         slots,
         drive,

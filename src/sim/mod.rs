@@ -15,8 +15,9 @@ pub mod physics;
 pub mod tracker;
 
 pub use episode::{
-    run_episode, CollisionRecord, Episode, EpisodeObserver, EpisodeOptions, EpisodeStart, SimError,
-    SlotSample, Telemetry,
+    run_episode, run_episode_replanning, CollisionRecord, EnergyBreakdown, Episode,
+    EpisodeObserver, EpisodeOptions, EpisodeStart, ReplanRecord, Replanned, Replanner, SimError,
+    SlotSample, SlotState, Telemetry,
 };
 pub use motor::{DcDrive, DriveError, DriveOutput};
 pub use physics::{Contact, PhysicsScene};

@@ -215,6 +215,10 @@ pub struct SimFile {
     pub telemetry_hz: f64,
     /// Seed of the fading draws of an episode (overridden by `--seed`).
     pub seed: u64,
+    /// Width of the velocity blend at each slot boundary of the reference trajectory (s):
+    /// 0 tracks the plan's straight segments with their velocity jumps; absent: half a slot.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blend_s: Option<f64>,
 }
 
 impl Default for SimFile {
@@ -223,6 +227,7 @@ impl Default for SimFile {
             step_s: 0.005,
             telemetry_hz: 20.0,
             seed: 0,
+            blend_s: None,
         }
     }
 }

@@ -301,6 +301,7 @@ impl World {
                 step_s: f.sim.step_s,
                 telemetry_hz: f.sim.telemetry_hz,
                 seed: f.sim.seed,
+                blend_s: f.sim.blend_s.unwrap_or(0.5 * f.mission.slot_s),
             },
             obstacles,
             file,

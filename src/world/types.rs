@@ -190,4 +190,6 @@ pub struct SimSettings {
     pub telemetry_hz: f64,
     /// Fading seed.
     pub seed: u64,
+    /// Velocity blend of the reference at each slot boundary (s; 0: the linear reference).
+    pub blend_s: f64,
 }

@@ -310,6 +310,19 @@ impl Validator<'_> {
                 ),
             ));
         }
+        if let Some(b) = s.blend_s {
+            let b = self.non_negative("sim.blend_s", b)?;
+            if b > 0.5 * slot {
+                return Err(self.err(
+                    "sim.blend_s",
+                    format!(
+                        "{b} s is longer than half a slot (mission.slot_s / 2 = {} s): the \
+                         blends of one slot would overlap",
+                        0.5 * slot
+                    ),
+                ));
+            }
+        }
         if let Some(c) = f.radio.coherence_s {
             let c = self.positive("radio.coherence_s", c)?;
             if c < step {

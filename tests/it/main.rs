@@ -32,6 +32,7 @@ mod radio_findings;
 mod radio_map;
 mod radio_montecarlo;
 mod regression;
+mod replan;
 mod shadow;
 mod shadow_world;
 mod sim_episode;

@@ -55,6 +55,9 @@ struct Expect {
     throughput_above_gbps: Option<f64>,
     /// (realised − planned)/planned energy at most this (%).
     energy_gap_below_pct: Option<f64>,
+    /// |realised − planned| / planned below this (%): the planned energy predicts the realised.
+    #[serde(default)]
+    energy_gap_within_pct: Option<f64>,
 }
 
 fn corpus() -> Vec<PathBuf> {
@@ -189,6 +192,15 @@ fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
         if gap >= g {
             fails.push(format!(
                 "energy gap {gap:+.2}% (planned {:.1} J, realised {:.1} J), expected < {g}%",
+                ep.energy_planned_j, ep.energy_realised_j
+            ));
+        }
+    }
+    if let Some(g) = e.energy_gap_within_pct {
+        let gap = 100.0 * ep.energy_gap_j() / ep.energy_planned_j;
+        if gap.abs() >= g {
+            fails.push(format!(
+                "energy gap {gap:+.2}% (planned {:.1} J, realised {:.1} J), expected within ±{g}%",
                 ep.energy_planned_j, ep.energy_realised_j
             ));
         }

@@ -41,16 +41,20 @@ fn constant_speed_power_matches_the_energy_model() {
     let e = world.robot.energy;
     let v = 2.0;
     // After the start transient (ω_n = 8 rad/s: e^-8t is 1e-14 by slot 5) the speed is
-    // constant and the drive power is the model's.
-    for s in &ep.slots[6..20] {
+    // constant and the drive power is the model's, up to the blend into the last segment
+    // (the blended reference drives it at d/(Δt − τ) to ramp down to rest on time, and
+    // speeds up over [19 − τ, 19 + τ]: slot 18→19 is the last steady one).
+    for s in &ep.slots[6..19] {
         let p = s.energy_j / ep.slot_s;
         let rel = (p - e.power_w(v)).abs() / e.power_w(v);
         assert!(rel < 1e-3, "slot {}: {p} W vs {} W", s.k, e.power_w(v));
     }
     // The start from rest to 2 m/s saturates the drive for a moment.
     assert!(ep.max_tracking_error_m < 0.3, "{}", ep.max_tracking_error_m);
-    // After the transient the robot is on the reference.
-    for s in &ep.slots[6..] {
+    // After the transient the robot is on the reference, which passes through the waypoints
+    // where the velocity does not change (a blend cuts a corner by |Δv|·blend_s/8 only where
+    // it does: at slot 19, and the final waypoint is reached at rest).
+    for s in ep.slots[6..19].iter().chain(&ep.slots[20..]) {
         let d = Vec2::new(s.position[0] - s.waypoint[0], s.position[1] - s.waypoint[1]);
         assert!(d.norm() < 1e-3, "slot {} off by {}", s.k, d.norm());
     }

@@ -1,0 +1,174 @@
+//! Receding-horizon replanning (issue 11 §4): at slot boundaries the remaining slots are
+//! re-solved from the robot's true position with the bit budget that is left, warm-started
+//! from the plan in force ([`crate::plan::replan`]).
+//!
+//! **The budget.** The episode must deliver K·Δt·r_min bits. At boundary k, with B_k bits
+//! delivered (the realised throughput integral so far), the remaining K − k slots must
+//! average r_k = (K·Δt·r_min − B_k)/((K − k)·Δt); r_k ≤ 0 means the budget is met and the
+//! re-solve only minimises energy. The promise, obstacle mode and chance constraint are the
+//! initial plan's: with `--qos-confidence P` (LOS-aware) every re-solve keeps
+//! P(remaining average ≥ r_k) ≥ P′ over the fading still to come; with the paper's margin
+//! search, the margin δ found at t = 0 is added to r_k.
+//!
+//! **When.** [`ReplanMode::Slot`] re-solves at every boundary 1 ≤ k < K.
+//! [`ReplanMode::Shortfall`] re-solves only when the plan in force no longer meets r_k by its
+//! own promise (and chance value): when the realised bits fell behind what the plan assumed.
+//!
+//! **What the re-solve does not know.** P4 is kinematic (eq. en_mot has no acceleration), so
+//! the robot's velocity enters only through the tracker, which starts from it; the new
+//! reference starts at the true position, so the tracking error restarts from zero.
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::Vec2;
+use crate::plan::chance::Chance;
+use crate::plan::{replan, PlanOptions, Problem, Promise};
+use crate::sim::{ReplanRecord, Replanned, Replanner, SlotState};
+
+/// When an episode replans.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, Hash)]
+#[serde(rename_all = "lowercase")]
+pub enum ReplanMode {
+    /// Open loop: the initial plan is tracked to the end.
+    #[default]
+    Off,
+    /// At every slot boundary.
+    Slot,
+    /// At a slot boundary where the plan in force no longer meets the bit budget left.
+    Shortfall,
+}
+
+impl ReplanMode {
+    /// `off`, `slot` or `shortfall`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ReplanMode::Off => "off",
+            ReplanMode::Slot => "slot",
+            ReplanMode::Shortfall => "shortfall",
+        }
+    }
+}
+
+/// The receding-horizon replanner of an episode.
+#[derive(Debug, Clone)]
+pub struct Receding {
+    mode: ReplanMode,
+    problem: Problem,
+    promise: Promise,
+    options: PlanOptions,
+    chance: Option<Chance>,
+    margin_bps: f64,
+}
+
+impl Receding {
+    /// Replans `problem` (the whole episode's) in `mode` with `promise` and `options` (the
+    /// initial plan's, the chance constraint included), adding `margin_bps` to every remaining
+    /// budget's rate (the paper's QoS margin; 0 otherwise).
+    pub fn new(
+        mode: ReplanMode,
+        problem: Problem,
+        promise: Promise,
+        options: PlanOptions,
+        margin_bps: f64,
+    ) -> Receding {
+        let chance = options
+            .chance_confidence
+            .map(|pc| Chance::for_problem(&problem, pc));
+        Receding {
+            mode,
+            chance,
+            problem,
+            promise,
+            options,
+            margin_bps,
+        }
+    }
+
+    /// The rate the remaining slots must average at boundary `k` after `bits` delivered
+    /// (bit/s, margin included; ≤ 0 when the budget is met).
+    pub fn remaining_rate_bps(&self, k: usize, bits: f64) -> f64 {
+        let m = &self.problem.mission;
+        let left = (m.timeslots - k) as f64 * m.slot_s;
+        let need = m.rate_min_bps * m.timeslots as f64 * m.slot_s - bits;
+        need / left + self.margin_bps
+    }
+
+    /// True when `waypoints` (q_k..q_K of `sub`) meet `sub`'s r_min by the promise and, with
+    /// the chance constraint, by its chance value.
+    fn meets(&self, sub: &Problem, waypoints: &[Vec2]) -> bool {
+        let r = sub.mission.rate_min_bps;
+        if r <= 0.0 {
+            return true;
+        }
+        if self.promise.average_rate_bps(sub, waypoints) < r {
+            return false;
+        }
+        self.chance.as_ref().is_none_or(|ch| {
+            crate::plan::sco::chance_rate_bps(sub, &self.promise, ch, waypoints) >= r
+        })
+    }
+}
+
+impl Replanner for Receding {
+    fn replan(&mut self, st: &SlotState<'_>) -> Option<Replanned> {
+        if self.mode == ReplanMode::Off {
+            return None;
+        }
+        let t0 = Instant::now();
+        let k = st.k;
+        let k_left = self.problem.mission.timeslots - k;
+        let r_left = self.remaining_rate_bps(k, st.bits_delivered);
+        let sub = self
+            .problem
+            .remaining(st.position, st.velocity, k_left, r_left.max(0.0));
+        let warm: Vec<Vec2> = std::iter::once(st.position)
+            .chain(st.waypoints[k + 1..].iter().copied())
+            .collect();
+        let reason = match self.mode {
+            ReplanMode::Off => return None,
+            ReplanMode::Slot => "slot".to_string(),
+            ReplanMode::Shortfall => {
+                if self.meets(&sub, &warm) {
+                    return None;
+                }
+                format!(
+                    "shortfall: the plan in force promises {:.3} Gbit/s over the remaining \
+                     slots, {:.3} needed",
+                    self.promise.average_rate_bps(&sub, &warm) / 1e9,
+                    r_left / 1e9
+                )
+            }
+        };
+        let p = replan(
+            &sub,
+            self.promise,
+            &self.options,
+            self.chance.as_ref(),
+            &warm,
+        );
+        if p.waypoints.len() != k_left + 1 {
+            // No path at all from here (the goal out of reach of the graph): keep the plan.
+            return None;
+        }
+        let record = ReplanRecord {
+            k,
+            t_s: st.t_s,
+            position: [st.position.x, st.position.y],
+            speed_mps: st.velocity.norm(),
+            bits_delivered: st.bits_delivered,
+            rate_min_remaining_bps: r_left,
+            reason,
+            energy_planned_j: p.energy_j,
+            avg_rate_bps_promised: p.avg_rate_bps_model,
+            feasible: p.feasible,
+            message: p.message.clone(),
+            solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+        };
+        Some(Replanned {
+            waypoints: p.waypoints,
+            record,
+        })
+    }
+}

@@ -1,0 +1,139 @@
+//! Receding-horizon replanning (issue 11 §4) and the planned acceleration energy (§3), on the
+//! real pipeline.
+
+use irsbot::pipeline::{self, PlanStage, RadioStage, ReplanMode, SimulateOptions};
+use irsbot::plan::PlanOptions;
+use irsbot::qos::QosOptions;
+use irsbot::world::{Overrides, World};
+
+fn paper(m: i64, r: f64) -> World {
+    World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml"))
+        .expect("paper")
+        .with_overrides(&Overrides {
+            irs_elements: Some(m),
+            rate_min_gbps: Some(r),
+            ..Default::default()
+        })
+        .expect("valid")
+}
+
+fn episode(w: &World, opts: &PlanOptions, mode: ReplanMode, seed: u64) -> pipeline::EpisodeReport {
+    let radio = RadioStage::build_for(w, opts.rate_model, false);
+    let plan = PlanStage::build(w, &radio, opts, &QosOptions::default());
+    pipeline::simulate(
+        w,
+        &radio,
+        &plan,
+        &SimulateOptions {
+            seed,
+            replan: mode,
+            ..Default::default()
+        },
+    )
+    .expect("episode")
+}
+
+/// `--replan slot` re-solves at every boundary 1 ≤ k < K from the true state, with the bit
+/// budget left: r_k = (K·Δt·r_min − B_k)/((K − k)·Δt), B_k the bits delivered before t_k.
+#[test]
+fn slot_replanning_keeps_the_bit_budget_and_reaches_the_goal() {
+    let w = paper(64, 1.5);
+    let rep = episode(&w, &PlanOptions::default(), ReplanMode::Slot, 3);
+    let ep = rep.episode.expect("simulated");
+    let (k_all, dt, r) = (
+        w.mission.timeslots,
+        w.mission.slot_s,
+        w.mission.rate_min_bps,
+    );
+    assert!(
+        ep.replans.len() >= k_all - 2,
+        "{} replans",
+        ep.replans.len()
+    );
+    let mut last_bits = 0.0;
+    for (i, rec) in ep.replans.iter().enumerate() {
+        assert!(rec.k >= 1 && rec.k < k_all);
+        assert!(i == 0 || rec.k > ep.replans[i - 1].k);
+        assert!((rec.t_s - rec.k as f64 * dt).abs() < 1e-9);
+        let want = (k_all as f64 * dt * r - rec.bits_delivered) / ((k_all - rec.k) as f64 * dt);
+        assert!((rec.rate_min_remaining_bps - want).abs() <= 1e-9 * want.abs().max(1.0));
+        assert!(rec.bits_delivered >= last_bits);
+        last_bits = rec.bits_delivered;
+        // The slot sample at k is where the robot was when it replanned.
+        let s = &ep.slots[rec.k];
+        assert_eq!(rec.position, s.position);
+    }
+    assert!(ep.bits_delivered >= last_bits);
+    assert_eq!(ep.collision_count(), 0);
+    assert!(
+        ep.final_error_m < 0.05,
+        "{} m from the goal",
+        ep.final_error_m
+    );
+    assert_eq!(rep.summary.replans, Some(ep.replans.len()));
+    assert_eq!(rep.summary.replan, ReplanMode::Slot);
+}
+
+/// `--replan shortfall` never replans a plan that keeps its budget: with r_min far below what
+/// ME delivers, the episode is the open-loop one, bit for bit.
+#[test]
+fn shortfall_without_a_shortfall_is_open_loop() {
+    let w = paper(64, 0.5);
+    let open = episode(&w, &PlanOptions::default(), ReplanMode::Off, 1);
+    let short = episode(&w, &PlanOptions::default(), ReplanMode::Shortfall, 1);
+    let (a, b) = (open.episode.unwrap(), short.episode.unwrap());
+    assert!(b.replans.is_empty());
+    assert_eq!(a.energy_realised_j.to_bits(), b.energy_realised_j.to_bits());
+    assert_eq!(a.bits_delivered.to_bits(), b.bits_delivered.to_bits());
+}
+
+/// Same seed, same replans and results (the wall-clock `solve_ms` aside).
+#[test]
+fn replanning_is_deterministic() {
+    let w = paper(64, 1.5);
+    let run = || {
+        let r = episode(&w, &PlanOptions::default(), ReplanMode::Shortfall, 5);
+        let e = r.episode.unwrap();
+        (
+            e.energy_realised_j.to_bits(),
+            e.bits_delivered.to_bits(),
+            e.replans
+                .iter()
+                .map(|x| (x.k, x.energy_planned_j.to_bits(), x.message.clone()))
+                .collect::<Vec<_>>(),
+        )
+    };
+    assert_eq!(run(), run());
+}
+
+/// `--energy-model drive` plans the copper loss of the reference's velocity changes
+/// (plan::accel): the planned energy predicts the realised one within ±3% (issue 11 §3), on
+/// both paper worlds, where eq. en_mot alone under-predicts it by more than 5%.
+#[test]
+fn drive_energy_model_predicts_the_realised_energy() {
+    for (file, m, r) in [("paper.toml", 64, 1.5), ("paper-calibrated.toml", 64, 2.3)] {
+        let w = World::from_file(format!("{}/worlds/{file}", env!("CARGO_MANIFEST_DIR")))
+            .unwrap()
+            .with_overrides(&Overrides {
+                irs_elements: Some(m),
+                rate_min_gbps: Some(r),
+                ..Default::default()
+            })
+            .unwrap();
+        let drive = episode(&w, &PlanOptions::default(), ReplanMode::Off, 0);
+        let ep = drive.episode.unwrap();
+        let gap = ep.energy_gap_j() / ep.energy_planned_j;
+        assert!(gap.abs() < 0.03, "{file}: gap {:+.2}%", 100.0 * gap);
+        assert!(ep.energy_planned_acceleration_j > 0.0);
+        let en_mot = ep.energy_planned_j - ep.energy_planned_acceleration_j;
+        assert!(
+            ep.energy_realised_j > 1.05 * en_mot,
+            "{file}: en_mot {en_mot} J already predicts {} J",
+            ep.energy_realised_j
+        );
+        // The breakdown adds up: realised − en_mot, by cause.
+        let b = ep.energy_breakdown;
+        let total = ep.energy_realised_j - en_mot;
+        assert!((b.total_j() - total).abs() < 1e-6 * ep.energy_realised_j);
+    }
+}
