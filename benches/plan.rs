@@ -112,7 +112,7 @@ fn issue10(c: &mut Criterion) {
     g.bench_function("los_aware_calibrated_m64_r2.5", |b| {
         b.iter(|| {
             let p = Problem::from_world(black_box(&w));
-            let promise = Promise::los_aware(&p.env);
+            let promise = Promise::los_aware_for(&p);
             black_box(plan(&p, promise, &PlanOptions::default()))
         })
     });
@@ -124,7 +124,7 @@ fn issue10(c: &mut Criterion) {
         };
         b.iter(|| {
             let p = Problem::from_world(black_box(&w));
-            let promise = Promise::los_aware(&p.env);
+            let promise = Promise::los_aware_for(&p);
             black_box(plan_with_qos(&p, promise, &PlanOptions::default(), &q))
         })
     });

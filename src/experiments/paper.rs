@@ -81,7 +81,7 @@ pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, Experimen
             let pm = Problem::from_world(&w);
             let promise = match cfg.plan.rate_model {
                 crate::rate_model::RateModelKind::Paper => plan::Promise::paper(fit.model),
-                crate::rate_model::RateModelKind::LosAware => plan::Promise::los_aware(&pm.env),
+                crate::rate_model::RateModelKind::LosAware => plan::Promise::los_aware_for(&pm),
             };
             let mr_path = gm.max_rate(&plan::node_map_rates(&pm, &gm.nodes));
             let plans = cfg

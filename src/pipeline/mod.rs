@@ -184,7 +184,7 @@ impl PlanStage {
                 };
                 Promise::paper(model)
             }
-            RateModelKind::LosAware => Promise::los_aware(&problem.env),
+            RateModelKind::LosAware => Promise::los_aware_for(&problem),
         };
         let model_ms = match (opts.rate_model, &radio.fit) {
             (RateModelKind::Paper, Some(_)) => radio.fit_ms,

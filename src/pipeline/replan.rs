@@ -97,17 +97,17 @@ impl Receding {
 
     /// True when `waypoints` (q_k..q_K of `sub`) meet `sub`'s r_min by the promise and, with
     /// the chance constraint, by its chance value.
-    fn meets(&self, sub: &Problem, waypoints: &[Vec2]) -> bool {
+    fn meets(&self, sub: &Problem, promise: &Promise, waypoints: &[Vec2]) -> bool {
         let r = sub.mission.rate_min_bps;
         if r <= 0.0 {
             return true;
         }
-        if self.promise.average_rate_bps(sub, waypoints) < r {
+        if promise.average_rate_bps(sub, waypoints) < r {
             return false;
         }
-        self.chance.as_ref().is_none_or(|ch| {
-            crate::plan::sco::chance_rate_bps(sub, &self.promise, ch, waypoints) >= r
-        })
+        self.chance
+            .as_ref()
+            .is_none_or(|ch| crate::plan::sco::chance_rate_bps(sub, promise, ch, waypoints) >= r)
     }
 }
 
@@ -123,6 +123,9 @@ impl Replanner for Receding {
         let sub = self
             .problem
             .remaining(st.position, st.velocity, k_left, r_left.max(0.0));
+        // The promise of the remaining slots samples the reference the robot will track from
+        // here: starting at its velocity.
+        let promise = self.promise.with_start_velocity(st.velocity);
         let warm: Vec<Vec2> = std::iter::once(st.position)
             .chain(st.waypoints[k + 1..].iter().copied())
             .collect();
@@ -130,24 +133,18 @@ impl Replanner for Receding {
             ReplanMode::Off => return None,
             ReplanMode::Slot => "slot".to_string(),
             ReplanMode::Shortfall => {
-                if self.meets(&sub, &warm) {
+                if self.meets(&sub, &promise, &warm) {
                     return None;
                 }
                 format!(
                     "shortfall: the plan in force promises {:.3} Gbit/s over the remaining \
                      slots, {:.3} needed",
-                    self.promise.average_rate_bps(&sub, &warm) / 1e9,
+                    promise.average_rate_bps(&sub, &warm) / 1e9,
                     r_left / 1e9
                 )
             }
         };
-        let p = replan(
-            &sub,
-            self.promise,
-            &self.options,
-            self.chance.as_ref(),
-            &warm,
-        );
+        let p = replan(&sub, promise, &self.options, self.chance.as_ref(), &warm);
         if p.waypoints.len() != k_left + 1 {
             // No path at all from here (the goal out of reach of the graph): keep the plan.
             return None;

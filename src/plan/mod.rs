@@ -786,9 +786,9 @@ fn fill_final(result: &mut Plan, problem: &Problem, promise: &Promise, it: &Iter
         RateModel::Classes(_) => it.avg_rate_bps_map,
     };
     result.avg_rate_bps_map_waypoints =
-        promise::map_time_average_bps(&problem.env, &it.waypoints, 1);
+        promise.map_time_average_bps(&problem.env, &it.waypoints, 1);
     result.avg_rate_bps_map_integral =
-        promise::map_time_average_bps(&problem.env, &it.waypoints, promise::INTEGRAL_SUBSAMPLES);
+        promise.map_time_average_bps(&problem.env, &it.waypoints, promise::INTEGRAL_SUBSAMPLES);
 }
 
 /// Algorithm 1's SCO loop from `iters[0]`, appending accepted iterates.

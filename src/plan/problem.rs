@@ -47,6 +47,9 @@ pub struct Problem {
     /// The acceleration term of the planned energy ([`super::accel`]); `None`: eq. en_mot
     /// alone, the paper's energy (`--energy-model paper`, or a linear reference).
     pub acceleration: Option<AccelerationCost>,
+    /// The velocity blend of the reference the simulated robot tracks (`sim.blend_s` > 0),
+    /// which a LOS-aware promise samples ([`super::promise::Blend`]).
+    pub reference_blend: Option<super::promise::Blend>,
 }
 
 impl Problem {
@@ -81,6 +84,11 @@ impl Problem {
             }),
             env,
             acceleration: AccelerationCost::of_world(w),
+            reference_blend: (w.sim.blend_s > 0.0).then(|| super::promise::Blend {
+                tau_s: 0.5 * w.sim.blend_s,
+                slot_s: w.mission.slot_s,
+                v0: Vec2::zeros(),
+            }),
         }
     }
 
@@ -138,6 +146,9 @@ impl Problem {
         let mut p = self.clone();
         if let Some(a) = &mut p.acceleration {
             a.v0 = velocity;
+        }
+        if let Some(b) = &mut p.reference_blend {
+            b.v0 = velocity;
         }
         p.robot.start_m = start;
         p.mission.timeslots = slots;

@@ -13,6 +13,14 @@
 //!
 //! The paper is `Promise::paper(fitted)`: fitted model, paper average, S = 1. The LOS-aware
 //! default is `Promise::los_aware(env)`: exact class models, trapezoid, S = 8.
+//!
+//! **The path sampled.** With a [`Blend`] ([`Promise::on_reference`]) the samples lie on the
+//! path the simulated robot is told to drive, the velocity-blended reference of
+//! [`crate::sim::Reference::blended`], at the same instants: near each slot boundary it cuts
+//! the corner, and the first and last segments are driven faster to ramp from the start
+//! velocity and down to rest. Each sample is still an affine function of at most four
+//! waypoints (and the start velocity), so P4's rows keep their form. Without one they lie on
+//! the straight segments at constant speed (the paper's path).
 
 use serde::Serialize;
 
@@ -51,17 +59,153 @@ pub struct Promise {
     pub average: Averaging,
     /// Sub-intervals per segment S (≥ 1).
     pub subsamples: usize,
+    /// The reference's velocity blend, when the samples follow it (module docs).
+    #[serde(skip)]
+    pub blend: Option<Blend>,
 }
 
-/// One sample of a path: the point (1 − τ)·q_seg + τ·q_{seg+1}.
+/// The velocity blend of the reference the robot tracks ([`crate::sim::Reference::blended`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Blend {
+    /// Half the blend width, τ = `sim.blend_s`/2 (s).
+    pub tau_s: f64,
+    /// Slot length Δt (s).
+    pub slot_s: f64,
+    /// The velocity at q_0 (m/s; zero at an episode's start).
+    pub v0: Vec2,
+}
+
+/// One sample of a path: the point Σ c·q_k + c_v·v₀ at time (seg + τ)·Δt.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// The segment's first waypoint index.
+    /// The slot the sample's time lies in (its segment, for straight segments).
     pub seg: usize,
-    /// The fraction τ ∈ [0, 1] along the segment.
+    /// The fraction τ ∈ [0, 1] of the slot (along the segment, for straight segments).
     pub tau: f64,
     /// The point (m).
     pub p: Vec2,
+    /// (k, c): the point's coefficients on the waypoints (`n` of them used).
+    pub w: [(usize, f64); 4],
+    /// Coefficients used in `w`.
+    pub n: usize,
+    /// The coefficient c_v of the start velocity.
+    pub v0w: f64,
+}
+
+impl Sample {
+    /// The used (k, c) pairs.
+    pub fn weights(&self) -> &[(usize, f64)] {
+        &self.w[..self.n]
+    }
+}
+
+/// A sparse affine form Σ c·q_k + c_v·v₀ with at most four waypoints.
+#[derive(Debug, Clone, Copy, Default)]
+struct Lin {
+    w: [(usize, f64); 4],
+    n: usize,
+    v0: f64,
+}
+
+impl Lin {
+    fn q(k: usize) -> Lin {
+        let mut l = Lin::default();
+        l.w[0] = (k, 1.0);
+        l.n = 1;
+        l
+    }
+    fn v0() -> Lin {
+        Lin {
+            v0: 1.0,
+            ..Lin::default()
+        }
+    }
+    fn axpy(mut self, a: f64, o: &Lin) -> Lin {
+        for &(k, c) in &o.w[..o.n] {
+            match self.w[..self.n].iter().position(|x| x.0 == k) {
+                Some(i) => self.w[i].1 += a * c,
+                None => {
+                    self.w[self.n] = (k, a * c);
+                    self.n += 1;
+                }
+            }
+        }
+        self.v0 += a * o.v0;
+        self
+    }
+    fn scale(mut self, a: f64) -> Lin {
+        for x in &mut self.w[..self.n] {
+            x.1 *= a;
+        }
+        self.v0 *= a;
+        self
+    }
+}
+
+impl Blend {
+    /// The sample of the blended reference through q_0..q_K (`k_slots` = K) at time `t`
+    /// (0 ≤ t ≤ K·Δt), as an affine form (module docs of [`crate::sim::tracker`] for the
+    /// knots: the same construction, in closed form per knot).
+    fn sample(&self, k_slots: usize, t: f64) -> Lin {
+        let (tau, dt) = (self.tau_s, self.slot_s);
+        // u_j = s_j·(q_{j+1} − q_j) − o_j·v0, as in plan::accel.
+        let u = |j: usize| -> Lin {
+            let (s, o) = match (j == 0, j + 1 == k_slots) {
+                (true, true) => (1.0 / (dt - 2.0 * tau), tau / (dt - 2.0 * tau)),
+                (true, false) => (1.0 / (dt - tau), tau / (dt - tau)),
+                (false, true) => (1.0 / (dt - tau), 0.0),
+                (false, false) => (1.0 / dt, 0.0),
+            };
+            Lin::q(j + 1)
+                .scale(s)
+                .axpy(-s, &Lin::q(j))
+                .axpy(-o, &Lin::v0())
+        };
+        // The knot interval holding t: (T_a, V_a, P_a), (T_b, V_b).
+        let kk = k_slots;
+        let t_end = kk as f64 * dt;
+        let zero = Lin::default();
+        let (ta, va, pa, tb, vb) = if t < 2.0 * tau {
+            let u0 = u(0);
+            (0.0, Lin::v0(), Lin::q(0), 2.0 * tau, u0)
+        } else if t >= t_end - 2.0 * tau {
+            let ul = u(kk - 1);
+            // P = q_K − u_{K−1}·τ at T = t_K − 2τ (the ramp to rest adds u·τ).
+            let pa = Lin::q(kk).axpy(-tau, &ul);
+            (t_end - 2.0 * tau, ul, pa, t_end, zero)
+        } else {
+            // Between the ramps: on line j, or in the blend of boundary j.
+            let j = ((t / dt).round() as usize).clamp(1, kk.max(1));
+            let tj = j as f64 * dt;
+            if kk >= 2 && j < kk && (t - tj).abs() < tau {
+                let (ua, ub) = (u(j - 1), u(j));
+                let pa = Lin::q(j).axpy(-tau, &ua);
+                (tj - tau, ua, pa, tj + tau, ub)
+            } else {
+                // On the line of segment m = ⌊t/Δt⌋: it passes through q_{m+1} at t_{m+1} for
+                // m = 0 and through q_m at t_m otherwise; a constant velocity.
+                let m = ((t / dt).floor() as usize).min(kk - 1);
+                let um = u(m);
+                let (anchor, t_anchor) = if kk == 1 {
+                    (Lin::q(1), dt - tau)
+                } else if m == 0 {
+                    (Lin::q(1), dt)
+                } else {
+                    (Lin::q(m), m as f64 * dt)
+                };
+                let pa = anchor.axpy(t - t_anchor, &um);
+                (t, um, pa, t, um)
+            }
+        };
+        let h = tb - ta;
+        let s = t - ta;
+        if h <= 0.0 {
+            return pa;
+        }
+        pa.axpy(s, &va)
+            .axpy(0.5 * s * s / h, &vb)
+            .axpy(-0.5 * s * s / h, &va)
+    }
 }
 
 impl Promise {
@@ -71,6 +215,7 @@ impl Promise {
             model: RateModel::Fitted(fitted),
             average: Averaging::Paper,
             subsamples: 1,
+            blend: None,
         }
     }
 
@@ -81,7 +226,39 @@ impl Promise {
             model: RateModel::Classes(exact_class_models(env)),
             average: Averaging::Trapezoid,
             subsamples: LOS_AWARE_SUBSAMPLES,
+            blend: None,
         }
+    }
+
+    /// The LOS-aware promise of `problem`, its samples on the reference the robot tracks
+    /// (the blended one unless `sim.blend_s` is 0).
+    pub fn los_aware_for(problem: &Problem) -> Promise {
+        Promise::los_aware(&problem.env).on_reference(problem.reference_blend)
+    }
+
+    /// The same promise with its samples on the blended reference of `blend` (module docs);
+    /// `None` keeps the straight segments.
+    pub fn on_reference(self, blend: Option<Blend>) -> Promise {
+        Promise { blend, ..self }
+    }
+
+    /// The same promise from start velocity `v0` (a replan from a moving robot).
+    pub fn with_start_velocity(self, v0: Vec2) -> Promise {
+        Promise {
+            blend: self.blend.map(|b| Blend { v0, ..b }),
+            ..self
+        }
+    }
+
+    /// The trapezoid time average of the exact mean-map rate along the path the promise
+    /// samples, with `s` sub-intervals per slot (bit/s); with [`INTEGRAL_SUBSAMPLES`] it
+    /// estimates (1/(KΔt))·∫ r dt along the path the robot is told to drive.
+    pub fn map_time_average_bps(&self, env: &RadioEnv, waypoints: &[Vec2], s: usize) -> f64 {
+        let r: Vec<f64> = sample_path(waypoints, s, self.blend.as_ref())
+            .iter()
+            .map(|x| env.mean_map_rate_bps(x.p))
+            .collect();
+        Averaging::Trapezoid.average(&r)
     }
 
     /// The kind of model.
@@ -99,7 +276,7 @@ impl Promise {
 
     /// The samples of `waypoints` (module docs): K·S + 1 points, in time order.
     pub fn samples(&self, waypoints: &[Vec2]) -> Vec<Sample> {
-        samples_of(waypoints, self.subsamples)
+        sample_path(waypoints, self.subsamples, self.blend.as_ref())
     }
 
     /// The model in force at `q` with LOS state `los` (ignored by a fitted model).
@@ -151,26 +328,41 @@ impl Promise {
     /// A short description for reports: `paper (fitted, paper average)`, …
     pub fn describe(&self) -> String {
         format!(
-            "{} ({} average, {} sample(s) per segment)",
+            "{} ({} average, {} sample(s) per segment{})",
             self.kind().name(),
             self.average.name(),
-            self.subsamples
+            self.subsamples,
+            if self.blend.is_some() {
+                ", on the blended reference"
+            } else {
+                ""
+            }
         )
     }
 }
 
-/// The samples of `waypoints` with `s` sub-intervals per segment (K·s + 1 points; one point
-/// for one waypoint, none for none).
+/// The samples of `waypoints` with `s` sub-intervals per segment on straight segments (K·s + 1
+/// points; one point for one waypoint, none for none).
 pub fn samples_of(waypoints: &[Vec2], s: usize) -> Vec<Sample> {
+    sample_path(waypoints, s, None)
+}
+
+/// The samples of `waypoints` with `s` sub-intervals per slot, on the blended reference of
+/// `blend` or on straight segments.
+pub fn sample_path(waypoints: &[Vec2], s: usize, blend: Option<&Blend>) -> Vec<Sample> {
     let s = s.max(1);
+    let one = |seg: usize, tau: f64, p: Vec2, w: [(usize, f64); 4], n: usize| Sample {
+        seg,
+        tau,
+        p,
+        w,
+        n,
+        v0w: 0.0,
+    };
     if waypoints.len() < 2 {
         return waypoints
             .iter()
-            .map(|&p| Sample {
-                seg: 0,
-                tau: 0.0,
-                p,
-            })
+            .map(|&p| one(0, 0.0, p, [(0, 1.0); 4], 1))
             .collect();
     }
     let k = waypoints.len() - 1;
@@ -179,18 +371,41 @@ pub fn samples_of(waypoints: &[Vec2], s: usize) -> Vec<Sample> {
             let seg = (i / s).min(k - 1);
             let j = i - seg * s;
             let tau = j as f64 / s as f64;
-            let (a, b) = (waypoints[seg], waypoints[seg + 1]);
-            Sample {
-                seg,
-                tau,
-                p: a * (1.0 - tau) + b * tau,
+            match blend {
+                None => {
+                    let (a, b) = (waypoints[seg], waypoints[seg + 1]);
+                    let mut w = [(0, 0.0); 4];
+                    let mut n = 0;
+                    for (kk, c) in [(seg, 1.0 - tau), (seg + 1, tau)] {
+                        if c != 0.0 {
+                            w[n] = (kk, c);
+                            n += 1;
+                        }
+                    }
+                    one(seg, tau, a * (1.0 - tau) + b * tau, w, n)
+                }
+                Some(bl) => {
+                    let t = (seg as f64 + tau) * bl.slot_s;
+                    let l = bl.sample(k, t);
+                    let p = l.w[..l.n]
+                        .iter()
+                        .fold(bl.v0 * l.v0, |acc, &(kk, c)| acc + waypoints[kk] * c);
+                    Sample {
+                        seg,
+                        tau,
+                        p,
+                        w: l.w,
+                        n: l.n,
+                        v0w: l.v0,
+                    }
+                }
             }
         })
         .collect()
 }
 
-/// The trapezoid time average of the exact mean-map rate along a path travelled at constant
-/// speed per segment, with `s` sub-intervals per segment (bit/s). With
+/// The trapezoid time average of the exact mean-map rate along straight segments travelled at
+/// constant speed, with `s` sub-intervals per segment (bit/s). With
 /// [`INTEGRAL_SUBSAMPLES`] it estimates (1/(KΔt))·∫ r dt along the planned path.
 pub fn map_time_average_bps(env: &RadioEnv, waypoints: &[Vec2], s: usize) -> f64 {
     let r: Vec<f64> = samples_of(waypoints, s)

@@ -232,10 +232,11 @@ pub fn solve_p4_with(
     let irs = problem.irs.site;
     // The affine form of a sample's coordinate dd: (entries −c·x on the variable waypoints,
     // Σ c·q of the fixed ones), so that slack = b − A·x is the coordinate itself.
+    let v0 = promise.blend.map_or(Vec2::zeros(), |b| b.v0);
     let sample_affine = |smp: &super::promise::Sample, dd: usize| {
         let mut ent: Vec<(usize, f64)> = Vec::new();
-        let mut fixed = 0.0;
-        for (k, c) in [(smp.seg, 1.0 - smp.tau), (smp.seg + 1, smp.tau)] {
+        let mut fixed = smp.v0w * v0[dd];
+        for &(k, c) in smp.weights() {
             if c == 0.0 {
                 continue;
             }
@@ -258,9 +259,8 @@ pub fn solve_p4_with(
     let mut w_a = vec![0.0; n_samples];
     let mut w_i = vec![0.0; n_samples];
     let mut classes = Vec::with_capacity(n_samples);
-    let sample_var = |smp: &super::promise::Sample| {
-        (smp.tau < 1.0 && is_var(smp.seg)) || (smp.tau > 0.0 && is_var(smp.seg + 1))
-    };
+    let sample_var =
+        |smp: &super::promise::Sample| smp.weights().iter().any(|&(k, c)| c != 0.0 && is_var(k));
     for (i, smp) in samples.iter().enumerate() {
         let los = if promise.is_los_aware() {
             problem.env.los(smp.p)
@@ -388,7 +388,10 @@ pub fn solve_p4_with(
                     if planes.is_empty() {
                         continue;
                     }
-                    if all_clear {
+                    // On the blended reference a sample near a boundary depends on both
+                    // neighbouring segments, so the one-plane-per-segment argument does not
+                    // hold: every LOS sample gets its own plane.
+                    if all_clear && promise.blend.is_none() {
                         let nearest = planes
                             .iter()
                             .copied()

@@ -6,6 +6,7 @@
 //! regression::`).
 
 mod bad_worlds;
+mod blend;
 mod determinism;
 mod episode_cli;
 mod faults;

@@ -23,7 +23,9 @@ fn plan_json_has_the_issue_fields_and_a_png_is_written() {
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
     assert_eq!(v["feasible"], true);
-    assert!(v["initial"] == "ME" || v["initial"] == "MR");
+    assert!(["ME", "Lagrangian", "MR"]
+        .iter()
+        .any(|s| v["initial"] == *s));
     assert!(v["status"] == "converged" || v["status"] == "max_iterations");
     let its = v["iterations"].as_array().expect("iterations");
     assert!(its.len() >= 2);
