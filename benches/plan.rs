@@ -139,5 +139,52 @@ fn issue10(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(planner, benches, issue10);
+/// Issue 11 §4: one receding-horizon replan at the middle slot boundary (k = 15 of 30) of the
+/// paper world (M = 64, r_min = 1.5), from the plan's own waypoint q_15 moving at the plan's
+/// velocity there, with half the bit budget delivered: the warm-started SCO on the 15 slots
+/// left, plain and with the chance constraint of `--qos-confidence 0.95`.
+fn issue11(c: &mut Criterion) {
+    use irsbot::pipeline::{PlanStage, RadioStage, ReplanMode, ReplanPolicy};
+    use irsbot::qos::QosOptions;
+    use irsbot::sim::{Replanner, SlotState};
+    let w = load("paper")
+        .with_overrides(&irsbot::world::Overrides {
+            irs_elements: Some(64),
+            rate_min_gbps: Some(1.5),
+            seed: None,
+        })
+        .expect("world");
+    let opts = PlanOptions::default();
+    let radio = RadioStage::build_for(&w, opts.rate_model, false);
+    let mut g = c.benchmark_group("replan_issue11");
+    g.sample_size(30);
+    for (name, conf) in [
+        ("paper_m64_r1.5_k15", None),
+        ("paper_m64_r1.5_k15_confidence_0.95", Some(0.95)),
+    ] {
+        let qos = QosOptions {
+            confidence: conf,
+            ..QosOptions::default()
+        };
+        let stage = PlanStage::build(&w, &radio, &opts, &qos);
+        let wps = stage.plan().waypoints.clone();
+        let k = 15;
+        let dt = w.mission.slot_s;
+        let state = SlotState {
+            k,
+            t_s: k as f64 * dt,
+            position: wps[k],
+            velocity: (wps[k + 1] - wps[k - 1]) / (2.0 * dt),
+            bits_delivered: 0.5 * w.mission.rate_min_bps * w.mission.timeslots as f64 * dt,
+            waypoints: &wps,
+        };
+        let mut receding = stage.receding(ReplanPolicy::mode(ReplanMode::Slot));
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(receding.replan(black_box(&state))))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(planner, benches, issue10, issue11);
 criterion_main!(planner);

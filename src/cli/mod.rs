@@ -225,6 +225,45 @@ impl From<ReplanArg> for irsbot::pipeline::ReplanMode {
     }
 }
 
+/// The replanning flags shared by `run` and `sweep`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ReplanArgs {
+    /// Receding-horizon replanning: off (default), slot (re-solve the remaining slots at every
+    /// slot boundary from the robot's true position with the bit budget left) or shortfall
+    /// (only where the plan in force no longer meets that budget).
+    #[arg(long, value_enum, default_value_t = ReplanArg::Off)]
+    pub replan: ReplanArg,
+    /// The probability the re-solves keep for the remaining slots (default: the plan's
+    /// --qos-confidence); with `--replan shortfall` and no --qos-confidence, a plan on the mean
+    /// repaired with a margin only where it falls short.
+    #[arg(long, allow_hyphen_values = true)]
+    pub replan_confidence: Option<f64>,
+}
+
+impl ReplanArgs {
+    /// The policy, or the flag that is wrong.
+    pub fn policy(&self) -> Result<irsbot::pipeline::ReplanPolicy, CliError> {
+        if let Some(x) = self.replan_confidence {
+            if !(x > 0.0 && x < 1.0) {
+                return Err(usage(
+                    "--replan-confidence",
+                    format!("{x} is not a probability strictly between 0 and 1"),
+                ));
+            }
+            if self.replan == ReplanArg::Off {
+                return Err(usage(
+                    "--replan-confidence",
+                    "needs --replan slot or --replan shortfall",
+                ));
+            }
+        }
+        Ok(irsbot::pipeline::ReplanPolicy {
+            mode: self.replan.into(),
+            confidence: self.replan_confidence,
+        })
+    }
+}
+
 /// `--qos`: the promise the plan must keep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum QosArg {

@@ -29,11 +29,9 @@ pub struct RunArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Receding-horizon replanning: off (default), slot (re-solve the remaining slots at every
-    /// slot boundary from the robot's true position with the bit budget left) or shortfall
-    /// (only where the plan in force no longer meets that budget).
-    #[arg(long, value_enum, default_value_t = super::ReplanArg::Off)]
-    pub replan: super::ReplanArg,
+    /// Replanning.
+    #[command(flatten)]
+    pub replanning: super::ReplanArgs,
 }
 
 /// Runs `irsbot run`: [`pipeline::run`], then the summary on stdout.
@@ -63,7 +61,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
         recording: Some(path),
-        replan: args.replan.into(),
+        replan: args.replanning.policy()?,
         cancel,
         ..Default::default()
     };

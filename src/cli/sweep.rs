@@ -35,11 +35,9 @@ pub struct SweepArgs {
     /// Also write each episode's MCAP recording to `recordings/`.
     #[arg(long)]
     pub record: bool,
-    /// Receding-horizon replanning: off (default), slot (re-solve the remaining slots at every
-    /// slot boundary from the robot's true position with the bit budget left) or shortfall
-    /// (only where the plan in force no longer meets that budget).
-    #[arg(long, value_enum, default_value_t = super::ReplanArg::Off)]
-    pub replan: super::ReplanArg,
+    /// Replanning.
+    #[command(flatten)]
+    pub replanning: super::ReplanArgs,
     /// Planner and QoS options.
     #[command(flatten)]
     pub planner: super::PlannerArgs,
@@ -109,7 +107,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
         record: args.record,
-        replan: args.replan.into(),
+        replan: args.replanning.policy()?,
     };
     let grid = grid_of(&world, args, &options)?;
     let shard = match &args.shard {

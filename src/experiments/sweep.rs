@@ -494,7 +494,7 @@ pub struct SweepOptions {
     /// [`pipeline::default_recording_path`]).
     pub record: bool,
     /// Receding-horizon replanning in every episode.
-    pub replan: pipeline::ReplanMode,
+    pub replan: pipeline::ReplanPolicy,
 }
 
 impl SweepOptions {
@@ -515,8 +515,11 @@ impl SweepOptions {
             self.plan.rate_model.name(),
             name(serde_json::to_value(self.plan.starts)),
             self.plan.energy_model.name(),
-            self.replan.name()
-        )
+            self.replan.mode.name()
+        ) + &self
+            .replan
+            .confidence
+            .map_or(String::new(), |p| format!(",replan_confidence={p}"))
     }
 }
 

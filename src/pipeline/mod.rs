@@ -27,7 +27,7 @@ use crate::world::World;
 mod replan;
 mod summary;
 
-pub use replan::{Receding, ReplanMode};
+pub use replan::{Receding, ReplanMode, ReplanPolicy};
 pub use summary::EpisodeSummary;
 
 /// Why an episode could not be run to its end. An infeasible plan, a collision or a missed
@@ -66,7 +66,7 @@ pub struct Options {
     /// Tracking-controller gains.
     pub gains: TrackerGains,
     /// Receding-horizon replanning during the episode.
-    pub replan: ReplanMode,
+    pub replan: ReplanPolicy,
     /// Raised to stop the run.
     pub cancel: CancelToken,
 }
@@ -209,10 +209,17 @@ impl PlanStage {
     }
 
     /// The replanner of an episode tracking this plan: the plan's promise and options, the
-    /// chance constraint it was planned with (if any), and the paper's QoS margin.
-    pub fn receding(&self, mode: ReplanMode) -> Receding {
+    /// chance constraint it was planned with (or `policy.confidence`'s, P′ =
+    /// [`crate::qos::planning_confidence`]\(P\), with the LOS-aware promise), and the paper's
+    /// QoS margin.
+    pub fn receding(&self, policy: ReplanPolicy) -> Receding {
         let qp = &self.qos_plan;
-        let chance = qp.verification.as_ref().map(|v| v.planned_for);
+        let own = qp.verification.as_ref().map(|v| v.planned_for);
+        let chance = match policy.confidence {
+            Some(p) if self.promise.is_los_aware() => Some(crate::qos::planning_confidence(p)),
+            _ => own,
+        };
+        let mode = policy.mode;
         Receding::new(
             mode,
             self.problem.clone(),
@@ -254,7 +261,7 @@ pub struct SimulateOptions<'a> {
     /// Tracking-controller gains.
     pub gains: TrackerGains,
     /// Receding-horizon replanning.
-    pub replan: ReplanMode,
+    pub replan: ReplanPolicy,
     /// Raised to stop the run.
     pub cancel: CancelToken,
 }
@@ -273,7 +280,8 @@ pub fn simulate(
     let (seed, recording, cancel) = (o.seed, o.recording, &o.cancel);
     let p = plan.plan();
     let mut summary = EpisodeSummary::new(world, seed, radio, plan);
-    summary.replan = o.replan;
+    summary.replan = o.replan.mode;
+    summary.replan_confidence = o.replan.confidence;
     let mut receding = plan.receding(o.replan);
     let eo = EpisodeOptions {
         averaging: Some(plan.promise.average),

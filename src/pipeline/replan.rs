@@ -51,6 +51,27 @@ impl ReplanMode {
     }
 }
 
+/// How an episode replans: when, and with which chance constraint.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ReplanPolicy {
+    /// When.
+    pub mode: ReplanMode,
+    /// The probability the re-solves keep for the remaining slots (`--replan-confidence`),
+    /// when it is not the initial plan's `--qos-confidence`: a plan made on the mean and
+    /// repaired with a margin only where it falls short.
+    pub confidence: Option<f64>,
+}
+
+impl ReplanPolicy {
+    /// Replanning in `mode` with the initial plan's own chance constraint.
+    pub fn mode(mode: ReplanMode) -> ReplanPolicy {
+        ReplanPolicy {
+            mode,
+            confidence: None,
+        }
+    }
+}
+
 /// The receding-horizon replanner of an episode.
 #[derive(Debug, Clone)]
 pub struct Receding {

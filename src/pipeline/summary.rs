@@ -47,6 +47,9 @@ pub struct EpisodeSummary {
     /// it existed).
     #[serde(default)]
     pub replan: ReplanMode,
+    /// `--replan-confidence`: the probability the re-solves keep, when not the plan's own.
+    #[serde(default)]
+    pub replan_confidence: Option<f64>,
     /// True when the plan meets r_min by the promise in force.
     pub feasible: bool,
     /// Initial path of Algorithm 1.
@@ -226,6 +229,7 @@ impl EpisodeSummary {
                 RateModelKind::LosAware => None,
             },
             replan: ReplanMode::Off,
+            replan_confidence: None,
             episode_skipped: true,
             energy_planned_j: p.energy_j,
             energy_planned_executed_j: None,
@@ -316,8 +320,9 @@ impl EpisodeSummary {
     }
 
     /// Every number of the summary that is a float, by name (for the finiteness check).
-    fn floats(&self) -> [(&'static str, Option<f64>); 39] {
+    fn floats(&self) -> [(&'static str, Option<f64>); 40] {
         [
+            ("replan_confidence", self.replan_confidence),
             (
                 "energy_gap_speed_profile_j",
                 self.energy_gap_speed_profile_j,

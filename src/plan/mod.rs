@@ -729,6 +729,7 @@ pub fn replan(
     let warm_ok = warm.len() == k + 1
         && (warm[0] - problem.robot.start_m).norm() <= 1e-9
         && (warm[k] - problem.robot.goal_m).norm() <= 1e-9;
+    let mut why = String::from("the warm start does not fit the problem");
     if warm_ok {
         let t_sco = std::time::Instant::now();
         let mut iters = vec![iterate(problem, &promise, warm.to_vec(), 0.0)];
@@ -769,9 +770,15 @@ pub fn replan(
             result.iterations = iters;
             return result;
         }
+        why = format!(
+            "{:?}: {message}; promised {:.4} Gbit/s for {:.4}",
+            status,
+            last.avg_rate_bps / 1e9,
+            r_min / 1e9
+        );
     }
     let mut p = plan(problem, promise, opts);
-    p.message = format!("warm start failed, planned afresh: {}", p.message);
+    p.message = format!("warm start failed ({why}), planned afresh: {}", p.message);
     p
 }
 

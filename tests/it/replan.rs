@@ -26,7 +26,7 @@ fn episode(w: &World, opts: &PlanOptions, mode: ReplanMode, seed: u64) -> pipeli
         &plan,
         &SimulateOptions {
             seed,
-            replan: mode,
+            replan: irsbot::pipeline::ReplanPolicy::mode(mode),
             ..Default::default()
         },
     )
@@ -135,5 +135,27 @@ fn drive_energy_model_predicts_the_realised_energy() {
         let b = ep.energy_breakdown;
         let total = ep.energy_realised_j - en_mot;
         assert!((b.total_j() - total).abs() < 1e-6 * ep.energy_realised_j);
+    }
+}
+
+/// A bad `--replan-confidence` is an input error naming the flag (exit 2), and writes no
+/// recording.
+#[test]
+fn a_bad_replan_confidence_is_an_input_error() {
+    let out = std::env::temp_dir().join(format!("irsbot-rc-{}.mcap", std::process::id()));
+    for args in [
+        &["--replan", "slot", "--replan-confidence", "1.5"][..],
+        &["--replan-confidence", "0.9"][..],
+    ] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_irsbot"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["run", "worlds/paper.toml", "--out"])
+            .arg(&out)
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("--replan-confidence"));
+        assert!(!out.exists());
     }
 }
