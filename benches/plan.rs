@@ -140,9 +140,10 @@ fn issue10(c: &mut Criterion) {
 }
 
 /// Issue 11 §4: one receding-horizon replan at the middle slot boundary (k = 15 of 30) of the
-/// paper world (M = 64, r_min = 1.5), from the plan's own waypoint q_15 moving at the plan's
-/// velocity there, with half the bit budget delivered: the warm-started SCO on the 15 slots
-/// left, plain and with the chance constraint of `--qos-confidence 0.95`.
+/// paper world (M = 64, r_min = 1.5), with the robot on its reference at t_15 (the blended
+/// reference's position and velocity) and exactly on budget (the bits the plan's own promise,
+/// or chance value, expects by then): the warm-started SCO on the 15 slots left, plain and with the chance
+/// constraint of `--qos-confidence 0.95`.
 fn issue11(c: &mut Criterion) {
     use irsbot::pipeline::{PlanStage, RadioStage, ReplanMode, ReplanPolicy};
     use irsbot::qos::QosOptions;
@@ -170,12 +171,39 @@ fn issue11(c: &mut Criterion) {
         let wps = stage.plan().waypoints.clone();
         let k = 15;
         let dt = w.mission.slot_s;
+        // The robot on its reference at t_15 (position and velocity of the blended reference),
+        // and exactly on budget: the bits the plan's own promise expects by then.
+        let (position, velocity) = irsbot::sim::Reference::blended(
+            &wps,
+            0,
+            irsbot::geometry::Vec2::zeros(),
+            dt,
+            w.sim.blend_s,
+        )
+        .at(k as f64 * dt);
+        let left = (w.mission.timeslots - k) as f64 * dt;
+        let sub = stage
+            .problem
+            .remaining(position, velocity, w.mission.timeslots - k, 0.0);
+        let mut tail = wps[k..].to_vec();
+        tail[0] = position;
+        let promise = stage.promise.with_start_velocity(velocity);
+        // On budget by the plan's own test: the promise, or with the chance constraint its
+        // chance value E A − z·σ_A.
+        let promised = match &stage.qos_plan.verification {
+            Some(v) => {
+                let ch = irsbot::plan::chance::Chance::for_problem(&sub, v.planned_for);
+                irsbot::plan::sco::chance_rate_bps(&sub, &promise, &ch, &tail)
+            }
+            None => promise.average_rate_bps(&sub, &tail),
+        };
+        let budget = w.mission.rate_min_bps * w.mission.timeslots as f64 * dt;
         let state = SlotState {
             k,
             t_s: k as f64 * dt,
-            position: wps[k],
-            velocity: (wps[k + 1] - wps[k - 1]) / (2.0 * dt),
-            bits_delivered: 0.5 * w.mission.rate_min_bps * w.mission.timeslots as f64 * dt,
+            position,
+            velocity,
+            bits_delivered: budget - promised * left,
             waypoints: &wps,
         };
         let mut receding = stage.receding(ReplanPolicy::mode(ReplanMode::Slot));

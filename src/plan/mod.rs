@@ -537,6 +537,10 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     result.me_path = Some(me.clone());
     // The candidate starts, in the order ME, Lagrangian, MR: (initial, path, promised rate).
     let mut candidates: Vec<(Initial, Vec<Vec2>, f64)> = Vec::new();
+    // SCO runs already made while the initial paths were searched: (candidate, run).
+    type Run = (Vec<Iterate>, PlanStatus, String);
+    let mut early: Vec<(usize, Run)> = Vec::new();
+    let (mut early_sco_ms, mut lagrangian_ms) = (0.0, 0.0);
     let me_rate = rate_of(&me);
     candidates.push((Initial::Me, me, me_rate));
     match opts.starts {
@@ -553,21 +557,61 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
         Starts::Multi => {
             if me_rate < r_min {
                 let node_rate = promise.node_rates(problem, &g.nodes);
-                if let Some((p, _lambda)) =
-                    g.lagrangian_start(problem, &node_rate, |p| meets(p), LAGRANGIAN_BISECTIONS)
-                {
-                    let r = rate_of(&p);
+                // MR first (one DP, cached for the Lagrangian search), then the Lagrangian
+                // search and SCO from MR at once on two threads: the search's DPs are the
+                // planner's longest serial stage. The same runs as one after the other.
+                let mr = g.max_rate(&node_rate);
+                let mr_rate = mr.as_ref().map(|p| rate_of(p));
+                let sco_from = |p: &[Vec2]| {
+                    let mut iters = vec![iterate(problem, &promise, p.to_vec(), 0.0)];
+                    let (status, message) =
+                        sco_loop(problem, &promise, opts, chance.as_ref(), None, &mut iters);
+                    (iters, status, message)
+                };
+                let t_sco = std::time::Instant::now();
+                let (lag, mr_run) = rayon::join(
+                    || {
+                        let t = std::time::Instant::now();
+                        let found = g.lagrangian_start(
+                            problem,
+                            &node_rate,
+                            |p| meets(p),
+                            LAGRANGIAN_BISECTIONS,
+                        );
+                        let search_ms = ms(t);
+                        let found = found.map(|(p, _lambda)| {
+                            let r = rate_of(&p);
+                            let run = (r >= r_min).then(|| sco_from(&p));
+                            (p, r, run)
+                        });
+                        (found, search_ms)
+                    },
+                    || match (&mr, mr_rate) {
+                        (Some(p), Some(r)) if r >= r_min => Some(sco_from(p)),
+                        _ => None,
+                    },
+                );
+                early_sco_ms = ms(t_sco);
+                let (lag, search_ms) = lag;
+                lagrangian_ms = search_ms;
+                if let Some((p, r, run)) = lag {
                     candidates.push((Initial::Lagrangian, p, r));
+                    if let Some(run) = run {
+                        early.push((candidates.len() - 1, run));
+                    }
                 }
-                if let Some(p) = g.max_rate(&node_rate) {
+                if let (Some(p), Some(r)) = (mr, mr_rate) {
                     result.mr_path = Some(p.clone());
-                    let r = rate_of(&p);
                     candidates.push((Initial::Mr, p, r));
+                    if let Some(run) = mr_run {
+                        early.push((candidates.len() - 1, run));
+                    }
                 }
             }
         }
     }
-    result.graph_ms = ms(t_graph);
+    // With the overlapped stages, the graph's share is up to the Lagrangian search's end.
+    result.graph_ms = ms(t_graph) - early_sco_ms + lagrangian_ms;
     for (initial, p, r) in &candidates {
         let e = energy_of(p);
         result.starts.push(StartReport {
@@ -639,17 +683,29 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     let t_sco = std::time::Instant::now();
     let runs: Vec<(usize, Vec<Iterate>, PlanStatus, String)> = {
         use rayon::prelude::*;
+        let mut early: Vec<Option<Run>> = {
+            let mut v: Vec<Option<Run>> = vec![None; candidates.len()];
+            for (i, run) in early {
+                v[i] = Some(run);
+            }
+            v
+        };
+        let done: Vec<Option<Run>> = chosen.iter().map(|&i| early[i].take()).collect();
         chosen
             .par_iter()
-            .map(|&i| {
-                let mut iters = vec![iterate(problem, &promise, candidates[i].1.clone(), 0.0)];
-                let (status, message) =
-                    sco_loop(problem, &promise, opts, chance.as_ref(), None, &mut iters);
+            .zip(done)
+            .map(|(&i, done)| {
+                let (iters, status, message) = done.unwrap_or_else(|| {
+                    let mut iters = vec![iterate(problem, &promise, candidates[i].1.clone(), 0.0)];
+                    let (status, message) =
+                        sco_loop(problem, &promise, opts, chance.as_ref(), None, &mut iters);
+                    (iters, status, message)
+                });
                 (i, iters, status, message)
             })
             .collect()
     };
-    result.sco_ms = ms(t_sco);
+    result.sco_ms = ms(t_sco) + early_sco_ms - lagrangian_ms;
     // The cheapest final iterate wins; ties go to the earlier start (ME, Lagrangian, MR).
     let mut win = 0;
     for (j, (i, iters, status, _)) in runs.iter().enumerate() {
