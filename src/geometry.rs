@@ -299,6 +299,40 @@ fn golden_min(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, iters: usize) ->
     }
 }
 
+/// The smallest signed distance from `q` to the boundaries of `obstacles` (negative inside
+/// one; `None` without obstacles): exactly the minimum of [`EllipticCylinder::signed_distance`]
+/// over all of them, computed only for the obstacles that can hold it. With r = ‖q − c‖ and
+/// semi-axes a ≥ b, the signed distance lies in [max(r − a, −b), r − b] (the boundary is
+/// between b and a from the centre); an obstacle whose lower bound exceeds the best upper
+/// bound, or the best exact value found so far, cannot be the nearest.
+pub fn nearest_signed_distance(obstacles: &[EllipticCylinder], q: Vec2) -> Option<f64> {
+    if obstacles.is_empty() {
+        return None;
+    }
+    let mut bounds: Vec<(f64, usize)> = Vec::with_capacity(obstacles.len());
+    let mut best_ub = f64::INFINITY;
+    for (i, o) in obstacles.iter().enumerate() {
+        let r = (q - o.center).norm();
+        let (a, b) = (
+            o.semi_axes[0].max(o.semi_axes[1]),
+            o.semi_axes[0].min(o.semi_axes[1]),
+        );
+        bounds.push(((r - a).max(-b), i));
+        best_ub = best_ub.min(r - b);
+    }
+    bounds.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut best = f64::INFINITY;
+    for (lb, i) in bounds {
+        // A small slack keeps the bounds' rounding from skipping the nearest obstacle.
+        let slack = 1e-9 * (1.0 + lb.abs());
+        if lb - slack > best_ub.min(best) {
+            break;
+        }
+        best = best.min(obstacles[i].signed_distance(q));
+    }
+    Some(best)
+}
+
 /// Closest point of the ellipse (x/e0)² + (x/e1)² = 1, e0 ≥ e1 > 0, to (y0, y1) with y0, y1 ≥ 0
 /// (D. Eberly, "Distance from a point to an ellipse", robust bisection form).
 fn closest_on_ellipse_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {

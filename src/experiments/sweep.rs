@@ -561,7 +561,9 @@ pub fn execute(
                 irs_elements: Some(m as i64),
                 ..Default::default()
             })?;
-            let radio = RadioStage::build(&w);
+            // What the planner needs (no map nor fit for the LOS-aware one), and the map
+            // when the episodes are recorded.
+            let radio = RadioStage::build_for(&w, opts.plan.rate_model, opts.record);
             Ok((m, (w, radio)))
         })
         .collect::<Result<_, _>>()?;

@@ -532,11 +532,8 @@ pub fn run_episode_replanning(
         let err = (q - q_ref).norm();
         err_sq += err * err;
         err_max = err_max.max(err);
-        let clearance = world
-            .obstacles
-            .iter()
-            .map(|o| o.signed_distance(q) - radius)
-            .fold(None, |m: Option<f64>, c| Some(m.map_or(c, |m| m.min(c))));
+        let clearance =
+            crate::geometry::nearest_signed_distance(&world.obstacles, q).map(|d| d - radius);
         if let Some(c) = clearance {
             if min_clear.is_none_or(|(m, _)| c < m) {
                 min_clear = Some((c, t));

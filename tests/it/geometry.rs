@@ -224,3 +224,30 @@ proptest! {
         }
     }
 }
+
+proptest::proptest! {
+    /// The pruned nearest signed distance is exactly the minimum over every obstacle (the
+    /// episode's clearance, bit for bit).
+    #[test]
+    fn nearest_signed_distance_is_the_exact_minimum(
+        obs in proptest::collection::vec(
+            ((-20.0f64..20.0, -20.0f64..20.0), (0.05f64..5.0, 0.05f64..5.0), -3.2f64..3.2),
+            0..8,
+        ),
+        q in (-25.0f64..25.0, -25.0f64..25.0),
+    ) {
+        let obstacles: Vec<irsbot::geometry::EllipticCylinder> = obs
+            .iter()
+            .map(|&((x, y), (a, b), yaw)| {
+                irsbot::geometry::EllipticCylinder::new(irsbot::geometry::Vec2::new(x, y), [a, b], yaw, 1.0)
+            })
+            .collect();
+        let q = irsbot::geometry::Vec2::new(q.0, q.1);
+        let want = obstacles
+            .iter()
+            .map(|o| o.signed_distance(q))
+            .fold(None, |m: Option<f64>, c| Some(m.map_or(c, |m| m.min(c))));
+        let got = irsbot::geometry::nearest_signed_distance(&obstacles, q);
+        proptest::prop_assert_eq!(want.map(f64::to_bits), got.map(f64::to_bits));
+    }
+}
