@@ -117,6 +117,26 @@ fn issue10(c: &mut Criterion) {
         })
     });
     g.sample_size(10);
+    // At 2.5 Gbit/s the chance-constrained problem is infeasible from the graph's starts on
+    // the blended reference (docs/planner.md §5): timed as it is, and at 2.4 Gbit/s where
+    // a plan exists.
+    let w24 = w
+        .with_overrides(&irsbot::world::Overrides {
+            rate_min_gbps: Some(2.4),
+            ..Default::default()
+        })
+        .expect("world");
+    g.bench_function("los_aware_confidence_0.95_calibrated_m64_r2.4", |b| {
+        let q = QosOptions {
+            confidence: Some(0.95),
+            ..QosOptions::default()
+        };
+        b.iter(|| {
+            let p = Problem::from_world(black_box(&w24));
+            let promise = Promise::los_aware_for(&p);
+            black_box(plan_with_qos(&p, promise, &PlanOptions::default(), &q))
+        })
+    });
     g.bench_function("los_aware_confidence_0.95_calibrated_m64_r2.5", |b| {
         let q = QosOptions {
             confidence: Some(0.95),

@@ -159,3 +159,55 @@ fn a_bad_replan_confidence_is_an_input_error() {
         assert!(!out.exists());
     }
 }
+
+/// A replanning episode's recording: every replan is an `/events` message and a new `/plan`
+/// at its slot time, in log-time order.
+#[test]
+fn replans_are_recorded_on_events_and_plan() {
+    let w = paper(64, 1.5);
+    let path = std::env::temp_dir().join(format!("irsbot-replan-{}.mcap", std::process::id()));
+    let opts = PlanOptions::default();
+    let radio = RadioStage::build_for(&w, opts.rate_model, true);
+    let plan = PlanStage::build(&w, &radio, &opts, &QosOptions::default());
+    let rep = pipeline::simulate(
+        &w,
+        &radio,
+        &plan,
+        &SimulateOptions {
+            seed: 2,
+            recording: Some(&path),
+            replan: irsbot::pipeline::ReplanPolicy::mode(ReplanMode::Shortfall),
+            ..Default::default()
+        },
+    )
+    .expect("episode");
+    let replans = rep.episode.as_ref().unwrap().replans.clone();
+    assert!(
+        !replans.is_empty(),
+        "seed 2 should fall short at least once"
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    let (mut plans, mut events, mut last) = (Vec::new(), 0usize, 0u64);
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        assert!(m.log_time >= last);
+        last = m.log_time;
+        match m.channel.topic.as_str() {
+            "/plan" => plans.push(m.log_time),
+            "/events" => {
+                let text = String::from_utf8_lossy(&m.data);
+                if text.contains("replan at slot") {
+                    events += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(events, replans.len());
+    // The initial plan at t = 0, then one per replan at its slot time.
+    assert_eq!(plans.len(), 1 + replans.len());
+    for (t, r) in plans[1..].iter().zip(&replans) {
+        assert_eq!(*t, irsbot::record::time_ns(r.t_s));
+    }
+    let _ = std::fs::remove_file(&path);
+}
