@@ -299,6 +299,22 @@ fn golden_min(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, iters: usize) ->
     }
 }
 
+/// A lower bound of [`nearest_signed_distance`]: the smallest max(r − a, −b) over the
+/// obstacles (r = ‖q − c‖, a ≥ b the semi-axes); `None` without obstacles.
+pub fn signed_distance_lower_bound(obstacles: &[EllipticCylinder], q: Vec2) -> Option<f64> {
+    obstacles
+        .iter()
+        .map(|o| {
+            let r = (q - o.center).norm();
+            let (a, b) = (
+                o.semi_axes[0].max(o.semi_axes[1]),
+                o.semi_axes[0].min(o.semi_axes[1]),
+            );
+            (r - a).max(-b) - 1e-9 * (1.0 + r)
+        })
+        .reduce(f64::min)
+}
+
 /// The smallest signed distance from `q` to the boundaries of `obstacles` (negative inside
 /// one; `None` without obstacles): exactly the minimum of [`EllipticCylinder::signed_distance`]
 /// over all of them, computed only for the obstacles that can hold it. With r = ‖q − c‖ and

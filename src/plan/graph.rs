@@ -695,7 +695,7 @@ impl TimeGraph {
             let walk = self.lagrangian_walk_capped(problem, node_rate, hi, cap)?;
             let pts = self.waypoints(&walk);
             if feasible(&pts) {
-                best = Some(pts);
+                best = Some((pts, self.walk_motion_energy(problem, &walk)));
                 break;
             }
             if walk == mr || self.walk_rate(&walk, node_rate) >= r_max {
@@ -704,18 +704,23 @@ impl TimeGraph {
             lo = hi;
             hi *= 2.0;
         }
-        let mut best = best?;
+        let (mut best, mut best_e) = best?;
         for _ in 0..max_bisections {
             let mid = 0.5 * (lo + hi);
             // A bracket within 2% of λ changes the walk little: stop.
             if !(mid > lo && mid < hi) || hi - lo <= 0.02 * hi {
                 break;
             }
-            let walk = self.lagrangian_walk_capped(problem, node_rate, mid, cap)?;
+            // Below hi the Lagrangian walk spends at most the feasible walk's motion energy
+            // (the energy of the minimiser of E − λR does not increase as λ falls), so the
+            // DP keeps only the nodes whose lower bound admits it: exact, and fewer nodes.
+            let cap_mid = Some((lb.as_slice(), best_e * (1.0 + 1e-9) + 1e-6));
+            let walk = self.lagrangian_walk_capped(problem, node_rate, mid, cap_mid)?;
             let pts = self.waypoints(&walk);
             if feasible(&pts) {
                 hi = mid;
                 best = pts;
+                best_e = self.walk_motion_energy(problem, &walk);
             } else {
                 lo = mid;
             }

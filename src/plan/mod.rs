@@ -569,15 +569,12 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
                     (iters, status, message)
                 };
                 let t_sco = std::time::Instant::now();
-                // When MR misses r_min no walk of the graph is feasible by the certificate
-                // (`rate_bound_bps`), and the Lagrangian search would only double λ up to MR:
-                // it is skipped.
-                let mr_ok = mr_rate.is_some_and(|r| r >= r_min);
+                // The search runs even when MR misses r_min: MR maximises the node rates, not
+                // the promise along the path (sub-samples on the blended reference), so a
+                // Lagrangian walk can meet r_min where MR does not (a replan's fallback does,
+                // when the budget left is tight).
                 let (lag, mr_run) = rayon::join(
                     || {
-                        if !mr_ok {
-                            return (None, 0.0);
-                        }
                         let t = std::time::Instant::now();
                         let found = g.lagrangian_start(
                             problem,

@@ -532,15 +532,25 @@ pub fn run_episode_replanning(
         let err = (q - q_ref).norm();
         err_sq += err * err;
         err_max = err_max.max(err);
-        let clearance =
-            crate::geometry::nearest_signed_distance(&world.obstacles, q).map(|d| d - radius);
+        let is_slot = next_slot <= k_slots && n == slot_step(next_slot);
+        let sampled = is_slot || n % tel_every == 0 || n == steps;
+        // The exact clearance where it is reported (the samples) or could be a new minimum
+        // (its lower bound is below the minimum so far); elsewhere it cannot matter.
+        let clearance = if sampled
+            || min_clear.is_none_or(|(m, _)| {
+                crate::geometry::signed_distance_lower_bound(&world.obstacles, q)
+                    .is_some_and(|lb| lb - radius < m)
+            }) {
+            crate::geometry::nearest_signed_distance(&world.obstacles, q).map(|d| d - radius)
+        } else {
+            None
+        };
         if let Some(c) = clearance {
             if min_clear.is_none_or(|(m, _)| c < m) {
                 min_clear = Some((c, t));
             }
         }
 
-        let is_slot = next_slot <= k_slots && n == slot_step(next_slot);
         let slot_now = ((t / slot_s + 1e-9).floor() as usize).min(k_slots);
         let block = (t / coherence_s + 1e-9).floor() as usize;
         if block != fading_slot {
@@ -550,7 +560,7 @@ pub fn run_episode_replanning(
         // The links at the state after n steps: for the throughput integral (every step but
         // the last) and the samples below.
         let link = env.link(q);
-        if is_slot || n % tel_every == 0 || n == steps {
+        if sampled {
             let snr = env.snr(&link, &fading);
             let rate = env.rate_bps(snr);
             if is_slot {

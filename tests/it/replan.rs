@@ -211,3 +211,43 @@ fn replans_are_recorded_on_events_and_plan() {
     }
     let _ = std::fs::remove_file(&path);
 }
+
+/// Regression (found while measuring): a replan's fallback must search the Lagrangian walks
+/// even when MR misses the budget left, because MR maximises the node rates, not the promise
+/// along the blended path. Skipping it made 6 of the 29 re-solves of this episode "short",
+/// tracking MR's path (2387.5 J planned as executed instead of 1877.2 J).
+#[test]
+fn a_replan_fallback_searches_the_lagrangian_walks_when_mr_misses() {
+    let w = World::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/worlds/paper-calibrated.toml"
+    ))
+    .unwrap()
+    .with_overrides(&Overrides {
+        irs_elements: Some(64),
+        rate_min_gbps: Some(2.3),
+        ..Default::default()
+    })
+    .unwrap();
+    let opts = PlanOptions::default();
+    let radio = RadioStage::build_for(&w, opts.rate_model, false);
+    let q = QosOptions {
+        confidence: Some(0.95),
+        ..QosOptions::default()
+    };
+    let plan = PlanStage::build(&w, &radio, &opts, &q);
+    let rep = pipeline::simulate(
+        &w,
+        &radio,
+        &plan,
+        &SimulateOptions {
+            seed: 3,
+            replan: irsbot::pipeline::ReplanPolicy::mode(ReplanMode::Slot),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let s = rep.summary;
+    assert_eq!(s.replans_short, Some(0), "{s:?}");
+    assert!(s.energy_planned_executed_j.unwrap() < 1900.0);
+}
