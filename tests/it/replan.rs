@@ -251,3 +251,29 @@ fn a_replan_fallback_searches_the_lagrangian_walks_when_mr_misses() {
     assert_eq!(s.replans_short, Some(0), "{s:?}");
     assert!(s.energy_planned_executed_j.unwrap() < 1900.0);
 }
+
+/// The reference before issue 11 stays behind `sim.blend_s = 0`: the paper's planner on the
+/// paper world then gives the documented episode (docs/reproduction.md, README before issue
+/// 11): planned 1717.8 J, realised 1875.3 J, realised 1.322 Gbit/s, seed 0.
+#[test]
+fn the_linear_reference_reproduces_the_documented_paper_episode() {
+    let base = paper(64, 1.5);
+    let mut f = base.file.clone();
+    f.sim.blend_s = Some(0.0);
+    let text = toml::to_string(&f).unwrap();
+    let w = World::from_str_named(&text, std::path::Path::new("paper-linear.toml")).unwrap();
+    let rep = episode(&w, &PlanOptions::paper(), ReplanMode::Off, 0);
+    let ep = rep.episode.unwrap();
+    assert!(
+        (ep.energy_planned_j - 1717.8).abs() < 0.05,
+        "{}",
+        ep.energy_planned_j
+    );
+    assert!(
+        (ep.energy_realised_j - 1875.3).abs() < 0.05,
+        "{}",
+        ep.energy_realised_j
+    );
+    assert!((ep.avg_rate_bps_realised / 1e9 - 1.322).abs() < 5e-4);
+    assert_eq!(ep.energy_planned_acceleration_j, 0.0);
+}
