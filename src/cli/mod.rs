@@ -242,8 +242,18 @@ pub struct ReplanArgs {
 
 impl ReplanArgs {
     /// The policy, or the flag that is wrong.
-    pub fn policy(&self) -> Result<irsbot::pipeline::ReplanPolicy, CliError> {
+    pub fn policy(
+        &self,
+        planner: &PlannerArgs,
+    ) -> Result<irsbot::pipeline::ReplanPolicy, CliError> {
         if let Some(x) = self.replan_confidence {
+            if planner.rate_model == RateModelArg::Paper {
+                return Err(usage(
+                    "--replan-confidence",
+                    "needs the LOS-aware rate model (the chance constraint); with \
+                     --rate-model paper the re-solves keep the plan's QoS margin",
+                ));
+            }
             if !(x > 0.0 && x < 1.0) {
                 return Err(usage(
                     "--replan-confidence",

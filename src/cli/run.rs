@@ -61,7 +61,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
         recording: Some(path),
-        replan: args.replanning.policy()?,
+        replan: args.replanning.policy(&args.planner)?,
         cancel,
         ..Default::default()
     };

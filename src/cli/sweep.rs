@@ -107,7 +107,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
         record: args.record,
-        replan: args.replanning.policy()?,
+        replan: args.replanning.policy(&args.planner)?,
     };
     let grid = grid_of(&world, args, &options)?;
     let shard = match &args.shard {

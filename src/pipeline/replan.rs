@@ -113,6 +113,10 @@ impl Receding {
         let m = &self.problem.mission;
         let left = (m.timeslots - k) as f64 * m.slot_s;
         let need = m.rate_min_bps * m.timeslots as f64 * m.slot_s - bits;
+        if need <= 0.0 {
+            // The budget is met: no margin is owed on bits nobody needs.
+            return need / left;
+        }
         need / left + self.margin_bps
     }
 

@@ -97,17 +97,17 @@ pub struct EpisodeSummary {
     pub waiting_slots: Option<usize>,
     /// The part of the energy gap from the waiting slots (J).
     pub energy_gap_waiting_j: Option<f64>,
-    /// The gap's part from the speed profile driven vs the plan's constant speeds (J;
-    /// [`crate::sim::EnergyBreakdown`]).
+    /// Realised − eq. en_mot, the part from the speed profile driven vs the plan's constant
+    /// speeds (J; [`crate::sim::EnergyBreakdown`]; the five parts sum to realised − en_mot).
     #[serde(default)]
     pub energy_gap_speed_profile_j: Option<f64>,
-    /// The gap's part from copper loss beyond steady motion (J).
+    /// Realised − en_mot, the part from copper loss beyond steady motion (J).
     #[serde(default)]
     pub energy_gap_copper_j: Option<f64>,
-    /// The gap's part from mechanical work beyond friction (J).
+    /// Realised − en_mot, the part from mechanical work beyond friction (J).
     #[serde(default)]
     pub energy_gap_work_j: Option<f64>,
-    /// The gap's part from braking energy not credited back (J).
+    /// Realised − en_mot, the part from braking energy not credited back (J).
     #[serde(default)]
     pub energy_gap_braking_j: Option<f64>,
     /// Energy fed back while braking (J, ≤ 0).

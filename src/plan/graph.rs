@@ -714,7 +714,7 @@ impl TimeGraph {
             // Below hi the Lagrangian walk spends at most the feasible walk's motion energy
             // (the energy of the minimiser of E − λR does not increase as λ falls), so the
             // DP keeps only the nodes whose lower bound admits it: exact, and fewer nodes.
-            let cap_mid = Some((lb.as_slice(), best_e * (1.0 + 1e-9) + 1e-6));
+            let cap_mid = Some((lb.as_slice(), (best_e * (1.0 + 1e-9) + 1e-6).min(cap_j)));
             let walk = self.lagrangian_walk_capped(problem, node_rate, mid, cap_mid)?;
             let pts = self.waypoints(&walk);
             if feasible(&pts) {

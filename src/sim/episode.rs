@@ -174,8 +174,9 @@ pub struct CollisionRecord {
     pub max_depth_m: f64,
 }
 
-/// Where the realised energy departs from the plan's, step by step (J; the five parts sum to
-/// realised − planned, exactly up to rounding). In a moving slot the step's power is
+/// Where the realised energy departs from eq. en_mot, step by step (J; the five parts sum to
+/// realised − en_mot of the slots as executed, exactly up to rounding; with
+/// `--energy-model drive` the planned acceleration term predicts copper + work + braking). In a moving slot the step's power is
 /// P0 + α·F² + F·v∥ (+ the braking power not credited), and the plan's is P_plan = eq. en_mot
 /// of the slot per second; with F_ss(v) = f_c + b·v the force that holds speed v (0 at rest)
 /// and P_ss(v) = P0 + α·F_ss² + F_ss·v the steady power at v (= c1v² + c2v + c3 for v > 0):
@@ -307,8 +308,10 @@ pub struct Episode {
     pub slot_s: f64,
     /// Realised energy ∫(V·i + P0) dt (J).
     pub energy_realised_j: f64,
-    /// Planned energy of the slots as executed, eq. en_mot (J): each slot's energy by the plan
-    /// in force when it began (the initial plan's unless the episode replanned).
+    /// Planned energy of the slots as executed (J): eq. en_mot of each slot by the plan in
+    /// force when it began (the initial plan's unless the episode replanned), plus the
+    /// acceleration term of the executed waypoints when the plan has one (evaluated as one
+    /// path from rest: after a replan it is not the sum of what each re-solve planned).
     pub energy_planned_j: f64,
     /// Planned energy of the initial waypoints (J).
     pub energy_planned_initial_j: f64,

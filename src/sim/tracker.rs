@@ -41,6 +41,10 @@ impl Reference {
     /// blends of `blend_s` (0 < blend_s ≤ slot_s/2). The full waypoint list (for
     /// [`Reference::waypoints`] and the slot count) is `all`, of which `waypoints` is the tail.
     pub fn blended(all: &[Vec2], first: usize, v0: Vec2, slot_s: f64, blend_s: f64) -> Reference {
+        debug_assert!(
+            blend_s > 0.0 && blend_s <= 0.5 * slot_s && first + 1 < all.len(),
+            "blend_s = {blend_s} must be in (0, slot_s/2] (validated as sim.blend_s)"
+        );
         let wps = &all[first..];
         let t0 = first as f64 * slot_s;
         let tau = 0.5 * blend_s;

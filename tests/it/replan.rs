@@ -146,6 +146,14 @@ fn a_bad_replan_confidence_is_an_input_error() {
     for args in [
         &["--replan", "slot", "--replan-confidence", "1.5"][..],
         &["--replan-confidence", "0.9"][..],
+        &[
+            "--replan",
+            "shortfall",
+            "--replan-confidence",
+            "0.9",
+            "--rate-model",
+            "paper",
+        ][..],
     ] {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_irsbot"))
             .current_dir(env!("CARGO_MANIFEST_DIR"))
