@@ -2,7 +2,7 @@
 //!
 //! The planner promises r̄* ≥ r_min by the fitted model (eq. snr_max_est), which is blind to
 //! LOS/NLOS (DESIGN §3.8), and the model's rate is a rate of the *mean* SNR,
-//! B·log2(1 + E[SNR*]), while a realised episode averages B·log2(1 + SNR*) over fresh fading
+//! B·log2(1 + E\[SNR*\]), while a realised episode averages B·log2(1 + SNR*) over fresh fading
 //! each slot, whose mean is smaller (Jensen). Two options beside the paper's behaviour
 //! ([`QosMode::Model`], the default) wrap [`crate::plan::plan`] without changing it: the
 //! planner's internal target is raised to r_min + δ, and the margin δ is found by bisection.

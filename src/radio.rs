@@ -247,7 +247,7 @@ impl RadioEnv {
         self.snr_scale * (ti * f.hr_l1 * f.hr_l1 + tc * f.hr_l1 * f.proj_abs + td * f.hd_norm2)
     }
 
-    /// E[SNR*] over fading, in closed form (DESIGN §2), linear.
+    /// E\[SNR*\] over fading, in closed form (DESIGN §2), linear.
     pub fn mean_snr(&self, l: &Link) -> f64 {
         let m = self.m as f64;
         let (ti, tc, td) = self.terms(l);
@@ -256,7 +256,7 @@ impl RadioEnv {
         self.snr_scale * (ti * e_l1_sq + tc * e_cross + td * self.n as f64)
     }
 
-    /// The IRS (and cross) share of E[SNR*] against the direct term at a link:
+    /// The IRS (and cross) share of E\[SNR*\] against the direct term at a link:
     /// (IRS term, cross term, direct term), linear SNR each.
     pub fn mean_snr_terms(&self, l: &Link) -> (f64, f64, f64) {
         let m = self.m as f64;
@@ -273,7 +273,7 @@ impl RadioEnv {
         rate_bps(self.bandwidth_hz, snr)
     }
 
-    /// Rate of the mean SNR at `q`, B·log2(1 + E[SNR*]) (bit/s): the "exact mean map" rate.
+    /// Rate of the mean SNR at `q`, B·log2(1 + E\[SNR*\]) (bit/s): the "exact mean map" rate.
     pub fn mean_map_rate_bps(&self, q: Vec2) -> f64 {
         self.rate_bps(self.mean_snr(&self.link(q)))
     }

@@ -18,7 +18,7 @@ use crate::world::World;
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MapMethod {
-    /// Closed-form E[SNR*].
+    /// Closed-form E\[SNR*\].
     Exact,
     /// Sample mean of `realizations` fading draws per cell, seeded by `seed`.
     MonteCarlo {
@@ -327,7 +327,7 @@ fn fill_cells(
 }
 
 /// The exact map of `world` (with its own number of IRS elements): LOS class and closed-form
-/// E[SNR*] per cell (DESIGN §2, the mean of eq. snr_max), in parallel over rows (rayon),
+/// E\[SNR*\] per cell (DESIGN §2, the mean of eq. snr_max), in parallel over rows (rayon),
 /// identical whatever the thread count (each cell is computed on its own).
 pub fn build_exact(world: &World) -> RadioMap {
     let env = RadioEnv::new(world);

@@ -6,11 +6,11 @@
 //!   LOS or NLOS, robot→AP LOS or NLOS) the paper's own closed-form mean SNR *is* that form,
 //!   with known coefficients:
 //!
-//!   E[SNR*] = (p_t/σ²)·(A d_i^−ν + B d_i^−ν/2 d_a^−μ/2 + C d_a^−μ),
+//!   E\[SNR*\] = (p_t/σ²)·(A d_i^−ν + B d_i^−ν/2 d_a^−μ/2 + C d_a^−μ),
 //!   A = Nργ²(M + M(M−1)π/4), B = 2√N ργ·Mπ/4, C = ρN,
 //!
 //!   with ν, μ the exponents of the class ([`exact_class_models`]). The rate of that model at a
-//!   point of its class is the exact-map rate B·log2(1 + E[SNR*]) there. Where a map comes from
+//!   point of its class is the exact-map rate B·log2(1 + E\[SNR*\]) there. Where a map comes from
 //!   elsewhere the same form is fitted per class ([`crate::fit::fit_map_per_class`]).
 
 use std::f64::consts::PI;

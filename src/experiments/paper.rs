@@ -1,6 +1,6 @@
 //! The paper's study: Figs. "Init", "Path2", "Path2_5" and "En_it" recomputed on a world.
 //! [`compute`] does the work (one exact map and fit per M through the pipeline's
-//! [`RadioStage`], one plan per (M, r_min), the ME path and one MR path per M on the
+//! [`RadioStage`](crate::pipeline::RadioStage), one plan per (M, r_min), the ME path and one MR path per M on the
 //! time-expanded graph); [`super::figures::write_paper_figures`] draws it. Nothing here prints.
 use rayon::prelude::*;
 use serde::Serialize;
@@ -132,7 +132,7 @@ pub struct CaseSummary {
     pub energy_j: f64,
     /// Average rate of the final plan by the fitted model (Gbit/s).
     pub rate_model_gbps: f64,
-    /// Average rate on the exact map of the mean SNR, B·log2(1+E[SNR*]) (Gbit/s).
+    /// Average rate on the exact map of the mean SNR, B·log2(1+E\[SNR*\]) (Gbit/s).
     pub rate_map_gbps: f64,
     /// Average of the exact mean rate E[B·log2(1+SNR*)] at the waypoints (Gbit/s).
     pub rate_mean_gbps: f64,

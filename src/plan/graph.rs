@@ -519,7 +519,7 @@ impl TimeGraph {
         Some(walk)
     }
 
-    /// Σ_j n_j·node_rate[v_j] of a walk of graph nodes (the start excluded): the quantity MR
+    /// Σ_j n_j·node_rate\[v_j\] of a walk of graph nodes (the start excluded): the quantity MR
     /// maximises.
     fn walk_rate(&self, walk: &[usize], node_rate: &[f64]) -> f64 {
         walk[1..]
@@ -530,7 +530,7 @@ impl TimeGraph {
     }
 
     /// The Lagrangian DP (DESIGN §6, "Initial paths"): the walk minimising
-    /// Σ energy − λ·Σ_j n_j·node_rate[v_j], the energy charged as in [`TimeGraph::min_energy`]
+    /// Σ energy − λ·Σ_j n_j·node_rate\[v_j\], the energy charged as in [`TimeGraph::min_energy`]
     /// (each edge n·e(L/n)) and the rate as in [`TimeGraph::max_rate`] (per slot spent
     /// reaching a node; the start's own rate is common to every walk). Exact (the plain
     /// layered DP over every node); λ = 0 is ME, λ → ∞ a max-rate walk (the least energy

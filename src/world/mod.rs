@@ -9,7 +9,7 @@
 //! values are then validated ([`validate`]) and every problem is reported as a [`WorldError`]
 //! naming the file, the field (with line and column where known) and the reason.
 //!
-//! - [`file`]: the file format (serde), in the file's units;
+//! - [`file`](mod@file): the file format (serde), in the file's units;
 //! - [`validate`]: the ranges and the geometry checks;
 //! - [`types`]: the validated parts in SI units;
 //! - [`units`]: dB/dBm/linear conversions;
