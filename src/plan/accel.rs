@@ -99,8 +99,14 @@ impl AccelerationCost {
 
     /// E_acc of `waypoints` (J).
     pub fn energy_j(&self, waypoints: &[Vec2], slot_s: f64) -> f64 {
+        self.jump_energies_j(waypoints, slot_s).iter().sum()
+    }
+
+    /// β‖u_j − u_{j−1}‖² of each of the K + 1 velocity changes of `waypoints` (J; empty for
+    /// fewer than two waypoints).
+    pub fn jump_energies_j(&self, waypoints: &[Vec2], slot_s: f64) -> Vec<f64> {
         if waypoints.len() < 2 {
-            return 0.0;
+            return Vec::new();
         }
         self.jumps(waypoints.len() - 1, slot_s)
             .iter()
@@ -111,7 +117,22 @@ impl AccelerationCost {
                     .fold(j.constant, |acc, &(k, c)| acc + waypoints[k] * c);
                 self.beta * d.norm_squared()
             })
-            .sum()
+            .collect()
+    }
+
+    /// The ramp window (start, end) of velocity change j of a path of `k_slots` slots starting
+    /// at `t0_s` (s): the start ramp [t0, t0 + 2τ], the blend [t_j − τ, t_j + τ] of boundary
+    /// j, and the ramp to rest [t_K − 2τ, t_K].
+    pub fn window_s(&self, j: usize, k_slots: usize, t0_s: f64, slot_s: f64) -> (f64, f64) {
+        let tau = self.tau_s;
+        let tj = t0_s + j as f64 * slot_s;
+        if j == 0 {
+            (t0_s, t0_s + 2.0 * tau)
+        } else if j == k_slots {
+            (tj - 2.0 * tau, tj)
+        } else {
+            (tj - tau, tj + tau)
+        }
     }
 }
 

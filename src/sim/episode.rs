@@ -101,11 +101,13 @@ pub struct Telemetry {
     pub current_a: f64,
     /// Electrical input power V·i + P0 (W).
     pub power_w: f64,
-    /// The planned power of eq. en_mot for the current slot (W).
+    /// The planned power (W): eq. en_mot of the current slot, plus the planned acceleration
+    /// term spread over its ramps (`--energy-model drive`).
     pub power_planned_w: f64,
     /// Realised energy so far (J).
     pub energy_j: f64,
-    /// Planned energy so far (J; linear within a slot).
+    /// Planned energy so far (J): eq. en_mot linear within a slot, plus the acceleration term
+    /// linear over each ramp.
     pub energy_planned_j: f64,
     /// Realised SNR* with the fading draw of the current block (dB).
     pub snr_db: f64,
@@ -154,7 +156,8 @@ pub struct SlotSample {
     pub map_rate_bps: f64,
     /// Realised energy of slot k−1→k (J; 0 for k = 0).
     pub energy_j: f64,
-    /// Planned energy of slot k−1→k, eq. en_mot (J; 0 for k = 0).
+    /// Planned energy of slot k−1→k (J; 0 for k = 0): eq. en_mot, plus the part of the
+    /// acceleration term whose ramps fall in it.
     pub energy_planned_j: f64,
     /// True when the plan does not move in slot k−1→k.
     pub waiting: bool,
@@ -310,8 +313,8 @@ pub struct Episode {
     pub energy_realised_j: f64,
     /// Planned energy of the slots as executed (J): eq. en_mot of each slot by the plan in
     /// force when it began (the initial plan's unless the episode replanned), plus the
-    /// acceleration term of the executed waypoints when the plan has one (evaluated as one
-    /// path from rest: after a replan it is not the sum of what each re-solve planned).
+    /// acceleration term when the plan has one: each ramp's energy by the plan in force while
+    /// it ran (a replan's start ramp from the true velocity replaces the rest of the old one).
     pub energy_planned_j: f64,
     /// Planned energy of the initial waypoints (J).
     pub energy_planned_initial_j: f64,
@@ -398,6 +401,69 @@ impl Episode {
     }
 }
 
+/// The planned acceleration energy over an episode's time (`EpisodeOptions::acceleration`):
+/// each velocity change's β‖Δu‖² spread evenly over its ramp window, on top of `base` (what
+/// was planned before the last replan).
+#[derive(Debug, Clone, Default)]
+struct PlannedRamps {
+    base: f64,
+    /// (start, end, energy) of each ramp.
+    windows: Vec<(f64, f64, f64)>,
+    total: f64,
+}
+
+impl PlannedRamps {
+    /// The ramps of `tail` (q_k..q_K from time `t0_s`, starting at velocity `v0`).
+    fn of(
+        acc: Option<&crate::plan::accel::AccelerationCost>,
+        tail: &[Vec2],
+        t0_s: f64,
+        v0: Vec2,
+        slot_s: f64,
+        base: f64,
+    ) -> PlannedRamps {
+        let Some(a) = acc else {
+            return PlannedRamps {
+                base,
+                windows: Vec::new(),
+                total: base,
+            };
+        };
+        let a = crate::plan::accel::AccelerationCost { v0, ..*a };
+        let e = a.jump_energies_j(tail, slot_s);
+        let k = tail.len().saturating_sub(1);
+        let windows: Vec<(f64, f64, f64)> = e
+            .iter()
+            .enumerate()
+            .map(|(j, &ej)| {
+                let (s, t) = a.window_s(j, k, t0_s, slot_s);
+                (s, t, ej)
+            })
+            .collect();
+        PlannedRamps {
+            base,
+            total: base + e.iter().sum::<f64>(),
+            windows,
+        }
+    }
+
+    /// Planned acceleration energy up to time `t` (J).
+    fn cum(&self, t: f64) -> f64 {
+        self.windows.iter().fold(self.base, |acc, &(s, e, ej)| {
+            acc + ej * ((t - s) / (e - s)).clamp(0.0, 1.0)
+        })
+    }
+
+    /// Planned acceleration power at time `t` (W).
+    fn power(&self, t: f64) -> f64 {
+        self.windows
+            .iter()
+            .filter(|&&(s, e, _)| t >= s && t < e)
+            .map(|&(s, e, ej)| ej / (e - s))
+            .sum()
+    }
+}
+
 /// Runs one episode of `world` tracking `waypoints` (q_0..q_K at times k·`world.mission.slot_s`)
 /// and reports to `observer`. The robot starts at rest at q_0.
 pub fn run_episode(
@@ -481,6 +547,15 @@ pub fn run_episode_replanning(
             .map_or(0.0, |a| a.energy_j(w, slot_s))
     };
     let energy_planned_initial_j: f64 = planned_slot.iter().sum::<f64>() + accel_of(&wps);
+    let mut ramps = PlannedRamps::of(
+        opts.acceleration.as_ref(),
+        &wps,
+        0.0,
+        Vec2::zeros(),
+        slot_s,
+        0.0,
+    );
+    let mut ramps_at_slot = 0.0;
     let mut replans: Vec<ReplanRecord> = Vec::new();
     let mut breakdown = EnergyBreakdown::default();
     let alpha = drive.alpha();
@@ -576,11 +651,12 @@ pub fn run_episode_replanning(
                 } else {
                     (
                         energy - energy_at_slot,
-                        planned_slot[k - 1],
+                        planned_slot[k - 1] + (ramps.cum(t) - ramps_at_slot),
                         (wps[k] - wps[k - 1]).norm() < WAITING_SLOT_M,
                     )
                 };
                 energy_at_slot = energy;
+                ramps_at_slot = ramps.cum(t);
                 wp_err_max = wp_err_max.max((q - wps[k]).norm());
                 slots.push(SlotSample {
                     k,
@@ -626,9 +702,9 @@ pub fn run_episode_replanning(
                 voltage_v: last_out.voltage_v,
                 current_a: last_out.current_a,
                 power_w: last_out.power_w,
-                power_planned_w: p_plan,
+                power_planned_w: p_plan + ramps.power(t),
                 energy_j: energy,
-                energy_planned_j: full + partial,
+                energy_planned_j: full + partial + ramps.cum(t),
                 snr_db: 10.0 * snr.max(1e-30).log10(),
                 rate_bps: rate,
                 avg_rate_bps: paper_average_rate_bps(&slot_rates),
@@ -676,6 +752,14 @@ pub fn run_episode_replanning(
                     wps.extend_from_slice(&new.waypoints);
                     reference = make_reference(&wps, k, v);
                     (q_ref, v_ref) = reference.at(t);
+                    ramps = PlannedRamps::of(
+                        opts.acceleration.as_ref(),
+                        &wps[k..],
+                        t,
+                        v,
+                        slot_s,
+                        ramps.cum(t),
+                    );
                     let tail = slot_energies(&wps[k..]);
                     planned_slot.truncate(k);
                     planned_slot.extend(tail);
@@ -809,8 +893,8 @@ pub fn run_episode_replanning(
         sim_steps: steps,
         slot_s,
         energy_realised_j: energy,
-        energy_planned_j: planned_slot.iter().sum::<f64>() + accel_of(&wps),
-        energy_planned_acceleration_j: accel_of(&wps),
+        energy_planned_j: planned_slot.iter().sum::<f64>() + ramps.total,
+        energy_planned_acceleration_j: ramps.total,
         energy_planned_initial_j,
         replans,
         energy_breakdown: breakdown,

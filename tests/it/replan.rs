@@ -285,3 +285,47 @@ fn the_linear_reference_reproduces_the_documented_paper_episode() {
     assert!((ep.avg_rate_bps_realised / 1e9 - 1.322).abs() < 5e-4);
     assert_eq!(ep.energy_planned_acceleration_j, 0.0);
 }
+
+/// The telemetry's planned energy (what Foxglove plots against the realised one) carries the
+/// acceleration term too: at t = K·Δt it is the episode's planned energy, and the slot samples'
+/// planned energies add up to it; with replans as well.
+#[test]
+fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
+    #[derive(Default)]
+    struct Last(Option<irsbot::sim::Telemetry>);
+    impl irsbot::sim::EpisodeObserver for Last {
+        fn telemetry(&mut self, t: &irsbot::sim::Telemetry) {
+            self.0 = Some(*t);
+        }
+    }
+    let w = paper(64, 1.5);
+    let opts = PlanOptions::default();
+    let radio = RadioStage::build_for(&w, opts.rate_model, false);
+    let plan = PlanStage::build(&w, &radio, &opts, &QosOptions::default());
+    for mode in [ReplanMode::Off, ReplanMode::Slot] {
+        let eo = irsbot::sim::EpisodeOptions {
+            averaging: Some(plan.promise.average),
+            acceleration: plan.problem.acceleration,
+            ..Default::default()
+        };
+        let mut last = Last::default();
+        let mut receding = plan.receding(irsbot::pipeline::ReplanPolicy::mode(mode));
+        let ep = irsbot::sim::run_episode_replanning(
+            &w,
+            &plan.plan().waypoints,
+            &eo,
+            &mut last,
+            &mut receding,
+        )
+        .unwrap();
+        let tel = last.0.unwrap();
+        let tol = 1e-9 * ep.energy_planned_j;
+        assert!(ep.energy_planned_acceleration_j > 50.0);
+        assert!(
+            (tel.energy_planned_j - ep.energy_planned_j).abs() < tol,
+            "{mode:?}"
+        );
+        let slots: f64 = ep.slots.iter().map(|s| s.energy_planned_j).sum();
+        assert!((slots - ep.energy_planned_j).abs() < tol, "{mode:?}");
+    }
+}
