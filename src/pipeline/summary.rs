@@ -85,10 +85,10 @@ pub struct EpisodeSummary {
     pub replans_short: Option<usize>,
     /// The slowest replan's re-solve (ms).
     #[serde(default)]
-    pub replan_ms_max: Option<f64>,
+    pub replan_max_ms: Option<f64>,
     /// The mean re-solve time of the replans (ms).
     #[serde(default)]
-    pub replan_ms_mean: Option<f64>,
+    pub replan_mean_ms: Option<f64>,
     /// Realised energy ∫(V·i + P0) dt (J).
     pub energy_realised_j: Option<f64>,
     /// Realised minus planned energy of the slots as executed (J).
@@ -235,8 +235,8 @@ impl EpisodeSummary {
             energy_planned_executed_j: None,
             replans: None,
             replans_short: None,
-            replan_ms_max: None,
-            replan_ms_mean: None,
+            replan_max_ms: None,
+            replan_mean_ms: None,
             energy_realised_j: None,
             energy_gap_j: None,
             waiting_slots: None,
@@ -287,8 +287,8 @@ impl EpisodeSummary {
         self.replans = Some(e.replans.len());
         self.replans_short = Some(e.replans.iter().filter(|r| !r.feasible).count());
         let times: Vec<f64> = e.replans.iter().map(|r| r.solve_ms).collect();
-        self.replan_ms_max = times.iter().copied().reduce(f64::max);
-        self.replan_ms_mean =
+        self.replan_max_ms = times.iter().copied().reduce(f64::max);
+        self.replan_mean_ms =
             (!times.is_empty()).then(|| times.iter().sum::<f64>() / times.len() as f64);
         self.waiting_slots = Some(e.waiting_slots);
         self.energy_gap_waiting_j = Some(e.energy_gap_waiting_j());
@@ -332,8 +332,8 @@ impl EpisodeSummary {
             ("energy_gap_braking_j", self.energy_gap_braking_j),
             ("rate_min_gbps", Some(self.rate_min_gbps)),
             ("energy_planned_executed_j", self.energy_planned_executed_j),
-            ("replan_ms_max", self.replan_ms_max),
-            ("replan_ms_mean", self.replan_ms_mean),
+            ("replan_max_ms", self.replan_max_ms),
+            ("replan_mean_ms", self.replan_mean_ms),
             ("rate_min_bps", Some(self.rate_min_bps)),
             ("qos_margin_gbps", Some(self.qos_margin_gbps)),
             ("fit_rms_db", self.fit_rms_db),

@@ -329,3 +329,35 @@ fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
         assert!((slots - ep.energy_planned_j).abs() < tol, "{mode:?}");
     }
 }
+
+/// Regression (found in review): the summary attached to a recording drops the wall-clock keys
+/// (those ending in `_ms`); the replan timings were named `replan_ms_max`/`_mean` and slipped
+/// through, so two recordings of the same replanning episode differed. Same episode, same
+/// bytes.
+#[test]
+fn a_replanning_recording_is_byte_identical() {
+    let w = paper(64, 1.5);
+    let opts = PlanOptions::default();
+    let radio = RadioStage::build_for(&w, opts.rate_model, true);
+    let plan = PlanStage::build(&w, &radio, &opts, &QosOptions::default());
+    let record = |name: &str| {
+        let path = std::env::temp_dir().join(format!("irsbot-{name}-{}.mcap", std::process::id()));
+        let rep = pipeline::simulate(
+            &w,
+            &radio,
+            &plan,
+            &SimulateOptions {
+                seed: 2,
+                recording: Some(&path),
+                replan: irsbot::pipeline::ReplanPolicy::mode(ReplanMode::Shortfall),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(rep.summary.replans.unwrap() > 0);
+        let bytes = std::fs::read(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        bytes
+    };
+    assert!(record("rp-a") == record("rp-b"));
+}
