@@ -62,6 +62,33 @@ pub(super) fn entity(id: &str, t_s: f64) -> SceneEntity {
     }
 }
 
+/// A path as entity `id` at time `t_s`: the polyline through `pts` at height `z`, and a small
+/// sphere on each of `marks` (the waypoints shown).
+pub(super) fn path_entity(
+    id: &str,
+    t_s: f64,
+    pts: &[Vec2],
+    marks: &[Vec2],
+    z: f64,
+    thick: f64,
+    color: Option<Color>,
+) -> SceneEntity {
+    let mut e = entity(id, t_s);
+    e.lines.push(polyline(pts, z, thick, color));
+    for p in marks {
+        e.spheres.push(SpherePrimitive {
+            pose: pose_xyz_yaw(p.x, p.y, z, 0.0),
+            size: Some(Vector3 {
+                x: 0.12,
+                y: 0.12,
+                z: 0.12,
+            }),
+            color,
+        });
+    }
+    e
+}
+
 pub(super) fn text(x: f64, y: f64, z: f64, s: &str) -> TextPrimitive {
     TextPrimitive {
         pose: pose_xyz_yaw(x, y, z, 0.0),

@@ -174,20 +174,15 @@ impl EpisodeObserver for Recorder {
         // The plan now in force replaces the entity `plan` of `/plan` from this time on (the
         // slots already run, then the new remaining trajectory).
         let z = self.env.as_ref().map_or(0.05, |env| 0.1 * env.z_r);
-        let mut e = entity("plan", r.t_s);
-        e.lines
-            .push(polyline(waypoints, z, 0.07, rgba(1.0, 0.9, 0.2, 1.0)));
-        for p in &waypoints[r.k..] {
-            e.spheres.push(SpherePrimitive {
-                pose: pose_xyz_yaw(p.x, p.y, z, 0.0),
-                size: Some(Vector3 {
-                    x: 0.12,
-                    y: 0.12,
-                    z: 0.12,
-                }),
-                color: rgba(1.0, 0.9, 0.2, 1.0),
-            });
-        }
+        let e = path_entity(
+            "plan",
+            r.t_s,
+            waypoints,
+            &waypoints[r.k..],
+            z,
+            0.07,
+            rgba(1.0, 0.9, 0.2, 1.0),
+        );
         self.plan.log_with_time(
             &SceneUpdate {
                 deletions: Vec::new(),

@@ -282,22 +282,8 @@ impl Recorder {
     pub fn write_plan(&mut self, plan: &Plan, z: f64) {
         let mut entities = Vec::new();
         let mut push = |id: &str, pts: &[Vec2], thick: f64, color: Option<Color>, marks: bool| {
-            let mut e = entity(id, 0.0);
-            e.lines.push(polyline(pts, z, thick, color));
-            if marks {
-                for p in pts {
-                    e.spheres.push(SpherePrimitive {
-                        pose: pose_xyz_yaw(p.x, p.y, z, 0.0),
-                        size: Some(Vector3 {
-                            x: 0.12,
-                            y: 0.12,
-                            z: 0.12,
-                        }),
-                        color,
-                    });
-                }
-            }
-            entities.push(e);
+            let shown: &[Vec2] = if marks { pts } else { &[] };
+            entities.push(path_entity(id, 0.0, pts, shown, z, thick, color));
         };
         if let Some(p) = &plan.me_path {
             push("initial-me", p, 0.04, rgba(0.3, 0.8, 1.0, 0.6), false);
