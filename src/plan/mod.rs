@@ -250,6 +250,32 @@ pub struct Plan {
 /// enough for √d_s to win over the radius and are unchanged by it.
 pub const TRACKING_MARGIN_M: f64 = 0.02;
 
+impl Plan {
+    /// No plan yet: infeasible, no waypoints, no figures, on `promise`.
+    fn nothing(promise: &Promise) -> Plan {
+        Plan {
+            feasible: false,
+            initial: None,
+            status: PlanStatus::Infeasible,
+            message: String::new(),
+            iterations: Vec::new(),
+            waypoints: Vec::new(),
+            me_path: None,
+            mr_path: None,
+            energy_j: 0.0,
+            avg_rate_bps_model: 0.0,
+            avg_rate_bps_map: 0.0,
+            avg_rate_bps_map_waypoints: 0.0,
+            avg_rate_bps_map_integral: 0.0,
+            promise: promise.describe(),
+            starts: Vec::new(),
+            rate_bound_bps: None,
+            graph_ms: 0.0,
+            sco_ms: 0.0,
+        }
+    }
+}
+
 /// The radius the planner keeps clear for a robot of radius `r` (m): r + [`TRACKING_MARGIN_M`].
 pub fn planning_radius_m(r: f64) -> f64 {
     r + TRACKING_MARGIN_M
@@ -460,26 +486,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     let promise = promise.into();
     let t_graph = std::time::Instant::now();
     let r_min = problem.mission.rate_min_bps;
-    let mut result = Plan {
-        feasible: false,
-        initial: None,
-        status: PlanStatus::Infeasible,
-        message: String::new(),
-        iterations: Vec::new(),
-        waypoints: Vec::new(),
-        me_path: None,
-        mr_path: None,
-        energy_j: 0.0,
-        avg_rate_bps_model: 0.0,
-        avg_rate_bps_map: 0.0,
-        avg_rate_bps_map_waypoints: 0.0,
-        avg_rate_bps_map_integral: 0.0,
-        promise: promise.describe(),
-        starts: Vec::new(),
-        rate_bound_bps: None,
-        graph_ms: 0.0,
-        sco_ms: 0.0,
-    };
+    let mut result = Plan::nothing(&promise);
     if let Some(pc) = opts.chance_confidence {
         if !(pc > 0.0 && pc < 1.0) {
             result.message = format!(
@@ -808,23 +815,10 @@ pub fn replan(
         {
             let mut result = Plan {
                 feasible: true,
-                initial: None,
                 status,
                 message: format!("warm start: {message}"),
-                iterations: Vec::new(),
-                waypoints: Vec::new(),
-                me_path: None,
-                mr_path: None,
-                energy_j: 0.0,
-                avg_rate_bps_model: 0.0,
-                avg_rate_bps_map: 0.0,
-                avg_rate_bps_map_waypoints: 0.0,
-                avg_rate_bps_map_integral: 0.0,
-                promise: promise.describe(),
-                starts: Vec::new(),
-                rate_bound_bps: None,
-                graph_ms: 0.0,
                 sco_ms: ms(t_sco),
+                ..Plan::nothing(&promise)
             };
             fill_final(&mut result, problem, &promise, &last);
             result.iterations = iters;

@@ -160,11 +160,7 @@ pub fn draw_map_png(
     title: &str,
     out: &Path,
 ) -> Result<(), FigureError> {
-    save_png(
-        &Fig::Map(world, map, overlays, Some(title), false),
-        out,
-        map::map_size(world),
-    )
+    map_png(world, map, overlays, title, out, false)
 }
 
 /// [`draw_map_png`] with the shadows of every obstacle for the AP and for the IRS drawn
@@ -177,8 +173,20 @@ pub fn draw_plan_png(
     title: &str,
     out: &Path,
 ) -> Result<(), FigureError> {
+    map_png(world, map, overlays, title, out, true)
+}
+
+/// The map figure as a PNG, with the shadows drawn or not.
+fn map_png(
+    world: &World,
+    map: &RadioMap,
+    overlays: &[PathOverlay<'_>],
+    title: &str,
+    out: &Path,
+    shadows: bool,
+) -> Result<(), FigureError> {
     save_png(
-        &Fig::Map(world, map, overlays, Some(title), true),
+        &Fig::Map(world, map, overlays, Some(title), shadows),
         out,
         map::map_size(world),
     )
