@@ -325,26 +325,27 @@ pub fn nearest_signed_distance(obstacles: &[EllipticCylinder], q: Vec2) -> Optio
     if obstacles.is_empty() {
         return None;
     }
-    let mut bounds: Vec<(f64, usize)> = Vec::with_capacity(obstacles.len());
-    let mut best_ub = f64::INFINITY;
-    for (i, o) in obstacles.iter().enumerate() {
+    // (lower bound, upper bound) of obstacle i's signed distance.
+    let bounds = |o: &EllipticCylinder| {
         let r = (q - o.center).norm();
         let (a, b) = (
             o.semi_axes[0].max(o.semi_axes[1]),
             o.semi_axes[0].min(o.semi_axes[1]),
         );
-        bounds.push(((r - a).max(-b), i));
-        best_ub = best_ub.min(r - b);
-    }
-    bounds.sort_by(|x, y| x.0.total_cmp(&y.0));
+        ((r - a).max(-b), r - b)
+    };
+    let best_ub = obstacles
+        .iter()
+        .map(|o| bounds(o).1)
+        .fold(f64::INFINITY, f64::min);
     let mut best = f64::INFINITY;
-    for (lb, i) in bounds {
+    for o in obstacles {
+        let lb = bounds(o).0;
         // A small slack keeps the bounds' rounding from skipping the nearest obstacle.
-        let slack = 1e-9 * (1.0 + lb.abs());
-        if lb - slack > best_ub.min(best) {
-            break;
+        if lb - 1e-9 * (1.0 + lb.abs()) > best_ub.min(best) {
+            continue;
         }
-        best = best.min(obstacles[i].signed_distance(q));
+        best = best.min(o.signed_distance(q));
     }
     Some(best)
 }
