@@ -119,21 +119,6 @@ impl Receding {
         }
         need / left + self.margin_bps
     }
-
-    /// True when `waypoints` (q_k..q_K of `sub`) meet `sub`'s r_min by the promise and, with
-    /// the chance constraint, by its chance value.
-    fn meets(&self, sub: &Problem, promise: &Promise, waypoints: &[Vec2]) -> bool {
-        let r = sub.mission.rate_min_bps;
-        if r <= 0.0 {
-            return true;
-        }
-        if promise.average_rate_bps(sub, waypoints) < r {
-            return false;
-        }
-        self.chance
-            .as_ref()
-            .is_none_or(|ch| crate::plan::sco::chance_rate_bps(sub, promise, ch, waypoints) >= r)
-    }
 }
 
 impl Replanner for Receding {
@@ -158,7 +143,7 @@ impl Replanner for Receding {
             ReplanMode::Off => return None,
             ReplanMode::Slot => "slot".to_string(),
             ReplanMode::Shortfall => {
-                if self.meets(&sub, &promise, &warm) {
+                if crate::plan::meets_rate_min(&sub, &promise, self.chance.as_ref(), &warm) {
                     return None;
                 }
                 format!(

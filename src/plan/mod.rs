@@ -250,6 +250,22 @@ pub struct Plan {
 /// enough for √d_s to win over the radius and are unchanged by it.
 pub const TRACKING_MARGIN_M: f64 = 0.02;
 
+/// True when `waypoints` meet `problem`'s r_min by `promise` and, with the chance constraint,
+/// by its chance value E A − z·σ_A ("meets r_min": the promise first, the dearer chance value
+/// only if the promise holds). An r_min ≤ 0 is met by any path.
+pub fn meets_rate_min(
+    problem: &Problem,
+    promise: &Promise,
+    chance: Option<&chance::Chance>,
+    waypoints: &[Vec2],
+) -> bool {
+    let r_min = problem.mission.rate_min_bps;
+    r_min <= 0.0
+        || promise.average_rate_bps(problem, waypoints) >= r_min
+            && chance
+                .is_none_or(|ch| sco::chance_rate_bps(problem, promise, ch, waypoints) >= r_min)
+}
+
 impl Plan {
     /// No plan yet: infeasible, no waypoints, no figures, on `promise`.
     fn nothing(promise: &Promise) -> Plan {
@@ -535,12 +551,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     };
     let energy_of = |p: &[Vec2]| problem.path_energy_j(p);
     // "Meets r_min": the promise first, the (dearer) chance value only if the promise holds.
-    let meets = |p: &[Vec2]| {
-        promise.average_rate_bps(problem, p) >= r_min
-            && chance
-                .as_ref()
-                .is_none_or(|ch| sco::chance_rate_bps(problem, &promise, ch, p) >= r_min)
-    };
+    let meets = |p: &[Vec2]| meets_rate_min(problem, &promise, chance.as_ref(), p);
     result.me_path = Some(me.clone());
     // The candidate starts, in the order ME, Lagrangian, MR: (initial, path, promised rate).
     let mut candidates: Vec<(Initial, Vec<Vec2>, f64)> = Vec::new();
