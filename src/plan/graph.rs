@@ -341,6 +341,12 @@ impl TimeGraph {
     /// computed in parallel (rayon) node by node; every node's value is computed in the same
     /// order whatever the thread count, so the result is deterministic. Returns the walk
     /// (K'+1 nodes) and its value.
+    ///
+    /// The forward pass keeps each layer's values only (a max over a node's list needs no
+    /// argmax, so it runs on four independent accumulators); the walk is then recovered
+    /// backwards, taking at each node the first neighbour in list order whose candidate equals
+    /// the node's best. Max is exact in floating point, so this is the walk a
+    /// first-strict-maximum argmax in the forward pass would keep, bit for bit.
     fn best_walk(
         &self,
         keep: impl Fn(usize, usize) -> bool + Sync,
@@ -356,63 +362,54 @@ impl TimeGraph {
         let reach = self.step_reach_m * (1.0 + 1e-9) + 1e-9;
         let ds: Vec<f64> = self.nodes.iter().map(|q| (q - qs).norm() / reach).collect();
         let dg: Vec<f64> = self.nodes.iter().map(|q| (q - qg).norm() / reach).collect();
-        let mut val = vec![f64::NEG_INFINITY; n];
-        val[self.start] = 0.0;
-        // parent[j−1][v]: the predecessor of v at layer j.
-        let mut parent: Vec<Vec<u32>> = Vec::with_capacity(kg);
-        let mut next = vec![f64::NEG_INFINITY; n];
+        // vals[j][v]: the best value of a walk at v after j graph steps.
+        let mut vals: Vec<Vec<f64>> = Vec::with_capacity(kg + 1);
+        let mut first = vec![f64::NEG_INFINITY; n];
+        first[self.start] = 0.0;
+        vals.push(first);
         for j in 1..=kg {
-            let mut par = vec![NONE; n];
             let (jf, rest) = (j as f64, (kg - j) as f64);
             let nj = self.step_slots[j - 1] as f64;
             let aj = a / nj;
-            let prev = &val;
-            next.par_chunks_mut(CHUNK)
-                .zip(par.par_chunks_mut(CHUNK))
-                .enumerate()
-                .for_each(|(c, (nx, pa))| {
-                    for (o, (slot, pslot)) in nx.iter_mut().zip(pa.iter_mut()).enumerate() {
-                        let v = c * CHUNK + o;
-                        *slot = f64::NEG_INFINITY;
-                        if ds[v] > jf || dg[v] > rest || !keep(j, v) {
-                            continue;
-                        }
-                        let (lo, cnt) = self.rows[v];
-                        debug_assert!(cnt != NONE, "neighbour list of an admitted node not built");
-                        if cnt == NONE {
-                            continue;
-                        }
-                        let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
-                        let mut best = f64::NEG_INFINITY;
-                        let mut arg = NONE;
-                        for (&u, &l) in self.adj[lo..hi].iter().zip(&self.len[lo..hi]) {
-                            let l = f64::from(l);
-                            let cand = prev[u as usize] - (aj * l + b) * l;
-                            // Branch-free select (the comparison is unpredictable).
-                            let better = cand > best;
-                            best = if better { cand } else { best };
-                            arg = if better { u } else { arg };
-                        }
-                        if arg != NONE {
-                            *slot = best + reward.map_or(0.0, |r| nj * r[v]);
-                            *pslot = arg;
-                        }
+            let prev = &vals[j - 1];
+            let mut next = vec![f64::NEG_INFINITY; n];
+            next.par_chunks_mut(CHUNK).enumerate().for_each(|(c, nx)| {
+                for (o, slot) in nx.iter_mut().enumerate() {
+                    let v = c * CHUNK + o;
+                    if ds[v] > jf || dg[v] > rest || !keep(j, v) {
+                        continue;
                     }
-                });
-            std::mem::swap(&mut val, &mut next);
-            parent.push(par);
+                    let (lo, cnt) = self.rows[v];
+                    debug_assert!(cnt != NONE, "neighbour list of an admitted node not built");
+                    if cnt == NONE {
+                        continue;
+                    }
+                    let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
+                    let best = max_candidate(prev, &self.adj[lo..hi], &self.len[lo..hi], aj, b);
+                    if best != f64::NEG_INFINITY {
+                        *slot = best + reward.map_or(0.0, |r| nj * r[v]);
+                    }
+                }
+            });
+            vals.push(next);
         }
-        let total = val[self.goal];
+        let total = vals[kg][self.goal];
         if total == f64::NEG_INFINITY {
             return None;
         }
         let mut walk = vec![self.goal; kg + 1];
         let mut v = self.goal;
         for j in (1..=kg).rev() {
-            let u = parent[j - 1][v];
-            if u == NONE {
-                return None;
-            }
+            let aj = a / self.step_slots[j - 1] as f64;
+            let (lo, cnt) = self.rows[v];
+            let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
+            let (adj, len, prev) = (&self.adj[lo..hi], &self.len[lo..hi], &vals[j - 1]);
+            let best = max_candidate(prev, adj, len, aj, b);
+            let u = adj
+                .iter()
+                .zip(len)
+                .find(|&(&u, &l)| candidate(prev, u, l, aj, b) == best)
+                .map(|(&u, _)| u)?;
             v = u as usize;
             walk[j - 1] = v;
         }
@@ -726,5 +723,138 @@ impl TimeGraph {
             }
         }
         Some((best, hi))
+    }
+}
+
+/// The value of reaching a node from `u` along an edge of length `l`: prev\[u\] − (a·l + b)·l
+/// (the one formula of the DP's forward pass and of its walk's recovery).
+#[inline(always)]
+fn candidate(prev: &[f64], u: u32, l: f32, a: f64, b: f64) -> f64 {
+    let l = f64::from(l);
+    prev[u as usize] - (a * l + b) * l
+}
+
+/// max over a neighbour list of [`candidate`] (−∞ for none), on four independent
+/// accumulators: the max is exact, so the order does not change the value.
+#[inline(always)]
+fn max_candidate(prev: &[f64], adj: &[u32], len: &[f32], a: f64, b: f64) -> f64 {
+    #[inline(always)]
+    fn mx(x: f64, y: f64) -> f64 {
+        if y > x {
+            y
+        } else {
+            x
+        }
+    }
+    let mut acc = [f64::NEG_INFINITY; 4];
+    let (a4, at) = adj.split_at(adj.len() / 4 * 4);
+    let (l4, lt) = len.split_at(a4.len());
+    for (u, l) in a4.chunks_exact(4).zip(l4.chunks_exact(4)) {
+        for i in 0..4 {
+            acc[i] = mx(acc[i], candidate(prev, u[i], l[i], a, b));
+        }
+    }
+    for (&u, &l) in at.iter().zip(lt) {
+        acc[0] = mx(acc[0], candidate(prev, u, l, a, b));
+    }
+    mx(mx(acc[0], acc[1]), mx(acc[2], acc[3]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The layered DP as it was written before the value-only forward pass: an argmax per
+    /// node that keeps the first strict maximum in list order, parents per layer.
+    fn argmax_walk(
+        g: &TimeGraph,
+        reward: Option<&[f64]>,
+        a: f64,
+        b: f64,
+    ) -> Option<(Vec<usize>, f64)> {
+        let n = g.nodes.len();
+        let kg = g.steps();
+        let mut val = vec![f64::NEG_INFINITY; n];
+        val[g.start] = 0.0;
+        let mut parent: Vec<Vec<u32>> = Vec::new();
+        for j in 1..=kg {
+            let nj = g.step_slots[j - 1] as f64;
+            let aj = a / nj;
+            let mut next = vec![f64::NEG_INFINITY; n];
+            let mut par = vec![NONE; n];
+            for v in 0..n {
+                let (lo, cnt) = g.rows[v];
+                let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
+                let mut best = f64::NEG_INFINITY;
+                let mut arg = NONE;
+                for (&u, &l) in g.adj[lo..hi].iter().zip(&g.len[lo..hi]) {
+                    let l = f64::from(l);
+                    let cand = val[u as usize] - (aj * l + b) * l;
+                    if cand > best {
+                        best = cand;
+                        arg = u;
+                    }
+                }
+                if arg != NONE {
+                    next[v] = best + reward.map_or(0.0, |r| nj * r[v]);
+                    par[v] = arg;
+                }
+            }
+            val = next;
+            parent.push(par);
+        }
+        let total = val[g.goal];
+        if total == f64::NEG_INFINITY {
+            return None;
+        }
+        let mut walk = vec![g.goal; kg + 1];
+        let mut v = g.goal;
+        for j in (1..=kg).rev() {
+            v = parent[j - 1][v] as usize;
+            walk[j - 1] = v;
+        }
+        Some((walk, total))
+    }
+
+    /// The value-only forward pass with the backward recovery gives the first-strict-argmax
+    /// walk and value bit for bit, ties included: rewards drawn from {0, 1} and no edge costs
+    /// make almost every candidate tie; real costs and rates, the general case.
+    #[test]
+    fn the_recovered_walk_is_the_first_strict_argmax_walk() {
+        let world = crate::world::World::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/worlds/paper.toml"
+        ))
+        .expect("the shipped world loads");
+        let problem = Problem::from_world(&world);
+        let mut g = TimeGraph::build(&problem).expect("graph");
+        g.build_all_edges();
+        let e = problem.robot.energy;
+        let dt = problem.mission.slot_s;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for case in 0..12 {
+            let ties = case % 2 == 0;
+            let reward: Vec<f64> = (0..g.nodes.len())
+                .map(|_| {
+                    if ties {
+                        f64::from(rng.random_range(0..2u8))
+                    } else {
+                        rng.random_range(0.0..3.0e9) * 1e-7
+                    }
+                })
+                .collect();
+            let (a, b) = if ties { (0.0, 0.0) } else { (e.c1 / dt, e.c2) };
+            let r = (case % 3 != 2).then_some(reward.as_slice());
+            let want = argmax_walk(&g, r, a, b);
+            let got = g.best_walk(|_, _| true, r, a, b);
+            match (want, got) {
+                (Some((w1, v1)), Some((w2, v2))) => {
+                    assert_eq!(w1, w2, "case {case}: walks differ");
+                    assert_eq!(v1.to_bits(), v2.to_bits(), "case {case}: values differ");
+                }
+                (w, g2) => panic!("case {case}: {:?} vs {:?}", w.is_some(), g2.is_some()),
+            }
+        }
     }
 }
