@@ -654,6 +654,15 @@ pub fn solve_p4_with(
 
     let mut builder = DefaultSettingsBuilder::default();
     builder.verbose(false);
+    // The LOS-aware P4 solves its KKT systems without iterative refinement: the interior
+    // point method only needs good-enough directions, and its stopping test uses the exact
+    // residuals, so the tolerances still hold (BENCHMARKS.md: about 30% less time per P4 on
+    // the calibrated world, the same IPM iterations ±3, the plan's energy the same to 1e-8
+    // relative). The paper's fitted promise keeps clarabel's defaults, so that its
+    // documented numbers hold bit for bit.
+    if promise.is_los_aware() {
+        builder.iterative_refinement_enable(false);
+    }
     if let Some(n) = max_iter {
         builder.max_iter(n);
     }
