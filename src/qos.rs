@@ -420,9 +420,16 @@ pub fn planning_confidence(p: f64) -> f64 {
     0.9995
 }
 
+/// Sub-intervals per slot at which [`verify_chance`] integrates the rate along the planned
+/// path (the promise's reference): the time average the simulation measures (DESIGN §7), not
+/// the promise's own samples, between which a plan can dip into a shadow unseen.
+pub const VERIFY_SUBSAMPLES: usize = crate::plan::promise::INTEGRAL_SUBSAMPLES;
+
 /// `trials` episodes at the planned path, each slot's fading a fresh draw (seeded with
-/// `seed`, independent of the planner's pool): the time average of the rate over the
-/// promise's samples (all samples of a slot share its draw), against r_min.
+/// `seed`, independent of the planner's pool): the time average of the rate along the path
+/// the promise samples (its reference), [`VERIFY_SUBSAMPLES`] sub-intervals per slot, all
+/// points of a slot sharing its draw, against r_min. The draws are made in trial order from
+/// one generator; the trials are then evaluated in parallel (deterministic).
 pub fn verify_chance(
     problem: &Problem,
     promise: &Promise,
@@ -431,26 +438,36 @@ pub fn verify_chance(
     seed: u64,
     planned_for: f64,
 ) -> ChanceVerification {
+    use rayon::prelude::*;
     let env = &problem.env;
-    let samples = promise.samples(waypoints);
-    let links: Vec<crate::radio::Link> = samples.iter().map(|s| env.link(s.p)).collect();
+    let fine = Promise {
+        subsamples: VERIFY_SUBSAMPLES,
+        ..*promise
+    };
+    let samples = fine.samples(waypoints);
+    let terms: Vec<(f64, f64, f64)> = samples.iter().map(|s| env.terms(&env.link(s.p))).collect();
     let blocks: Vec<usize> = samples.iter().map(crate::plan::sco::sample_block).collect();
     let n_blocks = blocks.last().map_or(0, |b| b + 1);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let draws: Vec<Vec<FadingStats>> = (0..trials)
+        .map(|_| {
+            (0..n_blocks)
+                .map(|_| FadingStats::draw(&mut rng, env.m, env.n))
+                .collect()
+        })
+        .collect();
     let r_min = problem.mission.rate_min_bps;
-    let mut successes = 0usize;
-    let mut rates = vec![0.0; samples.len()];
-    for _ in 0..trials {
-        let draws: Vec<FadingStats> = (0..n_blocks)
-            .map(|_| FadingStats::draw(&mut rng, env.m, env.n))
-            .collect();
-        for (i, l) in links.iter().enumerate() {
-            rates[i] = env.rate_bps(env.snr(l, &draws[blocks[i]]));
-        }
-        if promise.average.average(&rates) >= r_min {
-            successes += 1;
-        }
-    }
+    let successes = draws
+        .par_iter()
+        .map(|d| {
+            let rates: Vec<f64> = terms
+                .iter()
+                .zip(&blocks)
+                .map(|(&t, &b)| env.rate_bps(env.snr_of_terms(t, &d[b])))
+                .collect();
+            usize::from(fine.average.average(&rates) >= r_min)
+        })
+        .sum::<usize>();
     let success = successes as f64 / trials.max(1) as f64;
     ChanceVerification {
         trials,
@@ -461,9 +478,21 @@ pub fn verify_chance(
     }
 }
 
-/// `--qos-confidence P` with the LOS-aware promise: one plan with the chance constraint
+/// Most re-solves of [`plan_chance_constrained`] at a raised P′.
+pub const INTEGRAL_ROUNDS: usize = 3;
+
+/// `--qos-confidence P` with the LOS-aware promise: a plan with the chance constraint
 /// P(A ≥ r_min) ≥ P′ ([`crate::plan::chance`], P′ = [`planning_confidence`]\(P\)) in P4, no
 /// margin search, then [`verify_chance`] on independent draws.
+///
+/// **The time integral.** P4 sees the rate at the promise's samples, 8 per slot; a plan can
+/// dip into a shadow between two of them, and the episode's time average then falls below
+/// what the samples promise (on the paper worlds by 0.3–0.5σ of A, so a plan at P′ = 0.9625
+/// met r_min in 93% of simulated episodes). So the plan's chance model is also evaluated on
+/// the time integral ([`VERIFY_SUBSAMPLES`] points per slot, the planner's own pool): while
+/// its z-score (E A − r_min)/σ_A falls short of z′ = Φ⁻¹(P′) by Δz, the plan is re-solved
+/// (warm SCO, [`crate::plan::replan`]) with the sampled constraint at Φ(z + Δz), at most
+/// [`INTEGRAL_ROUNDS`] times. The verification's draws take no part in this.
 fn plan_chance_constrained(
     problem: &Problem,
     promise: &Promise,
@@ -471,12 +500,61 @@ fn plan_chance_constrained(
     q: &QosOptions,
     p: f64,
 ) -> QosPlan {
-    let planned_for = planning_confidence(p);
-    let o = PlanOptions {
-        chance_confidence: Some(planned_for),
+    use crate::experiments::stats::{normal_cdf, normal_quantile};
+    use crate::plan::chance::Chance;
+    let target = planning_confidence(p);
+    let z_target = normal_quantile(target);
+    let with = |pc: f64| PlanOptions {
+        chance_confidence: Some(pc),
         ..opts.clone()
     };
-    let mut plan_out = plan(problem, promise, &o);
+    let mut planned_for = target;
+    let mut plan_out = plan(problem, promise, &with(planned_for));
+    let fine = Promise {
+        subsamples: VERIFY_SUBSAMPLES,
+        ..*promise
+    };
+    let pool = Chance::for_problem(problem, target);
+    let r_min = problem.mission.rate_min_bps;
+    let mut rounds = 0;
+    while plan_out.feasible && rounds < INTEGRAL_ROUNDS {
+        let (mean, sigma) =
+            crate::plan::sco::chance_moments_bps(problem, &fine, &pool, &plan_out.waypoints);
+        let z_fine = if sigma > 0.0 {
+            (mean - r_min) / sigma
+        } else if mean >= r_min {
+            f64::INFINITY
+        } else {
+            f64::NEG_INFINITY
+        };
+        if z_fine >= z_target || !z_fine.is_finite() {
+            break;
+        }
+        let raised = normal_cdf(normal_quantile(planned_for) + (z_target - z_fine)).min(0.9995);
+        if raised <= planned_for {
+            break;
+        }
+        let chance = Chance::for_problem(problem, raised);
+        let next = crate::plan::replan(
+            problem,
+            *promise,
+            &with(raised),
+            Some(&chance),
+            &plan_out.waypoints,
+        );
+        rounds += 1;
+        if !next.feasible {
+            // No plan at the raised P′: the last plan stands, and the verification says
+            // whether it holds.
+            plan_out.message = format!(
+                "{} (raising P′ to {raised:.4} for the time integral found no plan: {})",
+                plan_out.message, next.message
+            );
+            break;
+        }
+        planned_for = raised;
+        plan_out = next;
+    }
     let v = (!plan_out.waypoints.is_empty()).then(|| {
         verify_chance(
             problem,
@@ -490,8 +568,9 @@ fn plan_chance_constrained(
     let held = plan_out.feasible && v.is_some_and(|v| v.lower_bound >= p);
     if let Some(v) = &v {
         plan_out.message = format!(
-            "{} (QoS {}: chance constraint at P' = {planned_for}; {} of {} independent \
-             episodes at the planned path met r_min, 95% lower bound {:.4})",
+            "{} (QoS {}: chance constraint at P' = {planned_for:.4} after {rounds} re-solve(s) \
+             for the time integral; {} of {} independent episodes at the planned path, \
+             {VERIFY_SUBSAMPLES} points per slot, met r_min, 95% lower bound {:.4})",
             plan_out.message,
             q.name(),
             v.successes,
@@ -507,7 +586,7 @@ fn plan_chance_constrained(
         mean_rate_bps: mean,
         success_estimate: v.map(|v| v.success),
         verification: v,
-        plans_computed: 1,
+        plans_computed: 1 + rounds,
         qos_held: held,
         plan: plan_out,
     }

@@ -230,7 +230,7 @@ impl RadioEnv {
 
     /// The three path terms (IRS, cross, direct) of eq. snr_max without the fading
     /// statistics and p_t/σ²: (N ρ γ² d_i^−ν, 2√N ρ γ d_i^−ν/2 d_a^−μ/2, ρ d_a^−μ).
-    fn terms(&self, l: &Link) -> (f64, f64, f64) {
+    pub fn terms(&self, l: &Link) -> (f64, f64, f64) {
         let n = self.n as f64;
         let gi = l.d_i_m.powf(-l.nu);
         let ga = l.d_a_m.powf(-l.mu);
@@ -243,7 +243,11 @@ impl RadioEnv {
 
     /// SNR* of one fading draw at a link (eq. snr_max), linear.
     pub fn snr(&self, l: &Link, f: &FadingStats) -> f64 {
-        let (ti, tc, td) = self.terms(l);
+        self.snr_of_terms(self.terms(l), f)
+    }
+
+    /// [`RadioEnv::snr`] from a link's [`RadioEnv::terms`], computed once for many draws.
+    pub fn snr_of_terms(&self, (ti, tc, td): (f64, f64, f64), f: &FadingStats) -> f64 {
         self.snr_scale * (ti * f.hr_l1 * f.hr_l1 + tc * f.hr_l1 * f.proj_abs + td * f.hd_norm2)
     }
 

@@ -154,6 +154,31 @@ pub fn frontier(rows: &[EpisodeSummary], confidence: f64) -> Vec<FrontierPoint> 
         .collect()
 }
 
+/// Φ(z), the standard normal distribution function, as the inverse of [`normal_quantile`]
+/// (bisection on p to the last bit: as accurate as the quantile, 1.15·10⁻⁹ relative).
+/// Φ(−∞) = 0, Φ(+∞) = 1, NaN for NaN.
+pub fn normal_cdf(z: f64) -> f64 {
+    if z.is_nan() {
+        return f64::NAN;
+    }
+    if z.is_infinite() {
+        return if z > 0.0 { 1.0 } else { 0.0 };
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if !(mid > lo && mid < hi) {
+            break;
+        }
+        if normal_quantile(mid) < z {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// Φ⁻¹(p), the standard normal quantile, by Acklam's rational approximation (P. J. Acklam,
 /// "An algorithm for computing the inverse normal cumulative distribution function", 2003):
 /// a rational function in p − ½ on the centre [0.02425, 0.97575] and in √(−2 ln p) on the

@@ -104,6 +104,68 @@ impl Chance {
         }
     }
 
+    /// (Σ_b E S_b, √(Σ_b Var S_b)) of samples (block, weight ω, model, d_i, d_a) sorted by
+    /// block: the two moments [`Chance::evaluate`] combines into G, with the same arithmetic
+    /// in the same order (so G = mean − z·σ from these is G bit for bit), without the
+    /// gradient. Blocks are independent and run in parallel; their sums are taken in order.
+    pub fn moments(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> (f64, f64) {
+        use rayon::prelude::*;
+        let nd = self.factors.len();
+        let inv_n = 1.0 / nd as f64;
+        let mut ranges = Vec::new();
+        let mut i = 0;
+        while i < samples.len() {
+            let mut j = i;
+            while j < samples.len() && samples[j].0 == samples[i].0 {
+                j += 1;
+            }
+            ranges.push((i, j));
+            i = j;
+        }
+        let per_block: Vec<(f64, f64)> = ranges
+            .par_iter()
+            .map(|&(i, j)| {
+                let per: Vec<Vec<f64>> = samples[i..j]
+                    .iter()
+                    .map(|&(_, _, m, di, da)| self.rate_values(m, di, da))
+                    .collect();
+                let sb: Vec<f64> = (0..nd)
+                    .map(|d| {
+                        samples[i..j]
+                            .iter()
+                            .zip(&per)
+                            .map(|(s, v)| s.1 * v[d])
+                            .sum()
+                    })
+                    .collect();
+                let mean = sb.iter().sum::<f64>() * inv_n;
+                let var = sb.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() * inv_n;
+                (mean, var)
+            })
+            .collect();
+        let (mut sum_mean, mut sum_var) = (0.0, 0.0);
+        for (m, v) in per_block {
+            sum_mean += m;
+            sum_var += v;
+        }
+        (sum_mean, sum_var.sqrt())
+    }
+
+    /// Per draw, the rate of `model` at distances (d_i, d_a): the first entry of
+    /// [`Chance::rates`], the same arithmetic, without the derivatives.
+    fn rate_values(&self, model: &SnrModel, d_i: f64, d_a: f64) -> Vec<f64> {
+        let gi = d_i.powf(-model.nu);
+        let ga = d_a.powf(-model.mu);
+        let cross = (gi * ga).sqrt();
+        let (ta, tb, tc) = (model.a * gi, model.b * cross, model.c * ga);
+        let k = model.bandwidth_hz / std::f64::consts::LN_2;
+        let s = model.snr_scale;
+        self.factors
+            .iter()
+            .map(|f| k * (s * (f[0] * ta + f[1] * tb + f[2] * tc)).ln_1p())
+            .collect()
+    }
+
     /// G = Σ_b E S_b − z·√(Σ_b Var S_b) and its gradient in each sample's (d_i, d_a), for
     /// samples (block, weight ω, model, d_i, d_a) sorted by block.
     pub fn evaluate(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> (f64, Vec<[f64; 2]>) {

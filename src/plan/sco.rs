@@ -132,6 +132,31 @@ pub fn chance_rate_bps(
     chance: &Chance,
     waypoints: &[Vec2],
 ) -> f64 {
+    let (mean, sigma, d) = chance_sums(problem, promise, chance, waypoints);
+    (mean - chance.z * sigma) / d
+}
+
+/// The mean and the standard deviation over fading of a path's episode average A by the
+/// chance model of `chance`'s pool ([`crate::plan::chance`]; bit/s each), on `promise`'s
+/// samples: [`chance_rate_bps`] is mean − z·σ.
+pub fn chance_moments_bps(
+    problem: &Problem,
+    promise: &Promise,
+    chance: &Chance,
+    waypoints: &[Vec2],
+) -> (f64, f64) {
+    let (mean, sigma, d) = chance_sums(problem, promise, chance, waypoints);
+    (mean / d, sigma / d)
+}
+
+/// (Σ_b E S_b, √Σ_b Var S_b, D) of a path on `promise`'s samples, each sample's class from
+/// the exact LOS test (all LOS for a fitted promise).
+fn chance_sums(
+    problem: &Problem,
+    promise: &Promise,
+    chance: &Chance,
+    waypoints: &[Vec2],
+) -> (f64, f64, f64) {
     let samples = promise.samples(waypoints);
     let classes: Vec<crate::radio::LosState> = samples
         .iter()
@@ -147,8 +172,8 @@ pub fn chance_rate_bps(
         })
         .collect();
     let args = chance_args(problem, promise, &samples, &classes);
-    let (g, _) = chance.evaluate(&args);
-    g / (samples.len().max(2) - 1) as f64
+    let (mean, sigma) = chance.moments(&args);
+    (mean, sigma, (samples.len().max(2) - 1) as f64)
 }
 
 /// A lower bound of the Euclidean distance (m) from any point where f ≥ `f_val` to the

@@ -251,6 +251,21 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     assert!(v.lower_bound >= 0.95, "{v:?}");
     assert!(qp.qos_held);
     assert!(qp.plan.energy_j > plain.energy_j);
+    // The chance model on the time integral (64 points per slot, the planner's pool) meets
+    // the z-score of the verification's P′ = planning_confidence(0.95): the sampled
+    // constraint alone falls short of it here, so P′ was raised and the plan re-solved.
+    let target = irsbot::qos::planning_confidence(0.95);
+    let fine = Promise {
+        subsamples: irsbot::qos::VERIFY_SUBSAMPLES,
+        ..promise
+    };
+    let pool = irsbot::plan::chance::Chance::for_problem(&problem, target);
+    let (mean, sigma) =
+        irsbot::plan::sco::chance_moments_bps(&problem, &fine, &pool, &qp.plan.waypoints);
+    let z = (mean - problem.mission.rate_min_bps) / sigma;
+    let z_target = irsbot::experiments::stats::normal_quantile(target);
+    assert!(z >= z_target, "time-integral z = {z}, want ≥ {z_target}");
+    assert!(qp.plans_computed >= 2 && v.planned_for > target, "{qp:?}");
     // Another seed gives other draws of the same success probability: the two estimates
     // differ by less than 4 standard errors of their difference, √2·√(p(1 − p)/n).
     let again = irsbot::qos::verify_chance(

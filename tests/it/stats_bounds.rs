@@ -7,7 +7,7 @@
 //! bound is n/(n + z²) there: 0.7871 at 10/10, and 52/52 (0.9505) already reach 0.95.
 
 use irsbot::experiments::stats::{
-    clopper_pearson_lower_bound, normal_quantile, wilson_lower_bound,
+    clopper_pearson_lower_bound, normal_cdf, normal_quantile, wilson_lower_bound,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -43,6 +43,27 @@ fn normal_quantile_matches_reference_values() {
     assert_eq!(normal_quantile(0.0), f64::NEG_INFINITY);
     assert_eq!(normal_quantile(1.0), f64::INFINITY);
     assert!(normal_quantile(f64::NAN).is_nan());
+}
+
+/// Φ as the inverse of Φ⁻¹: a relative error ε in z moves p by at most φ(z)·|z|·ε ≤ 0.25·ε, so
+/// 1e-9 absolute bounds it against reference values (Python's statistics.NormalDist.cdf).
+#[test]
+fn normal_cdf_matches_reference_values() {
+    let cases: [(f64, f64); 6] = [
+        (0.0, 0.5),
+        (1.0, 0.8413447460685429),
+        (-2.0, 0.022750131948179195),
+        (2.5, 0.9937903346742238),
+        (1.6448536269514715, 0.95),
+        (-4.0, 3.167124183311992e-05),
+    ];
+    for (z, want) in cases {
+        let got = normal_cdf(z);
+        assert!((got - want).abs() <= 1e-9, "Φ({z}) = {got}, want {want}");
+    }
+    assert_eq!(normal_cdf(f64::INFINITY), 1.0);
+    assert_eq!(normal_cdf(f64::NEG_INFINITY), 0.0);
+    assert!(normal_cdf(f64::NAN).is_nan());
 }
 
 #[test]
