@@ -558,6 +558,8 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     // SCO runs already made while the initial paths were searched: (candidate, run).
     type Run = (Vec<Iterate>, PlanStatus, String);
     let mut early: Vec<(usize, Run)> = Vec::new();
+    // A polish already made (of MR's run), with its candidate.
+    let mut early_polish: Option<(usize, Polished)> = None;
     let (mut early_sco_ms, mut lagrangian_ms) = (0.0, 0.0);
     let me_rate = rate_of(&me);
     candidates.push((Initial::Me, me, me_rate));
@@ -608,8 +610,16 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
                         });
                         (found, search_ms)
                     },
+                    // MR's run usually ends before the search's: its polish (below) is
+                    // computed on this thread while the other still runs, and used if MR
+                    // wins. The same computation as after the choice, so the plan is the same.
                     || match (&mr, mr_rate) {
-                        (Some(p), Some(r)) if r >= r_min => Some(sco_from(p)),
+                        (Some(p), Some(r)) if r >= r_min => {
+                            let run = sco_from(p);
+                            let polished = (run.1 == PlanStatus::Converged)
+                                .then(|| polish(problem, &promise, opts, chance.as_ref(), &run.0));
+                            Some((run, polished))
+                        }
                         _ => None,
                     },
                 );
@@ -625,8 +635,9 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
                 if let (Some(p), Some(r)) = (mr, mr_rate) {
                     result.mr_path = Some(p.clone());
                     candidates.push((Initial::Mr, p, r));
-                    if let Some(run) = mr_run {
+                    if let Some((run, polished)) = mr_run {
                         early.push((candidates.len() - 1, run));
+                        early_polish = polished.map(|x| (candidates.len() - 1, x));
                     }
                 }
             }
@@ -747,26 +758,16 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     // all), since several starts end within ε of each other and the stopping rule, not the
     // optimum, then decides which wins. The paper's rule (one start) stops at ε as written.
     if opts.starts == Starts::Multi && status == PlanStatus::Converged {
-        let before = iters.len();
-        let t_polish = std::time::Instant::now();
-        let (st, msg) = sco_loop(
-            problem,
-            &promise,
-            opts,
-            chance.as_ref(),
-            Some(problem.planner.tolerance / 10.0),
-            &mut iters,
-        );
-        result.sco_ms += ms(t_polish);
-        // At a converged point P4 may return the same path up to the solver's accuracy
-        // (~1e-8), a hair dearer: polishing never keeps a dearer iterate.
-        if iters.len() > before && iters[iters.len() - 1].energy_j > iters[before - 1].energy_j {
-            iters.truncate(before);
-        }
-        if iters.len() > before {
+        let (polished, st, msg, polish_ms) = match early_polish.take() {
+            Some((c, done)) if c == i => done,
+            _ => polish(problem, &promise, opts, chance.as_ref(), &iters),
+        };
+        result.sco_ms += polish_ms;
+        if polished.len() > iters.len() {
             status = st;
             message = format!("{message}; polished: {msg}");
         }
+        iters = polished;
         let s = &mut result.starts[i];
         s.energy_j = iters.last().expect("kept").energy_j;
         s.iterations = iters.len() - 1;
@@ -861,6 +862,38 @@ fn fill_final(result: &mut Plan, problem: &Problem, promise: &Promise, it: &Iter
         promise.map_time_average_bps(&problem.env, &it.waypoints, 1);
     result.avg_rate_bps_map_integral =
         promise.map_time_average_bps(&problem.env, &it.waypoints, promise::INTEGRAL_SUBSAMPLES);
+}
+
+/// A polished run: its iterates, the polish's status and message, and its time (ms).
+type Polished = (Vec<Iterate>, PlanStatus, String, f64);
+
+/// Multi-start polishes the winner: SCO goes on from `iters` until |ΔE|/E ≤ ε/10 (or N_it in
+/// all), since several starts end within ε of each other and the stopping rule, not the
+/// optimum, then decides which wins. (The paper's rule, one start, stops at ε as written.)
+/// At a converged point P4 may return the same path up to the solver's accuracy (~1e-8), a
+/// hair dearer: the polish never keeps a dearer iterate, and returns `iters` unchanged then.
+fn polish(
+    problem: &Problem,
+    promise: &Promise,
+    opts: &PlanOptions,
+    chance: Option<&chance::Chance>,
+    iters: &[Iterate],
+) -> Polished {
+    let t = std::time::Instant::now();
+    let mut out = iters.to_vec();
+    let before = out.len();
+    let (st, msg) = sco_loop(
+        problem,
+        promise,
+        opts,
+        chance,
+        Some(problem.planner.tolerance / 10.0),
+        &mut out,
+    );
+    if out.len() > before && out[out.len() - 1].energy_j > out[before - 1].energy_j {
+        out.truncate(before);
+    }
+    (out, st, msg, ms(t))
 }
 
 /// Algorithm 1's SCO loop from `iters[0]`, appending accepted iterates.
