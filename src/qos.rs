@@ -421,14 +421,17 @@ pub fn planning_confidence(p: f64) -> f64 {
 }
 
 /// Sub-intervals per slot at which [`verify_chance`] integrates the rate along the planned
-/// path (the promise's reference): the time average the simulation measures (DESIGN §7), not
-/// the promise's own samples, between which a plan can dip into a shadow unseen.
-pub const VERIFY_SUBSAMPLES: usize = crate::plan::promise::INTEGRAL_SUBSAMPLES;
+/// path (the promise's reference), every LOS class change located
+/// ([`crate::plan::promise::integration_nodes`]): the time average the simulation measures
+/// (DESIGN §7), not the promise's own samples, between which a plan can dip into a shadow
+/// unseen.
+pub const VERIFY_SUBSAMPLES: usize = 16;
 
 /// `trials` episodes at the planned path, each slot's fading a fresh draw (seeded with
 /// `seed`, independent of the planner's pool): the time average of the rate along the path
-/// the promise samples (its reference), [`VERIFY_SUBSAMPLES`] sub-intervals per slot, all
-/// points of a slot sharing its draw, against r_min. The draws are made in trial order from
+/// the promise samples (its reference), on the nodes of
+/// [`crate::plan::promise::integration_nodes`] with [`VERIFY_SUBSAMPLES`] sub-intervals per
+/// slot, all points of a slot sharing its draw, against r_min. The draws are made in trial order from
 /// one generator; the trials are then evaluated in parallel (deterministic).
 pub fn verify_chance(
     problem: &Problem,
@@ -440,14 +443,20 @@ pub fn verify_chance(
 ) -> ChanceVerification {
     use rayon::prelude::*;
     let env = &problem.env;
-    let fine = Promise {
-        subsamples: VERIFY_SUBSAMPLES,
-        ..*promise
-    };
-    let samples = fine.samples(waypoints);
-    let terms: Vec<(f64, f64, f64)> = samples.iter().map(|s| env.terms(&env.link(s.p))).collect();
-    let blocks: Vec<usize> = samples.iter().map(crate::plan::sco::sample_block).collect();
-    let n_blocks = blocks.last().map_or(0, |b| b + 1);
+    let nodes = crate::plan::promise::integration_nodes(
+        env,
+        waypoints,
+        VERIFY_SUBSAMPLES,
+        promise.blend.as_ref(),
+    );
+    let terms: Vec<(f64, f64, f64)> = nodes
+        .iter()
+        .map(|n| env.terms(&env.link_with(n.p, n.los)))
+        .collect();
+    let blocks: Vec<usize> = nodes.iter().map(|n| n.block).collect();
+    let weights: Vec<f64> = nodes.iter().map(|n| n.weight).collect();
+    let total: f64 = weights.iter().sum();
+    let n_blocks = blocks.iter().max().map_or(0, |b| b + 1);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let draws: Vec<Vec<FadingStats>> = (0..trials)
         .map(|_| {
@@ -460,12 +469,13 @@ pub fn verify_chance(
     let successes = draws
         .par_iter()
         .map(|d| {
-            let rates: Vec<f64> = terms
+            let sum: f64 = terms
                 .iter()
                 .zip(&blocks)
-                .map(|(&t, &b)| env.rate_bps(env.snr_of_terms(t, &d[b])))
-                .collect();
-            usize::from(fine.average.average(&rates) >= r_min)
+                .zip(&weights)
+                .map(|((&t, &b), &w)| w * env.rate_bps(env.snr_of_terms(t, &d[b])))
+                .sum();
+            usize::from(sum / total >= r_min)
         })
         .sum::<usize>();
     let success = successes as f64 / trials.max(1) as f64;
@@ -489,7 +499,8 @@ pub const INTEGRAL_ROUNDS: usize = 3;
 /// dip into a shadow between two of them, and the episode's time average then falls below
 /// what the samples promise (on the paper worlds by 0.3–0.5σ of A, so a plan at P′ = 0.9625
 /// met r_min in 93% of simulated episodes). So the plan's chance model is also evaluated on
-/// the time integral ([`VERIFY_SUBSAMPLES`] points per slot, the planner's own pool): while
+/// the time integral (the nodes of [`crate::plan::promise::integration_nodes`], the
+/// planner's own pool): while
 /// its z-score (E A − r_min)/σ_A falls short of z′ = Φ⁻¹(P′) by Δz, the plan is re-solved
 /// (warm SCO, [`crate::plan::replan`]) with the sampled constraint at Φ(z + Δz), at most
 /// [`INTEGRAL_ROUNDS`] times. The verification's draws take no part in this.
@@ -510,16 +521,18 @@ fn plan_chance_constrained(
     };
     let mut planned_for = target;
     let mut plan_out = plan(problem, promise, &with(planned_for));
-    let fine = Promise {
-        subsamples: VERIFY_SUBSAMPLES,
-        ..*promise
-    };
     let pool = Chance::for_problem(problem, target);
     let r_min = problem.mission.rate_min_bps;
     let mut rounds = 0;
     while plan_out.feasible && rounds < INTEGRAL_ROUNDS {
+        let nodes = crate::plan::promise::integration_nodes(
+            &problem.env,
+            &plan_out.waypoints,
+            VERIFY_SUBSAMPLES,
+            promise.blend.as_ref(),
+        );
         let (mean, sigma) =
-            crate::plan::sco::chance_moments_bps(problem, &fine, &pool, &plan_out.waypoints);
+            crate::plan::sco::chance_moments_nodes_bps(problem, promise, &pool, &nodes);
         let z_fine = if sigma > 0.0 {
             (mean - r_min) / sigma
         } else if mean >= r_min {

@@ -351,18 +351,17 @@ pub fn samples_of(waypoints: &[Vec2], s: usize) -> Vec<Sample> {
 /// `blend` or on straight segments.
 pub fn sample_path(waypoints: &[Vec2], s: usize, blend: Option<&Blend>) -> Vec<Sample> {
     let s = s.max(1);
-    let one = |seg: usize, tau: f64, p: Vec2, w: [(usize, f64); 4], n: usize| Sample {
-        seg,
-        tau,
-        p,
-        w,
-        n,
-        v0w: 0.0,
-    };
     if waypoints.len() < 2 {
         return waypoints
             .iter()
-            .map(|&p| one(0, 0.0, p, [(0, 1.0); 4], 1))
+            .map(|&p| Sample {
+                seg: 0,
+                tau: 0.0,
+                p,
+                w: [(0, 1.0); 4],
+                n: 1,
+                v0w: 0.0,
+            })
             .collect();
     }
     let k = waypoints.len() - 1;
@@ -370,38 +369,141 @@ pub fn sample_path(waypoints: &[Vec2], s: usize, blend: Option<&Blend>) -> Vec<S
         .map(|i| {
             let seg = (i / s).min(k - 1);
             let j = i - seg * s;
-            let tau = j as f64 / s as f64;
-            match blend {
-                None => {
-                    let (a, b) = (waypoints[seg], waypoints[seg + 1]);
-                    let mut w = [(0, 0.0); 4];
-                    let mut n = 0;
-                    for (kk, c) in [(seg, 1.0 - tau), (seg + 1, tau)] {
-                        if c != 0.0 {
-                            w[n] = (kk, c);
-                            n += 1;
-                        }
-                    }
-                    one(seg, tau, a * (1.0 - tau) + b * tau, w, n)
-                }
-                Some(bl) => {
-                    let t = (seg as f64 + tau) * bl.slot_s;
-                    let l = bl.sample(k, t);
-                    let p = l.w[..l.n]
-                        .iter()
-                        .fold(bl.v0 * l.v0, |acc, &(kk, c)| acc + waypoints[kk] * c);
-                    Sample {
-                        seg,
-                        tau,
-                        p,
-                        w: l.w,
-                        n: l.n,
-                        v0w: l.v0,
-                    }
-                }
-            }
+            sample_at(waypoints, seg, j as f64 / s as f64, blend)
         })
         .collect()
+}
+
+/// The sample of the path at fraction `tau` ∈ [0, 1] of slot `seg` (at least two waypoints):
+/// on the segment q_seg → q_seg+1, or on the blended reference at t = (seg + τ)·Δt.
+pub fn sample_at(waypoints: &[Vec2], seg: usize, tau: f64, blend: Option<&Blend>) -> Sample {
+    let k = waypoints.len() - 1;
+    match blend {
+        None => {
+            let (a, b) = (waypoints[seg], waypoints[seg + 1]);
+            let mut w = [(0, 0.0); 4];
+            let mut n = 0;
+            for (kk, c) in [(seg, 1.0 - tau), (seg + 1, tau)] {
+                if c != 0.0 {
+                    w[n] = (kk, c);
+                    n += 1;
+                }
+            }
+            Sample {
+                seg,
+                tau,
+                p: a * (1.0 - tau) + b * tau,
+                w,
+                n,
+                v0w: 0.0,
+            }
+        }
+        Some(bl) => {
+            let t = (seg as f64 + tau) * bl.slot_s;
+            let l = bl.sample(k, t);
+            let p = l.w[..l.n]
+                .iter()
+                .fold(bl.v0 * l.v0, |acc, &(kk, c)| acc + waypoints[kk] * c);
+            Sample {
+                seg,
+                tau,
+                p,
+                w: l.w,
+                n: l.n,
+                v0w: l.v0,
+            }
+        }
+    }
+}
+
+/// A node of [`integration_nodes`]: a point of the path, its LOS class, its fading block (the
+/// slot its time lies in) and its weight in the time average.
+#[derive(Debug, Clone, Copy)]
+pub struct IntegrationNode {
+    /// The point (m).
+    pub p: Vec2,
+    /// The LOS class the rate is taken in (at a class change, each side's).
+    pub los: LosState,
+    /// The fading block: the slot the node's time lies in.
+    pub block: usize,
+    /// Weight (in units of one sub-interval; the weights sum to K·s).
+    pub weight: f64,
+}
+
+/// Nodes of the time average (1/(K·Δt))·∫ r dt along the path the promise samples, `s`
+/// sub-intervals per slot, that see every LOS class change: the trapezoid rule on each
+/// sub-interval whose two ends share a class, and where they do not, the change located by
+/// bisection (to 2⁻³⁰ of the sub-interval) and each side's trapezoid closed at it with that
+/// side's class. A plan optimised at a few samples per slot grazes shadows between them: on
+/// the chance-constrained plans of both paper worlds the plain trapezoid with 64 points per
+/// slot overestimates the exact-map integral by 0.04% (against 4000 points per slot), this one
+/// with 8 or 16 points is within 0.0003%. Σ weight·r / (K·s) is the average. (Two class
+/// changes inside one sub-interval count as none, or as one.)
+pub fn integration_nodes(
+    env: &RadioEnv,
+    waypoints: &[Vec2],
+    s: usize,
+    blend: Option<&Blend>,
+) -> Vec<IntegrationNode> {
+    let s = s.max(1);
+    let samples = sample_path(waypoints, s, blend);
+    let block = |x: &Sample| if x.tau < 1.0 { x.seg } else { x.seg + 1 };
+    let classes: Vec<LosState> = samples.iter().map(|x| env.los(x.p)).collect();
+    let n = samples.len();
+    let mut weight: Vec<f64> = (0..n)
+        .map(|i| if i == 0 || i + 1 == n { 0.5 } else { 1.0 })
+        .collect();
+    // Per sub-interval (i, i + 1) with a class change: the two nodes at the change.
+    let mut changes: Vec<(usize, [IntegrationNode; 2])> = Vec::new();
+    for i in 0..n.saturating_sub(1) {
+        if classes[i + 1] == classes[i] {
+            continue;
+        }
+        let (x, next) = (&samples[i], &samples[i + 1]);
+        let (seg, t0) = (x.seg, x.tau);
+        let t1 = if next.seg == seg { next.tau } else { 1.0 };
+        let (mut lo, mut hi) = (t0, t1);
+        for _ in 0..30 {
+            let mid = 0.5 * (lo + hi);
+            if env.los(sample_at(waypoints, seg, mid, blend).p) == classes[i] {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let tc = 0.5 * (lo + hi);
+        let pc = sample_at(waypoints, seg, tc, blend).p;
+        // The trapezoid ½(r_i + r_i+1) of the sub-interval becomes, with the change at
+        // fraction f of it, ½f(r_i + r_c,i) + ½(1 − f)(r_c,i+1 + r_i+1).
+        let f = ((tc - t0) / (t1 - t0)).clamp(0.0, 1.0);
+        weight[i] -= 0.5 * (1.0 - f);
+        weight[i + 1] -= 0.5 * f;
+        let b = if tc < 1.0 { seg } else { seg + 1 };
+        let at = |los: LosState, w: f64| IntegrationNode {
+            p: pc,
+            los,
+            block: b,
+            weight: w,
+        };
+        changes.push((
+            i,
+            [at(classes[i], 0.5 * f), at(classes[i + 1], 0.5 * (1.0 - f))],
+        ));
+    }
+    let mut out = Vec::with_capacity(n + 2 * changes.len());
+    let mut next_change = changes.iter().peekable();
+    for (i, x) in samples.iter().enumerate() {
+        out.push(IntegrationNode {
+            p: x.p,
+            los: classes[i],
+            block: block(x),
+            weight: weight[i],
+        });
+        while let Some((_, nodes)) = next_change.next_if(|(k, _)| *k == i) {
+            out.extend_from_slice(nodes);
+        }
+    }
+    out
 }
 
 /// The trapezoid time average of the exact mean-map rate along straight segments travelled at

@@ -149,6 +149,27 @@ pub fn chance_moments_bps(
     (mean / d, sigma / d)
 }
 
+/// [`chance_moments_bps`] on the nodes of [`super::promise::integration_nodes`] (each with its
+/// own class, block and weight) instead of the promise's samples: the chance model of the time
+/// integral (bit/s each).
+pub fn chance_moments_nodes_bps(
+    problem: &Problem,
+    promise: &Promise,
+    chance: &Chance,
+    nodes: &[super::promise::IntegrationNode],
+) -> (f64, f64) {
+    let args: Vec<(usize, f64, &crate::fit::SnrModel, f64, f64)> = nodes
+        .iter()
+        .map(|n| {
+            let (di, da) = link_distances(problem, n.p);
+            (n.block, n.weight, promise.model_for(n.los), di, da)
+        })
+        .collect();
+    let d: f64 = nodes.iter().map(|n| n.weight).sum();
+    let (mean, sigma) = chance.moments(&args);
+    (mean / d, sigma / d)
+}
+
 /// (Σ_b E S_b, √Σ_b Var S_b, D) of a path on `promise`'s samples, each sample's class from
 /// the exact LOS test (all LOS for a fitted promise).
 fn chance_sums(

@@ -255,13 +255,15 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     // the z-score of the verification's P′ = planning_confidence(0.95): the sampled
     // constraint alone falls short of it here, so P′ was raised and the plan re-solved.
     let target = irsbot::qos::planning_confidence(0.95);
-    let fine = Promise {
-        subsamples: irsbot::qos::VERIFY_SUBSAMPLES,
-        ..promise
-    };
+    let nodes = irsbot::plan::promise::integration_nodes(
+        &problem.env,
+        &qp.plan.waypoints,
+        irsbot::qos::VERIFY_SUBSAMPLES,
+        promise.blend.as_ref(),
+    );
     let pool = irsbot::plan::chance::Chance::for_problem(&problem, target);
     let (mean, sigma) =
-        irsbot::plan::sco::chance_moments_bps(&problem, &fine, &pool, &qp.plan.waypoints);
+        irsbot::plan::sco::chance_moments_nodes_bps(&problem, &promise, &pool, &nodes);
     let z = (mean - problem.mission.rate_min_bps) / sigma;
     let z_target = irsbot::experiments::stats::normal_quantile(target);
     assert!(z >= z_target, "time-integral z = {z}, want ≥ {z_target}");
@@ -299,4 +301,40 @@ fn a_chance_confidence_outside_zero_one_is_refused() {
         assert!(!p.feasible && p.waypoints.is_empty(), "{pc}");
         assert!(p.message.contains("chance_confidence"), "{}", p.message);
     }
+}
+
+/// The integration nodes see every LOS class change: on a plan optimised at 8 samples per slot
+/// (which grazes shadows between them), their time average of the exact map with 8
+/// sub-intervals per slot equals the plain trapezoid's with 4000 to 1e-5 relative (the
+/// latter's own error is about a jump × 1/4000 s per crossing over 30 s), while the plain
+/// trapezoid with 64 is off by far more; the weights sum to K·s.
+#[test]
+fn integration_nodes_see_the_class_changes_between_samples() {
+    let w = world("worlds/paper-calibrated.toml", 64, 2.3);
+    let problem = Problem::from_world(&w);
+    let promise = Promise::los_aware_for(&problem);
+    let p = plan(&problem, promise, &PlanOptions::default());
+    assert!(p.feasible, "{}", p.message);
+    let env = &problem.env;
+    let blend = promise.blend.as_ref();
+    let exact = promise.map_time_average_bps(env, &p.waypoints, 4000);
+    let nodes = irsbot::plan::promise::integration_nodes(env, &p.waypoints, 8, blend);
+    let total: f64 = nodes.iter().map(|n| n.weight).sum();
+    assert!((total - 240.0).abs() <= 1e-9, "{total}");
+    assert!(nodes.len() > 241, "no class change found");
+    let refined = nodes
+        .iter()
+        .map(|n| n.weight * env.rate_bps(env.mean_snr(&env.link_with(n.p, n.los))))
+        .sum::<f64>()
+        / total;
+    let plain64 = promise.map_time_average_bps(env, &p.waypoints, 64);
+    let (e_ref, e_64) = (
+        (refined - exact).abs() / exact,
+        (plain64 - exact).abs() / exact,
+    );
+    assert!(e_ref <= 1e-5, "refined {refined} vs {exact}: {e_ref}");
+    assert!(
+        e_64 >= 10.0 * e_ref,
+        "plain 64 {plain64}: {e_64} vs refined {e_ref}"
+    );
 }
