@@ -420,6 +420,31 @@ pub fn planning_confidence(p: f64) -> f64 {
     0.9995
 }
 
+/// The power asked of the verification: the probability that [`VERIFY_TRIALS`] trials of a
+/// plan whose success probability is exactly its P′ show a Wilson bound ≥ P.
+pub const VERIFY_POWER: f64 = 0.9;
+
+/// The probability a `--qos-confidence p` plan is made for: the smallest p′ on a 0.0005 grid
+/// (at most 0.9995) at which [`VERIFY_TRIALS`] trials meet, with probability
+/// [`VERIFY_POWER`] (exact binomial tail), the fewest successes k* whose Wilson bound is ≥ p.
+/// [`planning_confidence`] asks only that k* be the expected count, so a plan exactly at it
+/// verified half of the time: 0.9625 for p = 0.95, where this gives about 0.97.
+pub fn verified_confidence(p: f64) -> f64 {
+    use crate::experiments::stats::{binomial_tail, wilson_lower_bound};
+    let n = VERIFY_TRIALS;
+    let Some(k_star) = (0..=n).find(|&k| wilson_lower_bound(k, n, 0.95) >= p) else {
+        return 0.9995;
+    };
+    let start = (p * 2000.0).ceil() as u32;
+    for i in start..1999 {
+        let x = f64::from(i) / 2000.0;
+        if binomial_tail(n, k_star, x) >= VERIFY_POWER {
+            return x;
+        }
+    }
+    0.9995
+}
+
 /// Sub-intervals per slot at which [`verify_chance`] integrates the rate along the planned
 /// path (the promise's reference), every LOS class change located
 /// ([`crate::plan::promise::integration_nodes`]): the time average the simulation measures
@@ -492,7 +517,7 @@ pub fn verify_chance(
 pub const INTEGRAL_ROUNDS: usize = 3;
 
 /// `--qos-confidence P` with the LOS-aware promise: a plan with the chance constraint
-/// P(A ≥ r_min) ≥ P′ ([`crate::plan::chance`], P′ = [`planning_confidence`]\(P\)) in P4, no
+/// P(A ≥ r_min) ≥ P′ ([`crate::plan::chance`], P′ = [`verified_confidence`]\(P\)) in P4, no
 /// margin search, then [`verify_chance`] on independent draws.
 ///
 /// **The time integral.** P4 sees the rate at the promise's samples, 8 per slot; a plan can
@@ -513,7 +538,7 @@ fn plan_chance_constrained(
 ) -> QosPlan {
     use crate::experiments::stats::{normal_cdf, normal_quantile};
     use crate::plan::chance::Chance;
-    let target = planning_confidence(p);
+    let target = verified_confidence(p);
     let z_target = normal_quantile(target);
     let with = |pc: f64| PlanOptions {
         chance_confidence: Some(pc),

@@ -154,6 +154,33 @@ pub fn frontier(rows: &[EpisodeSummary], confidence: f64) -> Vec<FrontierPoint> 
         .collect()
 }
 
+/// P(X ≥ k) for X ~ Binomial(n, p), exactly: the pmf summed in log space (ln pmf by the ratio
+/// of consecutive terms from ln pmf(0) = n·ln(1 − p)), so no term underflows before it is
+/// compared with the largest. 1 for k = 0, 0 for k > n.
+pub fn binomial_tail(n: usize, k: usize, p: f64) -> f64 {
+    if k == 0 {
+        return 1.0;
+    }
+    if k > n || p <= 0.0 {
+        return 0.0;
+    }
+    if p >= 1.0 {
+        return 1.0;
+    }
+    let (lp, lq) = (p.ln(), (1.0 - p).ln());
+    let mut ln_pmf = Vec::with_capacity(n + 1);
+    let mut cur = n as f64 * lq;
+    ln_pmf.push(cur);
+    for j in 1..=n {
+        cur += ((n - j + 1) as f64 / j as f64).ln() + lp - lq;
+        ln_pmf.push(cur);
+    }
+    let top = ln_pmf.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let total: f64 = ln_pmf.iter().map(|l| (l - top).exp()).sum();
+    let tail: f64 = ln_pmf[k..].iter().map(|l| (l - top).exp()).sum();
+    (tail / total).clamp(0.0, 1.0)
+}
+
 /// Φ(z), the standard normal distribution function, as the inverse of [`normal_quantile`]
 /// (bisection on p to the last bit: as accurate as the quantile, 1.15·10⁻⁹ relative).
 /// Φ(−∞) = 0, Φ(+∞) = 1, NaN for NaN.

@@ -252,9 +252,9 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     assert!(qp.qos_held);
     assert!(qp.plan.energy_j > plain.energy_j);
     // The chance model on the time integral (64 points per slot, the planner's pool) meets
-    // the z-score of the verification's P′ = planning_confidence(0.95): the sampled
+    // the z-score of the verification's P′ = verified_confidence(0.95): the sampled
     // constraint alone falls short of it here, so P′ was raised and the plan re-solved.
-    let target = irsbot::qos::planning_confidence(0.95);
+    let target = irsbot::qos::verified_confidence(0.95);
     let nodes = irsbot::plan::promise::integration_nodes(
         &problem.env,
         &qp.plan.waypoints,

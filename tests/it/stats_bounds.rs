@@ -7,7 +7,7 @@
 //! bound is n/(n + z²) there: 0.7871 at 10/10, and 52/52 (0.9505) already reach 0.95.
 
 use irsbot::experiments::stats::{
-    clopper_pearson_lower_bound, normal_cdf, normal_quantile, wilson_lower_bound,
+    binomial_tail, clopper_pearson_lower_bound, normal_cdf, normal_quantile, wilson_lower_bound,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -64,6 +64,43 @@ fn normal_cdf_matches_reference_values() {
     assert_eq!(normal_cdf(f64::INFINITY), 1.0);
     assert_eq!(normal_cdf(f64::NEG_INFINITY), 0.0);
     assert!(normal_cdf(f64::NAN).is_nan());
+}
+
+/// The binomial tail against reference values (Python: 1 − scipy.stats.binom.cdf(k − 1, n, p),
+/// computed exactly with fractions) and its edge cases; then `verified_confidence`: at its P′
+/// 1000 trials reach the fewest successes whose bound is ≥ 0.95 with probability ≥ 0.9, one
+/// grid step below they do not.
+#[test]
+fn binomial_tail_and_the_verified_confidence() {
+    let cases: [(usize, usize, f64, f64); 4] = [
+        (10, 5, 0.5, 0.623046875),
+        (10, 10, 0.5, 0.0009765625),
+        (20, 3, 0.1, 0.323073194810534),
+        (1000, 962, 0.9625, 0.5758807641445212),
+    ];
+    for (n, k, p, want) in cases {
+        let got = binomial_tail(n, k, p);
+        assert!(
+            (got - want).abs() <= 1e-9,
+            "P(Bin({n}, {p}) ≥ {k}) = {got}, want {want}"
+        );
+    }
+    assert_eq!(binomial_tail(5, 0, 0.3), 1.0);
+    assert_eq!(binomial_tail(5, 6, 0.3), 0.0);
+    let k_star = (0..=1000)
+        .find(|&k| wilson_lower_bound(k, 1000, 0.95) >= 0.95)
+        .expect("reachable");
+    assert_eq!(k_star, 962);
+    let p = irsbot::qos::verified_confidence(0.95);
+    assert!(
+        binomial_tail(1000, k_star, p) >= irsbot::qos::VERIFY_POWER,
+        "{p}"
+    );
+    assert!(
+        binomial_tail(1000, k_star, p - 0.0005) < irsbot::qos::VERIFY_POWER,
+        "{p}"
+    );
+    assert!(p > irsbot::qos::planning_confidence(0.95));
 }
 
 #[test]
