@@ -398,8 +398,8 @@ pub struct ChanceVerification {
     pub success: f64,
     /// The one-sided 95% Wilson lower bound of the success probability.
     pub lower_bound: f64,
-    /// The probability the planner's constraint was set to (above P, see
-    /// [`planning_confidence`]).
+    /// The probability the planner's constraint was set to (above P: [`verified_confidence`],
+    /// raised where the time integral fell short, see `plan_chance_constrained`).
     pub planned_for: f64,
 }
 
