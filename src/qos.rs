@@ -513,7 +513,8 @@ pub fn verify_chance(
     }
 }
 
-/// Most re-solves of [`plan_chance_constrained`] at a raised P′.
+/// Most re-solves of a `--qos-confidence` plan at a raised P′ (`plan_with_qos`, the time
+/// integral).
 pub const INTEGRAL_ROUNDS: usize = 3;
 
 /// `--qos-confidence P` with the LOS-aware promise: a plan with the chance constraint
