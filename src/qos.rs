@@ -513,6 +513,30 @@ pub fn verify_chance(
     }
 }
 
+/// A plan re-solved warm from `first` (its last iterate the re-solve's start) reported as one:
+/// the re-solve's path, status and figures, the first plan's initial paths and starts, and
+/// the iterates of both (the re-solve's warm start, the same path as the first's last
+/// iterate, once); graph and SCO times added. A re-solve that fell back to the whole planner
+/// ran its own graph and starts, and is kept as it is.
+fn continued(first: Plan, next: Plan) -> Plan {
+    if next.initial.is_some() || !next.starts.is_empty() {
+        return next;
+    }
+    let mut iterations = first.iterations;
+    iterations.extend(next.iterations.into_iter().skip(1));
+    Plan {
+        initial: first.initial,
+        iterations,
+        me_path: first.me_path,
+        mr_path: first.mr_path,
+        starts: first.starts,
+        rate_bound_bps: next.rate_bound_bps.or(first.rate_bound_bps),
+        graph_ms: first.graph_ms + next.graph_ms,
+        sco_ms: first.sco_ms + next.sco_ms,
+        ..next
+    }
+}
+
 /// Most re-solves of a `--qos-confidence` plan at a raised P′ (`plan_with_qos`, the time
 /// integral).
 pub const INTEGRAL_ROUNDS: usize = 3;
@@ -592,7 +616,7 @@ fn plan_chance_constrained(
             break;
         }
         planned_for = raised;
-        plan_out = next;
+        plan_out = continued(plan_out, next);
     }
     let v = (!plan_out.waypoints.is_empty()).then(|| {
         verify_chance(
