@@ -268,6 +268,12 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     let z_target = irsbot::experiments::stats::normal_quantile(target);
     assert!(z >= z_target, "time-integral z = {z}, want ≥ {z_target}");
     assert!(qp.plans_computed >= 2 && v.planned_for > target, "{qp:?}");
+    // The re-solved plan still reports the multi-start that chose its path.
+    assert!(
+        qp.plan.initial.is_some() && qp.plan.starts.len() >= 2,
+        "{:?}",
+        qp.plan.starts
+    );
     // Another seed gives other draws of the same success probability: the two estimates
     // differ by less than 4 standard errors of their difference, √2·√(p(1 − p)/n).
     let again = irsbot::qos::verify_chance(
