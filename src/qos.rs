@@ -483,26 +483,35 @@ pub fn verify_chance(
     let total: f64 = weights.iter().sum();
     let n_blocks = blocks.iter().max().map_or(0, |b| b + 1);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let draws: Vec<Vec<FadingStats>> = (0..trials)
-        .map(|_| {
-            (0..n_blocks)
-                .map(|_| FadingStats::draw(&mut rng, env.m, env.n))
-                .collect()
-        })
-        .collect();
     let r_min = problem.mission.rate_min_bps;
-    let successes = draws
-        .par_iter()
-        .map(|d| {
-            let sum: f64 = terms
-                .iter()
-                .zip(&blocks)
-                .zip(&weights)
-                .map(|((&t, &b), &w)| w * env.rate_bps(env.snr_of_terms(t, &d[b])))
-                .sum();
-            usize::from(sum / total >= r_min)
-        })
-        .sum::<usize>();
+    // The draws in trial order from the one generator, a chunk of trials at a time (the
+    // memory stays that of the chunk for any K); each chunk's trials in parallel.
+    const CHUNK: usize = 64;
+    let mut successes = 0usize;
+    let mut done = 0usize;
+    while done < trials {
+        let m = CHUNK.min(trials - done);
+        let draws: Vec<Vec<FadingStats>> = (0..m)
+            .map(|_| {
+                (0..n_blocks)
+                    .map(|_| FadingStats::draw(&mut rng, env.m, env.n))
+                    .collect()
+            })
+            .collect();
+        successes += draws
+            .par_iter()
+            .map(|d| {
+                let sum: f64 = terms
+                    .iter()
+                    .zip(&blocks)
+                    .zip(&weights)
+                    .map(|((&t, &b), &w)| w * env.rate_bps(env.snr_of_terms(t, &d[b])))
+                    .sum();
+                usize::from(sum / total >= r_min)
+            })
+            .sum::<usize>();
+        done += m;
+    }
     let success = successes as f64 / trials.max(1) as f64;
     ChanceVerification {
         trials,
@@ -597,7 +606,12 @@ fn plan_chance_constrained(
         if raised <= planned_for {
             break;
         }
-        let chance = Chance::for_problem(problem, raised);
+        // The same pool at the raised z.
+        let chance = Chance {
+            confidence: raised,
+            z: normal_quantile(raised),
+            factors: pool.factors.clone(),
+        };
         let next = crate::plan::replan(
             problem,
             *promise,

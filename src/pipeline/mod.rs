@@ -147,6 +147,8 @@ pub struct PlanStage {
     pub qos_plan: QosPlan,
     /// The options it was planned with.
     pub options: PlanOptions,
+    /// The `--qos-confidence` P it was planned for, if any.
+    pub qos_confidence: Option<f64>,
     /// The mean over fading of the rate, E[B·log2(1 + SNR*)], at the promise's samples of the
     /// plan, averaged as the promise averages (bit/s; default fading pool; for the paper's
     /// promise eq. avg_rate at the waypoints).
@@ -200,6 +202,7 @@ impl PlanStage {
         PlanStage {
             qos_plan,
             options: opts.clone(),
+            qos_confidence: qos.confidence,
             mean_rate_bps,
             promise,
             problem,
@@ -208,16 +211,16 @@ impl PlanStage {
         }
     }
 
-    /// The replanner of an episode tracking this plan: the plan's promise and options, the
-    /// chance constraint it was planned with (or `policy.confidence`'s, P′ =
-    /// [`crate::qos::planning_confidence`]\(P\), with the LOS-aware promise), and the paper's
-    /// QoS margin.
+    /// The replanner of an episode tracking this plan: the plan's promise and options, with
+    /// the LOS-aware promise the chance constraint P′ = [`crate::qos::planning_confidence`]\(P\)
+    /// for P = `policy.confidence`, else the plan's own `--qos-confidence` (the same P′ either
+    /// way: the re-solves are not verified, so the verification's power and the initial plan's
+    /// time-integral raise are not theirs), and otherwise the paper's QoS margin.
     pub fn receding(&self, policy: ReplanPolicy) -> Receding {
         let qp = &self.qos_plan;
-        let own = qp.verification.as_ref().map(|v| v.planned_for);
-        let chance = match policy.confidence {
+        let chance = match policy.confidence.or(self.qos_confidence) {
             Some(p) if self.promise.is_los_aware() => Some(crate::qos::planning_confidence(p)),
-            _ => own,
+            _ => None,
         };
         let mode = policy.mode;
         Receding::new(

@@ -424,7 +424,8 @@ pub struct IntegrationNode {
     pub p: Vec2,
     /// The LOS class the rate is taken in (at a class change, each side's).
     pub los: LosState,
-    /// The fading block: the slot the node's time lies in.
+    /// The fading block: the slot of the sub-interval its weight comes from (a point on a slot
+    /// boundary is two nodes, one per side).
     pub block: usize,
     /// Weight (in units of one sub-interval; the weights sum to K·s).
     pub weight: f64,
@@ -447,12 +448,19 @@ pub fn integration_nodes(
 ) -> Vec<IntegrationNode> {
     let s = s.max(1);
     let samples = sample_path(waypoints, s, blend);
-    let block = |x: &Sample| if x.tau < 1.0 { x.seg } else { x.seg + 1 };
     let classes: Vec<LosState> = samples.iter().map(|x| env.los(x.p)).collect();
     let n = samples.len();
-    let mut weight: Vec<f64> = (0..n)
-        .map(|i| if i == 0 || i + 1 == n { 0.5 } else { 1.0 })
-        .collect();
+    // Sub-interval (i, i + 1) lies in slot samples[i].seg (every sample but the last has
+    // τ < 1), and its fading block is that slot's: the weight a sample gets from the interval
+    // on its left and from the one on its right are kept apart, so that a sample on a slot
+    // boundary counts each half in its own slot's block (as the simulation integrates), and the
+    // path's last point in slot K − 1's.
+    let mut left = vec![0.5; n];
+    let mut right = vec![0.5; n];
+    if n > 0 {
+        left[0] = 0.0;
+        right[n - 1] = 0.0;
+    }
     // Per sub-interval (i, i + 1) with a class change: the two nodes at the change.
     let mut changes: Vec<(usize, [IntegrationNode; 2])> = Vec::new();
     for i in 0..n.saturating_sub(1) {
@@ -476,13 +484,12 @@ pub fn integration_nodes(
         // The trapezoid ½(r_i + r_i+1) of the sub-interval becomes, with the change at
         // fraction f of it, ½f(r_i + r_c,i) + ½(1 − f)(r_c,i+1 + r_i+1).
         let f = ((tc - t0) / (t1 - t0)).clamp(0.0, 1.0);
-        weight[i] -= 0.5 * (1.0 - f);
-        weight[i + 1] -= 0.5 * f;
-        let b = if tc < 1.0 { seg } else { seg + 1 };
+        right[i] = 0.5 * f;
+        left[i + 1] = 0.5 * (1.0 - f);
         let at = |los: LosState, w: f64| IntegrationNode {
             p: pc,
             los,
-            block: b,
+            block: seg,
             weight: w,
         };
         changes.push((
@@ -490,19 +497,27 @@ pub fn integration_nodes(
             [at(classes[i], 0.5 * f), at(classes[i + 1], 0.5 * (1.0 - f))],
         ));
     }
-    let mut out = Vec::with_capacity(n + 2 * changes.len());
+    let mut out = Vec::with_capacity(2 * n + 2 * changes.len());
     let mut next_change = changes.iter().peekable();
     for (i, x) in samples.iter().enumerate() {
-        out.push(IntegrationNode {
+        let node = |block: usize, weight: f64| IntegrationNode {
             p: x.p,
             los: classes[i],
-            block: block(x),
-            weight: weight[i],
-        });
+            block,
+            weight,
+        };
+        let (lb, rb) = (if i > 0 { samples[i - 1].seg } else { x.seg }, x.seg);
+        if lb == rb {
+            out.push(node(rb, left[i] + right[i]));
+        } else {
+            out.push(node(lb, left[i]));
+            out.push(node(rb, right[i]));
+        }
         while let Some((_, nodes)) = next_change.next_if(|(k, _)| *k == i) {
             out.extend_from_slice(nodes);
         }
     }
+    out.retain(|nd| nd.weight != 0.0);
     out
 }
 

@@ -132,52 +132,6 @@ pub fn chance_rate_bps(
     chance: &Chance,
     waypoints: &[Vec2],
 ) -> f64 {
-    let (mean, sigma, d) = chance_sums(problem, promise, chance, waypoints);
-    (mean - chance.z * sigma) / d
-}
-
-/// The mean and the standard deviation over fading of a path's episode average A by the
-/// chance model of `chance`'s pool ([`crate::plan::chance`]; bit/s each), on `promise`'s
-/// samples: [`chance_rate_bps`] is mean − z·σ.
-pub fn chance_moments_bps(
-    problem: &Problem,
-    promise: &Promise,
-    chance: &Chance,
-    waypoints: &[Vec2],
-) -> (f64, f64) {
-    let (mean, sigma, d) = chance_sums(problem, promise, chance, waypoints);
-    (mean / d, sigma / d)
-}
-
-/// [`chance_moments_bps`] on the nodes of [`super::promise::integration_nodes`] (each with its
-/// own class, block and weight) instead of the promise's samples: the chance model of the time
-/// integral (bit/s each).
-pub fn chance_moments_nodes_bps(
-    problem: &Problem,
-    promise: &Promise,
-    chance: &Chance,
-    nodes: &[super::promise::IntegrationNode],
-) -> (f64, f64) {
-    let args: Vec<(usize, f64, &crate::fit::SnrModel, f64, f64)> = nodes
-        .iter()
-        .map(|n| {
-            let (di, da) = link_distances(problem, n.p);
-            (n.block, n.weight, promise.model_for(n.los), di, da)
-        })
-        .collect();
-    let d: f64 = nodes.iter().map(|n| n.weight).sum();
-    let (mean, sigma) = chance.moments(&args);
-    (mean / d, sigma / d)
-}
-
-/// (Σ_b E S_b, √Σ_b Var S_b, D) of a path on `promise`'s samples, each sample's class from
-/// the exact LOS test (all LOS for a fitted promise).
-fn chance_sums(
-    problem: &Problem,
-    promise: &Promise,
-    chance: &Chance,
-    waypoints: &[Vec2],
-) -> (f64, f64, f64) {
     let samples = promise.samples(waypoints);
     let classes: Vec<crate::radio::LosState> = samples
         .iter()
@@ -194,7 +148,29 @@ fn chance_sums(
         .collect();
     let args = chance_args(problem, promise, &samples, &classes);
     let (mean, sigma) = chance.moments(&args);
-    (mean, sigma, (samples.len().max(2) - 1) as f64)
+    (mean - chance.z * sigma) / (samples.len().max(2) - 1) as f64
+}
+
+/// The mean and the standard deviation over fading of a path's episode average A by the
+/// chance model of `chance`'s pool ([`crate::plan::chance`]; bit/s each), on the nodes of
+/// [`super::promise::integration_nodes`] (each with its own class, block and weight): the
+/// chance model of the time integral.
+pub fn chance_moments_nodes_bps(
+    problem: &Problem,
+    promise: &Promise,
+    chance: &Chance,
+    nodes: &[super::promise::IntegrationNode],
+) -> (f64, f64) {
+    let args: Vec<(usize, f64, &crate::fit::SnrModel, f64, f64)> = nodes
+        .iter()
+        .map(|n| {
+            let (di, da) = link_distances(problem, n.p);
+            (n.block, n.weight, promise.model_for(n.los), di, da)
+        })
+        .collect();
+    let d: f64 = nodes.iter().map(|n| n.weight).sum();
+    let (mean, sigma) = chance.moments(&args);
+    (mean / d, sigma / d)
 }
 
 /// A lower bound of the Euclidean distance (m) from any point where f ≥ `f_val` to the

@@ -312,6 +312,14 @@ impl Validator<'_> {
         }
         if let Some(b) = s.blend_s {
             let b = self.non_negative("sim.blend_s", b)?;
+            if b > 0.0 && b < step {
+                return Err(self.err(
+                    "sim.blend_s",
+                    format!(
+                        "{b} s is shorter than the physics step sim.step_s = {step} s (0 turns                          the blend off): the tracker could not follow the ramp"
+                    ),
+                ));
+            }
             if b > 0.5 * slot {
                 return Err(self.err(
                     "sim.blend_s",

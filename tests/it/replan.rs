@@ -168,27 +168,33 @@ fn a_bad_replan_confidence_is_an_input_error() {
     }
 }
 
-/// A replanning episode's recording: every replan is an `/events` message and a new `/plan`
-/// at its slot time, in log-time order.
-#[test]
-fn replans_are_recorded_on_events_and_plan() {
+/// The paper world (M = 64, r_min = 1.5) planned with the defaults and run with seed 2 and
+/// `--replan shortfall`, recorded to `path`: an episode that replans.
+fn recorded_shortfall_episode(path: &std::path::Path) -> pipeline::EpisodeReport {
     let w = paper(64, 1.5);
-    let path = std::env::temp_dir().join(format!("irsbot-replan-{}.mcap", std::process::id()));
     let opts = PlanOptions::default();
     let radio = RadioStage::build_for(&w, opts.rate_model, true);
     let plan = PlanStage::build(&w, &radio, &opts, &QosOptions::default());
-    let rep = pipeline::simulate(
+    pipeline::simulate(
         &w,
         &radio,
         &plan,
         &SimulateOptions {
             seed: 2,
-            recording: Some(&path),
+            recording: Some(path),
             replan: irsbot::pipeline::ReplanPolicy::mode(ReplanMode::Shortfall),
             ..Default::default()
         },
     )
-    .expect("episode");
+    .expect("episode")
+}
+
+/// A replanning episode's recording: every replan is an `/events` message and a new `/plan`
+/// at its slot time, in log-time order.
+#[test]
+fn replans_are_recorded_on_events_and_plan() {
+    let path = std::env::temp_dir().join(format!("irsbot-replan-{}.mcap", std::process::id()));
+    let rep = recorded_shortfall_episode(&path);
     let replans = rep.episode.as_ref().unwrap().replans.clone();
     assert!(
         !replans.is_empty(),
@@ -336,24 +342,9 @@ fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
 /// bytes.
 #[test]
 fn a_replanning_recording_is_byte_identical() {
-    let w = paper(64, 1.5);
-    let opts = PlanOptions::default();
-    let radio = RadioStage::build_for(&w, opts.rate_model, true);
-    let plan = PlanStage::build(&w, &radio, &opts, &QosOptions::default());
     let record = |name: &str| {
         let path = std::env::temp_dir().join(format!("irsbot-{name}-{}.mcap", std::process::id()));
-        let rep = pipeline::simulate(
-            &w,
-            &radio,
-            &plan,
-            &SimulateOptions {
-                seed: 2,
-                recording: Some(&path),
-                replan: irsbot::pipeline::ReplanPolicy::mode(ReplanMode::Shortfall),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let rep = recorded_shortfall_episode(&path);
         assert!(rep.summary.replans.unwrap() > 0);
         let bytes = std::fs::read(&path).unwrap();
         let _ = std::fs::remove_file(&path);

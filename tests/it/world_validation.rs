@@ -56,6 +56,12 @@ fn every_shipped_world_is_valid() {
 /// (what to replace, replacement, field the message must name, words it must contain)
 const BAD: &[(&str, &str, &str, &str)] = &[
     (
+        "[radio_map]",
+        "[sim]\nblend_s = 1e-300\n\n[radio_map]",
+        "sim.blend_s",
+        "shorter than the physics step",
+    ),
+    (
         "[radio]\n",
         "[radio]\ncoherence_s = 0.001\n",
         "radio.coherence_s",
