@@ -205,7 +205,8 @@ pub struct EnergyBreakdown {
 }
 
 impl EnergyBreakdown {
-    /// The sum of the parts: realised − planned energy (J).
+    /// The sum of the parts: realised energy − eq. en_mot of the plan (J); with the drive
+    /// energy model, the planned acceleration term is part of it.
     pub fn total_j(&self) -> f64 {
         self.speed_profile_j + self.copper_j + self.work_j + self.braking_j + self.waiting_j
     }
