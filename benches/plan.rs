@@ -7,10 +7,11 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use irsbot::fit::{fit_map, SnrModel};
+use irsbot::fit::fit_map;
 use irsbot::plan::Problem;
 use irsbot::plan::{graph::TimeGraph, plan, sco::solve_p4, ObstacleMode, PlanOptions};
 use irsbot::radiomap::build_exact;
+use irsbot::rate_model::SnrModel;
 use irsbot::world::World;
 
 fn load(name: &str) -> World {

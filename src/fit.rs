@@ -1,63 +1,18 @@
-//! The fitted SNR model of eq. snr_max_est and its fit to a radio map.
+//! The fit of eq. snr_max_est to a radio map (DESIGN §2): nonlinear least squares by variable
+//! projection, over the whole map ([`fit_map`]) or per LOS class ([`fit_map_per_class`]).
 //!
 //! SNR̂*(d_i, d_a) = (p_t/σ²)·(Â d_i^−ν̂ + B̂ d_i^−ν̂/2 d_a^−μ̂/2 + Ĉ d_a^−μ̂), with
-//! Â, B̂, Ĉ, ν̂, μ̂ ≥ 0. The planner only ever sees this model ([`SnrModel`]).
-
-use serde::Serialize;
-
-/// The fitted model of eq. snr_max_est, with the constants it needs to give rates.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct SnrModel {
-    /// Â (m^ν̂).
-    pub a: f64,
-    /// B̂.
-    pub b: f64,
-    /// Ĉ (m^μ̂).
-    pub c: f64,
-    /// ν̂.
-    pub nu: f64,
-    /// μ̂.
-    pub mu: f64,
-    /// p_t/σ² (linear).
-    pub snr_scale: f64,
-    /// B_w (Hz).
-    pub bandwidth_hz: f64,
-}
-
-impl SnrModel {
-    /// SNR̂*(d_i, d_a), linear (eq. snr_max_est).
-    pub fn snr(&self, d_i: f64, d_a: f64) -> f64 {
-        let gi = d_i.powf(-self.nu);
-        let ga = d_a.powf(-self.mu);
-        self.snr_scale * (self.a * gi + self.b * (gi * ga).sqrt() + self.c * ga)
-    }
-
-    /// r*(d_i, d_a) = B·log2(1 + SNR̂*) (bit/s).
-    pub fn rate_bps(&self, d_i: f64, d_a: f64) -> f64 {
-        crate::radio::rate_bps(self.bandwidth_hz, self.snr(d_i, d_a))
-    }
-
-    /// (∂r*/∂d_i, ∂r*/∂d_a) in bit/s per metre (eqs. rate_dev1, rate_dev2 times B_w, each
-    /// paired with its own distance: DESIGN §3.3). Both are ≤ 0.
-    pub fn rate_gradient(&self, d_i: f64, d_a: f64) -> (f64, f64) {
-        let gi = d_i.powf(-self.nu);
-        let ga = d_a.powf(-self.mu);
-        let cross = self.b * (gi * ga).sqrt();
-        let snr = self.snr_scale * (self.a * gi + cross + self.c * ga);
-        let k = self.bandwidth_hz * self.snr_scale / (std::f64::consts::LN_2 * (1.0 + snr));
-        let di = -(self.nu * self.a * gi + 0.5 * self.nu * cross) / d_i;
-        let da = -(self.mu * self.c * ga + 0.5 * self.mu * cross) / d_a;
-        (k * di, k * da)
-    }
-}
+//! Â, B̂, Ĉ, ν̂, μ̂ ≥ 0: the model itself is [`SnrModel`], in [`crate::rate_model`].
 
 // ---------------------------------------------------------------------------------------------
 // The fit (DESIGN §2): nonlinear least squares by variable projection.
 // ---------------------------------------------------------------------------------------------
 
 use rayon::prelude::*;
+use serde::Serialize;
 
 use crate::radiomap::RadioMap;
+use crate::rate_model::SnrModel;
 use crate::world::{FitDomain, World};
 
 /// Bounds of the exponents ν̂, μ̂ during the fit (DESIGN §2: with M small the IRS terms are
@@ -303,7 +258,7 @@ pub struct ClassFit {
 ///   only (Â, B̂, Ĉ) ≥ 0.
 /// - A class without cells falls back to the LOS-blind fit (see [`ClassFit::reports`]).
 pub fn fit_map_per_class(world: &World, map: &RadioMap, domain: FitDomain) -> ClassFit {
-    use crate::radio::LosClass;
+    use crate::radio::{LosClass, LosState};
     let snr_scale = world.radio.snr_scale();
     let bandwidth_hz = world.radio.bandwidth_hz;
     let (los, nlos) = (world.radio.exponent_los, world.radio.exponent_nlos);
@@ -316,12 +271,10 @@ pub fn fit_map_per_class(world: &World, map: &RadioMap, domain: FitDomain) -> Cl
                 (di, da, map.snr_mean[i])
             })
             .collect();
-        let (irs_clear, ap_clear) = match class {
-            LosClass::Los => (true, true),
-            LosClass::NlosAp => (true, false),
-            LosClass::NlosIrs => (false, true),
-            LosClass::NlosBoth => (false, false),
-        };
+        let LosState {
+            ap: ap_clear,
+            irs: irs_clear,
+        } = class.state();
         let exp = |clear: bool| if clear { los } else { nlos };
         let report = if points.len() < MIN_CLASS_CELLS {
             let nu = if with_irs { exp(irs_clear) } else { 0.0 };

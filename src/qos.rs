@@ -27,7 +27,7 @@ use serde::Serialize;
 
 use crate::geometry::Vec2;
 use crate::plan::{plan, Plan, PlanOptions, PlanStatus, Problem, Promise};
-use crate::radio::{paper_average_rate_bps, FadingStats, RadioEnv};
+use crate::radio::{fading_pool, paper_average_rate_bps, FadingStats, RadioEnv};
 
 /// Which promise the final plan must keep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
@@ -112,14 +112,6 @@ pub struct QosPlan {
     pub plans_computed: usize,
     /// Whether the QoS requirement holds for the returned plan.
     pub qos_held: bool,
-}
-
-/// A seeded pool of `count` fading draws for M IRS elements and N antennas.
-pub fn fading_pool(m: usize, n: usize, count: usize, seed: u64) -> Vec<FadingStats> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..count)
-        .map(|_| FadingStats::draw(&mut rng, m, n))
-        .collect()
 }
 
 /// E[B·log2(1 + SNR*(q))] over `pool` (bit/s) and its standard error, at `q` with exact LOS.
@@ -413,7 +405,7 @@ pub fn planning_confidence(p: f64) -> f64 {
     for i in start..1999 {
         let x = f64::from(i) / 2000.0;
         let k = (x * n as f64).floor() as usize;
-        if crate::experiments::stats::wilson_lower_bound(k, n, 0.95) >= p {
+        if crate::stats::wilson_lower_bound(k, n, 0.95) >= p {
             return x;
         }
     }
@@ -430,7 +422,7 @@ pub const VERIFY_POWER: f64 = 0.9;
 /// [`planning_confidence`] asks only that k* be the expected count, so a plan exactly at it
 /// verified half of the time: 0.9625 for p = 0.95, where this gives about 0.97.
 pub fn verified_confidence(p: f64) -> f64 {
-    use crate::experiments::stats::{binomial_tail, wilson_lower_bound};
+    use crate::stats::{binomial_tail, wilson_lower_bound};
     let n = VERIFY_TRIALS;
     let Some(k_star) = (0..=n).find(|&k| wilson_lower_bound(k, n, 0.95) >= p) else {
         return 0.9995;
@@ -517,7 +509,7 @@ pub fn verify_chance(
         trials,
         successes,
         success,
-        lower_bound: crate::experiments::stats::wilson_lower_bound(successes, trials, 0.95),
+        lower_bound: crate::stats::wilson_lower_bound(successes, trials, 0.95),
         planned_for,
     }
 }
@@ -570,8 +562,8 @@ fn plan_chance_constrained(
     q: &QosOptions,
     p: f64,
 ) -> QosPlan {
-    use crate::experiments::stats::{normal_cdf, normal_quantile};
     use crate::plan::chance::Chance;
+    use crate::stats::{normal_cdf, normal_quantile};
     let target = verified_confidence(p);
     let z_target = normal_quantile(target);
     let with = |pc: f64| PlanOptions {

@@ -70,6 +70,17 @@ impl LosClass {
         }
     }
 
+    /// The LOS state of the class (the inverse of [`LosClass::of`]).
+    pub const fn state(self) -> LosState {
+        let (ap, irs) = match self {
+            LosClass::Los => (true, true),
+            LosClass::NlosAp => (false, true),
+            LosClass::NlosIrs => (true, false),
+            LosClass::NlosBoth => (false, false),
+        };
+        LosState { ap, irs }
+    }
+
     /// Short name (`los`, `nlos_ap`, `nlos_irs`, `nlos_both`).
     pub fn name(self) -> &'static str {
         match self {
@@ -105,6 +116,16 @@ pub struct FadingStats {
     pub proj_abs: f64,
     /// ‖h̃_d‖², the squared norm of the direct fading (N antennas).
     pub hd_norm2: f64,
+}
+
+/// A pool of `count` fading draws for M IRS elements and N antennas, from ChaCha8 seeded with
+/// `seed`.
+pub fn fading_pool(m: usize, n: usize, count: usize, seed: u64) -> Vec<FadingStats> {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|_| FadingStats::draw(&mut rng, m, n))
+        .collect()
 }
 
 impl FadingStats {

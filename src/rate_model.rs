@@ -17,8 +17,54 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::fit::SnrModel;
 use crate::radio::{LosClass, LosState, RadioEnv};
+
+/// A model of the form of eq. snr_max_est (fitted to a map by [`crate::fit`], or exact per LOS
+/// class by [`exact_class_models`]), with the constants it needs to give rates.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SnrModel {
+    /// Â (m^ν̂).
+    pub a: f64,
+    /// B̂.
+    pub b: f64,
+    /// Ĉ (m^μ̂).
+    pub c: f64,
+    /// ν̂.
+    pub nu: f64,
+    /// μ̂.
+    pub mu: f64,
+    /// p_t/σ² (linear).
+    pub snr_scale: f64,
+    /// B_w (Hz).
+    pub bandwidth_hz: f64,
+}
+
+impl SnrModel {
+    /// SNR̂*(d_i, d_a), linear (eq. snr_max_est).
+    pub fn snr(&self, d_i: f64, d_a: f64) -> f64 {
+        let gi = d_i.powf(-self.nu);
+        let ga = d_a.powf(-self.mu);
+        self.snr_scale * (self.a * gi + self.b * (gi * ga).sqrt() + self.c * ga)
+    }
+
+    /// r*(d_i, d_a) = B·log2(1 + SNR̂*) (bit/s).
+    pub fn rate_bps(&self, d_i: f64, d_a: f64) -> f64 {
+        crate::radio::rate_bps(self.bandwidth_hz, self.snr(d_i, d_a))
+    }
+
+    /// (∂r*/∂d_i, ∂r*/∂d_a) in bit/s per metre (eqs. rate_dev1, rate_dev2 times B_w, each
+    /// paired with its own distance: DESIGN §3.3). Both are ≤ 0.
+    pub fn rate_gradient(&self, d_i: f64, d_a: f64) -> (f64, f64) {
+        let gi = d_i.powf(-self.nu);
+        let ga = d_a.powf(-self.mu);
+        let cross = self.b * (gi * ga).sqrt();
+        let snr = self.snr_scale * (self.a * gi + cross + self.c * ga);
+        let k = self.bandwidth_hz * self.snr_scale / (std::f64::consts::LN_2 * (1.0 + snr));
+        let di = -(self.nu * self.a * gi + 0.5 * self.nu * cross) / d_i;
+        let da = -(self.mu * self.c * ga + 0.5 * self.mu * cross) / d_a;
+        (k * di, k * da)
+    }
+}
 
 /// Which rate model the planner promises on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -135,12 +181,7 @@ pub fn exact_class_models(env: &RadioEnv) -> ClassModels {
         }
     };
     let model = |class: LosClass| {
-        let (ap, irs) = match class {
-            LosClass::Los => (true, true),
-            LosClass::NlosAp => (false, true),
-            LosClass::NlosIrs => (true, false),
-            LosClass::NlosBoth => (false, false),
-        };
+        let LosState { ap, irs } = class.state();
         SnrModel {
             a,
             b,

@@ -20,8 +20,8 @@
 //! the planner checks the exact G of every new iterate and halves the trust region when the
 //! approximation let it slip below D·r_min (see `plan::sco_loop`).
 
-use crate::fit::SnrModel;
 use crate::radio::FadingStats;
+use crate::rate_model::SnrModel;
 
 /// Fading draws of the planner's pool for the chance constraint.
 pub const CHANCE_POOL_DRAWS: usize = 1024;
@@ -40,7 +40,7 @@ pub struct Chance {
     pub factors: Vec<[f64; 3]>,
 }
 
-pub use crate::experiments::stats::normal_quantile;
+use crate::stats::normal_quantile;
 
 impl Chance {
     /// The constraint for probability `confidence` with `m` IRS elements and `n` antennas, on
@@ -51,7 +51,7 @@ impl Chance {
         let e_x2 = mf + mf * (mf - 1.0) * pi4;
         let e_xy = mf * pi4;
         let ratio = |x: f64, e: f64| if e > 0.0 { x / e } else { 0.0 };
-        let factors = crate::qos::fading_pool(m, n, draws.max(2), seed)
+        let factors = crate::radio::fading_pool(m, n, draws.max(2), seed)
             .iter()
             .map(|f: &FadingStats| {
                 [

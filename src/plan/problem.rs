@@ -13,7 +13,7 @@ use crate::radio::RadioEnv;
 use crate::world::{AccessPoint, Irs, Mission, PlannerSettings, Radio, Robot, World};
 
 use super::accel::AccelerationCost;
-use super::planning_obstacle;
+use crate::world::{planning_obstacle, planning_radius_m};
 
 /// The planning problem P3 of a world.
 #[derive(Debug, Clone)]
@@ -69,11 +69,7 @@ impl Problem {
                 .obstacles
                 .iter()
                 .map(|o| {
-                    planning_obstacle(
-                        o,
-                        super::planning_radius_m(w.robot.radius_m),
-                        w.planner.safety,
-                    )
+                    planning_obstacle(o, planning_radius_m(w.robot.radius_m), w.planner.safety)
                 })
                 .collect(),
             shadows: [env.ap, env.irs].map(|site| {

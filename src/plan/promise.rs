@@ -25,9 +25,9 @@
 use serde::Serialize;
 
 use super::Problem;
-use crate::fit::SnrModel;
 use crate::geometry::Vec2;
 use crate::radio::{LosState, RadioEnv};
+use crate::rate_model::SnrModel;
 use crate::rate_model::{exact_class_models, Averaging, ClassModels, RateModelKind};
 
 /// Sub-intervals per segment of the LOS-aware promise (DESIGN §7: the promise tracks the time

@@ -105,7 +105,7 @@ fn chance_args<'a>(
     promise: &'a Promise,
     samples: &[Sample],
     classes: &[crate::radio::LosState],
-) -> Vec<(usize, f64, &'a crate::fit::SnrModel, f64, f64)> {
+) -> Vec<(usize, f64, &'a crate::rate_model::SnrModel, f64, f64)> {
     let n = samples.len();
     samples
         .iter()
@@ -161,7 +161,7 @@ pub fn chance_moments_nodes_bps(
     chance: &Chance,
     nodes: &[super::promise::IntegrationNode],
 ) -> (f64, f64) {
-    let args: Vec<(usize, f64, &crate::fit::SnrModel, f64, f64)> = nodes
+    let args: Vec<(usize, f64, &crate::rate_model::SnrModel, f64, f64)> = nodes
         .iter()
         .map(|n| {
             let (di, da) = link_distances(problem, n.p);

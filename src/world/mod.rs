@@ -20,12 +20,14 @@ use std::path::{Path, PathBuf};
 use crate::geometry::{EllipticCylinder, Vec2};
 
 pub mod file;
+pub mod inflate;
 pub mod locate;
 pub mod types;
 pub mod units;
 pub mod validate;
 
 pub use file::*;
+pub use inflate::{planning_obstacle, planning_radius_m, TRACKING_MARGIN_M};
 pub use locate::{field_at_line, locate_field};
 pub use types::*;
 pub use units::{db_to_linear, dbm_to_w, linear_to_db};

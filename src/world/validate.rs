@@ -6,10 +6,10 @@
 use std::fmt;
 use std::path::Path;
 
+use super::inflate::{planning_obstacle, planning_radius_m};
 use super::locate::locate_field;
 use super::*;
 use crate::geometry::{EllipticCylinder, Vec2};
-use crate::plan::planning_obstacle;
 
 pub(super) struct Validator<'a> {
     pub(super) file: &'a Path,
@@ -380,7 +380,7 @@ impl Validator<'_> {
         }
         for (i, o) in built.iter().enumerate() {
             let at = |name: &str| format!("obstacle[{i}].{name}");
-            let po = planning_obstacle(o, crate::plan::planning_radius_m(radius), ds);
+            let po = planning_obstacle(o, planning_radius_m(radius), ds);
             for (field, q) in [("robot.start_m", start), ("robot.goal_m", goal)] {
                 if o.quad_form(q) < 1.0 {
                     return Err(

@@ -12,10 +12,11 @@
 //! not fit in.
 use std::path::Path;
 
-use irsbot::fit::{fit_map_per_class, fit_points, SnrModel};
+use irsbot::fit::{fit_map_per_class, fit_points};
 use irsbot::radio::{LosClass, RadioEnv};
 use irsbot::radiomap::build_exact;
 use irsbot::rate_model::exact_class_models;
+use irsbot::rate_model::SnrModel;
 use irsbot::world::{FitDomain, Overrides, World};
 use proptest::prelude::*;
 

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use irsbot::fit::SnrModel;
+use irsbot::rate_model::SnrModel;
 use irsbot::world::World;
 
 /// The closed-form all-LOS mean model of a world: eq. snr_max with the fading means

@@ -265,7 +265,7 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     let (mean, sigma) =
         irsbot::plan::sco::chance_moments_nodes_bps(&problem, &promise, &pool, &nodes);
     let z = (mean - problem.mission.rate_min_bps) / sigma;
-    let z_target = irsbot::experiments::stats::normal_quantile(target);
+    let z_target = irsbot::stats::normal_quantile(target);
     assert!(z >= z_target, "time-integral z = {z}, want ≥ {z_target}");
     assert!(qp.plans_computed >= 2 && v.planned_for > target, "{qp:?}");
     // The re-solved plan still reports the multi-start that chose its path.

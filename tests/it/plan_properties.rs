@@ -196,7 +196,7 @@ fn obstacle_half_plane_has_the_factor_two() {
 }
 
 /// Models with every term present and exponents away from the LOS values.
-fn models() -> Vec<irsbot::fit::SnrModel> {
+fn models() -> Vec<irsbot::rate_model::SnrModel> {
     let w = paper();
     let base = los_model(&w);
     let mut out = vec![base];
@@ -205,7 +205,7 @@ fn models() -> Vec<irsbot::fit::SnrModel> {
         (1e3, 1e1, 1.2, 2.2),
         (1e6, 1e3, 4.0, 1.5),
     ] {
-        out.push(irsbot::fit::SnrModel {
+        out.push(irsbot::rate_model::SnrModel {
             a: base.a * sa,
             b: base.b * sb,
             nu,

@@ -6,7 +6,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use irsbot::qos::{fading_pool, mean_rate_with_error_bps, success_fraction};
+use irsbot::qos::{mean_rate_with_error_bps, success_fraction};
+use irsbot::radio::fading_pool;
 use irsbot::radio::RadioEnv;
 use irsbot::world::World;
 

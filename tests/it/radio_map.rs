@@ -48,7 +48,7 @@ fn db_fit_of_paper_map_is_unbiased_and_bounded() {
     assert!(r.rms_db > 0.0 && r.rms_db.is_finite());
     // The reported RMS is the model's RMS against the map, and the fit is a minimum: no step
     // of any parameter (1% of Â, B̂, Ĉ; 0.01 of ν̂, μ̂, inside their box [0, 10]) lowers it.
-    let rms = |m: &irsbot::fit::SnrModel| {
+    let rms = |m: &irsbot::rate_model::SnrModel| {
         let (mut s, mut n) = (0.0, 0usize);
         for i in (0..map.len()).filter(|&i| map.free[i]) {
             let (di, da) = map.distances_m[i];
@@ -62,16 +62,16 @@ fn db_fit_of_paper_map_is_unbiased_and_bounded() {
     assert!((rms(&m) - r.rms_db).abs() < 1e-9 * r.rms_db.max(1.0));
     let mut steps = Vec::new();
     for f in [0.99, 1.01] {
-        steps.push(irsbot::fit::SnrModel { a: m.a * f, ..m });
-        steps.push(irsbot::fit::SnrModel { b: m.b * f, ..m });
-        steps.push(irsbot::fit::SnrModel { c: m.c * f, ..m });
+        steps.push(irsbot::rate_model::SnrModel { a: m.a * f, ..m });
+        steps.push(irsbot::rate_model::SnrModel { b: m.b * f, ..m });
+        steps.push(irsbot::rate_model::SnrModel { c: m.c * f, ..m });
     }
     for d in [-0.01, 0.01] {
         if (0.0..=10.0).contains(&(m.nu + d)) {
-            steps.push(irsbot::fit::SnrModel { nu: m.nu + d, ..m });
+            steps.push(irsbot::rate_model::SnrModel { nu: m.nu + d, ..m });
         }
         if (0.0..=10.0).contains(&(m.mu + d)) {
-            steps.push(irsbot::fit::SnrModel { mu: m.mu + d, ..m });
+            steps.push(irsbot::rate_model::SnrModel { mu: m.mu + d, ..m });
         }
     }
     for s in &steps {

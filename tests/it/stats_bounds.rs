@@ -6,7 +6,7 @@
 //! bound is 0.05^(1/n), 0.7411 at 10/10 and 0.9505 at 59/59 (58/58 gives 0.9497). Wilson's
 //! bound is n/(n + z²) there: 0.7871 at 10/10, and 52/52 (0.9505) already reach 0.95.
 
-use irsbot::experiments::stats::{
+use irsbot::stats::{
     binomial_tail, clopper_pearson_lower_bound, normal_cdf, normal_quantile, wilson_lower_bound,
 };
 use rand::{RngExt, SeedableRng};

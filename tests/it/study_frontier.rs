@@ -1,7 +1,8 @@
 //! The sweep statistics behind the figures: per-(M, r_min) cells and the QoS frontier, on
 //! synthetic rows whose answers are known.
 
-use irsbot::experiments::stats::{cell_stats, frontier, wilson_lower_bound};
+use irsbot::experiments::stats::{cell_stats, frontier};
+use irsbot::stats::wilson_lower_bound;
 use irsbot::EpisodeSummary;
 
 /// A sweep line as `irsbot sweep` writes it, read back through the type that wrote it.
