@@ -133,7 +133,7 @@ fn coarsening_spreads_every_slot_over_the_graph_steps() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig::with_cases(64))]
     /// Whatever the coarsening, the graph steps cover exactly the K slots (each at least m)
     /// and ME and MR expand to K+1 waypoints, every slot moving at most D_max.
     #[test]

@@ -56,7 +56,7 @@ fn build(obs: Vec<ObstacleFile>, u: [f64; 8], rmin: f64, m: i64) -> Option<World
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 16, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig::with_cases(16))]
     #[test]
     fn planner_is_feasible_or_says_infeasible((obs, u, rmin, m) in scenario()) {
         // Overlapping obstacles or a blocked start/goal make the world itself invalid: such a
