@@ -97,7 +97,9 @@ fn obstacle_linearisation_needs_the_factor_two() {
     let q0 = Vec2::new(25.0, 16.123);
     let q = Vec2::new(25.0, 17.123);
     let f0 = o.quad_form(q0);
-    assert!((f0 - 2.069).abs() < 1e-3, "f(q0) = {f0}");
+    // Axis-aligned at (25, 19), semi-axes (3, 2): f(q0) = (0/3)² + ((16.123 − 19)/2)² = 2.0693.
+    let want = ((16.123f64 - 19.0) / 2.0).powi(2);
+    assert!((f0 - want).abs() < 1e-12, "f(q0) = {f0}, want {want}");
     // The paper's form (no factor 2) accepts q, which is inside the obstacle itself.
     let paper_grad = o.quad_form_gradient(q0) / 2.0;
     let paper_lin = f0 + paper_grad.dot(&(q - q0));

@@ -266,30 +266,119 @@ fn a_replan_fallback_searches_the_lagrangian_walks_when_mr_misses() {
     assert!(s.energy_planned_executed_j.unwrap() < 1900.0);
 }
 
+/// The paper world with `sim.blend_s` set (in the file, as a user writes it).
+fn paper_with_blend(blend_s: f64) -> World {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml");
+    let mut t: toml::Table = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let sim = t
+        .entry("sim")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    sim.as_table_mut()
+        .unwrap()
+        .insert("blend_s".into(), toml::Value::Float(blend_s));
+    let text = toml::to_string(&t).unwrap();
+    World::from_str_named(&text, std::path::Path::new("paper-blend.toml")).unwrap()
+}
+
+/// The largest velocity change at a slot boundary of the constant-speed segments through
+/// `wps` (from rest at the start, to rest at the goal; m/s).
+fn largest_velocity_change_mps(wps: &[irsbot::geometry::Vec2], dt: f64) -> f64 {
+    let v: Vec<_> = wps.windows(2).map(|s| (s[1] - s[0]) / dt).collect();
+    let mut dv = v[0].norm().max(v[v.len() - 1].norm());
+    for w in v.windows(2) {
+        dv = dv.max((w[1] - w[0]).norm());
+    }
+    dv
+}
+
 /// The reference before issue 11 stays behind `sim.blend_s = 0`: the paper's planner on the
-/// paper world then gives the documented episode (docs/reproduction.md, README before issue
-/// 11): planned 1717.8 J, realised 1875.3 J, realised 1.322 Gbit/s, seed 0.
+/// paper world, tracked along the straight segments at constant speed. Checked against what
+/// the maths says of that episode, not against numbers it once printed:
+/// - planned energy = Σ_k Δt·(c1·v_k² + c2·v_k + c3), v_k = |q_{k+1} − q_k|/Δt, with no
+///   acceleration term (the paper's energy model);
+/// - realised energy = planned + the five parts of the energy breakdown (its contract);
+/// - realised throughput = bits delivered / (K·Δt);
+/// - the linear reference passes q_k at t = kΔt, so the robot's distance to q_k at the slot
+///   times is a tracking error (≤ the largest one); the blended reference (the negative control,
+///   blend_s = Δt/2) cuts the corners instead, by at most |Δv|·blend_s/8 at a corner;
+/// - the fading realisation averages out: the realised throughput is the exact mean map's
+///   along the realised path within 4σ, σ ≤ 300 Mbit/s per coherence block (docs/qos.md: σ_r
+///   is at most a few hundred Mbit/s) over at least K independent blocks.
 #[test]
-fn the_linear_reference_reproduces_the_documented_paper_episode() {
-    let base = paper(64, 1.5);
-    let mut f = base.file.clone();
-    f.sim.blend_s = Some(0.0);
-    let text = toml::to_string(&f).unwrap();
-    let w = World::from_str_named(&text, std::path::Path::new("paper-linear.toml")).unwrap();
-    let rep = episode(&w, &PlanOptions::paper(), ReplanMode::Off, 0);
-    let ep = rep.episode.unwrap();
+fn the_linear_reference_gives_the_paper_episode_the_maths_predicts() {
+    let run_with = |w: &World| {
+        let opts = pipeline::Options {
+            plan: PlanOptions::paper(),
+            ..Default::default()
+        };
+        let run = pipeline::run(w, &opts).expect("pipeline");
+        assert!(run.plan.plan().feasible);
+        let wps = run.plan.plan().waypoints.clone();
+        (run.report.episode.expect("simulated"), wps)
+    };
+    let w = paper_with_blend(0.0);
+    assert_eq!(w.sim.blend_s, 0.0);
+    let (ep, wps) = run_with(&w);
+    let (k_all, dt) = (w.mission.timeslots, w.mission.slot_s);
+    let e = w.robot.energy;
+    assert_eq!(wps.len(), k_all + 1);
+
+    let en_mot: f64 = wps
+        .windows(2)
+        .map(|s| {
+            let v = (s[1] - s[0]).norm() / dt;
+            dt * (e.c1 * v * v + e.c2 * v + e.c3)
+        })
+        .sum();
+    assert_eq!(ep.energy_planned_acceleration_j, 0.0);
     assert!(
-        (ep.energy_planned_j - 1717.8).abs() < 0.05,
-        "{}",
+        (ep.energy_planned_j - en_mot).abs() <= 1e-9 * en_mot,
+        "planned {} J, eq. en_mot {en_mot} J",
         ep.energy_planned_j
     );
+    let slots: f64 = ep.slots.iter().map(|s| s.energy_planned_j).sum();
+    assert!((slots - ep.energy_planned_j).abs() <= 1e-9 * en_mot);
+
+    let by_parts = ep.energy_planned_j + ep.energy_breakdown.total_j();
     assert!(
-        (ep.energy_realised_j - 1875.3).abs() < 0.05,
-        "{}",
+        (ep.energy_realised_j - by_parts).abs() <= 1e-9 * ep.energy_realised_j,
+        "realised {} J, planned + breakdown {by_parts} J",
         ep.energy_realised_j
     );
-    assert!((ep.avg_rate_bps_realised / 1e9 - 1.322).abs() < 5e-4);
-    assert_eq!(ep.energy_planned_acceleration_j, 0.0);
+    // The drive spends at least its electronics' P0 over the episode.
+    assert!(ep.energy_realised_j >= ep.electronics_power_w * k_all as f64 * dt);
+
+    let horizon = k_all as f64 * dt;
+    assert!(
+        (ep.avg_rate_bps_realised * horizon - ep.bits_delivered).abs() <= 1e-12 * ep.bits_delivered
+    );
+    let fading = 4.0 * 300e6 / (k_all as f64).sqrt();
+    assert!(
+        (ep.avg_rate_bps_realised - ep.avg_rate_bps_map).abs() <= fading,
+        "realised {} vs map {} bit/s",
+        ep.avg_rate_bps_realised,
+        ep.avg_rate_bps_map
+    );
+
+    assert!(
+        ep.max_waypoint_error_m <= ep.max_tracking_error_m + 1e-12,
+        "linear: {} m from a waypoint at a slot time, tracking error at most {} m",
+        ep.max_waypoint_error_m,
+        ep.max_tracking_error_m
+    );
+    assert_eq!(ep.collision_count(), 0);
+
+    // Negative control: the default blend misses the waypoints by its corner cut.
+    let wb = paper_with_blend(0.5 * dt);
+    let (eb, wpb) = run_with(&wb);
+    let cut = largest_velocity_change_mps(&wpb, dt) * wb.sim.blend_s / 8.0;
+    assert!(
+        eb.max_waypoint_error_m > eb.max_tracking_error_m
+            && eb.max_waypoint_error_m <= cut + eb.max_tracking_error_m + 1e-9,
+        "blended: {} m from a waypoint, corner cut ≤ {cut} m, tracking error ≤ {} m",
+        eb.max_waypoint_error_m,
+        eb.max_tracking_error_m
+    );
 }
 
 /// The telemetry's planned energy (what Foxglove plots against the realised one) carries the

@@ -73,9 +73,14 @@ fn frontier_takes_the_largest_feasible_and_the_largest_met_r_min() {
         .unwrap();
     assert_eq!((c.seeds, c.met), (100, 96));
     assert_eq!(c.met_lower_bound, wilson_lower_bound(96, 100, 0.95));
+    // The one-sided Wilson bound in closed form, z = Φ⁻¹(0.95) = 1.6448536269514722:
+    // (p̂ + z²/2n − z·√(p̂(1 − p̂)/n + z²/4n²)) / (1 + z²/n) = 0.91385…
+    let (z, n, p) = (1.644_853_626_951_472_2_f64, 100.0, 0.96);
+    let wilson = (p + z * z / (2.0 * n) - z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt())
+        / (1.0 + z * z / n);
     assert!(
-        (c.met_lower_bound - 0.914).abs() < 1e-3,
-        "{}",
+        (c.met_lower_bound - wilson).abs() < 1e-8,
+        "{} vs {wilson}",
         c.met_lower_bound
     );
     let mean = (4.0 * 1.8 + 96.0 * 2.2) / 100.0;
