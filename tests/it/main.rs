@@ -44,4 +44,5 @@ mod stats_bounds;
 mod study_figures;
 mod study_frontier;
 mod sweep_cli;
+mod world_units;
 mod world_validation;
