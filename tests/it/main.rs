@@ -43,6 +43,7 @@ mod sim_record;
 mod stats_bounds;
 mod study_figures;
 mod study_frontier;
+mod summary_rows;
 mod sweep_cli;
 mod world_units;
 mod world_validation;
