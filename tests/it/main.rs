@@ -27,6 +27,7 @@ mod plan_random_worlds;
 mod plan_results;
 mod plan_solver_faults;
 mod qos_confidence;
+mod qos_margin;
 mod radio_beamforming;
 mod radio_cli;
 mod radio_findings;
