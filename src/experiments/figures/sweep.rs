@@ -3,7 +3,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{color, gbps_label, xy_chart, DrawResult};
+use super::{color, gbps_label, xy_chart, Chart, DrawResult};
 use crate::experiments::stats::{cell_stats, frontier};
 use crate::pipeline::EpisodeSummary;
 
@@ -154,41 +154,8 @@ where
     let step = span * 0.025;
     let nm = ms.len() as f64;
     for (i, &m) in ms.iter().enumerate() {
-        let c = color(i);
         let dx = (i as f64 - 0.5 * (nm - 1.0)) * step;
-        let pts: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.irs_elements == m)
-            .filter_map(|r| {
-                r.avg_rate_bps_realised
-                    .map(|x| (r.rate_min_gbps + dx, x / 1e9))
-            })
-            .collect();
-        if pts.is_empty() {
-            continue;
-        }
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.mix(0.6).filled())))?
-            .label(format!("M = {m} (one dot per seed)"))
-            .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
-        // Mean over seeds per r_min.
-        let mut means = Vec::new();
-        for cs in cell_stats(rows).iter().filter(|cs| cs.irs_elements == m) {
-            if let Some(v) = cs.rate_realised_mean_gbps {
-                means.push((cs.rate_min_gbps + dx, v));
-            }
-        }
-        chart.draw_series(
-            means
-                .iter()
-                .map(|&p| Rectangle::new([p, p], c.stroke_width(1))),
-        )?;
-        chart.draw_series(means.iter().map(|&(x, y)| {
-            PathElement::new(
-                vec![(x - step * 0.45, y), (x + step * 0.45, y)],
-                c.stroke_width(3),
-            )
-        }))?;
+        draw_rate_of_m(&mut chart, rows, m, color(i), dx, step)?;
     }
     // Infeasible (M, r_min) have no episode: say so in the plot.
     let skipped = rows
@@ -209,6 +176,55 @@ where
         .border_style(BLACK)
         .label_font(("sans-serif", 13))
         .draw()?;
+    Ok(())
+}
+
+/// The realised-rate figure's series of one M: a dot per seed and a bar at the seeds' mean,
+/// shifted by `dx` (Gbit/s) so that the M sit side by side; `step` is the bars' spacing.
+fn draw_rate_of_m<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    rows: &[EpisodeSummary],
+    m: usize,
+    c: RGBColor,
+    dx: f64,
+    step: f64,
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.irs_elements == m)
+        .filter_map(|r| {
+            r.avg_rate_bps_realised
+                .map(|x| (r.rate_min_gbps + dx, x / 1e9))
+        })
+        .collect();
+    if pts.is_empty() {
+        return Ok(());
+    }
+    chart
+        .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.mix(0.6).filled())))?
+        .label(format!("M = {m} (one dot per seed)"))
+        .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+    // Mean over seeds per r_min.
+    let mut means = Vec::new();
+    for cs in cell_stats(rows).iter().filter(|cs| cs.irs_elements == m) {
+        if let Some(v) = cs.rate_realised_mean_gbps {
+            means.push((cs.rate_min_gbps + dx, v));
+        }
+    }
+    chart.draw_series(
+        means
+            .iter()
+            .map(|&p| Rectangle::new([p, p], c.stroke_width(1))),
+    )?;
+    chart.draw_series(means.iter().map(|&(x, y)| {
+        PathElement::new(
+            vec![(x - step * 0.45, y), (x + step * 0.45, y)],
+            c.stroke_width(3),
+        )
+    }))?;
     Ok(())
 }
 

@@ -1,0 +1,165 @@
+//! Executing a sweep through the pipeline: the options every episode shares, the check of
+//! every override before anything runs, and the stages shared by the episodes that use them.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rayon::prelude::*;
+
+use super::{run, Combination, Grid};
+use crate::cancel::CancelToken;
+use crate::experiments::ExperimentError;
+use crate::pipeline::{self, EpisodeSummary, PlanStage, RadioStage};
+use crate::plan::PlanOptions;
+use crate::qos::QosOptions;
+use crate::sim::TrackerGains;
+use crate::world::{Overrides, World};
+
+/// What every episode of a sweep shares beyond its combination.
+#[derive(Debug, Clone, Default)]
+pub struct SweepOptions {
+    /// Planner options.
+    pub plan: PlanOptions,
+    /// QoS options.
+    pub qos: QosOptions,
+    /// Also write each episode's recording to `recordings/` (the default name of
+    /// [`pipeline::default_recording_path`]).
+    pub record: bool,
+    /// Receding-horizon replanning in every episode.
+    pub replan: pipeline::ReplanPolicy,
+}
+
+impl SweepOptions {
+    /// The options as they enter [`Grid::options`]: a results file belongs to one set.
+    pub fn id(&self) -> String {
+        let name = |v: serde_json::Result<serde_json::Value>| {
+            v.ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default()
+        };
+        format!(
+            "obstacles={},qos={},qos_confidence={},rate_model={},starts={},energy_model={},replan={}",
+            name(serde_json::to_value(self.plan.obstacles)),
+            name(serde_json::to_value(self.qos.mode)),
+            self.qos
+                .confidence
+                .map_or("none".to_string(), |p| p.to_string()),
+            self.plan.rate_model.name(),
+            name(serde_json::to_value(self.plan.starts)),
+            self.plan.energy_model.name(),
+            self.replan.mode.name()
+        ) + &self
+            .replan
+            .confidence
+            .map_or(String::new(), |p| format!(",replan_confidence={p}"))
+    }
+}
+
+/// Every override of `grid` as a valid world, before anything runs: a bad M or r_min is an
+/// error naming the field, not a failure halfway through.
+pub fn check_grid(world: &World, grid: &Grid) -> Result<(), ExperimentError> {
+    for &m in &grid.irs_elements {
+        for &r in &grid.rate_min_gbps {
+            world.with_overrides(&Overrides {
+                irs_elements: Some(m as i64),
+                rate_min_gbps: Some(r),
+                seed: None,
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Runs the combinations `todo` of `grid` through the pipeline on the current rayon pool and
+/// appends their [`EpisodeSummary`] lines to `out` (see [`run`]). One [`RadioStage`] per M and
+/// one [`PlanStage`] per (M, r_min) are shared by the episodes that use them (neither depends
+/// on the seed); each episode is [`pipeline::simulate`], the stage `irsbot run` ends with.
+/// `done` reports progress; `cancel` stops the sweep after the episodes in flight (an
+/// episode in flight stops at its next physics step, and its line is not written).
+pub fn execute(
+    world: &World,
+    grid: &Grid,
+    todo: &[Combination],
+    out: &Path,
+    opts: &SweepOptions,
+    done: &(dyn Fn(usize) + Sync),
+    cancel: &CancelToken,
+) -> Result<usize, ExperimentError> {
+    let ms: Vec<usize> = distinct(todo.iter().map(|c| c.irs_elements));
+    let radios: BTreeMap<usize, (World, RadioStage)> = ms
+        .par_iter()
+        .map(|&m| -> Result<_, ExperimentError> {
+            let w = world.with_overrides(&Overrides {
+                irs_elements: Some(m as i64),
+                ..Default::default()
+            })?;
+            // What the planner needs (no map nor fit for the LOS-aware one), and the map
+            // when the episodes are recorded.
+            let radio = RadioStage::build_for(&w, opts.plan.rate_model, opts.record);
+            Ok((m, (w, radio)))
+        })
+        .collect::<Result<_, _>>()?;
+    if cancel.is_cancelled() {
+        return Ok(0);
+    }
+    let pairs: Vec<(usize, u64)> = distinct(
+        todo.iter()
+            .map(|c| (c.irs_elements, c.rate_min_gbps.to_bits())),
+    );
+    let plans: BTreeMap<(usize, u64), (World, PlanStage)> = pairs
+        .par_iter()
+        .map(|&(m, r)| -> Result<_, ExperimentError> {
+            let (wm, radio) = &radios[&m];
+            let w = wm.with_overrides(&Overrides {
+                rate_min_gbps: Some(f64::from_bits(r)),
+                ..Default::default()
+            })?;
+            let plan = PlanStage::build(&w, radio, &opts.plan, &opts.qos);
+            Ok(((m, r), (w, plan)))
+        })
+        .collect::<Result<_, _>>()?;
+    if cancel.is_cancelled() {
+        return Ok(0);
+    }
+    let job = |c: &Combination| -> Result<EpisodeSummary, ExperimentError> {
+        let (w, plan) = &plans[&(c.irs_elements, c.rate_min_gbps.to_bits())];
+        let radio = &radios[&c.irs_elements].1;
+        let recording = if opts.record {
+            let path = pipeline::default_recording_path(w, c.seed);
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| ExperimentError::Output {
+                    path: path.clone(),
+                    reason: format!("cannot create {}: {e}", dir.display()),
+                })?;
+            }
+            Some(path)
+        } else {
+            None
+        };
+        let report = pipeline::simulate(
+            w,
+            radio,
+            plan,
+            &pipeline::SimulateOptions {
+                seed: c.seed,
+                recording: recording.as_deref(),
+                gains: TrackerGains::default(),
+                replan: opts.replan,
+                cancel: cancel.clone(),
+            },
+        )?;
+        Ok(report.summary)
+    };
+    run(grid, todo, out, job, done, &|| cancel.is_cancelled())
+}
+
+/// The distinct values in first-appearance order.
+fn distinct<T: PartialEq + Copy>(v: impl Iterator<Item = T>) -> Vec<T> {
+    let mut out: Vec<T> = Vec::new();
+    for x in v {
+        if !out.contains(&x) {
+            out.push(x);
+        }
+    }
+    out
+}
