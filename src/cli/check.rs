@@ -1,14 +1,13 @@
 //! `irsbot check`: validate a world file and print a one-screen summary.
-use std::path::PathBuf;
-
 use irsbot::radio::{LosClass, RadioEnv};
-use irsbot::world::{linear_to_db, Overrides};
+use irsbot::world::linear_to_db;
 
 /// Flags of `irsbot check`.
 #[derive(Debug, clap::Args)]
 pub struct CheckArgs {
-    /// The world file.
-    pub world: PathBuf,
+    /// The world (no override).
+    #[command(flatten)]
+    pub world: super::WorldArgs<super::NoOverrides>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -16,7 +15,7 @@ pub struct CheckArgs {
 
 /// Runs `irsbot check`.
 pub fn run(args: &CheckArgs) -> anyhow::Result<()> {
-    let w = super::load_world(&args.world, &Overrides::default())?;
+    let w = args.world.load()?;
     let env = RadioEnv::new(&w);
     let start_link = env.link(w.robot.start_m);
     let goal_link = env.link(w.robot.goal_m);

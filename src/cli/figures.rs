@@ -12,8 +12,9 @@ use irsbot::world::Overrides;
 /// Flags of `irsbot figures`.
 #[derive(Debug, clap::Args)]
 pub struct FiguresArgs {
-    /// The world file.
-    pub world: PathBuf,
+    /// The world (no override).
+    #[command(flatten)]
+    pub world: super::WorldArgs<super::NoOverrides>,
     /// A sweep's results (JSON lines) for the figures beyond the paper.
     #[arg(long)]
     pub from: Option<PathBuf>,
@@ -37,7 +38,7 @@ pub struct FiguresArgs {
 /// Runs `irsbot figures`.
 pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
-    let world = super::load_world(&args.world, &Overrides::default())?;
+    let world = args.world.load()?;
     let ms = sweep::parse_list(&args.irs_elements, |p| {
         p.parse::<usize>()
             .map_err(|_| format!("{p:?} is not a number of IRS elements"))

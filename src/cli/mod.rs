@@ -19,6 +19,9 @@ pub mod probe;
 pub mod radiomap;
 pub mod run;
 pub mod sweep;
+pub mod world_args;
+
+pub use world_args::{EpisodeOverrides, IrsOverride, NoOverrides, PlanOverrides, WorldArgs};
 
 /// Exit code of an internal error.
 pub const EXIT_INTERNAL: u8 = 1;

@@ -1,26 +1,23 @@
 //! `irsbot plan`: plan a trajectory.
 //!
-//! Builds the exact radio map of the world, fits eq. snr_max_est to it (in the world's
-//! `radio_map.fit_domain`), and runs the planner ([`irsbot::plan::plan`]) on the fitted model.
-//! An infeasible plan is a result (exit 0), reported with the best rate found.
-use std::path::PathBuf;
+//! Runs the planner ([`irsbot::plan::plan`]) with the rate model the flags choose: the exact
+//! model of each LOS class by default, or, with `--rate-model paper`, eq. snr_max_est fitted to
+//! the exact radio map (in the world's `radio_map.fit_domain`). The map is built only where the
+//! fit or `--png` needs it. An infeasible plan is a result (exit 0), reported with the best
+//! rate found.
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use irsbot::experiments::figures::{draw_plan_png, PathOverlay};
 use irsbot::pipeline::{PlanStage, RadioStage};
-use irsbot::world::Overrides;
+use irsbot::world::World;
 
 /// Flags of `irsbot plan`.
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
-    /// The world file.
-    pub world: PathBuf,
-    /// Number of IRS elements M (overrides the world).
-    #[arg(long, allow_hyphen_values = true)]
-    pub irs_elements: Option<i64>,
-    /// Minimum average rate r_min in Gbit/s (overrides the world).
-    #[arg(long, allow_hyphen_values = true)]
-    pub rmin_gbps: Option<f64>,
+    /// The world and the overrides of a plan.
+    #[command(flatten)]
+    pub world: super::WorldArgs<super::PlanOverrides>,
     /// Planner and QoS options.
     #[command(flatten)]
     pub planner: super::PlannerArgs,
@@ -39,60 +36,117 @@ fn xy(points: &[irsbot::geometry::Vec2]) -> Vec<[f64; 2]> {
 /// Runs `irsbot plan`.
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let t_all = Instant::now();
-    let overrides = Overrides {
-        irs_elements: args.irs_elements,
-        rate_min_gbps: args.rmin_gbps,
-        seed: None,
-    };
-    let w = super::load_world(&args.world, &overrides)?;
+    let w = args.world.load()?;
     let qos_opts = args.planner.qos_options()?;
     let opts = args.planner.plan_options();
     // The map only where something needs it: the paper's fit, or the figure.
     let mut radio = RadioStage::build_for(&w, opts.rate_model, false);
     let stage = PlanStage::build(&w, &radio, &opts, &qos_opts);
-    let (map_ms, model_ms, plan_ms) = (radio.map_ms, stage.model_ms, stage.plan_ms);
-    let qp = &stage.qos_plan;
-    let p = &qp.plan;
-
+    // The stage timings, before the figure's map (if any) is built.
+    let timings = Timings {
+        map_ms: radio.map_ms,
+        model_ms: stage.model_ms,
+        plan_ms: stage.plan_ms,
+    };
     if let Some(png) = &args.png {
-        let initial_label = p.initial.map_or_else(
-            || "best initial path (infeasible)".to_string(),
-            |i| format!("initial ({})", i.name()),
-        );
-        let initial: &[irsbot::geometry::Vec2] = p
-            .iterations
-            .first()
-            .map(|i| i.waypoints.as_slice())
-            .unwrap_or(&[]);
-        let mut overlays = vec![PathOverlay {
-            label: &initial_label,
-            points: initial,
-            color: (230, 120, 20),
-        }];
-        if p.feasible {
-            overlays.push(PathOverlay {
-                label: "plan (Algorithm 1)",
-                points: &p.waypoints,
-                color: (200, 0, 40),
-            });
-        }
-        let title = format!(
-            "{}: M = {}, r_min = {:.2} Gbit/s, {:?}",
-            w.name,
-            w.irs.elements,
-            w.mission.rate_min_bps / 1e9,
-            p.status
-        );
-        let map = radio.ensure_map(&w);
-        draw_plan_png(&w, map, &overlays, &title, png)?;
+        draw_figure(&w, &mut radio, &stage, png)?;
     }
+    let p = &stage.qos_plan.plan;
     let initial_map_rate = p.iterations.first().map(|i| {
         irsbot::plan::map_average_rate_bps(&irsbot::plan::Problem::from_world(&w), &i.waypoints)
     });
-    let elapsed_ms = t_all.elapsed().as_secs_f64() * 1e3;
-
-    let gbps = |r: f64| r / 1e9;
+    let report = PlanReport {
+        w: &w,
+        radio: &radio,
+        stage: &stage,
+        timings,
+        initial_map_rate,
+        elapsed_ms: t_all.elapsed().as_secs_f64() * 1e3,
+    };
     if args.json {
+        return super::print_json(&report.json());
+    }
+    report.print_text(args.png.as_deref());
+    Ok(())
+}
+
+/// The `--png` figure: the map with LOS shading, the initial path and the plan.
+fn draw_figure(
+    w: &World,
+    radio: &mut RadioStage,
+    stage: &PlanStage,
+    png: &Path,
+) -> anyhow::Result<()> {
+    let p = &stage.qos_plan.plan;
+    let initial_label = p.initial.map_or_else(
+        || "best initial path (infeasible)".to_string(),
+        |i| format!("initial ({})", i.name()),
+    );
+    let initial: &[irsbot::geometry::Vec2] = p
+        .iterations
+        .first()
+        .map(|i| i.waypoints.as_slice())
+        .unwrap_or(&[]);
+    let mut overlays = vec![PathOverlay {
+        label: &initial_label,
+        points: initial,
+        color: (230, 120, 20),
+    }];
+    if p.feasible {
+        overlays.push(PathOverlay {
+            label: "plan (Algorithm 1)",
+            points: &p.waypoints,
+            color: (200, 0, 40),
+        });
+    }
+    let title = format!(
+        "{}: M = {}, r_min = {:.2} Gbit/s, {:?}",
+        w.name,
+        w.irs.elements,
+        w.mission.rate_min_bps / 1e9,
+        p.status
+    );
+    let map = radio.ensure_map(w);
+    draw_plan_png(w, map, &overlays, &title, png)?;
+    Ok(())
+}
+
+/// How long the stages took (ms).
+struct Timings {
+    map_ms: f64,
+    model_ms: f64,
+    plan_ms: f64,
+}
+
+/// What `irsbot plan` reports: the world, the stages and what was measured of them.
+struct PlanReport<'a> {
+    w: &'a World,
+    radio: &'a RadioStage,
+    stage: &'a PlanStage,
+    timings: Timings,
+    /// The initial path's time-average rate on the exact map (bit/s).
+    initial_map_rate: Option<f64>,
+    elapsed_ms: f64,
+}
+
+impl PlanReport<'_> {
+    /// The report as the one JSON object of `--json`.
+    fn json(&self) -> serde_json::Value {
+        let PlanReport {
+            w,
+            radio,
+            stage,
+            initial_map_rate,
+            elapsed_ms,
+            ..
+        } = *self;
+        let Timings {
+            map_ms,
+            model_ms,
+            plan_ms,
+        } = self.timings;
+        let qp = &stage.qos_plan;
+        let p = &qp.plan;
         let iterations: Vec<serde_json::Value> = p
             .iterations
             .iter()
@@ -104,7 +158,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
                 })
             })
             .collect();
-        let v = serde_json::json!({
+        serde_json::json!({
             "world": w.name,
             "irs_elements": w.irs.elements,
             "rate_min_bps": w.mission.rate_min_bps,
@@ -148,93 +202,121 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "sco_ms": p.sco_ms,
             "plan_ms": plan_ms,
             "elapsed_ms": elapsed_ms,
-        });
-        return super::print_json(&v);
+        })
     }
 
-    println!(
-        "plan {:?} ({}): M = {}, r_min = {:.3} Gbit/s, obstacles {:?}",
-        w.name,
-        w.source.display(),
-        w.irs.elements,
-        gbps(w.mission.rate_min_bps),
-        stage.options.obstacles
-    );
-    println!("  promise     {}", stage.promise.describe());
-    if let Some(fit) = &radio.fit {
+    /// The report as text for a person; `png` is the figure written, if any.
+    fn print_text(&self, png: Option<&Path>) {
+        self.print_setup();
+        self.print_result();
+        let p = &self.stage.qos_plan.plan;
+        let Timings {
+            model_ms, plan_ms, ..
+        } = self.timings;
+        let elapsed_ms = self.elapsed_ms;
         println!(
-            "  fit         {} domain, RMS {:.2} dB, bias {:+.2} dB (map {:.0} ms, fit {:.0} ms)",
-            format!("{:?}", fit.domain).to_lowercase(),
-            fit.rms_db,
-            fit.mean_db,
-            map_ms,
-            model_ms
+            "  time        model {model_ms:.1} ms, graph {:.1} ms, SCO {:.1} ms, plan {plan_ms:.1} ms, total {elapsed_ms:.0} ms; {} waypoints",
+            p.graph_ms,
+            p.sco_ms,
+            p.waypoints.len()
         );
+        if let Some(png) = png {
+            println!("  figure      {}", png.display());
+        }
     }
-    for s in &p.starts {
+
+    /// The world, the promise, the fit and the starts of Algorithm 1.
+    fn print_setup(&self) {
+        let (w, radio, stage) = (self.w, self.radio, self.stage);
+        let p = &stage.qos_plan.plan;
+        let Timings {
+            map_ms, model_ms, ..
+        } = self.timings;
         println!(
-            "  start       {:<10} {:>9.2} J, promised {:.4} Gbit/s{}",
-            s.initial.name(),
-            s.initial_energy_j,
-            gbps(s.initial_avg_rate_bps),
-            match &s.status {
-                Some(st) => format!(
-                    " → SCO {:.2} J in {} iteration(s), {:?}",
-                    s.energy_j, s.iterations, st
-                ),
-                None if s.feasible => " (not optimised)".to_string(),
-                None => " (below r_min)".to_string(),
-            }
+            "plan {:?} ({}): M = {}, r_min = {:.3} Gbit/s, obstacles {:?}",
+            w.name,
+            w.source.display(),
+            w.irs.elements,
+            gbps(w.mission.rate_min_bps),
+            stage.options.obstacles
         );
-    }
-    let initial = p.initial.map_or("none", |i| i.name());
-    println!(
-        "  result      {} — initial {initial}, status {:?}",
-        if p.feasible { "feasible" } else { "INFEASIBLE" },
-        p.status
-    );
-    println!("  why         {}", p.message);
-    if let (Some(first), Some(map_rate)) = (p.iterations.first(), initial_map_rate) {
-        println!(
-            "  initial     energy {:.2} J, average rate {:.4} Gbit/s by the model, {:.4} Gbit/s on the exact map",
-            first.energy_j,
-            gbps(first.avg_rate_bps),
-            gbps(map_rate)
-        );
-    }
-    if !p.iterations.is_empty() {
-        println!("  iterations  j   energy (J)   model rate (Gbit/s)   P4 solve (ms)");
-        for (j, it) in p.iterations.iter().enumerate() {
+        println!("  promise     {}", stage.promise.describe());
+        if let Some(fit) = &radio.fit {
             println!(
-                "              {j:<3} {:>10.2}   {:>8.4}              {:>8.2}",
-                it.energy_j,
-                gbps(it.avg_rate_bps),
-                it.solve_ms
+                "  fit         {} domain, RMS {:.2} dB, bias {:+.2} dB (map {:.0} ms, fit {:.0} ms)",
+                format!("{:?}", fit.domain).to_lowercase(),
+                fit.rms_db,
+                fit.mean_db,
+                map_ms,
+                model_ms
+            );
+        }
+        for s in &p.starts {
+            println!(
+                "  start       {:<10} {:>9.2} J, promised {:.4} Gbit/s{}",
+                s.initial.name(),
+                s.initial_energy_j,
+                gbps(s.initial_avg_rate_bps),
+                match &s.status {
+                    Some(st) => format!(
+                        " → SCO {:.2} J in {} iteration(s), {:?}",
+                        s.energy_j, s.iterations, st
+                    ),
+                    None if s.feasible => " (not optimised)".to_string(),
+                    None => " (below r_min)".to_string(),
+                }
             );
         }
     }
-    println!(
-        "  final       energy {:.2} J, average rate {:.4} Gbit/s by the model, {:.4} Gbit/s on the exact map ({:.4} at the waypoints, {:.4} as the time integral)",
-        p.energy_j,
-        gbps(p.avg_rate_bps_model),
-        gbps(p.avg_rate_bps_map),
-        gbps(p.avg_rate_bps_map_waypoints),
-        gbps(p.avg_rate_bps_map_integral)
-    );
-    if p.feasible && p.avg_rate_bps_map < w.mission.rate_min_bps {
+
+    /// The verdict, the initial path, the iterations and the final plan.
+    fn print_result(&self) {
+        let (w, p) = (self.w, &self.stage.qos_plan.plan);
+        let initial_map_rate = self.initial_map_rate;
+        let initial = p.initial.map_or("none", |i| i.name());
         println!(
-            "  note        the exact map rate misses r_min by {:.4} Gbit/s (the fitted model is blind to LOS/NLOS)",
-            gbps(w.mission.rate_min_bps - p.avg_rate_bps_map)
+            "  result      {} — initial {initial}, status {:?}",
+            if p.feasible { "feasible" } else { "INFEASIBLE" },
+            p.status
         );
+        println!("  why         {}", p.message);
+        if let (Some(first), Some(map_rate)) = (p.iterations.first(), initial_map_rate) {
+            println!(
+                "  initial     energy {:.2} J, average rate {:.4} Gbit/s by the model, {:.4} Gbit/s on the exact map",
+                first.energy_j,
+                gbps(first.avg_rate_bps),
+                gbps(map_rate)
+            );
+        }
+        if !p.iterations.is_empty() {
+            println!("  iterations  j   energy (J)   model rate (Gbit/s)   P4 solve (ms)");
+            for (j, it) in p.iterations.iter().enumerate() {
+                println!(
+                    "              {j:<3} {:>10.2}   {:>8.4}              {:>8.2}",
+                    it.energy_j,
+                    gbps(it.avg_rate_bps),
+                    it.solve_ms
+                );
+            }
+        }
+        println!(
+            "  final       energy {:.2} J, average rate {:.4} Gbit/s by the model, {:.4} Gbit/s on the exact map ({:.4} at the waypoints, {:.4} as the time integral)",
+            p.energy_j,
+            gbps(p.avg_rate_bps_model),
+            gbps(p.avg_rate_bps_map),
+            gbps(p.avg_rate_bps_map_waypoints),
+            gbps(p.avg_rate_bps_map_integral)
+        );
+        if p.feasible && p.avg_rate_bps_map < w.mission.rate_min_bps {
+            println!(
+                "  note        the exact map rate misses r_min by {:.4} Gbit/s (the fitted model is blind to LOS/NLOS)",
+                gbps(w.mission.rate_min_bps - p.avg_rate_bps_map)
+            );
+        }
     }
-    println!(
-        "  time        model {model_ms:.1} ms, graph {:.1} ms, SCO {:.1} ms, plan {plan_ms:.1} ms, total {elapsed_ms:.0} ms; {} waypoints",
-        p.graph_ms,
-        p.sco_ms,
-        p.waypoints.len()
-    );
-    if let Some(png) = &args.png {
-        println!("  figure      {}", png.display());
-    }
-    Ok(())
+}
+
+/// Gbit/s from bit/s.
+fn gbps(r: f64) -> f64 {
+    r / 1e9
 }

@@ -1,24 +1,20 @@
 //! `irsbot probe`: links, LOS, SNR and rate at one point.
-use std::path::PathBuf;
-
 use super::CliError;
-use irsbot::fit::fit_map;
+use irsbot::fit::{fit_map, FitReport};
 use irsbot::geometry::Vec2;
-use irsbot::radio::{LosClass, RadioEnv};
+use irsbot::radio::{Link, LosClass, RadioEnv};
 use irsbot::radiomap::build_exact;
-use irsbot::world::{linear_to_db, Overrides};
+use irsbot::world::{linear_to_db, World};
 
 /// Flags of `irsbot probe`.
 #[derive(Debug, clap::Args)]
 pub struct ProbeArgs {
-    /// The world file.
-    pub world: PathBuf,
     /// The point X,Y (m).
     #[arg(long, allow_hyphen_values = true)]
     pub at: String,
-    /// Number of IRS elements M (overrides the world).
-    #[arg(long, allow_hyphen_values = true)]
-    pub irs_elements: Option<i64>,
+    /// The world and `--irs-elements` (after `--at`, the order of the help).
+    #[command(flatten)]
+    pub world: super::WorldArgs<super::IrsOverride>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -27,11 +23,7 @@ pub struct ProbeArgs {
 /// Runs `irsbot probe`.
 pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     let at = super::parse_point("--at", &args.at)?;
-    let overrides = Overrides {
-        irs_elements: args.irs_elements,
-        ..Default::default()
-    };
-    let world = super::load_world(&args.world, &overrides)?;
+    let world = args.world.load()?;
     let q = Vec2::new(at[0], at[1]);
     if !world.in_room(q) {
         return Err(CliError::Usage {
@@ -60,32 +52,104 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     });
     let snr_fit = fit.model.snr(link.d_i_m, link.d_a_m);
     let class = LosClass::of(link.los);
+    let probe = Probe {
+        world: &world,
+        q,
+        env,
+        link,
+        snr,
+        t_irs,
+        t_cross,
+        t_direct,
+        inside,
+        fit,
+        snr_fit,
+        class,
+    };
     if args.json {
-        let v = serde_json::json!({
-            "world": world.name,
-            "at_m": [q.x, q.y],
-            "irs_elements": env.m,
-            "los_ap": link.los.ap,
-            "los_irs": link.los.irs,
-            "class": class.name(),
-            "inside_obstacles": inside,
-            "free": irsbot::plan::Problem::from_world(&world).is_free(q),
-            "distance_ap_m": link.d_a_m,
-            "distance_irs_m": link.d_i_m,
-            "exponent_ap": link.mu,
-            "exponent_irs": link.nu,
-            "snr_mean_db": linear_to_db(snr),
-            "snr_irs_term_db": linear_to_db(t_irs),
-            "snr_cross_term_db": linear_to_db(t_cross),
-            "snr_direct_term_db": linear_to_db(t_direct),
-            "irs_to_direct_ratio": (t_irs + t_cross) / t_direct,
-            "snr_fit_db": linear_to_db(snr_fit),
-            "fit_domain": super::radiomap::domain_name(fit.domain),
-            "rate_mean_bps": env.rate_bps(snr),
-            "rate_fit_bps": fit.model.rate_bps(link.d_i_m, link.d_a_m),
-        });
-        return super::print_json(&v);
+        return super::print_json(&probe_json(&probe));
     }
+    print_probe(&probe);
+    Ok(())
+}
+
+/// What the probe found at one point.
+struct Probe<'a> {
+    world: &'a World,
+    /// The point.
+    q: Vec2,
+    env: RadioEnv,
+    link: Link,
+    /// The exact mean SNR* and its IRS, cross and direct terms (linear).
+    snr: f64,
+    t_irs: f64,
+    t_cross: f64,
+    t_direct: f64,
+    /// The obstacles (numbered from 1) whose true ellipse holds the point.
+    inside: Vec<usize>,
+    /// The fit of eq. snr_max_est to the whole room's map, and its SNR at the point.
+    fit: FitReport,
+    snr_fit: f64,
+    class: LosClass,
+}
+
+/// The probe as the one JSON object of `--json`.
+fn probe_json(p: &Probe) -> serde_json::Value {
+    let Probe {
+        world,
+        q,
+        ref env,
+        ref link,
+        snr,
+        t_irs,
+        t_cross,
+        t_direct,
+        ref inside,
+        ref fit,
+        snr_fit,
+        class,
+    } = *p;
+    serde_json::json!({
+        "world": world.name,
+        "at_m": [q.x, q.y],
+        "irs_elements": env.m,
+        "los_ap": link.los.ap,
+        "los_irs": link.los.irs,
+        "class": class.name(),
+        "inside_obstacles": inside,
+        "free": irsbot::plan::Problem::from_world(world).is_free(q),
+        "distance_ap_m": link.d_a_m,
+        "distance_irs_m": link.d_i_m,
+        "exponent_ap": link.mu,
+        "exponent_irs": link.nu,
+        "snr_mean_db": linear_to_db(snr),
+        "snr_irs_term_db": linear_to_db(t_irs),
+        "snr_cross_term_db": linear_to_db(t_cross),
+        "snr_direct_term_db": linear_to_db(t_direct),
+        "irs_to_direct_ratio": (t_irs + t_cross) / t_direct,
+        "snr_fit_db": linear_to_db(snr_fit),
+        "fit_domain": super::radiomap::domain_name(fit.domain),
+        "rate_mean_bps": env.rate_bps(snr),
+        "rate_fit_bps": fit.model.rate_bps(link.d_i_m, link.d_a_m),
+    })
+}
+
+/// The probe as text for a person.
+fn print_probe(p: &Probe) {
+    let Probe {
+        world,
+        q,
+        ref env,
+        ref link,
+        snr,
+        t_irs,
+        t_cross,
+        t_direct,
+        ref inside,
+        ref fit,
+        snr_fit,
+        class,
+    } = *p;
     let yn = |b: bool| if b { "LOS" } else { "NLOS" };
     println!(
         "probe of {:?} at ({}, {}), M = {}: {}",
@@ -97,7 +161,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     );
     if !inside.is_empty() {
         println!("  note         inside obstacle(s) {inside:?}");
-    } else if !irsbot::plan::Problem::from_world(&world).is_free(q) {
+    } else if !irsbot::plan::Problem::from_world(world).is_free(q) {
         println!(
             "  note         inside the inflated safety region (d_s = {})",
             world.planner.safety
@@ -132,5 +196,4 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
         env.rate_bps(snr) / 1e9,
         fit.model.rate_bps(link.d_i_m, link.d_a_m) / 1e9
     );
-    Ok(())
 }

@@ -1,5 +1,5 @@
 //! `irsbot radiomap`: build and fit the radio map.
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -9,7 +9,7 @@ use irsbot::experiments::figures::{draw_map_png, PathOverlay};
 use irsbot::fit::{fit_map, FitReport};
 use irsbot::radio::LosClass;
 use irsbot::radiomap::{build_exact, build_monte_carlo, MapMethod, RadioMap};
-use irsbot::world::{linear_to_db, FitDomain, Overrides, World};
+use irsbot::world::{linear_to_db, FitDomain, World};
 
 /// Largest `--monte-carlo N` accepted (the world file's own limit).
 pub const MAX_MONTE_CARLO: i64 = 100_000_000;
@@ -17,11 +17,9 @@ pub const MAX_MONTE_CARLO: i64 = 100_000_000;
 /// Flags of `irsbot radiomap`.
 #[derive(Debug, clap::Args)]
 pub struct RadiomapArgs {
-    /// The world file.
-    pub world: PathBuf,
-    /// Number of IRS elements M (overrides the world).
-    #[arg(long, allow_hyphen_values = true)]
-    pub irs_elements: Option<i64>,
+    /// The world and `--irs-elements`.
+    #[command(flatten)]
+    pub world: super::WorldArgs<super::IrsOverride>,
     /// Build the map by Monte Carlo with N fading draws per cell instead of the exact mean.
     #[arg(long, allow_hyphen_values = true)]
     pub monte_carlo: Option<i64>,
@@ -109,10 +107,6 @@ fn build(world: &World, monte_carlo: Option<usize>, seed: u64) -> RadioMap {
 
 /// Runs `irsbot radiomap`.
 pub fn run(args: &RadiomapArgs) -> anyhow::Result<()> {
-    let overrides = Overrides {
-        irs_elements: args.irs_elements,
-        ..Default::default()
-    };
     let monte_carlo = match args.monte_carlo {
         None => None,
         Some(n) if (1..=MAX_MONTE_CARLO).contains(&n) => Some(n as usize),
@@ -124,7 +118,7 @@ pub fn run(args: &RadiomapArgs) -> anyhow::Result<()> {
             .into())
         }
     };
-    let world = super::load_world(&args.world, &overrides)?;
+    let world = args.world.load()?;
     let seed = args.seed.unwrap_or(world.radio_map.seed);
     let domain = args.fit_domain.unwrap_or(world.radio_map.fit_domain);
 
@@ -137,47 +131,117 @@ pub fn run(args: &RadiomapArgs) -> anyhow::Result<()> {
     let elapsed_ms = t0.elapsed().as_secs_f64() * 1e3;
 
     if let Some(png) = &args.png {
-        let method = match map.method {
-            MapMethod::Exact => "exact mean".to_string(),
-            MapMethod::MonteCarlo { realizations, .. } => {
-                format!("Monte Carlo, {realizations} draws")
-            }
-        };
-        let title = format!(
-            "{}: mean SNR*, M = {} ({method})",
-            world.name, map.irs_elements
-        );
-        let straight = [world.robot.start_m, world.robot.goal_m];
-        let overlays = [PathOverlay {
-            label: "straight start-goal line",
-            points: &straight,
-            color: (255, 255, 255),
-        }];
-        draw_map_png(&world, &map, &overlays, &title, png)?;
+        draw_figure(&world, &map, png)?;
     }
-
-    let frac = map.los_fraction();
-    let env = irsbot::radio::RadioEnv::new(&world);
-    let (snr_min, snr_max) = map
-        .snr_mean
-        .iter()
-        .zip(&map.free)
-        .filter(|(_, f)| **f)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (s, _)| {
-            (lo.min(*s), hi.max(*s))
-        });
-    let mean_se_rel = map.snr_std_err.as_ref().map(|se| {
-        let (mut s, mut n) = (0.0, 0usize);
-        for ((e, m), f) in se.iter().zip(&map.snr_mean).zip(&map.free) {
-            if *f {
-                s += e / m;
-                n += 1;
-            }
-        }
-        s / n.max(1) as f64
-    });
-
+    let report = MapReport {
+        world: &world,
+        map: &map,
+        fit: &fit,
+        stats: MapStats::of(&map),
+        map_ms,
+        fit_ms,
+        elapsed_ms,
+    };
     if args.json {
+        return super::print_json(&report.json(args.png.as_deref()));
+    }
+    report.print_text(args.png.as_deref());
+    Ok(())
+}
+
+/// The `--png` figure: the map with LOS shading, the obstacles and the straight line.
+fn draw_figure(world: &World, map: &RadioMap, png: &Path) -> anyhow::Result<()> {
+    let method = match map.method {
+        MapMethod::Exact => "exact mean".to_string(),
+        MapMethod::MonteCarlo { realizations, .. } => {
+            format!("Monte Carlo, {realizations} draws")
+        }
+    };
+    let title = format!(
+        "{}: mean SNR*, M = {} ({method})",
+        world.name, map.irs_elements
+    );
+    let straight = [world.robot.start_m, world.robot.goal_m];
+    let overlays = [PathOverlay {
+        label: "straight start-goal line",
+        points: &straight,
+        color: (255, 255, 255),
+    }];
+    draw_map_png(world, map, &overlays, &title, png)?;
+    Ok(())
+}
+
+/// What the report says of the map beyond its fit.
+struct MapStats {
+    /// The fraction of free cells in each LOS class, in [`LosClass::ALL`] order.
+    frac: [f64; 4],
+    /// The smallest and largest mean SNR* over the free cells (linear).
+    snr_min: f64,
+    snr_max: f64,
+    /// The mean over free cells of the Monte Carlo standard error relative to the mean.
+    mean_se_rel: Option<f64>,
+}
+
+impl MapStats {
+    fn of(map: &RadioMap) -> MapStats {
+        let frac = map.los_fraction();
+        let (snr_min, snr_max) = map
+            .snr_mean
+            .iter()
+            .zip(&map.free)
+            .filter(|(_, f)| **f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (s, _)| {
+                (lo.min(*s), hi.max(*s))
+            });
+        let mean_se_rel = map.snr_std_err.as_ref().map(|se| {
+            let (mut s, mut n) = (0.0, 0usize);
+            for ((e, m), f) in se.iter().zip(&map.snr_mean).zip(&map.free) {
+                if *f {
+                    s += e / m;
+                    n += 1;
+                }
+            }
+            s / n.max(1) as f64
+        });
+        MapStats {
+            frac,
+            snr_min,
+            snr_max,
+            mean_se_rel,
+        }
+    }
+}
+
+/// What `irsbot radiomap` reports.
+struct MapReport<'a> {
+    world: &'a World,
+    map: &'a RadioMap,
+    fit: &'a FitReport,
+    stats: MapStats,
+    map_ms: f64,
+    fit_ms: f64,
+    elapsed_ms: f64,
+}
+
+impl MapReport<'_> {
+    /// The report as the one JSON object of `--json`; `png` is the figure written, if any.
+    fn json(&self, png: Option<&Path>) -> serde_json::Value {
+        let MapReport {
+            world,
+            map,
+            fit,
+            map_ms,
+            fit_ms,
+            elapsed_ms,
+            ..
+        } = *self;
+        let MapStats {
+            frac,
+            snr_min,
+            snr_max,
+            mean_se_rel,
+        } = self.stats;
+        let env = irsbot::radio::RadioEnv::new(world);
         let mut los = serde_json::Map::new();
         for c in LosClass::ALL {
             los.insert(c.name().into(), frac[c as usize].into());
@@ -190,7 +254,7 @@ pub fn run(args: &RadiomapArgs) -> anyhow::Result<()> {
             "grid": [map.nx, map.ny],
             "resolution_m": map.resolution_m,
             "free_cells": map.free_cells(),
-            "fit": fit_json(&fit),
+            "fit": fit_json(fit),
             "los_fraction": los,
             "snr_min_db": linear_to_db(snr_min),
             "snr_max_db": linear_to_db(snr_max),
@@ -204,63 +268,80 @@ pub fn run(args: &RadiomapArgs) -> anyhow::Result<()> {
             v["seed"] = seed.into();
             v["mean_rel_std_err"] = mean_se_rel.unwrap_or(0.0).into();
         }
-        if let Some(p) = &args.png {
+        if let Some(p) = png {
             v["png"] = p.display().to_string().into();
         }
-        return super::print_json(&v);
+        v
     }
 
-    println!(
-        "radio map of {:?}, M = {}: {} × {} cells of {} m ({} free), {}",
-        world.name,
-        map.irs_elements,
-        map.nx,
-        map.ny,
-        map.resolution_m,
-        map.free_cells(),
-        match map.method {
-            MapMethod::Exact => "exact mean".to_string(),
-            MapMethod::MonteCarlo { realizations, seed } => format!(
-                "Monte Carlo, {realizations} draws per cell, seed {seed}, mean relative standard error {:.2e}",
-                mean_se_rel.unwrap_or(0.0)
-            ),
+    /// The report as text for a person; `png` is the figure written, if any.
+    fn print_text(&self, png: Option<&Path>) {
+        let MapReport {
+            world,
+            map,
+            fit,
+            map_ms,
+            fit_ms,
+            ..
+        } = *self;
+        let MapStats {
+            frac,
+            snr_min,
+            snr_max,
+            mean_se_rel,
+        } = self.stats;
+        let env = irsbot::radio::RadioEnv::new(world);
+        println!(
+            "radio map of {:?}, M = {}: {} × {} cells of {} m ({} free), {}",
+            world.name,
+            map.irs_elements,
+            map.nx,
+            map.ny,
+            map.resolution_m,
+            map.free_cells(),
+            match map.method {
+                MapMethod::Exact => "exact mean".to_string(),
+                MapMethod::MonteCarlo { realizations, seed } => format!(
+                    "Monte Carlo, {realizations} draws per cell, seed {seed}, mean relative standard error {:.2e}",
+                    mean_se_rel.unwrap_or(0.0)
+                ),
+            }
+        );
+        println!(
+            "  LOS classes  los {:.1}%  nlos_ap {:.1}%  nlos_irs {:.1}%  nlos_both {:.1}% (of free cells)",
+            100.0 * frac[0],
+            100.0 * frac[1],
+            100.0 * frac[2],
+            100.0 * frac[3]
+        );
+        println!(
+            "  mean SNR     {:.1} .. {:.1} dB, best rate {:.3} Gbit/s",
+            linear_to_db(snr_min),
+            linear_to_db(snr_max),
+            env.rate_bps(snr_max) / 1e9
+        );
+        let m = &fit.model;
+        println!(
+            "  fit ({} domain, {} cells): A = {:.4e}, B = {:.4e}, C = {:.4e}, ν = {:.4}, μ = {:.4}",
+            domain_name(fit.domain),
+            fit.cells,
+            m.a,
+            m.b,
+            m.c,
+            m.nu,
+            m.mu
+        );
+        println!(
+            "  fit error    RMS {:.2} dB, mean {:+.2} dB, max {:.1} dB; rate RMS {:.3} Gbit/s, mean {:+.3} Gbit/s",
+            fit.rms_db,
+            fit.mean_db,
+            fit.max_abs_db,
+            fit.rms_rate_bps / 1e9,
+            fit.mean_rate_bps / 1e9
+        );
+        println!("  time         map {map_ms:.0} ms, fit {fit_ms:.0} ms");
+        if let Some(p) = png {
+            println!("  figure       {}", p.display());
         }
-    );
-    println!(
-        "  LOS classes  los {:.1}%  nlos_ap {:.1}%  nlos_irs {:.1}%  nlos_both {:.1}% (of free cells)",
-        100.0 * frac[0],
-        100.0 * frac[1],
-        100.0 * frac[2],
-        100.0 * frac[3]
-    );
-    println!(
-        "  mean SNR     {:.1} .. {:.1} dB, best rate {:.3} Gbit/s",
-        linear_to_db(snr_min),
-        linear_to_db(snr_max),
-        env.rate_bps(snr_max) / 1e9
-    );
-    let m = &fit.model;
-    println!(
-        "  fit ({} domain, {} cells): A = {:.4e}, B = {:.4e}, C = {:.4e}, ν = {:.4}, μ = {:.4}",
-        domain_name(fit.domain),
-        fit.cells,
-        m.a,
-        m.b,
-        m.c,
-        m.nu,
-        m.mu
-    );
-    println!(
-        "  fit error    RMS {:.2} dB, mean {:+.2} dB, max {:.1} dB; rate RMS {:.3} Gbit/s, mean {:+.3} Gbit/s",
-        fit.rms_db,
-        fit.mean_db,
-        fit.max_abs_db,
-        fit.rms_rate_bps / 1e9,
-        fit.mean_rate_bps / 1e9
-    );
-    println!("  time         map {map_ms:.0} ms, fit {fit_ms:.0} ms");
-    if let Some(p) = &args.png {
-        println!("  figure       {}", p.display());
     }
-    Ok(())
 }

@@ -1,25 +1,19 @@
 //! `irsbot run`: a closed-loop episode. Exact radio map → fit (eq. snr_max_est) → plan
 //! (Algorithm 1) → the DC-motor robot tracks it in rapier2d → MCAP recording + summary.
-use std::path::PathBuf;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
 
 use super::CliError;
 use irsbot::pipeline::{self, Run};
-use irsbot::world::{Overrides, World};
+use irsbot::sim::Episode;
+use irsbot::world::World;
 
 /// Flags of `irsbot run`.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// The world file.
-    pub world: PathBuf,
-    /// Number of IRS elements M (overrides the world).
-    #[arg(long, allow_hyphen_values = true)]
-    pub irs_elements: Option<i64>,
-    /// Minimum average rate r_min in Gbit/s (overrides the world).
-    #[arg(long, allow_hyphen_values = true)]
-    pub rmin_gbps: Option<f64>,
-    /// Seed of the fading draws (overrides the world).
-    #[arg(long, allow_hyphen_values = true)]
-    pub seed: Option<u64>,
+    /// The world and the overrides of an episode.
+    #[command(flatten)]
+    pub world: super::WorldArgs<super::EpisodeOverrides>,
     /// Planner and QoS options.
     #[command(flatten)]
     pub planner: super::PlannerArgs,
@@ -37,12 +31,7 @@ pub struct RunArgs {
 /// Runs `irsbot run`: [`pipeline::run`], then the summary on stdout.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let cancel = super::cancel_on_signals();
-    let overrides = Overrides {
-        irs_elements: args.irs_elements,
-        rate_min_gbps: args.rmin_gbps,
-        seed: args.seed,
-    };
-    let world = super::load_world(&args.world, &overrides)?;
+    let world = args.world.load()?;
     let path = args
         .out
         .clone()
@@ -80,18 +69,27 @@ fn gbps(x: f64) -> String {
 
 /// The summary for a person: what `--json` says, in words, with the stage timings.
 fn summary_text(world: &World, run: &Run) -> String {
-    let p = run.plan.plan();
-    let fit = &run.radio.fit;
-    let sm = run.summary();
-    let outcome = run
+    let mut s = String::new();
+    write_setup(&mut s, world, run);
+    match run
         .report
         .episode
         .as_ref()
         .zip(run.report.recording.as_ref())
-        .map(|(e, r)| (e, r, run.report.messages));
-    let elapsed_ms = sm.elapsed_ms;
-    use std::fmt::Write;
-    let mut s = String::new();
+    {
+        None => write_skipped(&mut s, world, run),
+        Some((ep, path)) => {
+            write_energy(&mut s, world, run, ep);
+            write_outcome(&mut s, world, run, ep, path);
+        }
+    }
+    s
+}
+
+/// The world, the rate model and the plan's verdict.
+fn write_setup(s: &mut String, world: &World, run: &Run) {
+    let p = run.plan.plan();
+    let fit = &run.radio.fit;
     let m = &world.mission;
     let _ = writeln!(
         s,
@@ -131,28 +129,38 @@ fn summary_text(world: &World, run: &Run) -> String {
         initial,
         p.message
     );
-    let Some((ep, path, messages)) = outcome else {
+}
+
+/// No episode: the plan met r_min by no path.
+fn write_skipped(s: &mut String, world: &World, run: &Run) {
+    let p = run.plan.plan();
+    let sm = run.summary();
+    let m = &world.mission;
+    let elapsed_ms = sm.elapsed_ms;
+    let _ = writeln!(
+        s,
+        "episode     skipped: no path meets r_min by the promise in force ({}; best model rate \
+         {} Gbit/s, exact map {} Gbit/s, r_min {} Gbit/s)",
+        sm.qos,
+        gbps(p.avg_rate_bps_model),
+        gbps(p.avg_rate_bps_map),
+        gbps(m.rate_min_bps)
+    );
+    if let Some(path) = &run.report.recording {
         let _ = writeln!(
             s,
-            "episode     skipped: no path meets r_min by the promise in force ({}; best model rate \
-             {} Gbit/s, exact map {} Gbit/s, r_min {} Gbit/s)",
-            sm.qos,
-            gbps(p.avg_rate_bps_model),
-            gbps(p.avg_rate_bps_map),
-            gbps(m.rate_min_bps)
+            "recording   {} (scene, maps, the best path found and the planner's events; \
+             {} messages); open it in Foxglove with foxglove/irsbot-layout.json",
+            path.display(),
+            run.report.messages
         );
-        if let Some(path) = &run.report.recording {
-            let _ = writeln!(
-                s,
-                "recording   {} (scene, maps, the best path found and the planner's events; \
-                 {} messages); open it in Foxglove with foxglove/irsbot-layout.json",
-                path.display(),
-                run.report.messages
-            );
-        }
-        let _ = writeln!(s, "elapsed     {elapsed_ms:.0} ms");
-        return s;
-    };
+    }
+    let _ = writeln!(s, "elapsed     {elapsed_ms:.0} ms");
+}
+
+/// Replanning and the energy planned and realised, by cause.
+fn write_energy(s: &mut String, world: &World, run: &Run, ep: &Episode) {
+    let sm = run.summary();
     let gap = ep.energy_gap_j();
     if sm.replan != pipeline::ReplanMode::Off {
         let times: Vec<f64> = ep.replans.iter().map(|r| r.solve_ms).collect();
@@ -203,6 +211,14 @@ fn summary_text(world: &World, run: &Run) -> String {
         ep.electronics_power_w,
         world.robot.energy.c3
     );
+}
+
+/// The rate, safety, tracking, simulation, recording and timings of the episode.
+fn write_outcome(s: &mut String, world: &World, run: &Run, ep: &Episode, path: &Path) {
+    let p = run.plan.plan();
+    let sm = run.summary();
+    let messages = run.report.messages;
+    let elapsed_ms = sm.elapsed_ms;
     let _ = writeln!(
         s,
         "rate        promised {} | exact map along the realised path {} (plan: {}) | realised {} \
@@ -253,5 +269,4 @@ fn summary_text(world: &World, run: &Run) -> String {
         "elapsed     {:.0} ms (map {:.0}, model {:.0}, plan {:.0} [graph {:.0}, SCO {:.0}], episode + recording {:.0})",
         elapsed_ms, sm.map_ms, sm.model_ms, sm.plan_ms, sm.graph_ms, sm.sco_ms, sm.episode_ms
     );
-    s
 }

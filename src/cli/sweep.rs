@@ -6,13 +6,14 @@ use std::time::Instant;
 use super::{usage, CliError};
 use irsbot::experiments::sweep::{self, Combination, Grid, Shard, SweepOptions};
 use irsbot::experiments::ExperimentError;
-use irsbot::world::{Overrides, World};
+use irsbot::world::World;
 
 /// Flags of `irsbot sweep`.
 #[derive(Debug, clap::Args)]
 pub struct SweepArgs {
-    /// The world file.
-    pub world: PathBuf,
+    /// The world (the grid's flags below override it per combination).
+    #[command(flatten)]
+    pub world: super::WorldArgs<super::NoOverrides>,
     /// IRS sizes M, comma-separated (default: the world's).
     #[arg(long, allow_hyphen_values = true)]
     pub irs_elements: Option<String>,
@@ -102,7 +103,7 @@ fn dedup<T: PartialEq + Copy>(v: Vec<T>) -> Vec<T> {
 pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let cancel = super::cancel_on_signals();
-    let world = super::load_world(&args.world, &Overrides::default())?;
+    let world = args.world.load()?;
     let options = SweepOptions {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
@@ -110,54 +111,12 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         replan: args.replanning.policy(&args.planner)?,
     };
     let grid = grid_of(&world, args, &options)?;
-    let shard = match &args.shard {
-        Some(s) => Shard::parse(s).map_err(|e| usage("--shard", e))?,
-        None => Shard::from_env(|k| std::env::var(k).ok())
-            .map_err(|e| usage("environment", e))?
-            .unwrap_or(Shard::ALL),
-    };
+    let shard = shard_of(args)?;
     if let Some(0) = args.jobs {
         return Err(usage("--jobs", "must be at least 1").into());
     }
     sweep::check_grid(&world, &grid)?;
-    let (done_keys, dropped) = sweep::resume(&args.out, &grid.id()).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::InvalidData {
-            usage("--out", format!("{}: {e}", args.out.display()))
-        } else {
-            CliError::Output {
-                path: args.out.clone(),
-                reason: e.to_string(),
-            }
-        }
-    })?;
-    std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&args.out)
-        .map_err(|e| CliError::Output {
-            path: args.out.clone(),
-            reason: e.to_string(),
-        })?;
-    let mine = shard.select(&grid);
-    let todo: Vec<Combination> = mine
-        .iter()
-        .filter(|c| !done_keys.contains(&c.key()))
-        .copied()
-        .collect();
-    eprintln!(
-        "sweep: {} combinations, shard {}/{} has {}, {} already done{}, {} to run",
-        grid.len(),
-        shard.index,
-        shard.count,
-        mine.len(),
-        mine.len() - todo.len(),
-        if dropped > 0 {
-            format!(" ({dropped} incomplete line(s) dropped)")
-        } else {
-            String::new()
-        },
-        todo.len()
-    );
+    let todo = combinations_to_run(args, &grid, shard)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()?;
@@ -200,6 +159,64 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// The shard to run: `--shard`, else the cluster's environment, else the whole grid.
+fn shard_of(args: &SweepArgs) -> Result<Shard, CliError> {
+    Ok(match &args.shard {
+        Some(s) => Shard::parse(s).map_err(|e| usage("--shard", e))?,
+        None => Shard::from_env(|k| std::env::var(k).ok())
+            .map_err(|e| usage("environment", e))?
+            .unwrap_or(Shard::ALL),
+    })
+}
+
+/// The combinations of this shard not yet in `--out` (which is resumed: torn lines dropped,
+/// and created if missing), announced on stderr.
+fn combinations_to_run(
+    args: &SweepArgs,
+    grid: &Grid,
+    shard: Shard,
+) -> Result<Vec<Combination>, CliError> {
+    let (done_keys, dropped) = sweep::resume(&args.out, &grid.id()).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::InvalidData {
+            usage("--out", format!("{}: {e}", args.out.display()))
+        } else {
+            CliError::Output {
+                path: args.out.clone(),
+                reason: e.to_string(),
+            }
+        }
+    })?;
+    std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&args.out)
+        .map_err(|e| CliError::Output {
+            path: args.out.clone(),
+            reason: e.to_string(),
+        })?;
+    let mine = shard.select(grid);
+    let todo: Vec<Combination> = mine
+        .iter()
+        .filter(|c| !done_keys.contains(&c.key()))
+        .copied()
+        .collect();
+    eprintln!(
+        "sweep: {} combinations, shard {}/{} has {}, {} already done{}, {} to run",
+        grid.len(),
+        shard.index,
+        shard.count,
+        mine.len(),
+        mine.len() - todo.len(),
+        if dropped > 0 {
+            format!(" ({dropped} incomplete line(s) dropped)")
+        } else {
+            String::new()
+        },
+        todo.len()
+    );
+    Ok(todo)
 }
 
 /// Runs `irsbot merge`.
