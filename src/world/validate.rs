@@ -71,18 +71,43 @@ impl Validator<'_> {
         }
     }
 
+    /// Every check of a parsed file, section by section in the order of the file; the first
+    /// problem is the error.
     pub(super) fn check(&self, f: &WorldFile) -> Result<(), WorldError> {
+        self.check_name(f)?;
+        let room = self.check_room(f)?;
+        let robot = self.check_robot(f, room)?;
+        let sites = self.check_sites(f, room, &robot)?;
+        self.check_radio(f)?;
+        self.check_radio_map(f, room)?;
+        let mission = self.check_mission(f, &robot)?;
+        let ds = self.check_planner(f, room, &robot, mission)?;
+        self.check_sim(f, mission)?;
+        let built = self.check_obstacles(f, room, &sites)?;
+        self.check_clearances(&built, &robot, &sites, ds)
+    }
+
+    /// `name`: not empty, and usable in a file name.
+    fn check_name(&self, f: &WorldFile) -> Result<(), WorldError> {
         if f.name.trim().is_empty() {
             return Err(self.err("name", "must not be empty"));
         }
         if f.name.contains(['/', '\\', '\0']) {
             return Err(self.err("name", "must not contain '/', '\\' or NUL (it names files)"));
         }
+        Ok(())
+    }
+
+    /// `room`: its size.
+    fn check_room(&self, f: &WorldFile) -> Result<CheckedRoom, WorldError> {
         let w = self.positive("room.size_m", f.room.size_m[0])?;
         let h = self.positive("room.size_m", f.room.size_m[1])?;
-        let in_room = |q: Vec2| q.x >= 0.0 && q.y >= 0.0 && q.x <= w && q.y <= h;
+        Ok(CheckedRoom { w, h })
+    }
 
-        // Robot.
+    /// `robot`: its body, energy model and drive, and its start and goal inside the room.
+    fn check_robot(&self, f: &WorldFile, room: CheckedRoom) -> Result<CheckedRobot, WorldError> {
+        let CheckedRoom { w, h } = room;
         let r = &f.robot;
         let start = self.pair("robot.start_m", r.start_m)?;
         let goal = self.pair("robot.goal_m", r.goal_m)?;
@@ -118,8 +143,26 @@ impl Validator<'_> {
                 ));
             }
         }
+        Ok(CheckedRobot {
+            start,
+            goal,
+            z_r,
+            radius,
+            v_max,
+        })
+    }
 
-        // Sites.
+    /// `access_point` and `irs`: inside the room, at least the path loss's reference distance
+    /// above or below the robot antenna.
+    fn check_sites(
+        &self,
+        f: &WorldFile,
+        room: CheckedRoom,
+        robot: &CheckedRobot,
+    ) -> Result<CheckedSites, WorldError> {
+        let CheckedRoom { w, h } = room;
+        let in_room = |q: Vec2| room.contains(q);
+        let z_r = robot.z_r;
         let ap = self.pair("access_point.position_m", f.access_point.position_m)?;
         let z_a = self.positive("access_point.height_m", f.access_point.height_m)?;
         self.int_range(
@@ -160,8 +203,11 @@ impl Validator<'_> {
                 ));
             }
         }
+        Ok(CheckedSites { ap, z_a, irs })
+    }
 
-        // Radio.
+    /// `radio`: powers, losses and path-loss exponents in physical ranges.
+    fn check_radio(&self, f: &WorldFile) -> Result<(), WorldError> {
         let ra = &f.radio;
         self.positive("radio.bandwidth_hz", ra.bandwidth_hz)?;
         self.finite("radio.tx_power_dbm", ra.tx_power_dbm)?;
@@ -208,8 +254,12 @@ impl Validator<'_> {
                 ));
             }
         }
+        Ok(())
+    }
 
-        // Radio map.
+    /// `radio_map`: a resolution the room can hold within the cell limit.
+    fn check_radio_map(&self, f: &WorldFile, room: CheckedRoom) -> Result<(), WorldError> {
+        let CheckedRoom { w, h } = room;
         let m = &f.radio_map;
         let res = self.positive("radio_map.resolution_m", m.resolution_m)?;
         let cells = (w / res).round() * (h / res).round();
@@ -228,8 +278,18 @@ impl Validator<'_> {
             ));
         }
         self.int_range("radio_map.realizations", m.realizations, 1, 100_000_000)?;
+        Ok(())
+    }
 
-        // Mission.
+    /// `mission`: slots, slot length, r_min, and a goal the robot can reach by the deadline.
+    fn check_mission(
+        &self,
+        f: &WorldFile,
+        robot: &CheckedRobot,
+    ) -> Result<CheckedMission, WorldError> {
+        let CheckedRobot {
+            start, goal, v_max, ..
+        } = *robot;
         let mi = &f.mission;
         let k = self.int_range("mission.timeslots", mi.timeslots, 1, MAX_TIMESLOTS as i64)?;
         let slot = self.positive("mission.slot_s", mi.slot_s)?;
@@ -252,8 +312,21 @@ impl Validator<'_> {
                 ),
             ));
         }
+        Ok(CheckedMission { k, slot })
+    }
 
-        // Planner.
+    /// `planner`: the safety factor d_s (returned), the SCO settings and a graph the room and
+    /// D_max can hold.
+    fn check_planner(
+        &self,
+        f: &WorldFile,
+        room: CheckedRoom,
+        robot: &CheckedRobot,
+        mission: CheckedMission,
+    ) -> Result<f64, WorldError> {
+        let CheckedRoom { w, h } = room;
+        let v_max = robot.v_max;
+        let slot = mission.slot;
         let p = &f.planner;
         let ds = self.finite("planner.safety", p.safety)?;
         if ds < 1.0 {
@@ -284,8 +357,13 @@ impl Validator<'_> {
                 ),
             ));
         }
+        Ok(ds)
+    }
 
-        // Simulation.
+    /// `sim` (and `radio.coherence_s`): a physics step, telemetry rate, blend and coherence
+    /// time that fit each other and the slots, and an episode of at most 5e7 steps.
+    fn check_sim(&self, f: &WorldFile, mission: CheckedMission) -> Result<(), WorldError> {
+        let CheckedMission { k, slot } = mission;
         let s = &f.sim;
         let step = self.positive("sim.step_s", s.step_s)?;
         if step > 0.01 {
@@ -349,8 +427,18 @@ impl Validator<'_> {
                 ),
             ));
         }
+        Ok(())
+    }
 
-        // Obstacles.
+    /// `obstacle[i]`: each inside the room and below the access point; returned built.
+    fn check_obstacles(
+        &self,
+        f: &WorldFile,
+        room: CheckedRoom,
+        sites: &CheckedSites,
+    ) -> Result<Vec<EllipticCylinder>, WorldError> {
+        let in_room = |q: Vec2| room.contains(q);
+        let z_a = sites.z_a;
         let mut built = Vec::with_capacity(f.obstacles.len());
         for (i, o) in f.obstacles.iter().enumerate() {
             let at = |name: &str| format!("obstacle[{i}].{name}");
@@ -378,6 +466,25 @@ impl Validator<'_> {
                 oh,
             ));
         }
+        Ok(built)
+    }
+
+    /// The start, goal and sites clear of every obstacle (the start and goal also of its
+    /// inflated margin and by the robot radius), and no two obstacles overlapping.
+    fn check_clearances(
+        &self,
+        built: &[EllipticCylinder],
+        robot: &CheckedRobot,
+        sites: &CheckedSites,
+        ds: f64,
+    ) -> Result<(), WorldError> {
+        let CheckedRobot {
+            start,
+            goal,
+            radius,
+            ..
+        } = *robot;
+        let CheckedSites { ap, irs, .. } = *sites;
         for (i, o) in built.iter().enumerate() {
             let at = |name: &str| format!("obstacle[{i}].{name}");
             let po = planning_obstacle(o, crate::plan::planning_radius_m(radius), ds);
@@ -427,4 +534,43 @@ impl Validator<'_> {
         }
         Ok(())
     }
+}
+
+/// The room's size (m), checked.
+#[derive(Clone, Copy)]
+struct CheckedRoom {
+    w: f64,
+    h: f64,
+}
+
+impl CheckedRoom {
+    /// `q` inside the room, walls included.
+    fn contains(self, q: Vec2) -> bool {
+        let CheckedRoom { w, h } = self;
+        q.x >= 0.0 && q.y >= 0.0 && q.x <= w && q.y <= h
+    }
+}
+
+/// What the later checks need of the robot, checked.
+struct CheckedRobot {
+    start: Vec2,
+    goal: Vec2,
+    /// Antenna height (m).
+    z_r: f64,
+    radius: f64,
+    v_max: f64,
+}
+
+/// The access point's and the IRS's positions and the access point's height (m), checked.
+struct CheckedSites {
+    ap: Vec2,
+    z_a: f64,
+    irs: Vec2,
+}
+
+/// The number of slots K and the slot length (s), checked.
+#[derive(Clone, Copy)]
+struct CheckedMission {
+    k: i64,
+    slot: f64,
 }
