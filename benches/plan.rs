@@ -216,7 +216,7 @@ fn issue11(c: &mut Criterion) {
                 let ch = irsbot::plan::chance::Chance::for_problem(&sub, v.planned_for);
                 irsbot::plan::sco::chance_rate_bps(&sub, &promise, &ch, &tail)
             }
-            None => promise.average_rate_bps(&sub, &tail),
+            None => irsbot::plan::PathAverage::promised(&sub, &promise).bps(&tail),
         };
         let budget = w.mission.rate_min_bps * w.mission.timeslots as f64 * dt;
         let state = SlotState {

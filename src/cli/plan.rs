@@ -87,7 +87,12 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         draw_plan_png(&w, map, &overlays, &title, png)?;
     }
     let initial_map_rate = p.iterations.first().map(|i| {
-        irsbot::plan::map_average_rate_bps(&irsbot::plan::Problem::from_world(&w), &i.waypoints)
+        let problem = irsbot::plan::Problem::from_world(&w);
+        irsbot::plan::PathAverage::new(
+            irsbot::plan::PathRate::MeanMap(&problem.env),
+            irsbot::plan::Sampling::Waypoints,
+        )
+        .bps(&i.waypoints)
     });
     let elapsed_ms = t_all.elapsed().as_secs_f64() * 1e3;
 

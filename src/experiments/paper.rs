@@ -164,11 +164,7 @@ impl PaperStudy {
                     energy_j: p.energy_j,
                     rate_model_gbps: p.avg_rate_bps_model / 1e9,
                     rate_map_gbps: p.avg_rate_bps_map / 1e9,
-                    rate_mean_gbps: qos::mean_rate_average_like_bps(
-                        &RadioEnv::new(&c.world),
-                        &c.promise,
-                        &p.waypoints,
-                    ) / 1e9,
+                    rate_mean_gbps: mean_rate_bps(&c.world, &c.promise, &p.waypoints) / 1e9,
                     qos_margin_gbps: qp.margin_bps / 1e9,
                     mean_distance_to_irs_m: d.iter().sum::<f64>() / d.len().max(1) as f64,
                     min_distance_to_irs_m: d.iter().copied().fold(f64::INFINITY, f64::min),
@@ -177,4 +173,20 @@ impl PaperStudy {
         }
         out
     }
+}
+
+/// E\[B·log2(1 + SNR*)\] of `waypoints` over the default QoS fading pool, at the promise's
+/// samples and averaged as it averages (bit/s).
+fn mean_rate_bps(world: &World, promise: &plan::Promise, waypoints: &[Vec2]) -> f64 {
+    let env = RadioEnv::new(world);
+    let o = QosOptions::default();
+    let pool = crate::radio::fading_pool(env.m, env.n, o.draws, o.seed);
+    plan::PathAverage::new(
+        plan::PathRate::MeanOverPool {
+            env: &env,
+            pool: &pool,
+        },
+        plan::Sampling::LikePromise(promise),
+    )
+    .bps(waypoints)
 }

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use crate::cancel::CancelToken;
 use crate::fit::{fit_map, FitReport};
-use crate::plan::{Plan, PlanOptions, Problem, Promise};
+use crate::plan::{PathAverage, PathRate, Plan, PlanOptions, Problem, Promise, Sampling};
 use crate::qos::{plan_with_qos, QosOptions, QosPlan};
 use crate::radiomap::{build_exact, RadioMap};
 use crate::rate_model::RateModelKind;
@@ -194,11 +194,21 @@ impl PlanStage {
         };
         let qos_plan = plan_with_qos(&problem, promise, opts, qos);
         let plan_ms = ms(t);
-        let mean_rate_bps = crate::qos::mean_rate_average_like_bps(
-            &problem.env,
-            &promise,
-            &qos_plan.plan.waypoints,
+        let pool_options = QosOptions::default();
+        let pool = crate::radio::fading_pool(
+            problem.env.m,
+            problem.env.n,
+            pool_options.draws,
+            pool_options.seed,
         );
+        let mean_rate_bps = PathAverage::new(
+            PathRate::MeanOverPool {
+                env: &problem.env,
+                pool: &pool,
+            },
+            Sampling::LikePromise(&promise),
+        )
+        .bps(&qos_plan.plan.waypoints);
         PlanStage {
             qos_plan,
             options: opts.clone(),

@@ -149,7 +149,7 @@ impl Replanner for Receding {
                 format!(
                     "shortfall: the plan in force promises {:.3} Gbit/s over the remaining \
                      slots, {:.3} needed",
-                    promise.average_rate_bps(&sub, &warm) / 1e9,
+                    crate::plan::PathAverage::promised(&sub, &promise).bps(&warm) / 1e9,
                     r_left / 1e9
                 )
             }

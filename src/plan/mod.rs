@@ -8,12 +8,14 @@ use crate::rate_model::RateModelKind;
 use crate::rate_model::SnrModel;
 
 pub mod accel;
+pub mod average;
 pub mod chance;
 pub mod graph;
 pub mod problem;
 pub mod promise;
 pub mod sco;
 
+pub use average::{PathAverage, PathRate, Sampling};
 pub use problem::Problem;
 pub use promise::{Promise, RateModel};
 
@@ -254,7 +256,7 @@ pub fn meets_rate_min(
 ) -> bool {
     let r_min = problem.mission.rate_min_bps;
     r_min <= 0.0
-        || promise.average_rate_bps(problem, waypoints) >= r_min
+        || PathAverage::promised(problem, promise).bps(waypoints) >= r_min
             && chance
                 .is_none_or(|ch| sco::chance_rate_bps(problem, promise, ch, waypoints) >= r_min)
 }
@@ -291,38 +293,6 @@ pub const LAGRANGIAN_BISECTIONS: usize = 4;
 
 /// Relative tolerance of the post-solve checks (solver accuracy is ~1e-8).
 pub const CHECK_REL_TOL: f64 = 1e-6;
-
-/// Average rate of a path by the promise (bit/s): for the paper's, eq. avg_rate2 of the
-/// fitted model, (1/K)·Σ_{k=0..K} r*(d_i,k, d_a,k).
-pub fn model_average_rate_bps(
-    problem: &Problem,
-    promise: impl Into<Promise>,
-    waypoints: &[Vec2],
-) -> f64 {
-    promise.into().average_rate_bps(problem, waypoints)
-}
-
-/// Average rate of a path on the exact mean radio map: the paper's average (eq. avg_rate)
-/// of `RadioEnv::mean_map_rate_bps` at the waypoints (bit/s).
-pub fn map_average_rate_bps(problem: &Problem, waypoints: &[Vec2]) -> f64 {
-    let env = &problem.env;
-    let rates: Vec<f64> = waypoints
-        .iter()
-        .map(|&q| env.mean_map_rate_bps(q))
-        .collect();
-    crate::radio::paper_average_rate_bps(&rates)
-}
-
-/// The exact mean-map rate of a path with the promise's samples and average (bit/s).
-pub fn map_average_like_bps(problem: &Problem, promise: &Promise, waypoints: &[Vec2]) -> f64 {
-    let env = &problem.env;
-    let rates: Vec<f64> = promise
-        .samples(waypoints)
-        .iter()
-        .map(|s| env.mean_map_rate_bps(s.p))
-        .collect();
-    promise.average.average(&rates)
-}
 
 /// Every way `waypoints` violates P3's constraints (empty when feasible), with the relative
 /// tolerance [`CHECK_REL_TOL`]: K+1 points, the fixed ends (Con_Traj), D_max (Con_Dist),
@@ -400,7 +370,7 @@ pub fn violations(
             }
         }
     }
-    let rate = promise.average_rate_bps(problem, waypoints);
+    let rate = PathAverage::promised(problem, &promise).bps(waypoints);
     let r_min = problem.mission.rate_min_bps;
     if rate < r_min * (1.0 - CHECK_REL_TOL) {
         out.push(format!(
@@ -431,8 +401,12 @@ pub fn node_map_rates(problem: &Problem, nodes: &[Vec2]) -> Vec<f64> {
 fn iterate(problem: &Problem, promise: &Promise, waypoints: Vec<Vec2>, solve_ms: f64) -> Iterate {
     Iterate {
         energy_j: problem.path_energy_j(&waypoints),
-        avg_rate_bps: promise.average_rate_bps(problem, &waypoints),
-        avg_rate_bps_map: map_average_like_bps(problem, promise, &waypoints),
+        avg_rate_bps: PathAverage::promised(problem, promise).bps(&waypoints),
+        avg_rate_bps_map: PathAverage::new(
+            PathRate::MeanMap(&problem.env),
+            Sampling::LikePromise(promise),
+        )
+        .bps(&waypoints),
         solve_ms,
         waypoints,
     }
@@ -510,7 +484,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     // The promised rate of a path; with the chance constraint, the smaller of the promise
     // and the chance value (E A − z·σ_A), so that "≥ r_min" means both hold.
     let rate_of = |p: &[Vec2]| {
-        let r = promise.average_rate_bps(problem, p);
+        let r = PathAverage::promised(problem, &promise).bps(p);
         match &chance {
             Some(ch) => r.min(sco::chance_rate_bps(problem, &promise, ch, p)),
             None => r,
@@ -820,15 +794,24 @@ fn fill_final(result: &mut Plan, problem: &Problem, promise: &Promise, it: &Iter
     result.waypoints = it.waypoints.clone();
     result.energy_j = it.energy_j;
     result.avg_rate_bps_model = it.avg_rate_bps;
+    let map = PathRate::MeanMap(&problem.env);
     result.avg_rate_bps_map = match promise.model {
         // The paper's figure, bit for bit: eq. avg_rate of the exact map at the waypoints.
-        RateModel::Fitted(_) => map_average_rate_bps(problem, &it.waypoints),
+        RateModel::Fitted(_) => PathAverage::new(map, Sampling::Waypoints).bps(&it.waypoints),
         RateModel::Classes(_) => it.avg_rate_bps_map,
     };
-    result.avg_rate_bps_map_waypoints =
-        promise.map_time_average_bps(&problem.env, &it.waypoints, 1);
-    result.avg_rate_bps_map_integral =
-        promise.map_time_average_bps(&problem.env, &it.waypoints, promise::INTEGRAL_SUBSAMPLES);
+    let time_integral = |subsamples| {
+        PathAverage::new(
+            map,
+            Sampling::TimeIntegral {
+                along: promise,
+                subsamples,
+            },
+        )
+        .bps(&it.waypoints)
+    };
+    result.avg_rate_bps_map_waypoints = time_integral(1);
+    result.avg_rate_bps_map_integral = time_integral(promise::INTEGRAL_SUBSAMPLES);
 }
 
 /// A polished run: its iterates, the polish's status and message, and its time (ms).

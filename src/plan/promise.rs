@@ -250,17 +250,6 @@ impl Promise {
         }
     }
 
-    /// The trapezoid time average of the exact mean-map rate along the path the promise
-    /// samples, with `s` sub-intervals per slot (bit/s); with [`INTEGRAL_SUBSAMPLES`] it
-    /// estimates (1/(KΔt))·∫ r dt along the path the robot is told to drive.
-    pub fn map_time_average_bps(&self, env: &RadioEnv, waypoints: &[Vec2], s: usize) -> f64 {
-        let r: Vec<f64> = sample_path(waypoints, s, self.blend.as_ref())
-            .iter()
-            .map(|x| env.mean_map_rate_bps(x.p))
-            .collect();
-        Averaging::Trapezoid.average(&r)
-    }
-
     /// The kind of model.
     pub fn kind(&self) -> RateModelKind {
         match self.model {
@@ -299,16 +288,6 @@ impl Promise {
     pub fn rate_bps(&self, problem: &Problem, q: Vec2) -> f64 {
         let (di, da) = super::sco::link_distances(problem, q);
         self.model_at(problem, q).rate_bps(di, da)
-    }
-
-    /// The promised average rate of a path (bit/s): the average of the sample rates.
-    pub fn average_rate_bps(&self, problem: &Problem, waypoints: &[Vec2]) -> f64 {
-        let r: Vec<f64> = self
-            .samples(waypoints)
-            .iter()
-            .map(|s| self.rate_bps(problem, s.p))
-            .collect();
-        self.average.average(&r)
     }
 
     /// The rate of each graph node by this promise's model (the initial paths' node rates).
@@ -519,15 +498,4 @@ pub fn integration_nodes(
     }
     out.retain(|nd| nd.weight != 0.0);
     out
-}
-
-/// The trapezoid time average of the exact mean-map rate along straight segments travelled at
-/// constant speed, with `s` sub-intervals per segment (bit/s). With
-/// [`INTEGRAL_SUBSAMPLES`] it estimates (1/(KΔt))·∫ r dt along the planned path.
-pub fn map_time_average_bps(env: &RadioEnv, waypoints: &[Vec2], s: usize) -> f64 {
-    let r: Vec<f64> = samples_of(waypoints, s)
-        .iter()
-        .map(|x| env.mean_map_rate_bps(x.p))
-        .collect();
-    Averaging::Trapezoid.average(&r)
 }

@@ -13,7 +13,7 @@ use crate::plan_common;
 
 use irsbot::geometry::Vec2;
 use irsbot::plan::graph::TimeGraph;
-use irsbot::plan::{map_average_rate_bps, node_map_rates, Problem};
+use irsbot::plan::{node_map_rates, PathAverage, PathRate, Problem, Sampling};
 use irsbot::world::World;
 use plan_common::{edited, world};
 
@@ -154,4 +154,9 @@ fn bisection_finds_a_feasible_walk_no_dearer_than_mr() {
         .g
         .lagrangian_start(&s.problem, &s.rates, |_| false, 30)
         .is_none());
+}
+
+/// The paper's average (eq. avg_rate) of the exact mean map at the waypoints (bit/s).
+fn map_average_rate_bps(problem: &Problem, waypoints: &[Vec2]) -> f64 {
+    PathAverage::new(PathRate::MeanMap(&problem.env), Sampling::Waypoints).bps(waypoints)
 }

@@ -323,7 +323,14 @@ fn integration_nodes_see_the_class_changes_between_samples() {
     assert!(p.feasible, "{}", p.message);
     let env = &problem.env;
     let blend = promise.blend.as_ref();
-    let exact = promise.map_time_average_bps(env, &p.waypoints, 4000);
+    let exact = irsbot::plan::PathAverage::new(
+        irsbot::plan::PathRate::MeanMap(env),
+        irsbot::plan::Sampling::TimeIntegral {
+            along: &promise,
+            subsamples: 4000,
+        },
+    )
+    .bps(&p.waypoints);
     let nodes = irsbot::plan::promise::integration_nodes(env, &p.waypoints, 8, blend);
     let total: f64 = nodes.iter().map(|n| n.weight).sum();
     assert!((total - 240.0).abs() <= 1e-9, "{total}");
@@ -333,7 +340,14 @@ fn integration_nodes_see_the_class_changes_between_samples() {
         .map(|n| n.weight * env.rate_bps(env.mean_snr(&env.link_with(n.p, n.los))))
         .sum::<f64>()
         / total;
-    let plain64 = promise.map_time_average_bps(env, &p.waypoints, 64);
+    let plain64 = irsbot::plan::PathAverage::new(
+        irsbot::plan::PathRate::MeanMap(env),
+        irsbot::plan::Sampling::TimeIntegral {
+            along: &promise,
+            subsamples: 64,
+        },
+    )
+    .bps(&p.waypoints);
     let (e_ref, e_64) = (
         (refined - exact).abs() / exact,
         (plain64 - exact).abs() / exact,

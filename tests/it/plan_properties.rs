@@ -8,7 +8,7 @@ use irsbot::geometry::{EllipticCylinder, Vec2};
 use irsbot::plan::sco::{link_distances, obstacle_half_plane};
 use irsbot::plan::Problem;
 use irsbot::plan::{
-    model_average_rate_bps, plan, violations, ObstacleMode, Plan, PlanOptions, PlanStatus,
+    plan, violations, ObstacleMode, PathAverage, Plan, PlanOptions, PlanStatus, Promise,
 };
 use irsbot::world::World;
 use plan_common::{edited, los_model, paper};
@@ -147,16 +147,9 @@ fn unreachable_rate_is_reported_infeasible_with_the_best_rate() {
     assert!(p.initial.is_none());
     assert!(p.message.contains("infeasible"), "{}", p.message);
     assert_eq!(p.waypoints.len(), w.mission.timeslots + 1);
-    let me = model_average_rate_bps(
-        &Problem::from_world(&w),
-        m,
-        p.me_path.as_ref().expect("ME path"),
-    );
-    let mr = model_average_rate_bps(
-        &Problem::from_world(&w),
-        m,
-        p.mr_path.as_ref().expect("MR path"),
-    );
+    let (problem, promise) = (Problem::from_world(&w), Promise::from(m));
+    let me = PathAverage::promised(&problem, &promise).bps(p.me_path.as_ref().expect("ME path"));
+    let mr = PathAverage::promised(&problem, &promise).bps(p.mr_path.as_ref().expect("MR path"));
     assert!(p.avg_rate_bps_model > 0.0);
     assert_eq!(p.avg_rate_bps_model, me.max(mr));
     // The best path is still collision-free; it only misses the rate.
