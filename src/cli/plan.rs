@@ -53,7 +53,12 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     }
     let p = &stage.qos_plan.plan;
     let initial_map_rate = p.iterations.first().map(|i| {
-        irsbot::plan::map_average_rate_bps(&irsbot::plan::Problem::from_world(&w), &i.waypoints)
+        let problem = irsbot::plan::Problem::from_world(&w);
+        irsbot::plan::PathAverage::new(
+            irsbot::plan::PathRate::MeanMap(&problem.env),
+            irsbot::plan::Sampling::Waypoints,
+        )
+        .bps(&i.waypoints)
     });
     let report = PlanReport {
         w: &w,
