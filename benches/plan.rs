@@ -193,7 +193,7 @@ fn issue11(c: &mut Criterion) {
         let dt = w.mission.slot_s;
         // The robot on its reference at t_15 (position and velocity of the blended reference),
         // and exactly on budget: the bits the plan's own promise expects by then.
-        let (position, velocity) = irsbot::sim::Reference::blended(
+        let (position, velocity) = irsbot::trajectory::Reference::blended(
             &wps,
             0,
             irsbot::geometry::Vec2::zeros(),

@@ -40,6 +40,7 @@ pub mod radiomap;
 pub mod rate_model;
 pub mod record;
 pub mod sim;
+pub mod trajectory;
 pub mod world;
 
 pub use cancel::CancelToken;

@@ -1,6 +1,5 @@
 //! What the robot spends beyond eq. en_mot (issue 11 §3): the copper loss of its velocity
-//! changes, as the simulation's blended reference ([`crate::sim::Reference::blended`]) makes
-//! them.
+//! changes, as the blended reference ([`crate::trajectory::Reference::blended`]) makes them.
 //!
 //! **The model.** The reference drives segment j at the velocity u_j and ramps linearly from
 //! u_{j−1} to u_j over a window of T_b = `sim.blend_s` (from the start velocity v₀ at the
@@ -14,13 +13,14 @@
 //!   E_acc = β·Σ_{j=0..K} ‖u_j − u_{j−1}‖²,  β = α·m²/T_b,  u_{−1} = v₀, u_K = 0,
 //!
 //! with α = (c1 − b)/b² the drive's copper coefficient (DESIGN §4). Each u_j is affine in the
-//! waypoints (interior segments d_j/Δt; the first (d_0 − v₀τ)/(Δt − τ) and the last
-//! d/(Δt − τ), τ = T_b/2, so that the ramps reach their waypoints on time), so E_acc is a convex
+//! waypoints ([`crate::trajectory`]: interior segments d_j/Δt; the first (d_0 − v₀τ)/(Δt − τ)
+//! and the last d/(Δt − τ), τ = T_b/2), so E_acc is a convex
 //! quadratic and P4 keeps its form. Neglected: braking harder than friction (lost at
 //! `regen_efficiency` = 0; the planner avoids it by the same term), the ramps' effect on the
 //! speed profile (c1·v² over a ramp against its mean), and the tracker's corrections.
 
 use crate::geometry::Vec2;
+use crate::trajectory::{ramp_window_s, SegmentRamps};
 use crate::world::World;
 
 /// The acceleration term of the planned energy.
@@ -63,19 +63,17 @@ impl AccelerationCost {
     /// The K + 1 velocity changes of a path of `k_slots` slots of `slot_s`.
     pub fn jumps(&self, k_slots: usize, slot_s: f64) -> Vec<Jump> {
         let tau = self.tau_s;
-        // u_j = s_j·(q_{j+1} − q_j) − o_j.
+        // u_j = s_j·(q_{j+1} − q_j) − o_j with s_j = 1/den and o_j = v0·τ·s_j (SegmentRamps).
         let (s, o): (Vec<f64>, Vec<Vec2>) = (0..k_slots)
-            .map(|j| match (j == 0, j + 1 == k_slots) {
-                (true, true) => {
-                    let s = 1.0 / (slot_s - 2.0 * tau);
-                    (s, self.v0 * (tau * s))
-                }
-                (true, false) => {
-                    let s = 1.0 / (slot_s - tau);
-                    (s, self.v0 * (tau * s))
-                }
-                (false, true) => (1.0 / (slot_s - tau), Vec2::zeros()),
-                (false, false) => (1.0 / slot_s, Vec2::zeros()),
+            .map(|j| {
+                let ramps = SegmentRamps::of(j, k_slots);
+                let s = 1.0 / ramps.denominator_s(slot_s, tau);
+                let o = if ramps.from_v0 {
+                    self.v0 * (tau * s)
+                } else {
+                    Vec2::zeros()
+                };
+                (s, o)
             })
             .unzip();
         let mut out = Vec::with_capacity(k_slots + 1);
@@ -124,15 +122,7 @@ impl AccelerationCost {
     /// at `t0_s` (s): the start ramp [t0, t0 + 2τ], the blend [t_j − τ, t_j + τ] of boundary
     /// j, and the ramp to rest [t_K − 2τ, t_K].
     pub fn window_s(&self, j: usize, k_slots: usize, t0_s: f64, slot_s: f64) -> (f64, f64) {
-        let tau = self.tau_s;
-        let tj = t0_s + j as f64 * slot_s;
-        if j == 0 {
-            (t0_s, t0_s + 2.0 * tau)
-        } else if j == k_slots {
-            (tj - 2.0 * tau, tj)
-        } else {
-            (tj - tau, tj + tau)
-        }
+        ramp_window_s(j, k_slots, t0_s, slot_s, self.tau_s)
     }
 }
 

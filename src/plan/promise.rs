@@ -16,7 +16,7 @@
 //!
 //! **The path sampled.** With a [`Blend`] ([`Promise::on_reference`]) the samples lie on the
 //! path the simulated robot is told to drive, the velocity-blended reference of
-//! [`crate::sim::Reference::blended`], at the same instants: near each slot boundary it cuts
+//! [`crate::trajectory::Reference::blended`], at the same instants: near each slot boundary it cuts
 //! the corner, and the first and last segments are driven faster to ramp from the start
 //! velocity and down to rest. Each sample is still an affine function of at most four
 //! waypoints (and the start velocity), so P4's rows keep their form. Without one they lie on
@@ -29,6 +29,7 @@ use crate::fit::SnrModel;
 use crate::geometry::Vec2;
 use crate::radio::{LosState, RadioEnv};
 use crate::rate_model::{exact_class_models, Averaging, ClassModels, RateModelKind};
+pub use crate::trajectory::Blend;
 
 /// Sub-intervals per segment of the LOS-aware promise (DESIGN §7: the promise tracks the time
 /// integral the simulation measures). Measured on both paper worlds (M ∈ {0, 64}, r_min ∈
@@ -64,17 +65,6 @@ pub struct Promise {
     pub blend: Option<Blend>,
 }
 
-/// The velocity blend of the reference the robot tracks ([`crate::sim::Reference::blended`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Blend {
-    /// Half the blend width, τ = `sim.blend_s`/2 (s).
-    pub tau_s: f64,
-    /// Slot length Δt (s).
-    pub slot_s: f64,
-    /// The velocity at q_0 (m/s; zero at an episode's start).
-    pub v0: Vec2,
-}
-
 /// One sample of a path: the point Σ c·q_k + c_v·v₀ at time (seg + τ)·Δt.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
@@ -96,115 +86,6 @@ impl Sample {
     /// The used (k, c) pairs.
     pub fn weights(&self) -> &[(usize, f64)] {
         &self.w[..self.n]
-    }
-}
-
-/// A sparse affine form Σ c·q_k + c_v·v₀ with at most four waypoints.
-#[derive(Debug, Clone, Copy, Default)]
-struct Lin {
-    w: [(usize, f64); 4],
-    n: usize,
-    v0: f64,
-}
-
-impl Lin {
-    fn q(k: usize) -> Lin {
-        let mut l = Lin::default();
-        l.w[0] = (k, 1.0);
-        l.n = 1;
-        l
-    }
-    fn v0() -> Lin {
-        Lin {
-            v0: 1.0,
-            ..Lin::default()
-        }
-    }
-    fn axpy(mut self, a: f64, o: &Lin) -> Lin {
-        for &(k, c) in &o.w[..o.n] {
-            match self.w[..self.n].iter().position(|x| x.0 == k) {
-                Some(i) => self.w[i].1 += a * c,
-                None => {
-                    self.w[self.n] = (k, a * c);
-                    self.n += 1;
-                }
-            }
-        }
-        self.v0 += a * o.v0;
-        self
-    }
-    fn scale(mut self, a: f64) -> Lin {
-        for x in &mut self.w[..self.n] {
-            x.1 *= a;
-        }
-        self.v0 *= a;
-        self
-    }
-}
-
-impl Blend {
-    /// The sample of the blended reference through q_0..q_K (`k_slots` = K) at time `t`
-    /// (0 ≤ t ≤ K·Δt), as an affine form (module docs of [`crate::sim::tracker`] for the
-    /// knots: the same construction, in closed form per knot).
-    fn sample(&self, k_slots: usize, t: f64) -> Lin {
-        let (tau, dt) = (self.tau_s, self.slot_s);
-        // u_j = s_j·(q_{j+1} − q_j) − o_j·v0, as in plan::accel.
-        let u = |j: usize| -> Lin {
-            let (s, o) = match (j == 0, j + 1 == k_slots) {
-                (true, true) => (1.0 / (dt - 2.0 * tau), tau / (dt - 2.0 * tau)),
-                (true, false) => (1.0 / (dt - tau), tau / (dt - tau)),
-                (false, true) => (1.0 / (dt - tau), 0.0),
-                (false, false) => (1.0 / dt, 0.0),
-            };
-            Lin::q(j + 1)
-                .scale(s)
-                .axpy(-s, &Lin::q(j))
-                .axpy(-o, &Lin::v0())
-        };
-        // The knot interval holding t: (T_a, V_a, P_a), (T_b, V_b).
-        let kk = k_slots;
-        let t_end = kk as f64 * dt;
-        let zero = Lin::default();
-        let (ta, va, pa, tb, vb) = if t < 2.0 * tau {
-            let u0 = u(0);
-            (0.0, Lin::v0(), Lin::q(0), 2.0 * tau, u0)
-        } else if t >= t_end - 2.0 * tau {
-            let ul = u(kk - 1);
-            // P = q_K − u_{K−1}·τ at T = t_K − 2τ (the ramp to rest adds u·τ).
-            let pa = Lin::q(kk).axpy(-tau, &ul);
-            (t_end - 2.0 * tau, ul, pa, t_end, zero)
-        } else {
-            // Between the ramps: on line j, or in the blend of boundary j.
-            let j = ((t / dt).round() as usize).clamp(1, kk.max(1));
-            let tj = j as f64 * dt;
-            if kk >= 2 && j < kk && (t - tj).abs() < tau {
-                let (ua, ub) = (u(j - 1), u(j));
-                let pa = Lin::q(j).axpy(-tau, &ua);
-                (tj - tau, ua, pa, tj + tau, ub)
-            } else {
-                // On the line of segment m = ⌊t/Δt⌋: it passes through q_{m+1} at t_{m+1} for
-                // m = 0 and through q_m at t_m otherwise; a constant velocity.
-                let m = ((t / dt).floor() as usize).min(kk - 1);
-                let um = u(m);
-                let (anchor, t_anchor) = if kk == 1 {
-                    (Lin::q(1), dt - tau)
-                } else if m == 0 {
-                    (Lin::q(1), dt)
-                } else {
-                    (Lin::q(m), m as f64 * dt)
-                };
-                let pa = anchor.axpy(t - t_anchor, &um);
-                (t, um, pa, t, um)
-            }
-        };
-        let h = tb - ta;
-        let s = t - ta;
-        if h <= 0.0 {
-            return pa;
-        }
-        pa.axpy(s, &va)
-            .axpy(0.5 * s * s / h, &vb)
-            .axpy(-0.5 * s * s / h, &va)
     }
 }
 
@@ -400,17 +281,20 @@ pub fn sample_at(waypoints: &[Vec2], seg: usize, tau: f64, blend: Option<&Blend>
         }
         Some(bl) => {
             let t = (seg as f64 + tau) * bl.slot_s;
-            let l = bl.sample(k, t);
-            let p = l.w[..l.n]
+            let l = bl.point_at(k, t);
+            let p = l
+                .waypoint_terms()
                 .iter()
-                .fold(bl.v0 * l.v0, |acc, &(kk, c)| acc + waypoints[kk] * c);
+                .fold(bl.v0 * l.v0_coefficient(), |acc, &(kk, c)| {
+                    acc + waypoints[kk] * c
+                });
             Sample {
                 seg,
                 tau,
                 p,
-                w: l.w,
-                n: l.n,
-                v0w: l.v0,
+                w: l.terms_array(),
+                n: l.waypoint_terms().len(),
+                v0w: l.v0_coefficient(),
             }
         }
     }

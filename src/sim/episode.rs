@@ -8,10 +8,11 @@ use serde::Serialize;
 
 use super::motor::{DcDrive, DriveError, DriveOutput};
 use super::physics::{Contact, PhysicsScene};
-use super::tracker::{Reference, Tracker, TrackerGains};
+use super::tracker::{Tracker, TrackerGains};
 use crate::cancel::CancelToken;
 use crate::geometry::Vec2;
 use crate::radio::{paper_average_rate_bps, FadingStats, LosState, RadioEnv};
+use crate::trajectory::Reference;
 use crate::world::World;
 
 /// A slot whose plan moves less than this is a waiting slot (m).

@@ -3,7 +3,8 @@
 //!
 //! - [`motor`]: the DC-motor drive whose steady-state power is the paper's c1·v² + c2·v + c3.
 //! - [`physics`]: the rapier2d scene (obstacle polygons, walls, the robot disc) and contacts.
-//! - [`tracker`]: the plan as a reference trajectory and the feed-forward + PD controller.
+//! - [`tracker`]: the feed-forward + PD controller that follows a
+//!   [`crate::trajectory::Reference`].
 //! - [`episode`]: [`run_episode`], which steps all of it and reports to an
 //!   [`EpisodeObserver`] (the recorder is one; the simulator itself prints nothing).
 //!
@@ -21,4 +22,4 @@ pub use episode::{
 };
 pub use motor::{DcDrive, DriveError, DriveOutput};
 pub use physics::{Contact, PhysicsScene};
-pub use tracker::{Reference, Tracker, TrackerGains};
+pub use tracker::{Tracker, TrackerGains};

@@ -1,10 +1,10 @@
 //! The planner's samples on the blended reference are the simulated reference's positions:
-//! `plan::promise::Blend` (closed form per knot) against `sim::Reference::blended` (integrated
+//! `plan::promise::Blend` (closed form per knot) against `trajectory::Reference::blended` (integrated
 //! knots), at every sample time, from rest and from a moving start, for K = 1..6.
 
 use irsbot::geometry::Vec2;
 use irsbot::plan::promise::{sample_path, Blend};
-use irsbot::sim::Reference;
+use irsbot::trajectory::Reference;
 use proptest::prelude::*;
 
 proptest! {
