@@ -24,10 +24,12 @@ use crate::sim::{
 };
 use crate::world::World;
 
+mod planned_energy;
 mod replan;
 mod summary;
 
-pub use replan::{Receding, ReplanMode, ReplanPolicy};
+pub use planned_energy::PlannedAcceleration;
+pub use replan::{Receding, ReplanMode, ReplanPolicy, ReplanRecord};
 pub use summary::EpisodeSummary;
 
 /// Why an episode could not be run to its end. An infeasible plan, a collision or a missed
@@ -247,7 +249,7 @@ pub struct EpisodeReport {
     /// The summary (`irsbot run --json`, one line of a sweep).
     pub summary: EpisodeSummary,
     /// The simulated episode; `None` when the plan is infeasible (nothing to track).
-    pub episode: Option<Episode>,
+    pub episode: Option<Episode<ReplanRecord>>,
     /// The recording written, if any.
     pub recording: Option<PathBuf>,
     /// Messages in the recording.
@@ -288,8 +290,10 @@ pub fn simulate(
     let mut receding = plan.receding(o.replan);
     let eo = EpisodeOptions {
         averaging: Some(plan.promise.average),
-        acceleration: match plan.options.energy_model {
-            crate::plan::EnergyModelKind::Drive => plan.problem.acceleration,
+        ramp_cost: match plan.options.energy_model {
+            crate::plan::EnergyModelKind::Drive => {
+                plan.problem.acceleration.map(PlannedAcceleration::shared)
+            }
             crate::plan::EnergyModelKind::Paper => None,
         },
         seed,

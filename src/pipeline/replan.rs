@@ -25,7 +25,8 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::Vec2;
 use crate::plan::chance::Chance;
 use crate::plan::{replan, PlanOptions, Problem, Promise};
-use crate::sim::{ReplanRecord, Replanned, Replanner, SlotState};
+use crate::record::ReplanEvent;
+use crate::sim::{Replanned, Replanner, SlotState};
 
 /// When an episode replans.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, Hash)]
@@ -69,6 +70,71 @@ impl ReplanPolicy {
             mode,
             confidence: None,
         }
+    }
+}
+
+/// One replan of an episode (`/events`, the summary's `replans`).
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
+pub struct ReplanRecord {
+    /// The slot boundary k it was made at.
+    pub k: usize,
+    /// k·Δt (s).
+    pub t_s: f64,
+    /// The robot's position it started from (m).
+    pub position: [f64; 2],
+    /// The robot's speed then (m/s).
+    pub speed_mps: f64,
+    /// Bits delivered before it (bit).
+    pub bits_delivered: f64,
+    /// The rate the remaining slots must average, (K·Δt·r_min − bits delivered)/((K − k)·Δt)
+    /// (bit/s; ≤ 0 when the budget is already met).
+    pub rate_min_remaining_bps: f64,
+    /// Why it was made (`slot`, or `shortfall` with the projected throughput).
+    pub reason: String,
+    /// Planned energy of the remaining slots under the new plan (J).
+    pub energy_planned_j: f64,
+    /// Its promised average over the remaining slots (bit/s).
+    pub avg_rate_bps_promised: f64,
+    /// True when the new plan meets the remaining budget by its promise; otherwise it is the
+    /// best found (the largest promised rate).
+    pub feasible: bool,
+    /// How the re-solve went, for a person.
+    pub message: String,
+    /// Wall-clock time of the re-solve (ms; not deterministic, kept out of recordings).
+    pub solve_ms: f64,
+}
+
+impl ReplanEvent for ReplanRecord {
+    fn slot(&self) -> usize {
+        self.k
+    }
+
+    fn t_s(&self) -> f64 {
+        self.t_s
+    }
+
+    fn feasible(&self) -> bool {
+        self.feasible
+    }
+
+    fn message(&self, remaining_slots: usize) -> String {
+        format!(
+            "replan at slot {} ({}): {:.2} Gbit delivered, the remaining {} slot(s) must \
+             average {:.3} Gbit/s; new plan {:.1} J, promised {:.3} Gbit/s{}: {}",
+            self.k,
+            self.reason,
+            self.bits_delivered / 1e9,
+            remaining_slots,
+            self.rate_min_remaining_bps / 1e9,
+            self.energy_planned_j,
+            self.avg_rate_bps_promised / 1e9,
+            if self.feasible {
+                ""
+            } else {
+                " (best found, short of the budget)"
+            },
+            self.message
+        )
     }
 }
 
@@ -122,7 +188,8 @@ impl Receding {
 }
 
 impl Replanner for Receding {
-    fn replan(&mut self, st: &SlotState<'_>) -> Option<Replanned> {
+    type Record = ReplanRecord;
+    fn replan(&mut self, st: &SlotState<'_>) -> Option<Replanned<ReplanRecord>> {
         if self.mode == ReplanMode::Off {
             return None;
         }

@@ -279,7 +279,12 @@ impl EpisodeSummary {
     }
 
     /// Fills in what the episode measured.
-    pub(super) fn add_episode(&mut self, e: &Episode, recording: Option<&Path>, episode_ms: f64) {
+    pub(super) fn add_episode(
+        &mut self,
+        e: &Episode<super::ReplanRecord>,
+        recording: Option<&Path>,
+        episode_ms: f64,
+    ) {
         self.episode_skipped = false;
         self.energy_realised_j = Some(e.energy_realised_j);
         self.energy_gap_j = Some(e.energy_gap_j());

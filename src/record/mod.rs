@@ -48,9 +48,7 @@ use crate::plan::Plan;
 use crate::radio::RadioEnv;
 use crate::radiomap::RadioMap;
 use crate::sim::physics::Contact;
-use crate::sim::{
-    CollisionRecord, Episode, EpisodeObserver, EpisodeStart, ReplanRecord, SlotSample, Telemetry,
-};
+use crate::sim::{CollisionRecord, Episode, EpisodeObserver, EpisodeStart, SlotSample, Telemetry};
 use crate::world::World;
 
 mod messages;
@@ -60,6 +58,7 @@ pub mod topics;
 
 use messages::stamp;
 pub use messages::time_ns;
+pub use observer::ReplanEvent;
 pub use topics::{json_schema_of, sources};
 
 /// A recording that could not be written.

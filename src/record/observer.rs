@@ -32,7 +32,38 @@ fn contact_name(c: Contact) -> String {
     }
 }
 
-impl EpisodeObserver for Recorder {
+/// What the recorder logs of a replan (on `/plan` and `/events`): the replanner's record,
+/// whatever its type, says when it was made, whether it met its budget, and what to tell a
+/// person.
+pub trait ReplanEvent {
+    /// The slot boundary k it was made at.
+    fn slot(&self) -> usize;
+    /// k·Δt (s).
+    fn t_s(&self) -> f64;
+    /// True when the new plan meets what it was asked to (an info event; a warning otherwise).
+    fn feasible(&self) -> bool;
+    /// The event's text, given the `remaining_slots` K − k (deterministic: no wall-clock time,
+    /// so the same episode records the same bytes).
+    fn message(&self, remaining_slots: usize) -> String;
+}
+
+/// Nothing to log: an episode without replanning.
+impl ReplanEvent for () {
+    fn slot(&self) -> usize {
+        0
+    }
+    fn t_s(&self) -> f64 {
+        0.0
+    }
+    fn feasible(&self) -> bool {
+        true
+    }
+    fn message(&self, _remaining_slots: usize) -> String {
+        String::new()
+    }
+}
+
+impl<R: ReplanEvent> EpisodeObserver<R> for Recorder {
     fn start(&mut self, s: &EpisodeStart<'_>) {
         self.env = Some(RadioEnv::new(s.world));
         self.rate_min_bps = s.world.mission.rate_min_bps;
@@ -170,15 +201,16 @@ impl EpisodeObserver for Recorder {
         self.event(t_s, level, sources::PHYSICS, &msg);
     }
 
-    fn replan(&mut self, r: &ReplanRecord, waypoints: &[Vec2]) {
+    fn replan(&mut self, r: &R, waypoints: &[Vec2]) {
         // The plan now in force replaces the entity `plan` of `/plan` from this time on (the
         // slots already run, then the new remaining trajectory).
+        let (k, t_s) = (r.slot(), r.t_s());
         let z = self.env.as_ref().map_or(0.05, |env| 0.1 * env.z_r);
         let e = path_entity(
             "plan",
-            r.t_s,
+            t_s,
             waypoints,
-            &waypoints[r.k..],
+            &waypoints[k..],
             z,
             0.07,
             rgba(1.0, 0.9, 0.2, 1.0),
@@ -188,40 +220,23 @@ impl EpisodeObserver for Recorder {
                 deletions: Vec::new(),
                 entities: vec![e],
             },
-            time_ns(r.t_s),
+            time_ns(t_s),
         );
         self.messages += 1;
-        let level = if r.feasible {
+        let level = if r.feasible() {
             log::Level::Info
         } else {
             log::Level::Warning
         };
-        // No wall-clock time here: the same episode records the same bytes.
         self.event(
-            r.t_s,
+            t_s,
             level,
             sources::PLANNER,
-            &format!(
-                "replan at slot {} ({}): {:.2} Gbit delivered, the remaining {} slot(s) must \
-                 average {:.3} Gbit/s; new plan {:.1} J, promised {:.3} Gbit/s{}: {}",
-                r.k,
-                r.reason,
-                r.bits_delivered / 1e9,
-                waypoints.len() - 1 - r.k,
-                r.rate_min_remaining_bps / 1e9,
-                r.energy_planned_j,
-                r.avg_rate_bps_promised / 1e9,
-                if r.feasible {
-                    ""
-                } else {
-                    " (best found, short of the budget)"
-                },
-                r.message
-            ),
+            &r.message(waypoints.len() - 1 - k),
         );
     }
 
-    fn finish(&mut self, e: &Episode) {
+    fn finish(&mut self, e: &Episode<R>) {
         let t = e.sim_steps as f64 * e.step_s;
         let (level, qos) = if e.qos_met {
             (log::Level::Info, "met")

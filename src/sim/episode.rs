@@ -2,6 +2,8 @@
 //! slots in rapier2d; the drive's energy, the realised radio and the collisions are measured
 //! every physics step, and emitted to an observer (telemetry, slots, collisions).
 
+use std::sync::Arc;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -12,7 +14,7 @@ use super::tracker::{Tracker, TrackerGains};
 use crate::cancel::CancelToken;
 use crate::geometry::Vec2;
 use crate::radio::{paper_average_rate_bps, FadingStats, LosState, RadioEnv};
-use crate::trajectory::Reference;
+use crate::trajectory::{ramp_window_s, Reference};
 use crate::world::World;
 
 /// A slot whose plan moves less than this is a waiting slot (m).
@@ -34,9 +36,21 @@ pub struct EpisodeOptions {
     /// How the slot-instant rates are averaged into the `_waypoints` figures (the plan's own
     /// averaging; the paper's by default).
     pub averaging: Option<crate::rate_model::Averaging>,
-    /// The planner's acceleration term ([`crate::plan::accel`]), when it planned with one: the
-    /// planned energy is then eq. en_mot plus this term of the waypoints as executed.
-    pub acceleration: Option<crate::plan::accel::AccelerationCost>,
+    /// What the plan charges for the velocity changes of the blended reference, when it
+    /// charges for them: the planned energy is then eq. en_mot plus these ramp energies of the
+    /// waypoints as executed, each spread over its ramp window.
+    pub ramp_cost: Option<Arc<dyn RampCost>>,
+}
+
+/// The energy a plan charges for the velocity changes of the blended reference
+/// ([`crate::trajectory::Reference::blended`]), beyond eq. en_mot. The simulator spreads each
+/// change's energy evenly over its ramp window ([`crate::trajectory::ramp_window_s`]) to plan
+/// energy over time; it knows nothing else of how the energy is modelled.
+pub trait RampCost: std::fmt::Debug + Send + Sync {
+    /// The energy of each of the K′ + 1 velocity changes of the reference through `tail` =
+    /// q_k..q_K (K′ = K − k slots of `slot_s`) from start velocity `v0`, in time order (J;
+    /// empty for fewer than two waypoints).
+    fn ramp_energies_j(&self, tail: &[Vec2], v0: Vec2, slot_s: f64) -> Vec<f64>;
 }
 
 /// Why an episode could not run.
@@ -230,61 +244,34 @@ pub struct SlotState<'a> {
     pub waypoints: &'a [Vec2],
 }
 
-/// A new plan for the remaining slots, and what to log about it.
+/// A new plan for the remaining slots, and the replanner's record of it.
 #[derive(Debug, Clone)]
-pub struct Replanned {
+pub struct Replanned<R> {
     /// q_k..q_K (K − k + 1 points): the first is the robot's true position, the last the goal.
     pub waypoints: Vec<Vec2>,
-    /// The record of the replan.
-    pub record: ReplanRecord,
-}
-
-/// One replan of an episode (`/events`, the summary's `replans`).
-#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
-pub struct ReplanRecord {
-    /// The slot boundary k it was made at.
-    pub k: usize,
-    /// k·Δt (s).
-    pub t_s: f64,
-    /// The robot's position it started from (m).
-    pub position: [f64; 2],
-    /// The robot's speed then (m/s).
-    pub speed_mps: f64,
-    /// Bits delivered before it (bit).
-    pub bits_delivered: f64,
-    /// The rate the remaining slots must average, (K·Δt·r_min − bits delivered)/((K − k)·Δt)
-    /// (bit/s; ≤ 0 when the budget is already met).
-    pub rate_min_remaining_bps: f64,
-    /// Why it was made (`slot`, or `shortfall` with the projected throughput).
-    pub reason: String,
-    /// Planned energy of the remaining slots under the new plan (J).
-    pub energy_planned_j: f64,
-    /// Its promised average over the remaining slots (bit/s).
-    pub avg_rate_bps_promised: f64,
-    /// True when the new plan meets the remaining budget by its promise; otherwise it is the
-    /// best found (the largest promised rate).
-    pub feasible: bool,
-    /// How the re-solve went, for a person.
-    pub message: String,
-    /// Wall-clock time of the re-solve (ms; not deterministic, kept out of recordings).
-    pub solve_ms: f64,
+    /// The replanner's record of the replan (kept in [`Episode::replans`]).
+    pub record: R,
 }
 
 /// Decides at each slot boundary whether to change the remaining plan (receding horizon).
 pub trait Replanner {
+    /// What the replanner records of each replan (the episode keeps them in order).
+    type Record;
     /// Called at every slot boundary 1 ≤ k < K, after the slot sample k. `None` keeps the plan.
-    fn replan(&mut self, state: &SlotState<'_>) -> Option<Replanned>;
+    fn replan(&mut self, state: &SlotState<'_>) -> Option<Replanned<Self::Record>>;
 }
 
 /// Never replans.
 impl Replanner for () {
-    fn replan(&mut self, _state: &SlotState<'_>) -> Option<Replanned> {
+    type Record = ();
+    fn replan(&mut self, _state: &SlotState<'_>) -> Option<Replanned<()>> {
         None
     }
 }
 
-/// Receives what an episode does, as it happens. All methods default to doing nothing.
-pub trait EpisodeObserver {
+/// Receives what an episode does, as it happens. All methods default to doing nothing. `R` is
+/// the replanner's record ([`Replanner::Record`]; `()` without replanning).
+pub trait EpisodeObserver<R = ()> {
     /// Before the first step.
     fn start(&mut self, _start: &EpisodeStart<'_>) {}
     /// A telemetry sample.
@@ -294,17 +281,18 @@ pub trait EpisodeObserver {
     /// A contact began (`end_s` is None) or ended.
     fn collision(&mut self, _c: &CollisionRecord, _t_s: f64) {}
     /// The remaining plan was replaced: `waypoints` is q_0..q_K now in force.
-    fn replan(&mut self, _r: &ReplanRecord, _waypoints: &[Vec2]) {}
+    fn replan(&mut self, _r: &R, _waypoints: &[Vec2]) {}
     /// After the last step.
-    fn finish(&mut self, _e: &Episode) {}
+    fn finish(&mut self, _e: &Episode<R>) {}
 }
 
 /// An observer that ignores everything.
-impl EpisodeObserver for () {}
+impl<R> EpisodeObserver<R> for () {}
 
-/// What happened in an episode. Collisions and a missed QoS are results, not errors.
+/// What happened in an episode. Collisions and a missed QoS are results, not errors. `R` is the
+/// replanner's record of a replan (`()` without replanning).
 #[derive(Debug, Clone, Serialize)]
-pub struct Episode {
+pub struct Episode<R = ()> {
     /// Physics step (s).
     pub step_s: f64,
     /// Physics steps taken.
@@ -323,7 +311,7 @@ pub struct Episode {
     /// The acceleration term in `energy_planned_j` (J; 0 when the plan has none).
     pub energy_planned_acceleration_j: f64,
     /// Every replan, in time order (none with `--replan off`).
-    pub replans: Vec<ReplanRecord>,
+    pub replans: Vec<R>,
     /// Realised − planned energy by cause.
     pub energy_breakdown: EnergyBreakdown,
     /// Energy credited back while braking, η·∫min(V·i, 0) dt with η =
@@ -386,7 +374,7 @@ pub struct Episode {
     pub drive: DcDrive,
 }
 
-impl Episode {
+impl<R> Episode<R> {
     /// Total number of contacts.
     pub fn collision_count(&self) -> usize {
         self.collisions.len()
@@ -401,9 +389,51 @@ impl Episode {
     pub fn energy_gap_waiting_j(&self) -> f64 {
         self.energy_waiting_realised_j - self.energy_waiting_planned_j
     }
+
+    /// The same episode with each replan record mapped by `f` (to hold the episodes of
+    /// different replanners, or of none, as one type).
+    pub fn map_replans<S>(self, f: impl FnMut(R) -> S) -> Episode<S> {
+        Episode {
+            step_s: self.step_s,
+            sim_steps: self.sim_steps,
+            slot_s: self.slot_s,
+            energy_realised_j: self.energy_realised_j,
+            energy_planned_j: self.energy_planned_j,
+            energy_planned_initial_j: self.energy_planned_initial_j,
+            energy_planned_acceleration_j: self.energy_planned_acceleration_j,
+            replans: self.replans.into_iter().map(f).collect(),
+            energy_breakdown: self.energy_breakdown,
+            energy_regenerated_j: self.energy_regenerated_j,
+            waiting_slots: self.waiting_slots,
+            energy_waiting_realised_j: self.energy_waiting_realised_j,
+            energy_waiting_planned_j: self.energy_waiting_planned_j,
+            electronics_power_w: self.electronics_power_w,
+            avg_rate_bps_realised: self.avg_rate_bps_realised,
+            avg_rate_bps_map: self.avg_rate_bps_map,
+            bits_delivered: self.bits_delivered,
+            avg_rate_bps_realised_waypoints: self.avg_rate_bps_realised_waypoints,
+            avg_rate_bps_map_waypoints: self.avg_rate_bps_map_waypoints,
+            rate_min_bps: self.rate_min_bps,
+            qos_met: self.qos_met,
+            collisions: self.collisions,
+            obstacle_collisions: self.obstacle_collisions,
+            wall_collisions: self.wall_collisions,
+            first_collision_s: self.first_collision_s,
+            deepest_penetration_m: self.deepest_penetration_m,
+            min_clearance_m: self.min_clearance_m,
+            min_clearance_s: self.min_clearance_s,
+            rms_tracking_error_m: self.rms_tracking_error_m,
+            max_tracking_error_m: self.max_tracking_error_m,
+            max_waypoint_error_m: self.max_waypoint_error_m,
+            final_error_m: self.final_error_m,
+            saturated_steps: self.saturated_steps,
+            slots: self.slots,
+            drive: self.drive,
+        }
+    }
 }
 
-/// The planned acceleration energy over an episode's time (`EpisodeOptions::acceleration`):
+/// The planned ramp energy over an episode's time (`EpisodeOptions::ramp_cost`):
 /// each velocity change's β‖Δu‖² spread evenly over its ramp window, on top of `base` (what
 /// was planned before the last replan).
 #[derive(Debug, Clone, Default)]
@@ -415,30 +445,30 @@ struct PlannedRamps {
 }
 
 impl PlannedRamps {
-    /// The ramps of `tail` (q_k..q_K from time `t0_s`, starting at velocity `v0`).
+    /// The ramps of `tail` (q_k..q_K from time `t0_s`, starting at velocity `v0`; blends of
+    /// 2·`tau_s`).
     fn of(
-        acc: Option<&crate::plan::accel::AccelerationCost>,
+        cost: Option<&dyn RampCost>,
         tail: &[Vec2],
         t0_s: f64,
         v0: Vec2,
-        slot_s: f64,
+        (slot_s, tau_s): (f64, f64),
         base: f64,
     ) -> PlannedRamps {
-        let Some(a) = acc else {
+        let Some(cost) = cost else {
             return PlannedRamps {
                 base,
                 windows: Vec::new(),
                 total: base,
             };
         };
-        let a = crate::plan::accel::AccelerationCost { v0, ..*a };
-        let e = a.jump_energies_j(tail, slot_s);
+        let e = cost.ramp_energies_j(tail, v0, slot_s);
         let k = tail.len().saturating_sub(1);
         let windows: Vec<(f64, f64, f64)> = e
             .iter()
             .enumerate()
             .map(|(j, &ej)| {
-                let (s, t) = a.window_s(j, k, t0_s, slot_s);
+                let (s, t) = ramp_window_s(j, k, t0_s, slot_s, tau_s);
                 (s, t, ej)
             })
             .collect();
@@ -480,13 +510,13 @@ pub fn run_episode(
 /// [`run_episode`] with a receding horizon: at every slot boundary 1 ≤ k < K, `replanner` may
 /// replace q_k..q_K by a new plan from the robot's true state (q_k becomes the true position,
 /// so the reference jumps to where the robot is and the tracking error restarts from 0).
-pub fn run_episode_replanning(
+pub fn run_episode_replanning<P: Replanner + ?Sized>(
     world: &World,
     waypoints: &[Vec2],
     opts: &EpisodeOptions,
-    observer: &mut dyn EpisodeObserver,
-    replanner: &mut dyn Replanner,
-) -> Result<Episode, SimError> {
+    observer: &mut dyn EpisodeObserver<P::Record>,
+    replanner: &mut P,
+) -> Result<Episode<P::Record>, SimError> {
     if waypoints.len() < 2 {
         return Err(SimError::Waypoints(format!(
             "need at least 2 waypoints, got {}",
@@ -543,22 +573,12 @@ pub fn run_episode_replanning(
             .collect()
     };
     let mut planned_slot = slot_energies(&wps);
-    let accel_of = |w: &[Vec2]| {
-        opts.acceleration
-            .as_ref()
-            .map_or(0.0, |a| a.energy_j(w, slot_s))
-    };
-    let energy_planned_initial_j: f64 = planned_slot.iter().sum::<f64>() + accel_of(&wps);
-    let mut ramps = PlannedRamps::of(
-        opts.acceleration.as_ref(),
-        &wps,
-        0.0,
-        Vec2::zeros(),
-        slot_s,
-        0.0,
-    );
+    let ramp_cost = opts.ramp_cost.as_deref();
+    let ramp_times = (slot_s, 0.5 * blend_s);
+    let mut ramps = PlannedRamps::of(ramp_cost, &wps, 0.0, Vec2::zeros(), ramp_times, 0.0);
+    let energy_planned_initial_j: f64 = planned_slot.iter().sum::<f64>() + ramps.total;
     let mut ramps_at_slot = 0.0;
-    let mut replans: Vec<ReplanRecord> = Vec::new();
+    let mut replans: Vec<P::Record> = Vec::new();
     let mut breakdown = EnergyBreakdown::default();
     let alpha = drive.alpha();
     let radius = world.robot.radius_m;
@@ -754,14 +774,7 @@ pub fn run_episode_replanning(
                     wps.extend_from_slice(&new.waypoints);
                     reference = make_reference(&wps, k, v);
                     (q_ref, v_ref) = reference.at(t);
-                    ramps = PlannedRamps::of(
-                        opts.acceleration.as_ref(),
-                        &wps[k..],
-                        t,
-                        v,
-                        slot_s,
-                        ramps.cum(t),
-                    );
+                    ramps = PlannedRamps::of(ramp_cost, &wps[k..], t, v, ramp_times, ramps.cum(t));
                     let tail = slot_energies(&wps[k..]);
                     planned_slot.truncate(k);
                     planned_slot.extend(tail);

@@ -17,7 +17,7 @@ pub mod tracker;
 
 pub use episode::{
     run_episode, run_episode_replanning, CollisionRecord, EnergyBreakdown, Episode,
-    EpisodeObserver, EpisodeOptions, EpisodeStart, ReplanRecord, Replanned, Replanner, SimError,
+    EpisodeObserver, EpisodeOptions, EpisodeStart, RampCost, Replanned, Replanner, SimError,
     SlotSample, SlotState, Telemetry,
 };
 pub use motor::{DcDrive, DriveError, DriveOutput};

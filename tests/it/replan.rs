@@ -299,7 +299,7 @@ fn the_linear_reference_reproduces_the_documented_paper_episode() {
 fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
     #[derive(Default)]
     struct Last(Option<irsbot::sim::Telemetry>);
-    impl irsbot::sim::EpisodeObserver for Last {
+    impl<R> irsbot::sim::EpisodeObserver<R> for Last {
         fn telemetry(&mut self, t: &irsbot::sim::Telemetry) {
             self.0 = Some(*t);
         }
@@ -311,7 +311,10 @@ fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
     for mode in [ReplanMode::Off, ReplanMode::Slot] {
         let eo = irsbot::sim::EpisodeOptions {
             averaging: Some(plan.promise.average),
-            acceleration: plan.problem.acceleration,
+            ramp_cost: plan
+                .problem
+                .acceleration
+                .map(irsbot::pipeline::PlannedAcceleration::shared),
             ..Default::default()
         };
         let mut last = Last::default();
