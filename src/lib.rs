@@ -41,6 +41,7 @@ pub mod rate_model;
 pub mod record;
 pub mod sim;
 pub mod stats;
+pub mod trajectory;
 pub mod world;
 
 pub use cancel::CancelToken;

@@ -4,7 +4,7 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 use super::CliError;
-use irsbot::pipeline::{self, Run};
+use irsbot::pipeline::{self, ReplanRecord, Run};
 use irsbot::sim::Episode;
 use irsbot::world::World;
 
@@ -159,7 +159,7 @@ fn write_skipped(s: &mut String, world: &World, run: &Run) {
 }
 
 /// Replanning and the energy planned and realised, by cause.
-fn write_energy(s: &mut String, world: &World, run: &Run, ep: &Episode) {
+fn write_energy(s: &mut String, world: &World, run: &Run, ep: &Episode<ReplanRecord>) {
     let sm = run.summary();
     let gap = ep.energy_gap_j();
     if sm.replan != pipeline::ReplanMode::Off {
@@ -214,7 +214,7 @@ fn write_energy(s: &mut String, world: &World, run: &Run, ep: &Episode) {
 }
 
 /// The rate, safety, tracking, simulation, recording and timings of the episode.
-fn write_outcome(s: &mut String, world: &World, run: &Run, ep: &Episode, path: &Path) {
+fn write_outcome(s: &mut String, world: &World, run: &Run, ep: &Episode<ReplanRecord>, path: &Path) {
     let p = run.plan.plan();
     let sm = run.summary();
     let messages = run.report.messages;

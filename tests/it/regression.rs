@@ -126,12 +126,12 @@ mod corpus {
             Some(o) => panic!("{}: unknown obstacles mode {o}", file.display()),
         };
         let mut plan_integral: Option<f64> = None;
-        let (feasible, ep): (bool, Option<Episode>) = match run.waypoints.as_deref() {
+        let (feasible, ep): (bool, Option<Episode<pipeline::ReplanRecord>>) = match run.waypoints.as_deref() {
             Some("straight") => {
                 let wps = straight(&world);
                 let ep = run_episode(&world, &wps, &EpisodeOptions::default(), &mut ())
                     .expect("episode");
-                (true, Some(ep))
+                (true, Some(ep.map_replans(|()| unreachable!("no replanner"))))
             }
             Some(w) => panic!("{}: unknown waypoints {w}", file.display()),
             None => {

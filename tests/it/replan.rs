@@ -388,7 +388,7 @@ fn the_linear_reference_gives_the_paper_episode_the_maths_predicts() {
 fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
     #[derive(Default)]
     struct Last(Option<irsbot::sim::Telemetry>);
-    impl irsbot::sim::EpisodeObserver for Last {
+    impl<R> irsbot::sim::EpisodeObserver<R> for Last {
         fn telemetry(&mut self, t: &irsbot::sim::Telemetry) {
             self.0 = Some(*t);
         }
@@ -400,7 +400,10 @@ fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
     for mode in [ReplanMode::Off, ReplanMode::Slot] {
         let eo = irsbot::sim::EpisodeOptions {
             averaging: Some(plan.promise.average),
-            acceleration: plan.problem.acceleration,
+            ramp_cost: plan
+                .problem
+                .acceleration
+                .map(irsbot::pipeline::PlannedAcceleration::shared),
             ..Default::default()
         };
         let mut last = Last::default();
