@@ -214,7 +214,13 @@ fn write_energy(s: &mut String, world: &World, run: &Run, ep: &Episode<ReplanRec
 }
 
 /// The rate, safety, tracking, simulation, recording and timings of the episode.
-fn write_outcome(s: &mut String, world: &World, run: &Run, ep: &Episode<ReplanRecord>, path: &Path) {
+fn write_outcome(
+    s: &mut String,
+    world: &World,
+    run: &Run,
+    ep: &Episode<ReplanRecord>,
+    path: &Path,
+) {
     let p = run.plan.plan();
     let sm = run.summary();
     let messages = run.report.messages;

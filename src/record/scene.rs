@@ -3,194 +3,40 @@
 use super::messages::*;
 use super::*;
 use crate::geometry::shadow::shadows_of;
+use crate::world::Site;
 
 impl Recorder {
     /// Logs the static scene of `world` on `/scene` at time 0 (also done by the episode's
-    /// start; call it directly for a recording without an episode).
+    /// start; call it directly for a recording without an episode): the floor, the obstacles
+    /// (with the polygons the physics uses), the shadows of each site, the sites, the start
+    /// and goal markers and the robot, in that order.
     pub fn write_scene(&mut self, world: &World, polygons: &[Vec<Vec2>]) {
-        let [w, h] = world.room_m;
-        let mut floor = entity("floor", 0.0);
-        floor.cubes.push(CubePrimitive {
-            pose: pose_xyz_yaw(0.5 * w, 0.5 * h, -0.01, 0.0),
-            size: Some(Vector3 {
-                x: w,
-                y: h,
-                z: 0.02,
-            }),
-            color: rgba(0.25, 0.25, 0.28, 1.0),
-        });
-        floor.lines.push(polyline(
-            &[
-                Vec2::new(0.0, 0.0),
-                Vec2::new(w, 0.0),
-                Vec2::new(w, h),
-                Vec2::new(0.0, h),
-                Vec2::new(0.0, 0.0),
-            ],
-            0.01,
-            0.08,
-            rgba(0.8, 0.8, 0.8, 1.0),
-        ));
-        let mut entities = vec![floor];
-        for (i, o) in world.obstacles.iter().enumerate() {
-            let mut e = entity(&format!("obstacle-{i}"), 0.0);
-            e.cylinders.push(CylinderPrimitive {
-                pose: pose_xyz_yaw(o.center.x, o.center.y, 0.5 * o.height_m, o.yaw_rad),
-                size: Some(Vector3 {
-                    x: 2.0 * o.semi_axes[0],
-                    y: 2.0 * o.semi_axes[1],
-                    z: o.height_m,
-                }),
-                bottom_scale: 1.0,
-                top_scale: 1.0,
-                color: rgba(0.55, 0.45, 0.35, 0.85),
-            });
-            if let Some(poly) = polygons.get(i) {
-                let mut closed = poly.clone();
-                if let Some(first) = poly.first() {
-                    closed.push(*first);
-                }
-                e.lines
-                    .push(polyline(&closed, 0.02, 0.02, rgba(1.0, 0.6, 0.2, 1.0)));
-            }
-            e.texts.push(text(
-                o.center.x,
-                o.center.y,
-                o.height_m + 0.3,
-                &format!("O{}", i + 1),
-            ));
-            entities.push(e);
-        }
-        let site = |id: &str, label: &str, p: Vec2, z: f64, color| {
-            let mut e = entity(id, 0.0);
-            e.cylinders.push(CylinderPrimitive {
-                pose: pose_xyz_yaw(p.x, p.y, 0.5 * z, 0.0),
-                size: Some(Vector3 {
-                    x: 0.15,
-                    y: 0.15,
-                    z,
-                }),
-                bottom_scale: 1.0,
-                top_scale: 1.0,
-                color,
-            });
-            e.spheres.push(SpherePrimitive {
-                pose: pose_xyz_yaw(p.x, p.y, z, 0.0),
-                size: Some(Vector3 {
-                    x: 0.5,
-                    y: 0.5,
-                    z: 0.5,
-                }),
-                color,
-            });
-            e.texts.push(text(p.x, p.y, z + 0.6, label));
-            e
-        };
-        let ap = world.access_point.site;
-        let irs = world.irs.site;
-        // The shadows of the obstacles for each site (DESIGN §6.2), translucent, in the colour
-        // of the site's NLOS class: one triangle fan per shadow, just above the floor.
-        for (id, s, class) in [
-            ("shadows-ap", ap, crate::radio::LosClass::NlosAp),
-            ("shadows-irs", irs, crate::radio::LosClass::NlosIrs),
-        ] {
-            let (r, g, b) = class.rgb();
-            let color = rgba(r as f64 / 255.0, g as f64 / 255.0, b as f64 / 255.0, 0.35);
-            let mut e = entity(id, 0.0);
-            let at = crate::geometry::Vec3::new(s.position_m.x, s.position_m.y, s.height_m);
-            let room = Vec2::new(w, h);
-            for (_, sh) in shadows_of(&world.obstacles, at, world.robot.antenna_height_m) {
-                let poly = sh.boundary_polygon(Vec2::zeros(), room, 96);
-                if poly.len() < 3 {
-                    continue;
-                }
-                let z = topics::SHADOW_Z_M;
-                let points = (1..poly.len() - 1)
-                    .flat_map(|k| [poly[0], poly[k], poly[k + 1]])
-                    .map(|p| p3(p.x, p.y, z))
-                    .collect();
-                e.triangles.push(TriangleListPrimitive {
-                    pose: pose_xyz_yaw(0.0, 0.0, 0.0, 0.0),
-                    points,
-                    color,
-                    colors: Vec::new(),
-                    indices: Vec::new(),
-                });
-            }
-            entities.push(e);
-        }
-        entities.push(site(
+        let mut entities = vec![floor_entity(world.room_m)];
+        entities.extend(obstacle_entities(world, polygons));
+        entities.extend(shadow_entities(world));
+        entities.push(site_entity(
             "ap",
             &format!("AP (N = {})", world.access_point.antennas),
-            ap.position_m,
-            ap.height_m,
+            world.access_point.site,
             rgba(0.2, 0.6, 1.0, 1.0),
         ));
-        entities.push(site(
+        entities.push(site_entity(
             "irs",
             &format!("IRS (M = {})", world.irs.elements),
-            irs.position_m,
-            irs.height_m,
+            world.irs.site,
             rgba(0.8, 0.3, 1.0, 1.0),
         ));
-        for (id, label, p, color) in [
-            (
-                "start",
-                "start",
-                world.robot.start_m,
-                rgba(0.2, 0.9, 0.2, 0.8),
-            ),
-            (
-                "goal",
-                "goal",
-                world.robot.goal_m,
-                rgba(1.0, 0.85, 0.1, 0.8),
-            ),
-        ] {
-            let mut e = entity(id, 0.0);
-            e.cylinders.push(CylinderPrimitive {
-                pose: pose_xyz_yaw(p.x, p.y, 0.01, 0.0),
-                size: Some(Vector3 {
-                    x: 0.6,
-                    y: 0.6,
-                    z: 0.02,
-                }),
-                bottom_scale: 1.0,
-                top_scale: 1.0,
-                color,
-            });
-            e.texts.push(text(p.x, p.y, 0.5, label));
-            entities.push(e);
-        }
-        let r = world.robot.radius_m;
-        let mut robot = SceneEntity {
-            timestamp: stamp(0.0),
-            frame_id: "robot".into(),
-            id: "robot".into(),
-            frame_locked: true,
-            ..Default::default()
-        };
-        robot.cylinders.push(CylinderPrimitive {
-            pose: pose_xyz_yaw(0.0, 0.0, 0.15, 0.0),
-            size: Some(Vector3 {
-                x: 2.0 * r,
-                y: 2.0 * r,
-                z: 0.3,
-            }),
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color: rgba(0.1, 0.9, 0.9, 1.0),
-        });
-        robot.spheres.push(SpherePrimitive {
-            pose: pose_xyz_yaw(0.0, 0.0, world.robot.antenna_height_m, 0.0),
-            size: Some(Vector3 {
-                x: 0.12,
-                y: 0.12,
-                z: 0.12,
-            }),
-            color: rgba(1.0, 1.0, 1.0, 1.0),
-        });
-        entities.push(robot);
+        entities.push(marker_entity(
+            "start",
+            world.robot.start_m,
+            rgba(0.2, 0.9, 0.2, 0.8),
+        ));
+        entities.push(marker_entity(
+            "goal",
+            world.robot.goal_m,
+            rgba(1.0, 0.85, 0.1, 0.8),
+        ));
+        entities.push(robot_entity(world));
         self.scene.log_with_time(
             &SceneUpdate {
                 deletions: Vec::new(),
@@ -350,4 +196,191 @@ impl Recorder {
             ),
         );
     }
+}
+
+/// The floor of a `[w, h]` room with its outline.
+fn floor_entity([w, h]: [f64; 2]) -> SceneEntity {
+    let mut floor = entity("floor", 0.0);
+    floor.cubes.push(CubePrimitive {
+        pose: pose_xyz_yaw(0.5 * w, 0.5 * h, -0.01, 0.0),
+        size: Some(Vector3 {
+            x: w,
+            y: h,
+            z: 0.02,
+        }),
+        color: rgba(0.25, 0.25, 0.28, 1.0),
+    });
+    floor.lines.push(polyline(
+        &[
+            Vec2::new(0.0, 0.0),
+            Vec2::new(w, 0.0),
+            Vec2::new(w, h),
+            Vec2::new(0.0, h),
+            Vec2::new(0.0, 0.0),
+        ],
+        0.01,
+        0.08,
+        rgba(0.8, 0.8, 0.8, 1.0),
+    ));
+    floor
+}
+
+/// One entity per obstacle: its elliptic cylinder, the physics polygon of the same index
+/// (closed), and its label O1, O2, ….
+fn obstacle_entities(world: &World, polygons: &[Vec<Vec2>]) -> Vec<SceneEntity> {
+    let mut entities = Vec::with_capacity(world.obstacles.len());
+    for (i, o) in world.obstacles.iter().enumerate() {
+        let mut e = entity(&format!("obstacle-{i}"), 0.0);
+        e.cylinders.push(CylinderPrimitive {
+            pose: pose_xyz_yaw(o.center.x, o.center.y, 0.5 * o.height_m, o.yaw_rad),
+            size: Some(Vector3 {
+                x: 2.0 * o.semi_axes[0],
+                y: 2.0 * o.semi_axes[1],
+                z: o.height_m,
+            }),
+            bottom_scale: 1.0,
+            top_scale: 1.0,
+            color: rgba(0.55, 0.45, 0.35, 0.85),
+        });
+        if let Some(poly) = polygons.get(i) {
+            let mut closed = poly.clone();
+            if let Some(first) = poly.first() {
+                closed.push(*first);
+            }
+            e.lines
+                .push(polyline(&closed, 0.02, 0.02, rgba(1.0, 0.6, 0.2, 1.0)));
+        }
+        e.texts.push(text(
+            o.center.x,
+            o.center.y,
+            o.height_m + 0.3,
+            &format!("O{}", i + 1),
+        ));
+        entities.push(e);
+    }
+    entities
+}
+
+/// The shadows of the obstacles for the AP and for the IRS (DESIGN §6.2), translucent, in the
+/// colour of the site's NLOS class: one triangle fan per shadow, just above the floor.
+fn shadow_entities(world: &World) -> Vec<SceneEntity> {
+    let [w, h] = world.room_m;
+    let mut entities = Vec::with_capacity(2);
+    for (id, s, class) in [
+        (
+            "shadows-ap",
+            world.access_point.site,
+            crate::radio::LosClass::NlosAp,
+        ),
+        (
+            "shadows-irs",
+            world.irs.site,
+            crate::radio::LosClass::NlosIrs,
+        ),
+    ] {
+        let (r, g, b) = class.rgb();
+        let color = rgba(r as f64 / 255.0, g as f64 / 255.0, b as f64 / 255.0, 0.35);
+        let mut e = entity(id, 0.0);
+        let at = crate::geometry::Vec3::new(s.position_m.x, s.position_m.y, s.height_m);
+        let room = Vec2::new(w, h);
+        for (_, sh) in shadows_of(&world.obstacles, at, world.robot.antenna_height_m) {
+            let poly = sh.boundary_polygon(Vec2::zeros(), room, 96);
+            if poly.len() < 3 {
+                continue;
+            }
+            let z = topics::SHADOW_Z_M;
+            let points = (1..poly.len() - 1)
+                .flat_map(|k| [poly[0], poly[k], poly[k + 1]])
+                .map(|p| p3(p.x, p.y, z))
+                .collect();
+            e.triangles.push(TriangleListPrimitive {
+                pose: pose_xyz_yaw(0.0, 0.0, 0.0, 0.0),
+                points,
+                color,
+                colors: Vec::new(),
+                indices: Vec::new(),
+            });
+        }
+        entities.push(e);
+    }
+    entities
+}
+
+/// A site (the AP or the IRS): a mast up to its height, a ball on top and its label.
+fn site_entity(id: &str, label: &str, site: Site, color: Option<Color>) -> SceneEntity {
+    let (p, z) = (site.position_m, site.height_m);
+    let mut e = entity(id, 0.0);
+    e.cylinders.push(CylinderPrimitive {
+        pose: pose_xyz_yaw(p.x, p.y, 0.5 * z, 0.0),
+        size: Some(Vector3 {
+            x: 0.15,
+            y: 0.15,
+            z,
+        }),
+        bottom_scale: 1.0,
+        top_scale: 1.0,
+        color,
+    });
+    e.spheres.push(SpherePrimitive {
+        pose: pose_xyz_yaw(p.x, p.y, z, 0.0),
+        size: Some(Vector3 {
+            x: 0.5,
+            y: 0.5,
+            z: 0.5,
+        }),
+        color,
+    });
+    e.texts.push(text(p.x, p.y, z + 0.6, label));
+    e
+}
+
+/// A flat disc on the floor at `p` labelled with its id (the start and the goal).
+fn marker_entity(id: &str, p: Vec2, color: Option<Color>) -> SceneEntity {
+    let mut e = entity(id, 0.0);
+    e.cylinders.push(CylinderPrimitive {
+        pose: pose_xyz_yaw(p.x, p.y, 0.01, 0.0),
+        size: Some(Vector3 {
+            x: 0.6,
+            y: 0.6,
+            z: 0.02,
+        }),
+        bottom_scale: 1.0,
+        top_scale: 1.0,
+        color,
+    });
+    e.texts.push(text(p.x, p.y, 0.5, id));
+    e
+}
+
+/// The robot in its own frame `robot` (moved by `/tf`): its disc and its antenna.
+fn robot_entity(world: &World) -> SceneEntity {
+    let r = world.robot.radius_m;
+    let mut robot = SceneEntity {
+        timestamp: stamp(0.0),
+        frame_id: "robot".into(),
+        id: "robot".into(),
+        frame_locked: true,
+        ..Default::default()
+    };
+    robot.cylinders.push(CylinderPrimitive {
+        pose: pose_xyz_yaw(0.0, 0.0, 0.15, 0.0),
+        size: Some(Vector3 {
+            x: 2.0 * r,
+            y: 2.0 * r,
+            z: 0.3,
+        }),
+        bottom_scale: 1.0,
+        top_scale: 1.0,
+        color: rgba(0.1, 0.9, 0.9, 1.0),
+    });
+    robot.spheres.push(SpherePrimitive {
+        pose: pose_xyz_yaw(0.0, 0.0, world.robot.antenna_height_m, 0.0),
+        size: Some(Vector3 {
+            x: 0.12,
+            y: 0.12,
+            z: 0.12,
+        }),
+        color: rgba(1.0, 1.0, 1.0, 1.0),
+    });
+    robot
 }

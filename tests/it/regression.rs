@@ -126,33 +126,37 @@ mod corpus {
             Some(o) => panic!("{}: unknown obstacles mode {o}", file.display()),
         };
         let mut plan_integral: Option<f64> = None;
-        let (feasible, ep): (bool, Option<Episode<pipeline::ReplanRecord>>) = match run.waypoints.as_deref() {
-            Some("straight") => {
-                let wps = straight(&world);
-                let ep = run_episode(&world, &wps, &EpisodeOptions::default(), &mut ())
-                    .expect("episode");
-                (true, Some(ep.map_replans(|()| unreachable!("no replanner"))))
-            }
-            Some(w) => panic!("{}: unknown waypoints {w}", file.display()),
-            None => {
-                // The pipeline `irsbot run` uses: map, fit, plan with the QoS options, episode.
-                let base = match run.planner.as_deref() {
-                    None => PlanOptions::default(),
-                    Some("paper") => PlanOptions::paper(),
-                    Some(p) => panic!("{}: unknown planner {p}", file.display()),
-                };
-                let opts = pipeline::Options {
-                    plan: PlanOptions {
-                        obstacles: mode,
-                        ..base
-                    },
-                    ..Default::default()
-                };
-                let run = pipeline::run(&world, &opts).expect("pipeline");
-                plan_integral = Some(run.plan.plan().avg_rate_bps_map_integral);
-                (run.plan.plan().feasible, run.report.episode)
-            }
-        };
+        let (feasible, ep): (bool, Option<Episode<pipeline::ReplanRecord>>) =
+            match run.waypoints.as_deref() {
+                Some("straight") => {
+                    let wps = straight(&world);
+                    let ep = run_episode(&world, &wps, &EpisodeOptions::default(), &mut ())
+                        .expect("episode");
+                    (
+                        true,
+                        Some(ep.map_replans(|()| unreachable!("no replanner"))),
+                    )
+                }
+                Some(w) => panic!("{}: unknown waypoints {w}", file.display()),
+                None => {
+                    // The pipeline `irsbot run` uses: map, fit, plan with the QoS options, episode.
+                    let base = match run.planner.as_deref() {
+                        None => PlanOptions::default(),
+                        Some("paper") => PlanOptions::paper(),
+                        Some(p) => panic!("{}: unknown planner {p}", file.display()),
+                    };
+                    let opts = pipeline::Options {
+                        plan: PlanOptions {
+                            obstacles: mode,
+                            ..base
+                        },
+                        ..Default::default()
+                    };
+                    let run = pipeline::run(&world, &opts).expect("pipeline");
+                    plan_integral = Some(run.plan.plan().avg_rate_bps_map_integral);
+                    (run.plan.plan().feasible, run.report.episode)
+                }
+            };
         let mut fails = Vec::new();
         let e = &run.expect;
         if let Some(f) = e.feasible {
