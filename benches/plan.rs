@@ -20,7 +20,7 @@ fn load(name: &str) -> World {
 }
 
 fn with_k(w: &World, k: i64) -> World {
-    let mut f = w.file.clone();
+    let mut f = w.file().clone();
     let deadline = f.mission.timeslots as f64 * f.mission.slot_s;
     f.mission.timeslots = k;
     f.mission.slot_s = deadline / k as f64;

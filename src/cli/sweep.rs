@@ -67,7 +67,7 @@ pub fn grid_of(world: &World, args: &SweepArgs, options: &SweepOptions) -> Resul
         .map_err(|e| usage("--irs-elements", e))?,
     };
     let rmin = match &args.rmin_gbps {
-        None => vec![world.file.mission.rate_min_gbps],
+        None => vec![world.mission.rate_min_gbps()],
         Some(s) => sweep::parse_list(s, |p| match p.parse::<f64>() {
             Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
             _ => Err(format!(

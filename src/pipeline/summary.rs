@@ -209,7 +209,7 @@ impl EpisodeSummary {
         EpisodeSummary {
             world: world.name.clone(),
             irs_elements: world.irs.elements,
-            rate_min_gbps: world.file.mission.rate_min_gbps,
+            rate_min_gbps: world.mission.rate_min_gbps(),
             rate_min_bps: world.mission.rate_min_bps,
             seed,
             obstacles: plan.options.obstacles,

@@ -120,9 +120,32 @@ fn location(file: &Path, line: Option<usize>, column: Option<usize>) -> String {
     }
 }
 
-/// A validated world, in SI units.
+/// A validated world, in SI units, read-only.
+///
+/// A `World` is built only by validation ([`World::from_file`], [`World::from_str_named`],
+/// [`World::from_parts`], [`World::with_overrides`]), and nothing can change it afterwards: its
+/// parts are read through [`std::ops::Deref`] to [`WorldParts`] (`world.robot.radius_m`), and
+/// a different world is made by editing a copy of the file ([`World::file`]) and validating
+/// it again. The parts are the one source of truth; the file is kept only to re-validate and
+/// to locate fields in messages.
 #[derive(Debug, Clone)]
 pub struct World {
+    parts: WorldParts,
+    file: WorldFile,
+    text: String,
+}
+
+impl std::ops::Deref for World {
+    type Target = WorldParts;
+
+    fn deref(&self) -> &WorldParts {
+        &self.parts
+    }
+}
+
+/// The validated parts of a [`World`], in SI units (read through the world).
+#[derive(Debug, Clone)]
+pub struct WorldParts {
     /// Scenario name.
     pub name: String,
     /// Where the world was read from (for messages).
@@ -147,9 +170,6 @@ pub struct World {
     pub sim: SimSettings,
     /// Obstacles.
     pub obstacles: Vec<EllipticCylinder>,
-    /// The file as written (kept to report field locations and to re-validate overrides).
-    pub file: WorldFile,
-    text: String,
 }
 
 impl World {
@@ -233,7 +253,7 @@ impl World {
                 )
             })
             .collect::<Vec<_>>();
-        let world = World {
+        let parts = WorldParts {
             name: f.name.clone(),
             source: source.clone(),
             room_m: f.room.size_m,
@@ -306,10 +326,14 @@ impl World {
                 blend_s: f.sim.blend_s.unwrap_or(0.5 * f.mission.slot_s),
             },
             obstacles,
-            file,
-            text,
         };
-        Ok(world)
+        Ok(World { parts, file, text })
+    }
+
+    /// The file as written, before validation and conversion: a copy of it, edited and given
+    /// to [`World::from_parts`], is how a variant of this world is made.
+    pub fn file(&self) -> &WorldFile {
+        &self.file
     }
 
     /// A copy with some fields of the file replaced (command-line overrides), validated again.

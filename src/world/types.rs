@@ -164,6 +164,11 @@ impl Mission {
     pub fn d_max_m(&self, v_max_mps: f64) -> f64 {
         v_max_mps * self.slot_s
     }
+
+    /// r_min in Gbit/s, for reports and file names (the unit of the world file).
+    pub fn rate_min_gbps(&self) -> f64 {
+        self.rate_min_bps / 1e9
+    }
 }
 
 /// Planner settings.

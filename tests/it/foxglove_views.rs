@@ -366,7 +366,7 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
 
     // A map beyond the layout's colour range (20 dB more transmit power: the peak moves from
     // 31 to 51 dB) is announced on /events.
-    let mut f = world.file.clone();
+    let mut f = world.file().clone();
     f.radio.tx_power_dbm += 20.0;
     let loud = World::from_parts(f, world.text().to_string(), world.source.clone()).unwrap();
     let (path, _) = record(&loud, "loud.mcap");

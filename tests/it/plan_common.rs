@@ -43,7 +43,7 @@ pub fn world(rel: &str) -> World {
 
 /// `w` with the file edited by `edit`, validated again.
 pub fn edited(w: &World, edit: impl FnOnce(&mut irsbot::world::WorldFile)) -> World {
-    let mut f = w.file.clone();
+    let mut f = w.file().clone();
     edit(&mut f);
     World::from_parts(f, String::new(), w.source.clone()).expect("edited world is valid")
 }

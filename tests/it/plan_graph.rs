@@ -100,7 +100,7 @@ fn a_fine_grid_is_coarsened_to_keep_memory_bounded() {
 /// `v_max` (so D_max = v_max m), graph grid `h`.
 fn open_room(k: usize, v_max: f64, h: f64, start: [f64; 2], goal: [f64; 2]) -> World {
     let base = paper();
-    let mut f = base.file.clone();
+    let mut f = base.file().clone();
     f.room.size_m = [20.0, 12.0];
     f.access_point.position_m = [10.0, 12.0];
     f.irs.position_m = [10.0, 0.0];

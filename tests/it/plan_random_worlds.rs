@@ -37,7 +37,7 @@ fn scenario() -> impl Strategy<Value = (Vec<ObstacleFile>, [f64; 8], f64, i64)> 
 
 fn build(obs: Vec<ObstacleFile>, u: [f64; 8], rmin: f64, m: i64) -> Option<World> {
     let base = plan_common::paper();
-    let mut f = base.file.clone();
+    let mut f = base.file().clone();
     let (w, h) = (20.0, 12.0);
     f.room.size_m = [w, h];
     let at = |a: f64, b: f64| [0.5 + a * (w - 1.0), 0.5 + b * (h - 1.0)];

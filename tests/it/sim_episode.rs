@@ -12,7 +12,7 @@ fn paper() -> World {
 /// The paper world with the slots, start and goal of `wps`.
 fn paper_for(wps: &[Vec2]) -> World {
     let w = paper();
-    let mut file = w.file.clone();
+    let mut file = w.file().clone();
     file.mission.timeslots = (wps.len() - 1) as i64;
     file.robot.start_m = [wps[0].x, wps[0].y];
     let g = wps[wps.len() - 1];
@@ -174,7 +174,7 @@ fn regenerative_braking_is_credited_at_its_efficiency() {
     );
     let base = paper_for(&wps);
     let with = |eta: f64| {
-        let mut f = base.file.clone();
+        let mut f = base.file().clone();
         f.robot.drive.regen_efficiency = eta;
         let text = toml::to_string(&f).expect("serialise");
         let w = World::from_str_named(&text, std::path::Path::new("regen.toml")).expect("valid");
@@ -205,7 +205,7 @@ fn coherence_time_sets_the_fading_blocks() {
     let wps = line(Vec2::new(5.0, 15.0), Vec2::new(25.0, 15.0), 10);
     let base = paper_for(&wps);
     let with = |c: f64| {
-        let mut f = base.file.clone();
+        let mut f = base.file().clone();
         f.radio.coherence_s = Some(c);
         let text = toml::to_string(&f).expect("serialise");
         World::from_str_named(&text, std::path::Path::new("coh.toml")).expect("valid")

@@ -24,7 +24,7 @@ fn out(name: &str) -> PathBuf {
 fn world_and_line() -> (World, Vec<Vec2>) {
     let w =
         World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).expect("paper");
-    let mut file = w.file.clone();
+    let mut file = w.file().clone();
     file.mission.timeslots = 10;
     file.robot.start_m = [20.0, 14.0];
     file.robot.goal_m = [30.0, 16.0];
