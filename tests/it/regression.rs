@@ -109,8 +109,16 @@ mod corpus {
             .collect()
     }
 
-    /// Runs one case; returns a description of every expectation that failed.
-    fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
+    /// What a run gave.
+    struct Outcome {
+        feasible: bool,
+        episode: Option<Episode>,
+        /// The plan's time integral of the exact-map rate (bit/s; planned runs only).
+        plan_integral: Option<f64>,
+    }
+
+    /// Plans and simulates one run (or feeds its waypoints to the tracker).
+    fn execute(file: &Path, ex: &ExpectFile, run: &Run) -> Outcome {
         let world_path = file.parent().expect("dir").join(&ex.world);
         let base = World::from_file(&world_path).expect("world");
         let world = base
@@ -125,13 +133,16 @@ mod corpus {
             Some("waypoints") => ObstacleMode::Waypoints,
             Some(o) => panic!("{}: unknown obstacles mode {o}", file.display()),
         };
-        let mut plan_integral: Option<f64> = None;
-        let (feasible, ep): (bool, Option<Episode>) = match run.waypoints.as_deref() {
+        match run.waypoints.as_deref() {
             Some("straight") => {
                 let wps = straight(&world);
                 let ep = run_episode(&world, &wps, &EpisodeOptions::default(), &mut ())
                     .expect("episode");
-                (true, Some(ep))
+                Outcome {
+                    feasible: true,
+                    episode: Some(ep),
+                    plan_integral: None,
+                }
             }
             Some(w) => panic!("{}: unknown waypoints {w}", file.display()),
             None => {
@@ -149,10 +160,19 @@ mod corpus {
                     ..Default::default()
                 };
                 let run = pipeline::run(&world, &opts).expect("pipeline");
-                plan_integral = Some(run.plan.plan().avg_rate_bps_map_integral);
-                (run.plan.plan().feasible, run.report.episode)
+                Outcome {
+                    feasible: run.plan.plan().feasible,
+                    plan_integral: Some(run.plan.plan().avg_rate_bps_map_integral),
+                    episode: run.report.episode,
+                }
             }
-        };
+        }
+    }
+
+    /// Runs one case; returns a description of every expectation that failed.
+    fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
+        let out = execute(file, ex, run);
+        let feasible = out.feasible;
         let mut fails = Vec::new();
         let e = &run.expect;
         if let Some(f) = e.feasible {
@@ -160,12 +180,20 @@ mod corpus {
                 fails.push(format!("feasible {feasible}, expected {f}"));
             }
         }
-        let Some(ep) = ep else {
+        let Some(ep) = out.episode else {
             if e.collisions.is_some() || e.collisions_at_least.is_some() {
                 fails.push("no episode ran".into());
             }
             return fails;
         };
+        fails.extend(contacts(e, &ep));
+        fails.extend(radio_and_energy(e, &ep, out.plan_integral));
+        fails
+    }
+
+    /// The expectations on contacts and clearance.
+    fn contacts(e: &Expect, ep: &Episode) -> Vec<String> {
+        let mut fails = Vec::new();
         let n = ep.collision_count();
         if let Some(c) = e.collisions {
             if n != c {
@@ -193,6 +221,23 @@ mod corpus {
                 ));
             }
         }
+        let clear = ep.min_clearance_m.unwrap_or(f64::INFINITY);
+        if let Some(c) = e.min_clearance_above_m {
+            if clear <= c {
+                fails.push(format!("min clearance {clear} m, expected > {c}"));
+            }
+        }
+        if let Some(c) = e.min_clearance_below_m {
+            if clear >= c {
+                fails.push(format!("min clearance {clear} m, expected < {c}"));
+            }
+        }
+        fails
+    }
+
+    /// The expectations on the radio delivered and the energy spent.
+    fn radio_and_energy(e: &Expect, ep: &Episode, plan_integral: Option<f64>) -> Vec<String> {
+        let mut fails = Vec::new();
         if let Some(pct) = e.rate_map_integral_within_pct {
             match plan_integral {
                 Some(p) => {
@@ -233,17 +278,6 @@ mod corpus {
                 "energy gap {gap:+.2}% (planned {:.1} J, realised {:.1} J), expected within ±{g}%",
                 ep.energy_planned_j, ep.energy_realised_j
             ));
-            }
-        }
-        let clear = ep.min_clearance_m.unwrap_or(f64::INFINITY);
-        if let Some(c) = e.min_clearance_above_m {
-            if clear <= c {
-                fails.push(format!("min clearance {clear} m, expected > {c}"));
-            }
-        }
-        if let Some(c) = e.min_clearance_below_m {
-            if clear >= c {
-                fails.push(format!("min clearance {clear} m, expected < {c}"));
             }
         }
         fails
