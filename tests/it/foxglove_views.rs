@@ -236,7 +236,7 @@ fn the_layout_names_recorded_fields_and_every_panel_is_titled_and_placed() {
 }
 
 #[test]
-fn grids_metadata_attachments_and_an_infeasible_plan() {
+fn grids_shadows_events_metadata_and_attachments() {
     use foxglove::messages::Grid;
     use foxglove::Decode;
     let world = paper();
@@ -263,9 +263,88 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
         let (r, g, b) = c.rgb();
         assert_eq!(los.data[5 * i..5 * i + 5], [r, g, b, 150, *c as u8]);
     }
-    // The shadows of /scene: one entity per site, triangle fans between the floor and the
-    // grids, translucent, in the site's NLOS colour; every triangle's centroid has no line of
-    // sight to that site (the fans are inscribed in the shadows).
+    assert_shadows_inscribed(&rec, &world);
+    // The map is inside the layout's colour range: no radio warning.
+    let events: Vec<foxglove::messages::Log> = rec.messages[topics::EVENTS]
+        .iter()
+        .map(|m| foxglove::messages::Log::decode(m.as_slice()).expect("log"))
+        .collect();
+    assert!(events.iter().all(|e| e.name != "radio"));
+    let sources: BTreeSet<&str> = events.iter().map(|e| e.name.as_str()).collect();
+    assert!(
+        sources.is_subset(&BTreeSet::from(["planner", "physics", "qos"])),
+        "{sources:?}"
+    );
+    // The paper episode misses QoS at 1.5 Gbit/s: the slot shortfalls are warnings.
+    assert!(events
+        .iter()
+        .any(|e| e.name == "qos" && e.level == foxglove::messages::log::Level::Warning as i32));
+    // At rest at t = 0 the robot already faces its first move (the heading is held, not 0).
+    let first: Value = serde_json::from_slice(&rec.messages[topics::TELEMETRY][0]).unwrap();
+    assert_eq!(first["speed_mps"], 0.0);
+    let wp = &run.plan.plan().waypoints;
+    let d = wp
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .find(|d| d.norm() > 1e-3)
+        .unwrap();
+    assert_eq!(first["heading_rad"].as_f64(), Some(d.y.atan2(d.x)));
+    assert_ne!(first["heading_rad"].as_f64(), Some(0.0));
+    assert_metadata_and_attachments(&rec, &run);
+}
+
+/// A map beyond the layout's colour range (20 dB more transmit power: the peak moves from 31 to
+/// 51 dB) is announced on /events.
+#[test]
+fn a_map_beyond_the_colour_range_is_announced() {
+    use foxglove::Decode;
+    let world = paper();
+    let mut f = world.file.clone();
+    f.radio.tx_power_dbm += 20.0;
+    let loud = World::from_parts(f, world.text().to_string(), world.source.clone()).unwrap();
+    let (path, _) = record(&loud, "loud.mcap");
+    let warned = read(&path).messages[topics::EVENTS]
+        .iter()
+        .map(|m| foxglove::messages::Log::decode(m.as_slice()).expect("log"))
+        .any(|e| e.name == "radio" && e.level == foxglove::messages::log::Level::Warning as i32);
+    assert!(warned, "no colour-range warning for a 51 dB map");
+}
+
+/// An infeasible plan: scene, maps, the best path, the planner's warning and metadata.
+#[test]
+fn an_infeasible_plan_records_the_scene_maps_and_best_path() {
+    let world = paper();
+    let w = world
+        .with_overrides(&irsbot::Overrides {
+            rate_min_gbps: Some(5.0),
+            ..Default::default()
+        })
+        .unwrap();
+    let (path, run) = record(&w, "infeasible.mcap");
+    assert!(!run.summary().feasible && run.summary().episode_skipped);
+    assert_eq!(run.report.recording.as_deref(), Some(path.as_path()));
+    let rec = read(&path);
+    for t in [
+        topics::SCENE,
+        topics::RADIO_MAP,
+        topics::LOS_MAP,
+        topics::PLAN,
+        topics::EVENTS,
+    ] {
+        assert!(
+            rec.messages.contains_key(t),
+            "infeasible recording lacks {t}"
+        );
+    }
+    assert!(!rec.messages.contains_key(topics::TELEMETRY));
+    assert_eq!(rec.metadata["irsbot.episode"]["feasible"], "false");
+}
+
+/// The shadows of /scene: one entity per site, triangle fans between the floor and the grids,
+/// translucent, in the site's NLOS colour; every triangle's centroid has no line of sight to
+/// that site (the fans are inscribed in the shadows).
+fn assert_shadows_inscribed(rec: &Recording, world: &World) {
+    use foxglove::Decode;
     let scene = foxglove::messages::SceneUpdate::decode(rec.messages[topics::SCENE][0].as_slice())
         .expect("scene");
     const _: () = assert!(0.0 < topics::SHADOW_Z_M && topics::SHADOW_Z_M < topics::RADIO_MAP_Z_M);
@@ -310,33 +389,10 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
             }
         }
     }
-    // The map is inside the layout's colour range: no radio warning.
-    let events: Vec<foxglove::messages::Log> = rec.messages[topics::EVENTS]
-        .iter()
-        .map(|m| foxglove::messages::Log::decode(m.as_slice()).expect("log"))
-        .collect();
-    assert!(events.iter().all(|e| e.name != "radio"));
-    let sources: BTreeSet<&str> = events.iter().map(|e| e.name.as_str()).collect();
-    assert!(
-        sources.is_subset(&BTreeSet::from(["planner", "physics", "qos"])),
-        "{sources:?}"
-    );
-    // The paper episode misses QoS at 1.5 Gbit/s: the slot shortfalls are warnings.
-    assert!(events
-        .iter()
-        .any(|e| e.name == "qos" && e.level == foxglove::messages::log::Level::Warning as i32));
-    // At rest at t = 0 the robot already faces its first move (the heading is held, not 0).
-    let first: Value = serde_json::from_slice(&rec.messages[topics::TELEMETRY][0]).unwrap();
-    assert_eq!(first["speed_mps"], 0.0);
-    let wp = &run.plan.plan().waypoints;
-    let d = wp
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .find(|d| d.norm() > 1e-3)
-        .unwrap();
-    assert_eq!(first["heading_rad"].as_f64(), Some(d.y.atan2(d.x)));
-    assert_ne!(first["heading_rad"].as_f64(), Some(0.0));
-    // Metadata and attachments.
+}
+
+/// The episode's metadata record and its two attachments (the world file, the summary).
+fn assert_metadata_and_attachments(rec: &Recording, run: &irsbot::pipeline::Run) {
     let md = &rec.metadata["irsbot.episode"];
     let s = run.summary();
     assert_eq!(md["world"], "paper");
@@ -363,44 +419,6 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
         .unwrap()
         .retain(|k, _| !k.ends_with("_ms") && k != "recording");
     assert_eq!(attached, expected);
-
-    // A map beyond the layout's colour range (20 dB more transmit power: the peak moves from
-    // 31 to 51 dB) is announced on /events.
-    let mut f = world.file.clone();
-    f.radio.tx_power_dbm += 20.0;
-    let loud = World::from_parts(f, world.text().to_string(), world.source.clone()).unwrap();
-    let (path, _) = record(&loud, "loud.mcap");
-    let warned = read(&path).messages[topics::EVENTS]
-        .iter()
-        .map(|m| foxglove::messages::Log::decode(m.as_slice()).expect("log"))
-        .any(|e| e.name == "radio" && e.level == foxglove::messages::log::Level::Warning as i32);
-    assert!(warned, "no colour-range warning for a 51 dB map");
-
-    // An infeasible plan: scene, maps, the best path, the planner's warning and metadata.
-    let w = world
-        .with_overrides(&irsbot::Overrides {
-            rate_min_gbps: Some(5.0),
-            ..Default::default()
-        })
-        .unwrap();
-    let (path, run) = record(&w, "infeasible.mcap");
-    assert!(!run.summary().feasible && run.summary().episode_skipped);
-    assert_eq!(run.report.recording.as_deref(), Some(path.as_path()));
-    let rec = read(&path);
-    for t in [
-        topics::SCENE,
-        topics::RADIO_MAP,
-        topics::LOS_MAP,
-        topics::PLAN,
-        topics::EVENTS,
-    ] {
-        assert!(
-            rec.messages.contains_key(t),
-            "infeasible recording lacks {t}"
-        );
-    }
-    assert!(!rec.messages.contains_key(topics::TELEMETRY));
-    assert_eq!(rec.metadata["irsbot.episode"]["feasible"], "false");
 }
 
 #[test]
