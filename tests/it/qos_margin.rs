@@ -26,7 +26,7 @@ const STEP_BPS: f64 = 5e6;
 
 /// The Monte Carlo error allowed between the search's verdict (the mean rate over a pool of
 /// 4096 fading draws) and the exact map: 4 standard errors, σ_r ≤ 300 Mbit/s per draw
-/// (docs/qos.md: a few hundred Mbit/s), 4·300/√4096 = 18.75 Mbit/s.
+/// (the `qos` module doc: a few hundred Mbit/s), 4·300/√4096 = 18.75 Mbit/s.
 const MC_BPS: f64 = 4.0 * 300e6 / 64.0;
 
 fn plan_json(args: &[&str]) -> Value {

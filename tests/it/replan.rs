@@ -302,8 +302,8 @@ fn largest_velocity_change_mps(wps: &[irsbot::geometry::Vec2], dt: f64) -> f64 {
 ///   times is a tracking error (≤ the largest one); the blended reference (the negative control,
 ///   blend_s = Δt/2) cuts the corners instead, by at most |Δv|·blend_s/8 at a corner;
 /// - the fading realisation averages out: the realised throughput is the exact mean map's
-///   along the realised path within 4σ, σ ≤ 300 Mbit/s per coherence block (docs/qos.md: σ_r
-///   is at most a few hundred Mbit/s) over at least K independent blocks.
+///   along the realised path within 4σ, σ ≤ 300 Mbit/s per coherence block (the `qos` module
+///   doc: σ_r is at most a few hundred Mbit/s) over at least K independent blocks.
 #[test]
 fn the_linear_reference_gives_the_paper_episode_the_maths_predicts() {
     let run_with = |w: &World| {
