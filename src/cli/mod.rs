@@ -206,7 +206,7 @@ pub enum EnergyModelArg {
     Paper,
 }
 
-/// `--replan`: receding-horizon replanning during an episode (issue 11 §4).
+/// `--replan`: receding-horizon replanning during an episode (docs/sim.md, "Replanning").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum ReplanArg {
     /// Open loop: the initial plan is tracked to the end.

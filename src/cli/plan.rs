@@ -56,7 +56,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         irsbot::plan::map_average_rate_bps(&irsbot::plan::Problem::from_world(&w), &i.waypoints)
     });
     let report = PlanReport {
-        w: &w,
+        world: &w,
         radio: &radio,
         stage: &stage,
         timings,
@@ -120,7 +120,7 @@ struct Timings {
 
 /// What `irsbot plan` reports: the world, the stages and what was measured of them.
 struct PlanReport<'a> {
-    w: &'a World,
+    world: &'a World,
     radio: &'a RadioStage,
     stage: &'a PlanStage,
     timings: Timings,
@@ -133,7 +133,7 @@ impl PlanReport<'_> {
     /// The report as the one JSON object of `--json`.
     fn json(&self) -> serde_json::Value {
         let PlanReport {
-            w,
+            world: w,
             radio,
             stage,
             initial_map_rate,
@@ -227,7 +227,7 @@ impl PlanReport<'_> {
 
     /// The world, the promise, the fit and the starts of Algorithm 1.
     fn print_setup(&self) {
-        let (w, radio, stage) = (self.w, self.radio, self.stage);
+        let (w, radio, stage) = (self.world, self.radio, self.stage);
         let p = &stage.qos_plan.plan;
         let Timings {
             map_ms, model_ms, ..
@@ -271,7 +271,7 @@ impl PlanReport<'_> {
 
     /// The verdict, the initial path, the iterations and the final plan.
     fn print_result(&self) {
-        let (w, p) = (self.w, &self.stage.qos_plan.plan);
+        let (w, p) = (self.world, &self.stage.qos_plan.plan);
         let initial_map_rate = self.initial_map_rate;
         let initial = p.initial.map_or("none", |i| i.name());
         println!(

@@ -1,5 +1,7 @@
-//! `irsbot run`: a closed-loop episode. Exact radio map → fit (eq. snr_max_est) → plan
-//! (Algorithm 1) → the DC-motor robot tracks it in rapier2d → MCAP recording + summary.
+//! `irsbot run`: a closed-loop episode ([`pipeline::run`]): plan (Algorithm 1, on the rate
+//! model the flags choose: the exact model of each LOS class by default, eq. snr_max_est fitted
+//! to the exact radio map with `--rate-model paper`) → the DC-motor robot tracks it in
+//! rapier2d → MCAP recording + summary.
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 

@@ -28,11 +28,11 @@ pub struct StudyConfig {
     pub qos: QosOptions,
 }
 
-/// Everything computed for one M.
+/// Everything computed for one IRS size M.
 #[derive(Debug, Clone)]
-pub struct CaseM {
+pub struct IrsCase {
     /// M.
-    pub m: usize,
+    pub irs_elements: usize,
     /// The world with this M.
     pub world: World,
     /// Its exact mean radio map.
@@ -55,7 +55,7 @@ pub struct PaperStudy {
     /// The ME initial path (independent of M).
     pub me_path: Option<Vec<Vec2>>,
     /// One entry per M, in the configuration's order.
-    pub cases: Vec<CaseM>,
+    pub cases: Vec<IrsCase>,
 }
 
 /// Computes the paper study of `world`: per M (in parallel) the exact map, the fit, the MR
@@ -70,7 +70,7 @@ pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, Experimen
     let cases = cfg
         .irs_elements
         .par_iter()
-        .map(|&m| -> Result<CaseM, ExperimentError> {
+        .map(|&m| -> Result<IrsCase, ExperimentError> {
             let w = world.with_overrides(&Overrides {
                 irs_elements: Some(m as i64),
                 ..Default::default()
@@ -93,8 +93,8 @@ pub fn compute(world: &World, cfg: &StudyConfig) -> Result<PaperStudy, Experimen
                     Ok((r, qos::plan_with_qos(&pr, promise, &cfg.plan, &cfg.qos)))
                 })
                 .collect::<Result<_, ExperimentError>>()?;
-            Ok(CaseM {
-                m,
+            Ok(IrsCase {
+                irs_elements: m,
                 world: w,
                 map,
                 fit,
@@ -130,7 +130,8 @@ pub struct CaseSummary {
     pub energy_iterates_j: Vec<f64>,
     /// Final energy (J).
     pub energy_j: f64,
-    /// Average rate of the final plan by the fitted model (Gbit/s).
+    /// Average rate of the final plan by the promise it was made on (Gbit/s): the fitted
+    /// model with the paper's rate model, the exact per-class one by default.
     pub rate_model_gbps: f64,
     /// Average rate on the exact map of the mean SNR, B·log2(1+E\[SNR*\]) (Gbit/s).
     pub rate_map_gbps: f64,
@@ -154,7 +155,7 @@ impl PaperStudy {
                 let p = &qp.plan;
                 let d: Vec<f64> = p.waypoints.iter().map(|q| (q - irs).norm()).collect();
                 out.push(CaseSummary {
-                    irs_elements: c.m,
+                    irs_elements: c.irs_elements,
                     rate_min_gbps: *r,
                     fit_rms_db: c.fit.rms_db,
                     feasible: p.feasible,

@@ -295,7 +295,7 @@ impl Validator<'_> {
         let slot = self.positive("mission.slot_s", mi.slot_s)?;
         let rmin = self.non_negative("mission.rate_min_gbps", mi.rate_min_gbps)?;
         if rmin > 1e6 {
-            // Found by tests/it/fuzz_world.rs: 1e308 Gbit/s overflowed to an infinite bit/s.
+            // A bound, so that the conversion to bit/s stays finite (1e308 Gbit/s would not).
             return Err(self.err(
                 "mission.rate_min_gbps",
                 format!("{rmin} Gbit/s is not a rate (at most 1e6)"),

@@ -312,7 +312,7 @@ pub fn write_paper_figures(study: &PaperStudy, dir: &Path) -> Result<Vec<PathBuf
         out.extend(save(&Fig::Paths(study, j), dir, &path_stem(r), size)?);
     }
     out.extend(save(&Fig::EnIt(study), dir, "en_it", (1000, 620))?);
-    if let Some(c) = study.cases.iter().max_by_key(|c| c.m) {
+    if let Some(c) = study.cases.iter().max_by_key(|c| c.irs_elements) {
         out.extend(save(
             &Fig::Map(&c.world, &c.map, &[], None, false),
             dir,

@@ -20,7 +20,7 @@ where
         "Init: ME and MR initial paths for M ∈ {{{}}}, {}",
         s.cases
             .iter()
-            .map(|c| c.m.to_string())
+            .map(|c| c.irs_elements.to_string())
             .collect::<Vec<_>>()
             .join(", "),
         world_tag(&s.world)
@@ -35,7 +35,10 @@ where
     for (i, c) in s.cases.iter().enumerate() {
         if let Some(p) = &c.mr_path {
             draw_path(&mut chart, p, color(i), false, path_width(i, s.cases.len()))?;
-            legend.push((Mark::Line(color(i), false), format!("MR, M = {}", c.m)));
+            legend.push((
+                Mark::Line(color(i), false),
+                format!("MR, M = {}", c.irs_elements),
+            ));
         }
     }
     if let Some(p) = &s.me_path {
@@ -63,7 +66,7 @@ where
         .cases
         .iter()
         .filter(|c| c.plans.get(j).is_some_and(|p| !p.1.plan.feasible))
-        .map(|c| c.m.to_string())
+        .map(|c| c.irs_elements.to_string())
         .collect();
     let note = if infeasible.is_empty() {
         String::new()
@@ -106,7 +109,7 @@ where
         );
         legend.push((
             Mark::Line(color(i), !p.feasible),
-            format!("M = {} ({init}), {:.0} J", c.m, p.energy_j),
+            format!("M = {} ({init}), {:.0} J", c.irs_elements, p.energy_j),
         ));
     }
     draw_legend(&side, &legend, true)
@@ -135,7 +138,11 @@ where
                 .collect();
             let init = qp.plan.initial.map_or("none", |i| i.name());
             series.push((
-                format!("M = {}, r_min = {} Gbit/s ({init})", c.m, gbps_label(*r)),
+                format!(
+                    "M = {}, r_min = {} Gbit/s ({init})",
+                    c.irs_elements,
+                    gbps_label(*r)
+                ),
                 color(i),
                 n_r > 1 && j % 2 == 1,
                 pts,
