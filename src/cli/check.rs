@@ -1,6 +1,6 @@
 //! `irsbot check`: validate a world file and print a one-screen summary.
 use irsbot::radio::{LosClass, RadioEnv};
-use irsbot::world::linear_to_db;
+use irsbot::world::{linear_to_db, World};
 
 /// Flags of `irsbot check`.
 #[derive(Debug, clap::Args)]
@@ -17,30 +17,44 @@ pub struct CheckArgs {
 pub fn run(args: &CheckArgs) -> anyhow::Result<()> {
     let w = args.world.load()?;
     let env = RadioEnv::new(&w);
+    if args.json {
+        return super::print_json(&summary_json(&w, &env));
+    }
+    print_summary(&w, &env);
+    Ok(())
+}
+
+/// The summary as the one JSON object of `--json`.
+fn summary_json(w: &World, env: &RadioEnv) -> serde_json::Value {
     let start_link = env.link(w.robot.start_m);
     let goal_link = env.link(w.robot.goal_m);
     let straight = (w.robot.goal_m - w.robot.start_m).norm();
     let (nx, ny) = w.map_cells();
-    if args.json {
-        let v = serde_json::json!({
-            "world": w.name,
-            "file": w.source.display().to_string(),
-            "room_m": w.room_m,
-            "obstacles": w.obstacles.len(),
-            "timeslots": w.mission.timeslots,
-            "slot_s": w.mission.slot_s,
-            "deadline_s": w.deadline_s(),
-            "d_max_m": w.d_max_m(),
-            "straight_line_m": straight,
-            "irs_elements": w.irs.elements,
-            "ap_antennas": w.access_point.antennas,
-            "rate_min_bps": w.mission.rate_min_bps,
-            "map_cells": [nx, ny],
-            "start_class": LosClass::of(start_link.los).name(),
-            "goal_class": LosClass::of(goal_link.los).name(),
-        });
-        return super::print_json(&v);
-    }
+    serde_json::json!({
+        "world": w.name,
+        "file": w.source.display().to_string(),
+        "room_m": w.room_m,
+        "obstacles": w.obstacles.len(),
+        "timeslots": w.mission.timeslots,
+        "slot_s": w.mission.slot_s,
+        "deadline_s": w.deadline_s(),
+        "d_max_m": w.d_max_m(),
+        "straight_line_m": straight,
+        "irs_elements": w.irs.elements,
+        "ap_antennas": w.access_point.antennas,
+        "rate_min_bps": w.mission.rate_min_bps,
+        "map_cells": [nx, ny],
+        "start_class": LosClass::of(start_link.los).name(),
+        "goal_class": LosClass::of(goal_link.los).name(),
+    })
+}
+
+/// The one-screen summary for a person.
+fn print_summary(w: &World, env: &RadioEnv) {
+    let start_link = env.link(w.robot.start_m);
+    let goal_link = env.link(w.robot.goal_m);
+    let straight = (w.robot.goal_m - w.robot.start_m).norm();
+    let (nx, ny) = w.map_cells();
     let r = &w.robot;
     println!("world {:?} ({}): valid", w.name, w.source.display());
     println!(
@@ -102,5 +116,4 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<()> {
             env.rate_bps(snr) / 1e9
         );
     }
-    Ok(())
 }

@@ -85,9 +85,27 @@ pub fn execute(
     done: &(dyn Fn(usize) + Sync),
     cancel: &CancelToken,
 ) -> Result<usize, ExperimentError> {
+    let radios = radio_stages(world, todo, opts)?;
+    if cancel.is_cancelled() {
+        return Ok(0);
+    }
+    let plans = plan_stages(&radios, todo, opts)?;
+    if cancel.is_cancelled() {
+        return Ok(0);
+    }
+    let stages = SharedStages { radios, plans };
+    let job = |c: &Combination| stages.episode(c, opts, cancel);
+    run(grid, todo, out, job, done, &|| cancel.is_cancelled())
+}
+
+/// One world and [`RadioStage`] per M of `todo` (in parallel).
+fn radio_stages(
+    world: &World,
+    todo: &[Combination],
+    opts: &SweepOptions,
+) -> Result<BTreeMap<usize, (World, RadioStage)>, ExperimentError> {
     let ms: Vec<usize> = distinct(todo.iter().map(|c| c.irs_elements));
-    let radios: BTreeMap<usize, (World, RadioStage)> = ms
-        .par_iter()
+    ms.par_iter()
         .map(|&m| -> Result<_, ExperimentError> {
             let w = world.with_overrides(&Overrides {
                 irs_elements: Some(m as i64),
@@ -98,15 +116,21 @@ pub fn execute(
             let radio = RadioStage::build_for(&w, opts.plan.rate_model, opts.record);
             Ok((m, (w, radio)))
         })
-        .collect::<Result<_, _>>()?;
-    if cancel.is_cancelled() {
-        return Ok(0);
-    }
+        .collect::<Result<_, _>>()
+}
+
+/// One world and [`PlanStage`] per (M, r_min) of `todo` (in parallel), on the radio stage
+/// of its M; r_min is keyed by its bits.
+fn plan_stages(
+    radios: &BTreeMap<usize, (World, RadioStage)>,
+    todo: &[Combination],
+    opts: &SweepOptions,
+) -> Result<BTreeMap<(usize, u64), (World, PlanStage)>, ExperimentError> {
     let pairs: Vec<(usize, u64)> = distinct(
         todo.iter()
             .map(|c| (c.irs_elements, c.rate_min_gbps.to_bits())),
     );
-    let plans: BTreeMap<(usize, u64), (World, PlanStage)> = pairs
+    pairs
         .par_iter()
         .map(|&(m, r)| -> Result<_, ExperimentError> {
             let (wm, radio) = &radios[&m];
@@ -117,11 +141,26 @@ pub fn execute(
             let plan = PlanStage::build(&w, radio, &opts.plan, &opts.qos);
             Ok(((m, r), (w, plan)))
         })
-        .collect::<Result<_, _>>()?;
-    if cancel.is_cancelled() {
-        return Ok(0);
-    }
-    let job = |c: &Combination| -> Result<EpisodeSummary, ExperimentError> {
+        .collect::<Result<_, _>>()
+}
+
+/// The stages the episodes of a sweep share: one radio stage per M, one plan stage per
+/// (M, r_min), each with its world.
+struct SharedStages {
+    radios: BTreeMap<usize, (World, RadioStage)>,
+    plans: BTreeMap<(usize, u64), (World, PlanStage)>,
+}
+
+impl SharedStages {
+    /// The episode of combination `c` ([`pipeline::simulate`] on its shared stages), recorded
+    /// to its default path if the options say so.
+    fn episode(
+        &self,
+        c: &Combination,
+        opts: &SweepOptions,
+        cancel: &CancelToken,
+    ) -> Result<EpisodeSummary, ExperimentError> {
+        let (plans, radios) = (&self.plans, &self.radios);
         let (w, plan) = &plans[&(c.irs_elements, c.rate_min_gbps.to_bits())];
         let radio = &radios[&c.irs_elements].1;
         let recording = if opts.record {
@@ -149,8 +188,7 @@ pub fn execute(
             },
         )?;
         Ok(report.summary)
-    };
-    run(grid, todo, out, job, done, &|| cancel.is_cancelled())
+    }
 }
 
 /// The distinct values in first-appearance order.
