@@ -109,7 +109,7 @@ fn write_atomically(
 /// Renders `fig` to memory and encodes it as PNG at `out` with the best deflate level and
 /// adaptive filters (about half the size of plotters' default encoding; the `png` crate, so
 /// plotters' own `image`-based encoder is not needed).
-fn save_png(fig: &Fig<'_>, out: &Path, size: (u32, u32)) -> Result<(), FigureError> {
+fn save_png(fig: &Figure<'_>, out: &Path, size: (u32, u32)) -> Result<(), FigureError> {
     register_font();
     write_atomically(out, "png", |tmp| {
         let mut buf = vec![0u8; size.0 as usize * size.1 as usize * 3];
@@ -133,7 +133,7 @@ fn save_png(fig: &Fig<'_>, out: &Path, size: (u32, u32)) -> Result<(), FigureErr
 
 /// Writes `fig` as `<dir>/<stem>.png` and `<dir>/<stem>.svg`.
 fn save(
-    fig: &Fig<'_>,
+    fig: &Figure<'_>,
     dir: &Path,
     stem: &str,
     size: (u32, u32),
@@ -186,7 +186,7 @@ fn map_png(
     shadows: bool,
 ) -> Result<(), FigureError> {
     save_png(
-        &Fig::Map(world, map, overlays, Some(title), shadows),
+        &Figure::Map(world, map, overlays, Some(title), shadows),
         out,
         map::map_size(world),
     )
@@ -220,7 +220,7 @@ enum Mark {
 }
 
 /// The figures and the data they draw.
-enum Fig<'a> {
+enum Figure<'a> {
     Init(&'a PaperStudy),
     Paths(&'a PaperStudy, usize),
     EnIt(&'a PaperStudy),
@@ -253,19 +253,19 @@ fn world_tag(w: &World) -> String {
     )
 }
 
-fn draw<DB: DrawingBackend>(fig: &Fig<'_>, root: &DrawingArea<DB, Shift>) -> DrawResult<()>
+fn draw<DB: DrawingBackend>(fig: &Figure<'_>, root: &DrawingArea<DB, Shift>) -> DrawResult<()>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
     match fig {
-        Fig::Init(s) => paper::draw_init(s, root),
-        Fig::Paths(s, j) => paper::draw_paths(s, *j, root),
-        Fig::EnIt(s) => paper::draw_en_it(s, root),
-        Fig::Energy(rows, w) => sweep::draw_energy(rows, w, root),
-        Fig::Rate(rows, w) => sweep::draw_rate(rows, w, root),
-        Fig::Frontier(rows, w, p) => sweep::draw_frontier(rows, w, *p, root),
-        Fig::Map(w, m, o, t, sh) => map::draw_radio_map(w, m, o, *t, *sh, root),
+        Figure::Init(s) => paper::draw_init(s, root),
+        Figure::Paths(s, j) => paper::draw_paths(s, *j, root),
+        Figure::EnIt(s) => paper::draw_en_it(s, root),
+        Figure::Energy(rows, w) => sweep::draw_energy(rows, w, root),
+        Figure::Rate(rows, w) => sweep::draw_rate(rows, w, root),
+        Figure::Frontier(rows, w, p) => sweep::draw_frontier(rows, w, *p, root),
+        Figure::Map(w, m, o, t, sh) => map::draw_radio_map(w, m, o, *t, *sh, root),
     }
 }
 
@@ -305,16 +305,16 @@ where
 /// Returns the files written.
 pub fn write_paper_figures(study: &PaperStudy, dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
     let size = map::map_size(&study.world);
-    let mut out = save(&Fig::Init(study), dir, "init", size)?;
+    let mut out = save(&Figure::Init(study), dir, "init", size)?;
     let n_r = study.cases.first().map_or(0, |c| c.plans.len());
     for j in 0..n_r {
         let r = study.cases[0].plans[j].0;
-        out.extend(save(&Fig::Paths(study, j), dir, &path_stem(r), size)?);
+        out.extend(save(&Figure::Paths(study, j), dir, &path_stem(r), size)?);
     }
-    out.extend(save(&Fig::EnIt(study), dir, "en_it", (1000, 620))?);
+    out.extend(save(&Figure::EnIt(study), dir, "en_it", (1000, 620))?);
     if let Some(c) = study.cases.iter().max_by_key(|c| c.irs_elements) {
         out.extend(save(
-            &Fig::Map(&c.world, &c.map, &[], None, false),
+            &Figure::Map(&c.world, &c.map, &[], None, false),
             dir,
             "radio_map",
             size,
@@ -332,19 +332,19 @@ pub fn write_sweep_figures(
     dir: &Path,
 ) -> Result<Vec<PathBuf>, FigureError> {
     let mut out = save(
-        &Fig::Energy(rows, world),
+        &Figure::Energy(rows, world),
         dir,
         "energy_planned_realised",
         (1000, 700),
     )?;
     out.extend(save(
-        &Fig::Rate(rows, world),
+        &Figure::Rate(rows, world),
         dir,
         "rate_vs_rmin",
         (1000, 700),
     )?);
     out.extend(save(
-        &Fig::Frontier(rows, world, confidence),
+        &Figure::Frontier(rows, world, confidence),
         dir,
         "qos_frontier",
         (1000, 620),

@@ -8,13 +8,15 @@ use crate::experiments::stats::{cell_stats, frontier};
 use crate::pipeline::EpisodeSummary;
 
 /// The distinct M of the rows, sorted.
-pub(super) fn ms_of(rows: &[EpisodeSummary]) -> Vec<usize> {
+pub(super) fn irs_sizes_of(rows: &[EpisodeSummary]) -> Vec<usize> {
     let mut ms: Vec<usize> = rows.iter().map(|r| r.irs_elements).collect();
     ms.sort_unstable();
     ms.dedup();
     ms
 }
 
+/// The span [lo, hi] of the values widened on each side by `pad_frac` of its width, at least
+/// by 1e-3 · max(|hi|, 1) (so that one value still spans something); (0, 1) for no value.
 pub(super) fn range_of(v: impl Iterator<Item = f64>, pad_frac: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for x in v {
@@ -48,7 +50,7 @@ where
     let title = format!(
         "Planned vs realised energy, world \"{world}\", {} episodes (r_min ∈ {{{}}} Gbit/s){}",
         ran.len(),
-        rmins_of(rows),
+        rate_mins_label(rows),
         qos_tag(rows)
     );
     let mut chart = xy_chart(
@@ -66,7 +68,7 @@ where
         ))?
         .label("realised = planned")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
-    for (i, m) in ms_of(rows).into_iter().enumerate() {
+    for (i, m) in irs_sizes_of(rows).into_iter().enumerate() {
         let c = color(i);
         let pts: Vec<(f64, f64)> = ran
             .iter()
@@ -97,7 +99,8 @@ pub(super) fn qos_tag(rows: &[EpisodeSummary]) -> String {
     format!(", QoS {q}")
 }
 
-pub(super) fn rmins_of(rows: &[EpisodeSummary]) -> String {
+/// The distinct r_min of the rows, sorted, as a comma-separated label (Gbit/s).
+pub(super) fn rate_mins_label(rows: &[EpisodeSummary]) -> String {
     let mut r: Vec<f64> = rows.iter().map(|r| r.rate_min_gbps).collect();
     r.sort_by(f64::total_cmp);
     r.dedup();
@@ -115,7 +118,7 @@ pub(super) fn draw_rate<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let ms = ms_of(rows);
+    let ms = irs_sizes_of(rows);
     let (rlo, rhi) = range_of(rows.iter().map(|r| r.rate_min_gbps), 0.15);
     let (ylo, yhi) = range_of(
         rows.iter()
@@ -242,7 +245,7 @@ where
     let (rlo, rhi) = range_of(rows.iter().map(|r| r.rate_min_gbps), 0.1);
     let title = format!(
         "QoS frontier, world \"{world}\", swept r_min ∈ {{{}}} Gbit/s{}",
-        rmins_of(rows),
+        rate_mins_label(rows),
         qos_tag(rows)
     );
     let mut chart = ChartBuilder::on(root)
