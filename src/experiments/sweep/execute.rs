@@ -98,12 +98,18 @@ pub fn execute(
     run(grid, todo, out, job, done, &|| cancel.is_cancelled())
 }
 
+/// Each M's world and radio stage.
+type RadioStages = BTreeMap<usize, (World, RadioStage)>;
+
+/// Each (M, r_min)'s world and plan stage, r_min by its bits.
+type PlanStages = BTreeMap<(usize, u64), (World, PlanStage)>;
+
 /// One world and [`RadioStage`] per M of `todo` (in parallel).
 fn radio_stages(
     world: &World,
     todo: &[Combination],
     opts: &SweepOptions,
-) -> Result<BTreeMap<usize, (World, RadioStage)>, ExperimentError> {
+) -> Result<RadioStages, ExperimentError> {
     let ms: Vec<usize> = distinct(todo.iter().map(|c| c.irs_elements));
     ms.par_iter()
         .map(|&m| -> Result<_, ExperimentError> {
@@ -122,10 +128,10 @@ fn radio_stages(
 /// One world and [`PlanStage`] per (M, r_min) of `todo` (in parallel), on the radio stage
 /// of its M; r_min is keyed by its bits.
 fn plan_stages(
-    radios: &BTreeMap<usize, (World, RadioStage)>,
+    radios: &RadioStages,
     todo: &[Combination],
     opts: &SweepOptions,
-) -> Result<BTreeMap<(usize, u64), (World, PlanStage)>, ExperimentError> {
+) -> Result<PlanStages, ExperimentError> {
     let pairs: Vec<(usize, u64)> = distinct(
         todo.iter()
             .map(|c| (c.irs_elements, c.rate_min_gbps.to_bits())),
@@ -147,8 +153,8 @@ fn plan_stages(
 /// The stages the episodes of a sweep share: one radio stage per M, one plan stage per
 /// (M, r_min), each with its world.
 struct SharedStages {
-    radios: BTreeMap<usize, (World, RadioStage)>,
-    plans: BTreeMap<(usize, u64), (World, PlanStage)>,
+    radios: RadioStages,
+    plans: PlanStages,
 }
 
 impl SharedStages {
