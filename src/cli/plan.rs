@@ -313,8 +313,14 @@ impl PlanReport<'_> {
             gbps(p.avg_rate_bps_map_integral)
         );
         if p.feasible && p.avg_rate_bps_map < w.mission.rate_min_bps {
+            let why = match self.stage.options.rate_model {
+                irsbot::rate_model::RateModelKind::Paper => {
+                    " (the paper's fitted model is blind to LOS/NLOS)"
+                }
+                irsbot::rate_model::RateModelKind::LosAware => "",
+            };
             println!(
-                "  note        the exact map rate misses r_min by {:.4} Gbit/s (the fitted model is blind to LOS/NLOS)",
+                "  note        the exact map rate misses r_min by {:.4} Gbit/s{why}",
                 gbps(w.mission.rate_min_bps - p.avg_rate_bps_map)
             );
         }

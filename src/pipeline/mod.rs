@@ -493,6 +493,9 @@ pub fn default_recording_path(world: &World, seed: u64) -> PathBuf {
         .collect();
     PathBuf::from("recordings").join(format!(
         "{}-M{}-r{}-s{}.mcap",
-        name, world.irs.elements, world.mission.rate_min_gbps(), seed
+        name,
+        world.irs.elements,
+        world.mission.rate_min_gbps(),
+        seed
     ))
 }

@@ -394,7 +394,8 @@ impl Validator<'_> {
                 return Err(self.err(
                     "sim.blend_s",
                     format!(
-                        "{b} s is shorter than the physics step sim.step_s = {step} s (0 turns                          the blend off): the tracker could not follow the ramp"
+                        "{b} s is shorter than the physics step sim.step_s = {step} s (0 turns \
+                         the blend off): the tracker could not follow the ramp"
                     ),
                 ));
             }
