@@ -6,20 +6,32 @@
 //! - [`tracker`]: the feed-forward + PD controller that follows a
 //!   [`crate::trajectory::Reference`].
 //! - [`episode`]: [`run_episode`], which steps all of it and reports to an
-//!   [`EpisodeObserver`] (the recorder is one; the simulator itself prints nothing).
+//!   [`EpisodeObserver`] (the recorder is one; the simulator itself prints nothing); the
+//!   loop is an episode runner whose parts each own their state: the radio
+//!   (`radio_meter`), the energy drawn and planned ([`energy`]), contacts and clearance
+//!   ([`contacts`]), the plan in force and its replans ([`replanning`]).
 //!
 //! The determinism contract is in [`physics`].
 
+pub mod contacts;
+pub mod energy;
 pub mod episode;
 pub mod motor;
+pub mod observer;
 pub mod physics;
+mod radio_meter;
+pub mod replanning;
+mod runner;
 pub mod tracker;
 
+pub use contacts::CollisionRecord;
+pub use energy::{EnergyBreakdown, RampCost};
 pub use episode::{
-    run_episode, run_episode_replanning, CollisionRecord, EnergyBreakdown, Episode,
-    EpisodeObserver, EpisodeOptions, EpisodeStart, RampCost, Replanned, Replanner, SimError,
-    SlotSample, SlotState, Telemetry,
+    run_episode, run_episode_replanning, Episode, EpisodeOptions, SimError, STICTION_SPEED_MPS,
+    WAITING_SLOT_M,
 };
 pub use motor::{DcDrive, DriveError, DriveOutput};
+pub use observer::{slot_los, EpisodeObserver, EpisodeStart, SlotSample, Telemetry};
 pub use physics::{Contact, PhysicsScene};
+pub use replanning::{Replanned, Replanner, SlotState};
 pub use tracker::{Tracker, TrackerGains};
