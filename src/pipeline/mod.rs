@@ -24,6 +24,7 @@ use crate::sim::{
 };
 use crate::world::World;
 
+pub mod finite;
 mod planned_energy;
 mod replan;
 mod summary;

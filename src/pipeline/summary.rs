@@ -324,80 +324,11 @@ impl EpisodeSummary {
         self.elapsed_ms = episode_ms;
     }
 
-    /// Every number of the summary that is a float, by name (for the finiteness check).
-    fn floats(&self) -> [(&'static str, Option<f64>); 40] {
-        [
-            ("replan_confidence", self.replan_confidence),
-            (
-                "energy_gap_speed_profile_j",
-                self.energy_gap_speed_profile_j,
-            ),
-            ("energy_gap_copper_j", self.energy_gap_copper_j),
-            ("energy_gap_work_j", self.energy_gap_work_j),
-            ("energy_gap_braking_j", self.energy_gap_braking_j),
-            ("rate_min_gbps", Some(self.rate_min_gbps)),
-            ("energy_planned_executed_j", self.energy_planned_executed_j),
-            ("replan_max_ms", self.replan_max_ms),
-            ("replan_mean_ms", self.replan_mean_ms),
-            ("rate_min_bps", Some(self.rate_min_bps)),
-            ("qos_margin_gbps", Some(self.qos_margin_gbps)),
-            ("fit_rms_db", self.fit_rms_db),
-            ("energy_planned_j", Some(self.energy_planned_j)),
-            ("energy_realised_j", self.energy_realised_j),
-            ("energy_gap_j", self.energy_gap_j),
-            ("energy_gap_waiting_j", self.energy_gap_waiting_j),
-            ("energy_regenerated_j", self.energy_regenerated_j),
-            ("avg_rate_bps_model", Some(self.avg_rate_bps_model)),
-            (
-                "avg_rate_bps_map_planned",
-                Some(self.avg_rate_bps_map_planned),
-            ),
-            (
-                "avg_rate_bps_map_integral_planned",
-                Some(self.avg_rate_bps_map_integral_planned),
-            ),
-            (
-                "avg_rate_bps_mean_planned",
-                Some(self.avg_rate_bps_mean_planned),
-            ),
-            ("avg_rate_bps_map", self.avg_rate_bps_map),
-            ("avg_rate_bps_realised", self.avg_rate_bps_realised),
-            ("bits_delivered", self.bits_delivered),
-            (
-                "avg_rate_bps_realised_waypoints",
-                self.avg_rate_bps_realised_waypoints,
-            ),
-            (
-                "avg_rate_bps_map_waypoints",
-                self.avg_rate_bps_map_waypoints,
-            ),
-            ("first_collision_s", self.first_collision_s),
-            ("deepest_penetration_m", self.deepest_penetration_m),
-            ("min_clearance_m", self.min_clearance_m),
-            ("rms_tracking_error_m", self.rms_tracking_error_m),
-            ("max_tracking_error_m", self.max_tracking_error_m),
-            ("max_waypoint_error_m", self.max_waypoint_error_m),
-            ("map_ms", Some(self.map_ms)),
-            ("fit_ms", Some(self.fit_ms)),
-            ("model_ms", Some(self.model_ms)),
-            ("graph_ms", Some(self.graph_ms)),
-            ("sco_ms", Some(self.sco_ms)),
-            ("plan_ms", Some(self.plan_ms)),
-            ("episode_ms", Some(self.episode_ms)),
-            ("elapsed_ms", Some(self.elapsed_ms)),
-        ]
-    }
-
     /// One line of JSON (no newline). Refuses a summary with a NaN or infinite number, which
-    /// JSON cannot hold (serde_json would write `null` and the line would not read back).
+    /// JSON cannot hold (serde_json would write `null` and the line would not read back): the
+    /// check walks the serialisation itself ([`super::finite`]), so it sees every field.
     pub fn to_json_line(&self) -> Result<String, NonFinite> {
-        if let Some((key, _)) = self
-            .floats()
-            .into_iter()
-            .find(|(_, x)| x.is_some_and(|x| !x.is_finite()))
-        {
-            return Err(NonFinite { key });
-        }
+        super::finite::check(self).map_err(|e| NonFinite { key: e.path })?;
         Ok(serde_json::to_string(self).expect("a summary serialises"))
     }
 }
@@ -406,6 +337,30 @@ impl EpisodeSummary {
 #[derive(Debug, thiserror::Error)]
 #[error("internal error: the summary's {key} is not a finite number")]
 pub struct NonFinite {
-    /// The field.
-    pub key: &'static str,
+    /// The field's JSON key.
+    pub key: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::PlanOptions;
+    use crate::qos::QosOptions;
+
+    /// A NaN or infinite number anywhere in the summary is refused, naming its key.
+    #[test]
+    fn a_non_finite_number_is_refused_by_name() {
+        let w = World::from_file("worlds/paper.toml").expect("world");
+        let opts = PlanOptions::paper();
+        let radio = RadioStage::build_for(&w, opts.rate_model, false);
+        let plan = PlanStage::build(&w, &radio, &opts, &QosOptions::default());
+        let good = EpisodeSummary::new(&w, 0, &radio, &plan);
+        assert!(good.to_json_line().is_ok());
+        let mut s = good.clone();
+        s.energy_planned_j = f64::NAN;
+        assert_eq!(s.to_json_line().unwrap_err().key, "energy_planned_j");
+        let mut s = good;
+        s.min_clearance_m = Some(f64::NEG_INFINITY);
+        assert_eq!(s.to_json_line().unwrap_err().key, "min_clearance_m");
+    }
 }
