@@ -91,7 +91,7 @@ pub fn run(args: &FiguresArgs) -> anyhow::Result<()> {
     if let Some(rows) = &rows {
         let name = rows
             .first()
-            .map(|r| r.world.clone())
+            .map(|r| r.setup.world.clone())
             .filter(|n| !n.is_empty())
             .unwrap_or_else(|| world.name.clone());
         files.extend(figures::write_sweep_figures(

@@ -89,7 +89,7 @@ fn summary_text(world: &World, run: &Run) -> String {
         .as_ref()
         .zip(run.report.recording.as_ref())
         .map(|(e, r)| (e, r, run.report.messages));
-    let elapsed_ms = sm.elapsed_ms;
+    let elapsed_ms = sm.timings.elapsed_ms;
     use std::fmt::Write;
     let mut s = String::new();
     let m = &world.mission;
@@ -136,7 +136,7 @@ fn summary_text(world: &World, run: &Run) -> String {
             s,
             "episode     skipped: no path meets r_min by the promise in force ({}; best model rate \
              {} Gbit/s, exact map {} Gbit/s, r_min {} Gbit/s)",
-            sm.qos,
+            sm.setup.qos,
             gbps(p.avg_rate_bps_model),
             gbps(p.avg_rate_bps_map),
             gbps(m.rate_min_bps)
@@ -154,13 +154,13 @@ fn summary_text(world: &World, run: &Run) -> String {
         return s;
     };
     let gap = ep.energy_gap_j();
-    if sm.replan != pipeline::ReplanMode::Off {
+    if sm.setup.replan != pipeline::ReplanMode::Off {
         let times: Vec<f64> = ep.replans.iter().map(|r| r.solve_ms).collect();
         let _ = writeln!(
             s,
             "replanning  {}: {} replan(s) ({} short of the budget left), re-solve mean {:.1} ms, \
              max {:.1} ms; the initial plan was {:.1} J, the slots as executed {:.1} J",
-            sm.replan.name(),
+            sm.setup.replan.name(),
             ep.replans.len(),
             ep.replans.iter().filter(|r| !r.feasible).count(),
             times.iter().sum::<f64>() / times.len().max(1) as f64,
@@ -251,7 +251,7 @@ fn summary_text(world: &World, run: &Run) -> String {
     let _ = writeln!(
         s,
         "elapsed     {:.0} ms (map {:.0}, model {:.0}, plan {:.0} [graph {:.0}, SCO {:.0}], episode + recording {:.0})",
-        elapsed_ms, sm.map_ms, sm.model_ms, sm.plan_ms, sm.graph_ms, sm.sco_ms, sm.episode_ms
+        elapsed_ms, sm.timings.map_ms, sm.timings.model_ms, sm.timings.plan_ms, sm.timings.graph_ms, sm.timings.sco_ms, sm.timings.episode_ms
     );
     s
 }

@@ -88,7 +88,7 @@ pub struct CellStats {
 pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
     let mut keys: Vec<(usize, u64)> = Vec::new();
     for r in rows {
-        let k = (r.irs_elements, r.rate_min_gbps.to_bits());
+        let k = (r.setup.irs_elements, r.setup.rate_min_gbps.to_bits());
         if !keys.contains(&k) {
             keys.push(k);
         }
@@ -98,21 +98,33 @@ pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
         .map(|&(m, rb)| {
             let g: Vec<&EpisodeSummary> = rows
                 .iter()
-                .filter(|r| r.irs_elements == m && r.rate_min_gbps.to_bits() == rb)
+                .filter(|r| r.setup.irs_elements == m && r.setup.rate_min_gbps.to_bits() == rb)
                 .collect();
-            let real: Vec<f64> = g.iter().filter_map(|r| r.avg_rate_bps_realised).collect();
-            let maps: Vec<f64> = g.iter().map(|r| r.avg_rate_bps_map_planned).collect();
-            let er: Vec<f64> = g.iter().filter_map(|r| r.energy_realised_j).collect();
+            let real: Vec<f64> = g
+                .iter()
+                .filter_map(|r| r.radio.avg_rate_bps_realised)
+                .collect();
+            let maps: Vec<f64> = g
+                .iter()
+                .map(|r| r.planned_rates.avg_rate_bps_map_planned)
+                .collect();
+            let er: Vec<f64> = g
+                .iter()
+                .filter_map(|r| r.energy.energy_realised_j)
+                .collect();
             let ep: Vec<f64> = g.iter().map(|r| r.energy_planned_j).collect();
-            let model: Vec<f64> = g.iter().map(|r| r.avg_rate_bps_model).collect();
+            let model: Vec<f64> = g
+                .iter()
+                .map(|r| r.planned_rates.avg_rate_bps_model)
+                .collect();
             CellStats {
                 irs_elements: m,
                 rate_min_gbps: f64::from_bits(rb),
                 seeds: g.len(),
-                feasible: g.iter().any(|r| r.feasible),
-                met: g.iter().filter(|r| r.qos_met == Some(true)).count(),
+                feasible: g.iter().any(|r| r.plan.feasible),
+                met: g.iter().filter(|r| r.radio.qos_met == Some(true)).count(),
                 met_lower_bound: wilson_lower_bound(
-                    g.iter().filter(|r| r.qos_met == Some(true)).count(),
+                    g.iter().filter(|r| r.radio.qos_met == Some(true)).count(),
                     g.len(),
                     0.95,
                 ),

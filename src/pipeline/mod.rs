@@ -286,8 +286,8 @@ pub fn simulate(
     let (seed, recording, cancel) = (o.seed, o.recording, &o.cancel);
     let p = plan.plan();
     let mut summary = EpisodeSummary::new(world, seed, radio, plan);
-    summary.replan = o.replan.mode;
-    summary.replan_confidence = o.replan.confidence;
+    summary.setup.replan = o.replan.mode;
+    summary.setup.replan_confidence = o.replan.confidence;
     let mut receding = plan.receding(o.replan);
     let eo = EpisodeOptions {
         averaging: Some(plan.promise.average),
@@ -376,7 +376,7 @@ fn record_episode_metadata(
 ) -> Result<(), RecordError> {
     let opt = |x: Option<f64>| x.map_or_else(|| "none".to_string(), |v| v.to_string());
     let entries: BTreeMap<String, String> = [
-        ("world", s.world.clone()),
+        ("world", s.setup.world.clone()),
         // The file's name, not the path as typed: the same episode, run from anywhere,
         // records the same bytes.
         (
@@ -386,20 +386,24 @@ fn record_episode_metadata(
                 .file_name()
                 .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
         ),
-        ("irs_elements", s.irs_elements.to_string()),
-        ("rate_min_gbps", s.rate_min_gbps.to_string()),
-        ("seed", s.seed.to_string()),
+        ("irs_elements", s.setup.irs_elements.to_string()),
+        ("rate_min_gbps", s.setup.rate_min_gbps.to_string()),
+        ("seed", s.setup.seed.to_string()),
         ("rate_model", plan_rate_model.to_string()),
-        ("qos", s.qos.clone()),
-        ("plan_status", format!("{:?}", s.plan_status).to_lowercase()),
-        ("feasible", s.feasible.to_string()),
+        ("qos", s.setup.qos.clone()),
+        (
+            "plan_status",
+            format!("{:?}", s.plan.plan_status).to_lowercase(),
+        ),
+        ("feasible", s.plan.feasible.to_string()),
         ("energy_planned_j", s.energy_planned_j.to_string()),
-        ("energy_realised_j", opt(s.energy_realised_j)),
-        ("avg_rate_bps_realised", opt(s.avg_rate_bps_realised)),
-        ("avg_rate_bps_map", opt(s.avg_rate_bps_map)),
+        ("energy_realised_j", opt(s.energy.energy_realised_j)),
+        ("avg_rate_bps_realised", opt(s.radio.avg_rate_bps_realised)),
+        ("avg_rate_bps_map", opt(s.radio.avg_rate_bps_map)),
         (
             "qos_met",
-            s.qos_met
+            s.radio
+                .qos_met
                 .map_or_else(|| "none".to_string(), |b| b.to_string()),
         ),
         ("irsbot_version", env!("CARGO_PKG_VERSION").to_string()),
@@ -460,7 +464,7 @@ pub fn run(world: &World, opts: &Options) -> Result<Run, PipelineError> {
             cancel: opts.cancel.clone(),
         },
     )?;
-    report.summary.elapsed_ms = ms(t0);
+    report.summary.timings.elapsed_ms = ms(t0);
     Ok(Run {
         radio,
         plan,

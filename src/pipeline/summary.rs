@@ -18,6 +18,46 @@ use crate::world::World;
 /// nothing was simulated (`episode_skipped`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeSummary {
+    /// What was run: the world, its overrides, the seed and the planner's and replanner's settings.
+    #[serde(flatten)]
+    pub setup: SummarySetup,
+    /// How planning went.
+    #[serde(flatten)]
+    pub plan: PlanSummary,
+    /// No episode was simulated (infeasible plan).
+    pub episode_skipped: bool,
+    /// Planned energy of the initial plan (J): eq. en_mot, plus the acceleration term with
+    /// `energy_model` = `drive`.
+    pub energy_planned_j: f64,
+    /// Planned energy of the slots as executed: each slot's by the plan in force when it began
+    /// (J; the initial plan's without replans).
+    #[serde(default)]
+    pub energy_planned_executed_j: Option<f64>,
+    /// The replans of the episode (`None` when it was skipped).
+    #[serde(flatten)]
+    pub replanning: ReplanSummary,
+    /// The realised energy and its gap to the plan (`None` when the episode was skipped).
+    #[serde(flatten)]
+    pub energy: EnergySummary,
+    /// The plan's average rates, by its promise and on the exact map.
+    #[serde(flatten)]
+    pub planned_rates: PlannedRates,
+    /// The realised radio along the driven path (`None` when the episode was skipped).
+    #[serde(flatten)]
+    pub radio: RealisedRadio,
+    /// Contacts, clearance and tracking of the driven path (`None` when the episode was skipped).
+    #[serde(flatten)]
+    pub motion: MotionSummary,
+    /// The recording, if one was written.
+    pub recording: Option<String>,
+    /// Wall-clock timings (ms; the only fields that are not deterministic).
+    #[serde(flatten)]
+    pub timings: Timings,
+}
+
+/// What was run: the world, its overrides, the seed and the planner's and replanner's settings. A flattened part of [`EpisodeSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SummarySetup {
     /// World name.
     pub world: String,
     /// M.
@@ -50,6 +90,11 @@ pub struct EpisodeSummary {
     /// `--replan-confidence`: the probability the re-solves keep, when not the plan's own.
     #[serde(default)]
     pub replan_confidence: Option<f64>,
+}
+
+/// How planning went. A flattened part of [`EpisodeSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanSummary {
     /// True when the plan meets r_min by the promise in force.
     pub feasible: bool,
     /// Initial path of Algorithm 1.
@@ -67,15 +112,11 @@ pub struct EpisodeSummary {
     /// RMS error of the fitted model against the exact map (dB; `None` when the plan did not
     /// use a fitted model).
     pub fit_rms_db: Option<f64>,
-    /// No episode was simulated (infeasible plan).
-    pub episode_skipped: bool,
-    /// Planned energy of the initial plan (J): eq. en_mot, plus the acceleration term with
-    /// `energy_model` = `drive`.
-    pub energy_planned_j: f64,
-    /// Planned energy of the slots as executed: each slot's by the plan in force when it began
-    /// (J; the initial plan's without replans).
-    #[serde(default)]
-    pub energy_planned_executed_j: Option<f64>,
+}
+
+/// The replans of the episode (`None` when it was skipped). A flattened part of [`EpisodeSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReplanSummary {
     /// Replans made during the episode.
     #[serde(default)]
     pub replans: Option<usize>,
@@ -89,6 +130,11 @@ pub struct EpisodeSummary {
     /// The mean re-solve time of the replans (ms).
     #[serde(default)]
     pub replan_mean_ms: Option<f64>,
+}
+
+/// The realised energy and its gap to the plan (`None` when the episode was skipped). A flattened part of [`EpisodeSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnergySummary {
     /// Realised energy ∫(V·i + P0) dt (J).
     pub energy_realised_j: Option<f64>,
     /// Realised minus planned energy of the slots as executed (J).
@@ -112,6 +158,11 @@ pub struct EpisodeSummary {
     pub energy_gap_braking_j: Option<f64>,
     /// Energy fed back while braking (J, ≤ 0).
     pub energy_regenerated_j: Option<f64>,
+}
+
+/// The plan's average rates, by its promise and on the exact map. A flattened part of [`EpisodeSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannedRates {
     /// Average rate of the plan by the promise in force (its rate model and average; bit/s).
     pub avg_rate_bps_model: f64,
     /// Average rate of the plan on the exact mean-SNR map, with the promise's samples and
@@ -122,6 +173,11 @@ pub struct EpisodeSummary {
     pub avg_rate_bps_map_integral_planned: f64,
     /// Average over the plan's waypoints of the mean rate over fading (bit/s).
     pub avg_rate_bps_mean_planned: f64,
+}
+
+/// The realised radio along the driven path (`None` when the episode was skipped). A flattened part of [`EpisodeSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RealisedRadio {
     /// Time average of the exact-map rate along the realised path, (1/(KΔt))·∫ r_map dt over
     /// the physics steps (bit/s).
     pub avg_rate_bps_map: Option<f64>,
@@ -140,6 +196,11 @@ pub struct EpisodeSummary {
     pub avg_rate_bps_map_waypoints: Option<f64>,
     /// Realised throughput ≥ r_min.
     pub qos_met: Option<bool>,
+}
+
+/// Contacts, clearance and tracking of the driven path (`None` when the episode was skipped). A flattened part of [`EpisodeSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MotionSummary {
     /// Contacts, obstacles and walls.
     pub collisions: Option<usize>,
     /// Contacts with obstacles.
@@ -160,8 +221,11 @@ pub struct EpisodeSummary {
     pub max_waypoint_error_m: Option<f64>,
     /// Physics steps.
     pub sim_steps: Option<usize>,
-    /// The recording, if one was written.
-    pub recording: Option<String>,
+}
+
+/// Wall-clock timings (ms; the only fields that are not deterministic). A flattened part of [`EpisodeSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Timings {
     /// Building the radio map (ms).
     pub map_ms: f64,
     /// Fitting the model (ms; 0 when no fit was needed).
@@ -207,74 +271,90 @@ impl EpisodeSummary {
         let qp = &plan.qos_plan;
         let p = &qp.plan;
         EpisodeSummary {
-            world: world.name.clone(),
-            irs_elements: world.irs.elements,
-            rate_min_gbps: world.file.mission.rate_min_gbps,
-            rate_min_bps: world.mission.rate_min_bps,
-            seed,
-            obstacles: plan.options.obstacles,
-            rate_model: plan.options.rate_model,
-            starts: plan.options.starts,
-            energy_model: plan.options.energy_model,
-            qos: qp.qos.clone(),
-            feasible: p.feasible,
-            initial: p.initial,
-            plan_status: p.status.clone(),
-            plan_message: p.message.clone(),
-            plan_iterations: p.iterations.len(),
-            qos_margin_gbps: qp.margin_bps / 1e9,
-            qos_plans_computed: qp.plans_computed,
-            fit_rms_db: match plan.options.rate_model {
-                RateModelKind::Paper => radio.fit.as_ref().map(|f| f.rms_db),
-                RateModelKind::LosAware => None,
+            setup: SummarySetup {
+                world: world.name.clone(),
+                irs_elements: world.irs.elements,
+                rate_min_gbps: world.file.mission.rate_min_gbps,
+                rate_min_bps: world.mission.rate_min_bps,
+                seed,
+                obstacles: plan.options.obstacles,
+                rate_model: plan.options.rate_model,
+                starts: plan.options.starts,
+                energy_model: plan.options.energy_model,
+                qos: qp.qos.clone(),
+                replan: ReplanMode::Off,
+                replan_confidence: None,
             },
-            replan: ReplanMode::Off,
-            replan_confidence: None,
+            plan: PlanSummary {
+                feasible: p.feasible,
+                initial: p.initial,
+                plan_status: p.status.clone(),
+                plan_message: p.message.clone(),
+                plan_iterations: p.iterations.len(),
+                qos_margin_gbps: qp.margin_bps / 1e9,
+                qos_plans_computed: qp.plans_computed,
+                fit_rms_db: match plan.options.rate_model {
+                    RateModelKind::Paper => radio.fit.as_ref().map(|f| f.rms_db),
+                    RateModelKind::LosAware => None,
+                },
+            },
             episode_skipped: true,
             energy_planned_j: p.energy_j,
             energy_planned_executed_j: None,
-            replans: None,
-            replans_short: None,
-            replan_max_ms: None,
-            replan_mean_ms: None,
-            energy_realised_j: None,
-            energy_gap_j: None,
-            waiting_slots: None,
-            energy_gap_waiting_j: None,
-            energy_gap_speed_profile_j: None,
-            energy_gap_copper_j: None,
-            energy_gap_work_j: None,
-            energy_gap_braking_j: None,
-            energy_regenerated_j: None,
-            avg_rate_bps_model: p.avg_rate_bps_model,
-            avg_rate_bps_map_planned: p.avg_rate_bps_map,
-            avg_rate_bps_map_integral_planned: p.avg_rate_bps_map_integral,
-            avg_rate_bps_mean_planned: plan.mean_rate_bps,
-            avg_rate_bps_map: None,
-            avg_rate_bps_realised: None,
-            bits_delivered: None,
-            avg_rate_bps_realised_waypoints: None,
-            avg_rate_bps_map_waypoints: None,
-            qos_met: None,
-            collisions: None,
-            obstacle_collisions: None,
-            wall_collisions: None,
-            first_collision_s: None,
-            deepest_penetration_m: None,
-            min_clearance_m: None,
-            rms_tracking_error_m: None,
-            max_tracking_error_m: None,
-            max_waypoint_error_m: None,
-            sim_steps: None,
+            replanning: ReplanSummary {
+                replans: None,
+                replans_short: None,
+                replan_max_ms: None,
+                replan_mean_ms: None,
+            },
+            energy: EnergySummary {
+                energy_realised_j: None,
+                energy_gap_j: None,
+                waiting_slots: None,
+                energy_gap_waiting_j: None,
+                energy_gap_speed_profile_j: None,
+                energy_gap_copper_j: None,
+                energy_gap_work_j: None,
+                energy_gap_braking_j: None,
+                energy_regenerated_j: None,
+            },
+            planned_rates: PlannedRates {
+                avg_rate_bps_model: p.avg_rate_bps_model,
+                avg_rate_bps_map_planned: p.avg_rate_bps_map,
+                avg_rate_bps_map_integral_planned: p.avg_rate_bps_map_integral,
+                avg_rate_bps_mean_planned: plan.mean_rate_bps,
+            },
+            radio: RealisedRadio {
+                avg_rate_bps_map: None,
+                avg_rate_bps_realised: None,
+                bits_delivered: None,
+                avg_rate_bps_realised_waypoints: None,
+                avg_rate_bps_map_waypoints: None,
+                qos_met: None,
+            },
+            motion: MotionSummary {
+                collisions: None,
+                obstacle_collisions: None,
+                wall_collisions: None,
+                first_collision_s: None,
+                deepest_penetration_m: None,
+                min_clearance_m: None,
+                rms_tracking_error_m: None,
+                max_tracking_error_m: None,
+                max_waypoint_error_m: None,
+                sim_steps: None,
+            },
             recording: None,
-            map_ms: radio.map_ms,
-            fit_ms: radio.fit_ms,
-            model_ms: plan.model_ms,
-            graph_ms: p.graph_ms,
-            sco_ms: p.sco_ms,
-            plan_ms: plan.plan_ms,
-            episode_ms: 0.0,
-            elapsed_ms: 0.0,
+            timings: Timings {
+                map_ms: radio.map_ms,
+                fit_ms: radio.fit_ms,
+                model_ms: plan.model_ms,
+                graph_ms: p.graph_ms,
+                sco_ms: p.sco_ms,
+                plan_ms: plan.plan_ms,
+                episode_ms: 0.0,
+                elapsed_ms: 0.0,
+            },
         }
     }
 
@@ -286,42 +366,42 @@ impl EpisodeSummary {
         episode_ms: f64,
     ) {
         self.episode_skipped = false;
-        self.energy_realised_j = Some(e.energy_realised_j);
-        self.energy_gap_j = Some(e.energy_gap_j());
+        self.energy.energy_realised_j = Some(e.energy_realised_j);
+        self.energy.energy_gap_j = Some(e.energy_gap_j());
         self.energy_planned_executed_j = Some(e.energy_planned_j);
-        self.replans = Some(e.replans.len());
-        self.replans_short = Some(e.replans.iter().filter(|r| !r.feasible).count());
+        self.replanning.replans = Some(e.replans.len());
+        self.replanning.replans_short = Some(e.replans.iter().filter(|r| !r.feasible).count());
         let times: Vec<f64> = e.replans.iter().map(|r| r.solve_ms).collect();
-        self.replan_max_ms = times.iter().copied().reduce(f64::max);
-        self.replan_mean_ms =
+        self.replanning.replan_max_ms = times.iter().copied().reduce(f64::max);
+        self.replanning.replan_mean_ms =
             (!times.is_empty()).then(|| times.iter().sum::<f64>() / times.len() as f64);
-        self.waiting_slots = Some(e.waiting_slots);
-        self.energy_gap_waiting_j = Some(e.energy_gap_waiting_j());
+        self.energy.waiting_slots = Some(e.waiting_slots);
+        self.energy.energy_gap_waiting_j = Some(e.energy_gap_waiting_j());
         let b = &e.energy_breakdown;
-        self.energy_gap_speed_profile_j = Some(b.speed_profile_j);
-        self.energy_gap_copper_j = Some(b.copper_j);
-        self.energy_gap_work_j = Some(b.work_j);
-        self.energy_gap_braking_j = Some(b.braking_j);
-        self.energy_regenerated_j = Some(e.energy_regenerated_j);
-        self.avg_rate_bps_map = Some(e.avg_rate_bps_map);
-        self.avg_rate_bps_realised = Some(e.avg_rate_bps_realised);
-        self.bits_delivered = Some(e.bits_delivered);
-        self.avg_rate_bps_realised_waypoints = Some(e.avg_rate_bps_realised_waypoints);
-        self.avg_rate_bps_map_waypoints = Some(e.avg_rate_bps_map_waypoints);
-        self.qos_met = Some(e.qos_met);
-        self.collisions = Some(e.collision_count());
-        self.obstacle_collisions = Some(e.obstacle_collisions);
-        self.wall_collisions = Some(e.wall_collisions);
-        self.first_collision_s = e.first_collision_s;
-        self.deepest_penetration_m = Some(e.deepest_penetration_m);
-        self.min_clearance_m = e.min_clearance_m;
-        self.rms_tracking_error_m = Some(e.rms_tracking_error_m);
-        self.max_tracking_error_m = Some(e.max_tracking_error_m);
-        self.max_waypoint_error_m = Some(e.max_waypoint_error_m);
-        self.sim_steps = Some(e.sim_steps);
+        self.energy.energy_gap_speed_profile_j = Some(b.speed_profile_j);
+        self.energy.energy_gap_copper_j = Some(b.copper_j);
+        self.energy.energy_gap_work_j = Some(b.work_j);
+        self.energy.energy_gap_braking_j = Some(b.braking_j);
+        self.energy.energy_regenerated_j = Some(e.energy_regenerated_j);
+        self.radio.avg_rate_bps_map = Some(e.avg_rate_bps_map);
+        self.radio.avg_rate_bps_realised = Some(e.avg_rate_bps_realised);
+        self.radio.bits_delivered = Some(e.bits_delivered);
+        self.radio.avg_rate_bps_realised_waypoints = Some(e.avg_rate_bps_realised_waypoints);
+        self.radio.avg_rate_bps_map_waypoints = Some(e.avg_rate_bps_map_waypoints);
+        self.radio.qos_met = Some(e.qos_met);
+        self.motion.collisions = Some(e.collision_count());
+        self.motion.obstacle_collisions = Some(e.obstacle_collisions);
+        self.motion.wall_collisions = Some(e.wall_collisions);
+        self.motion.first_collision_s = e.first_collision_s;
+        self.motion.deepest_penetration_m = Some(e.deepest_penetration_m);
+        self.motion.min_clearance_m = e.min_clearance_m;
+        self.motion.rms_tracking_error_m = Some(e.rms_tracking_error_m);
+        self.motion.max_tracking_error_m = Some(e.max_tracking_error_m);
+        self.motion.max_waypoint_error_m = Some(e.max_waypoint_error_m);
+        self.motion.sim_steps = Some(e.sim_steps);
         self.recording = recording.map(|p| p.display().to_string());
-        self.episode_ms = episode_ms;
-        self.elapsed_ms = episode_ms;
+        self.timings.episode_ms = episode_ms;
+        self.timings.elapsed_ms = episode_ms;
     }
 
     /// One line of JSON (no newline). Refuses a summary with a NaN or infinite number, which
@@ -360,7 +440,7 @@ mod tests {
         s.energy_planned_j = f64::NAN;
         assert_eq!(s.to_json_line().unwrap_err().key, "energy_planned_j");
         let mut s = good;
-        s.min_clearance_m = Some(f64::NEG_INFINITY);
+        s.motion.min_clearance_m = Some(f64::NEG_INFINITY);
         assert_eq!(s.to_json_line().unwrap_err().key, "min_clearance_m");
     }
 }

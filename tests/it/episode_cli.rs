@@ -32,32 +32,41 @@ fn run_paper_json_and_recording() {
     // The summary reads back as the type that wrote it (every field present, with its type),
     // and a feasible run fills every episode field (`first_collision_s` only on contact).
     let sm: EpisodeSummary = serde_json::from_slice(&o.stdout).expect("one EpisodeSummary");
-    assert!(sm.feasible && !sm.episode_skipped);
+    assert!(sm.plan.feasible && !sm.episode_skipped);
     let episode_fields = [
-        ("energy_realised_j", sm.energy_realised_j.is_some()),
-        ("energy_gap_j", sm.energy_gap_j.is_some()),
-        ("waiting_slots", sm.waiting_slots.is_some()),
-        ("avg_rate_bps_map", sm.avg_rate_bps_map.is_some()),
-        ("avg_rate_bps_realised", sm.avg_rate_bps_realised.is_some()),
-        ("qos_met", sm.qos_met.is_some()),
-        ("collisions", sm.collisions.is_some()),
-        ("min_clearance_m", sm.min_clearance_m.is_some()),
-        ("rms_tracking_error_m", sm.rms_tracking_error_m.is_some()),
-        ("max_tracking_error_m", sm.max_tracking_error_m.is_some()),
-        ("sim_steps", sm.sim_steps.is_some()),
+        ("energy_realised_j", sm.energy.energy_realised_j.is_some()),
+        ("energy_gap_j", sm.energy.energy_gap_j.is_some()),
+        ("waiting_slots", sm.energy.waiting_slots.is_some()),
+        ("avg_rate_bps_map", sm.radio.avg_rate_bps_map.is_some()),
+        (
+            "avg_rate_bps_realised",
+            sm.radio.avg_rate_bps_realised.is_some(),
+        ),
+        ("qos_met", sm.radio.qos_met.is_some()),
+        ("collisions", sm.motion.collisions.is_some()),
+        ("min_clearance_m", sm.motion.min_clearance_m.is_some()),
+        (
+            "rms_tracking_error_m",
+            sm.motion.rms_tracking_error_m.is_some(),
+        ),
+        (
+            "max_tracking_error_m",
+            sm.motion.max_tracking_error_m.is_some(),
+        ),
+        ("sim_steps", sm.motion.sim_steps.is_some()),
         ("recording", sm.recording.is_some()),
     ];
     for (k, present) in episode_fields {
         assert!(present, "{k} is null in a feasible run");
     }
     // Its numbers are consistent with each other.
-    let realised = sm.energy_realised_j.unwrap();
-    assert_eq!(sm.energy_gap_j, Some(realised - sm.energy_planned_j));
+    let realised = sm.energy.energy_realised_j.unwrap();
+    assert_eq!(sm.energy.energy_gap_j, Some(realised - sm.energy_planned_j));
     assert_eq!(
-        sm.qos_met,
-        Some(sm.avg_rate_bps_realised.unwrap() >= sm.rate_min_bps)
+        sm.radio.qos_met,
+        Some(sm.radio.avg_rate_bps_realised.unwrap() >= sm.setup.rate_min_bps)
     );
-    assert_eq!(sm.rate_min_bps, sm.rate_min_gbps * 1e9);
+    assert_eq!(sm.setup.rate_min_bps, sm.setup.rate_min_gbps * 1e9);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     // Every key is written, null or not (serde would read a missing Option as None).
     let written: std::collections::BTreeSet<&String> =
@@ -117,40 +126,40 @@ fn run_paper_text_summary_states_the_json_numbers() {
     };
     let text = run(&pt, false);
     let sm: EpisodeSummary = serde_json::from_str(&run(&pj, true)).expect("summary");
-    let gap = sm.energy_gap_j.unwrap();
+    let gap = sm.energy.energy_gap_j.unwrap();
     let expected = [
         format!(
             "energy      planned {:.1} J, realised {:.1} J: gap {:+.1} J ({:+.2}%)",
             sm.energy_planned_j,
-            sm.energy_realised_j.unwrap(),
+            sm.energy.energy_realised_j.unwrap(),
             gap,
             100.0 * gap / sm.energy_planned_j
         ),
         format!(
             "realised {:.3} Gbit/s (bits delivered over K·Δt; {:.3} at the slot instants) vs r_min {:.3}: QoS {}",
-            sm.avg_rate_bps_realised.unwrap() / 1e9,
-            sm.avg_rate_bps_realised_waypoints.unwrap() / 1e9,
-            sm.rate_min_bps / 1e9,
-            if sm.qos_met.unwrap() { "met" } else { "MISSED" }
+            sm.radio.avg_rate_bps_realised.unwrap() / 1e9,
+            sm.radio.avg_rate_bps_realised_waypoints.unwrap() / 1e9,
+            sm.setup.rate_min_bps / 1e9,
+            if sm.radio.qos_met.unwrap() { "met" } else { "MISSED" }
         ),
         format!(
             "promised {:.3} | exact map along the realised path {:.3} (plan: {:.3})",
-            sm.avg_rate_bps_model / 1e9,
-            sm.avg_rate_bps_map.unwrap() / 1e9,
-            sm.avg_rate_bps_map_planned / 1e9
+            sm.planned_rates.avg_rate_bps_model / 1e9,
+            sm.radio.avg_rate_bps_map.unwrap() / 1e9,
+            sm.planned_rates.avg_rate_bps_map_planned / 1e9
         ),
         format!(
             "tracking    error RMS {:.3} m, max {:.3} m; at the slot times max {:.3} m",
-            sm.rms_tracking_error_m.unwrap(),
-            sm.max_tracking_error_m.unwrap(),
-            sm.max_waypoint_error_m.unwrap()
+            sm.motion.rms_tracking_error_m.unwrap(),
+            sm.motion.max_tracking_error_m.unwrap(),
+            sm.motion.max_waypoint_error_m.unwrap()
         ),
         format!(
             "safety      {} collisions; min clearance to the true ellipses {:.3} m",
-            sm.collisions.unwrap(),
-            sm.min_clearance_m.unwrap()
+            sm.motion.collisions.unwrap(),
+            sm.motion.min_clearance_m.unwrap()
         ),
-        format!("seed {})", sm.seed),
+        format!("seed {})", sm.setup.seed),
         format!("recording   {}", pt.display()),
     ];
     for line in &expected {

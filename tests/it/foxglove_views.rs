@@ -342,10 +342,10 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
     assert_eq!(md["world"], "paper");
     assert_eq!(md["irs_elements"], "64");
     assert_eq!(md["seed"], "0");
-    assert_eq!(md["qos_met"], s.qos_met.unwrap().to_string());
+    assert_eq!(md["qos_met"], s.radio.qos_met.unwrap().to_string());
     assert_eq!(
         md["energy_realised_j"],
-        s.energy_realised_j.unwrap().to_string()
+        s.energy.energy_realised_j.unwrap().to_string()
     );
     assert_eq!(md["irsbot_version"], env!("CARGO_PKG_VERSION"));
     let (mt, toml) = &rec.attachments["paper.toml"];
@@ -384,7 +384,7 @@ fn grids_metadata_attachments_and_an_infeasible_plan() {
         })
         .unwrap();
     let (path, run) = record(&w, "infeasible.mcap");
-    assert!(!run.summary().feasible && run.summary().episode_skipped);
+    assert!(!run.summary().plan.feasible && run.summary().episode_skipped);
     assert_eq!(run.report.recording.as_deref(), Some(path.as_path()));
     let rec = read(&path);
     for t in [

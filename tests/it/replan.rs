@@ -70,8 +70,8 @@ fn slot_replanning_keeps_the_bit_budget_and_reaches_the_goal() {
         "{} m from the goal",
         ep.final_error_m
     );
-    assert_eq!(rep.summary.replans, Some(ep.replans.len()));
-    assert_eq!(rep.summary.replan, ReplanMode::Slot);
+    assert_eq!(rep.summary.replanning.replans, Some(ep.replans.len()));
+    assert_eq!(rep.summary.setup.replan, ReplanMode::Slot);
 }
 
 /// `--replan shortfall` never replans a plan that keeps its budget: with r_min far below what
@@ -262,7 +262,7 @@ fn a_replan_fallback_searches_the_lagrangian_walks_when_mr_misses() {
     )
     .unwrap();
     let s = rep.summary;
-    assert_eq!(s.replans_short, Some(0), "{s:?}");
+    assert_eq!(s.replanning.replans_short, Some(0), "{s:?}");
     assert!(s.energy_planned_executed_j.unwrap() < 1900.0);
 }
 
@@ -348,7 +348,7 @@ fn a_replanning_recording_is_byte_identical() {
     let record = |name: &str| {
         let path = std::env::temp_dir().join(format!("irsbot-{name}-{}.mcap", std::process::id()));
         let rep = recorded_shortfall_episode(&path);
-        assert!(rep.summary.replans.unwrap() > 0);
+        assert!(rep.summary.replanning.replans.unwrap() > 0);
         let bytes = std::fs::read(&path).unwrap();
         let _ = std::fs::remove_file(&path);
         bytes

@@ -62,7 +62,7 @@ fn frontier_takes_the_largest_feasible_and_the_largest_met_r_min() {
     // At 90% M = 64 reaches 2 (bound 0.914); with 20 seeds nothing reaches 95% even when
     // all are met (20/20: bound 0.881), and the frontier says so.
     assert_eq!(frontier(&rows, 0.9)[1].met_max_gbps, Some(2.0));
-    let few: Vec<EpisodeSummary> = rows.iter().filter(|r| r.seed < 20).cloned().collect();
+    let few: Vec<EpisodeSummary> = rows.iter().filter(|r| r.setup.seed < 20).cloned().collect();
     assert_eq!(frontier(&few, 0.95)[0].met_max_gbps, None);
 
     let cells = cell_stats(&rows);

@@ -9,7 +9,7 @@ use crate::pipeline::EpisodeSummary;
 
 /// The distinct M of the rows, sorted.
 pub(super) fn ms_of(rows: &[EpisodeSummary]) -> Vec<usize> {
-    let mut ms: Vec<usize> = rows.iter().map(|r| r.irs_elements).collect();
+    let mut ms: Vec<usize> = rows.iter().map(|r| r.setup.irs_elements).collect();
     ms.sort_unstable();
     ms.dedup();
     ms
@@ -38,11 +38,15 @@ where
 {
     let ran: Vec<&EpisodeSummary> = rows
         .iter()
-        .filter(|r| r.energy_realised_j.is_some())
+        .filter(|r| r.energy.energy_realised_j.is_some())
         .collect();
     let (lo, hi) = range_of(
-        ran.iter()
-            .flat_map(|r| [r.energy_planned_j, r.energy_realised_j.unwrap_or(0.0)]),
+        ran.iter().flat_map(|r| {
+            [
+                r.energy_planned_j,
+                r.energy.energy_realised_j.unwrap_or(0.0),
+            ]
+        }),
         0.05,
     );
     let title = format!(
@@ -70,8 +74,8 @@ where
         let c = color(i);
         let pts: Vec<(f64, f64)> = ran
             .iter()
-            .filter(|r| r.irs_elements == m)
-            .filter_map(|r| r.energy_realised_j.map(|e| (r.energy_planned_j, e)))
+            .filter(|r| r.setup.irs_elements == m)
+            .filter_map(|r| r.energy.energy_realised_j.map(|e| (r.energy_planned_j, e)))
             .collect();
         if pts.is_empty() {
             continue;
@@ -93,12 +97,12 @@ where
 
 /// `, QoS <mode>` of the rows (the paper's `model` when the sweep did not record one).
 pub(super) fn qos_tag(rows: &[EpisodeSummary]) -> String {
-    let q = rows.first().map_or("model", |r| r.qos.as_str());
+    let q = rows.first().map_or("model", |r| r.setup.qos.as_str());
     format!(", QoS {q}")
 }
 
 pub(super) fn rmins_of(rows: &[EpisodeSummary]) -> String {
-    let mut r: Vec<f64> = rows.iter().map(|r| r.rate_min_gbps).collect();
+    let mut r: Vec<f64> = rows.iter().map(|r| r.setup.rate_min_gbps).collect();
     r.sort_by(f64::total_cmp);
     r.dedup();
     r.iter()
@@ -116,15 +120,15 @@ where
     DB::ErrorType: 'static,
 {
     let ms = ms_of(rows);
-    let (rlo, rhi) = range_of(rows.iter().map(|r| r.rate_min_gbps), 0.15);
+    let (rlo, rhi) = range_of(rows.iter().map(|r| r.setup.rate_min_gbps), 0.15);
     let (ylo, yhi) = range_of(
         rows.iter()
-            .filter_map(|r| r.avg_rate_bps_realised.map(|x| x / 1e9))
-            .chain(rows.iter().map(|r| r.rate_min_gbps)),
+            .filter_map(|r| r.radio.avg_rate_bps_realised.map(|x| x / 1e9))
+            .chain(rows.iter().map(|r| r.setup.rate_min_gbps)),
         0.08,
     );
     let seeds = {
-        let mut s: Vec<u64> = rows.iter().map(|r| r.seed).collect();
+        let mut s: Vec<u64> = rows.iter().map(|r| r.setup.seed).collect();
         s.sort_unstable();
         s.dedup();
         s.len()
@@ -158,10 +162,11 @@ where
         let dx = (i as f64 - 0.5 * (nm - 1.0)) * step;
         let pts: Vec<(f64, f64)> = rows
             .iter()
-            .filter(|r| r.irs_elements == m)
+            .filter(|r| r.setup.irs_elements == m)
             .filter_map(|r| {
-                r.avg_rate_bps_realised
-                    .map(|x| (r.rate_min_gbps + dx, x / 1e9))
+                r.radio
+                    .avg_rate_bps_realised
+                    .map(|x| (r.setup.rate_min_gbps + dx, x / 1e9))
             })
             .collect();
         if pts.is_empty() {
@@ -193,7 +198,7 @@ where
     // Infeasible (M, r_min) have no episode: say so in the plot.
     let skipped = rows
         .iter()
-        .filter(|r| r.avg_rate_bps_realised.is_none())
+        .filter(|r| r.radio.avg_rate_bps_realised.is_none())
         .count();
     if skipped > 0 {
         chart.draw_series(std::iter::once(Text::new(
@@ -223,7 +228,7 @@ where
 {
     let f = frontier(rows, confidence);
     let n = f.len().max(1) as f64;
-    let (rlo, rhi) = range_of(rows.iter().map(|r| r.rate_min_gbps), 0.1);
+    let (rlo, rhi) = range_of(rows.iter().map(|r| r.setup.rate_min_gbps), 0.1);
     let title = format!(
         "QoS frontier, world \"{world}\", swept r_min ∈ {{{}}} Gbit/s{}",
         rmins_of(rows),
