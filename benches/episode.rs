@@ -32,7 +32,10 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let _ = std::fs::remove_file(&out);
             let opts = pipeline::Options {
-                recording: Some(out.clone()),
+                episode: pipeline::EpisodeConfig {
+                    recording: Some(out.clone()),
+                    ..Default::default()
+                },
                 ..Default::default()
             };
             black_box(pipeline::run(&world, &opts).expect("run"))

@@ -60,10 +60,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let opts = pipeline::Options {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
-        recording: Some(path),
-        replan: args.replanning.policy(&args.planner)?,
-        cancel,
-        ..Default::default()
+        episode: pipeline::EpisodeConfig {
+            recording: Some(path),
+            replan: args.replanning.policy(&args.planner)?,
+            cancel,
+            ..Default::default()
+        },
     };
     let run = pipeline::run(&world, &opts)?;
     if args.json {

@@ -608,9 +608,9 @@ pub fn execute(
             w,
             radio,
             plan,
-            &pipeline::SimulateOptions {
-                seed: c.seed,
-                recording: recording.as_deref(),
+            &pipeline::EpisodeConfig {
+                seed: Some(c.seed),
+                recording,
                 gains: TrackerGains::default(),
                 replan: opts.replan,
                 cancel: cancel.clone(),

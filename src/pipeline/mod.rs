@@ -9,7 +9,7 @@
 //! between stages and at every physics step.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use crate::cancel::CancelToken;
@@ -57,13 +57,23 @@ pub enum PipelineError {
     },
 }
 
-/// What an episode needs beyond the world file.
+/// What a run needs beyond the world file: how to plan, and how to run the episode.
 #[derive(Debug, Clone, Default)]
 pub struct Options {
     /// Planner options (obstacle linearisation, solver overrides).
     pub plan: PlanOptions,
     /// The QoS promise of the plan.
     pub qos: QosOptions,
+    /// How the episode runs.
+    pub episode: EpisodeConfig,
+}
+
+/// How an episode runs once it has a plan: the one configuration of [`run`]'s and
+/// [`simulate`]'s episodes (a sweep holds one and sets the seed and recording per episode).
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeConfig {
+    /// Fading seed; `None`: the world's `sim.seed`.
+    pub seed: Option<u64>,
     /// Where to record the episode (MCAP); `None` records nothing.
     pub recording: Option<PathBuf>,
     /// Tracking-controller gains.
@@ -257,33 +267,23 @@ pub struct EpisodeReport {
     pub messages: usize,
 }
 
-/// How [`simulate`] runs an episode.
-#[derive(Debug, Clone, Default)]
-pub struct SimulateOptions<'a> {
-    /// Fading seed.
-    pub seed: u64,
-    /// Where to record (MCAP), if anywhere.
-    pub recording: Option<&'a Path>,
-    /// Tracking-controller gains.
-    pub gains: TrackerGains,
-    /// Receding-horizon replanning.
-    pub replan: ReplanPolicy,
-    /// Raised to stop the run.
-    pub cancel: CancelToken,
-}
-
-/// The episode stage: tracks `plan` in the physics with the fading of `o.seed` (replanning as
-/// `o.replan` says), recording to `o.recording` if given, and summarises. An infeasible plan is not simulated (its summary says
+/// The episode stage: tracks `plan` in the physics with the fading of `o.seed` (the world's
+/// `sim.seed` if none; replanning as `o.replan` says), recording to `o.recording` if given, and
+/// summarises. An infeasible plan is not simulated (its summary says
 /// `episode_skipped`) but is still recorded: the scene, the maps, the best path found and the
 /// planner's events, which is when a user most wants to look.
 pub fn simulate(
     world: &World,
     radio: &RadioStage,
     plan: &PlanStage,
-    o: &SimulateOptions<'_>,
+    o: &EpisodeConfig,
 ) -> Result<EpisodeReport, PipelineError> {
     let t = Instant::now();
-    let (seed, recording, cancel) = (o.seed, o.recording, &o.cancel);
+    let (seed, recording, cancel) = (
+        o.seed.unwrap_or(world.sim.seed),
+        o.recording.as_deref(),
+        &o.cancel,
+    );
     let p = plan.plan();
     let mut summary = EpisodeSummary::new(world, seed, radio, plan);
     summary.setup.replan = o.replan.mode;
@@ -444,24 +444,25 @@ impl Run {
 }
 
 /// Runs one closed-loop episode of `world` (its M, r_min and seed): map, fit, plan with QoS,
-/// then the simulation, recorded to `opts.recording`. The summary's `elapsed_ms` is the whole
+/// then the simulation, recorded to `opts.episode.recording`. The summary's `elapsed_ms` is the whole
 /// run's.
 pub fn run(world: &World, opts: &Options) -> Result<Run, PipelineError> {
     let t0 = Instant::now();
-    let radio = RadioStage::build_for(world, opts.plan.rate_model, opts.recording.is_some());
-    check(&opts.cancel, "the radio map")?;
+    let radio = RadioStage::build_for(
+        world,
+        opts.plan.rate_model,
+        opts.episode.recording.is_some(),
+    );
+    check(&opts.episode.cancel, "the radio map")?;
     let plan = PlanStage::build(world, &radio, &opts.plan, &opts.qos);
-    check(&opts.cancel, "planning")?;
+    check(&opts.episode.cancel, "planning")?;
     let mut report = simulate(
         world,
         &radio,
         &plan,
-        &SimulateOptions {
-            seed: world.sim.seed,
-            recording: opts.recording.as_deref(),
-            gains: opts.gains,
-            replan: opts.replan,
-            cancel: opts.cancel.clone(),
+        &EpisodeConfig {
+            seed: Some(opts.episode.seed.unwrap_or(world.sim.seed)),
+            ..opts.episode.clone()
         },
     )?;
     report.summary.timings.elapsed_ms = ms(t0);

@@ -30,7 +30,10 @@ fn record(world: &World, name: &str) -> (PathBuf, irsbot::pipeline::Run) {
     let run = pipeline::run(
         world,
         &Options {
-            recording: Some(path.clone()),
+            episode: irsbot::pipeline::EpisodeConfig {
+                recording: Some(path.clone()),
+                ..Default::default()
+            },
             ..Default::default()
         },
     )

@@ -275,7 +275,10 @@ fn same_seed_byte_identical_paper_recordings() {
     for p in [&a, &b] {
         let _ = std::fs::remove_file(p);
         let opts = pipeline::Options {
-            recording: Some(p.clone()),
+            episode: pipeline::EpisodeConfig {
+                recording: Some(p.clone()),
+                ..Default::default()
+            },
             ..Default::default()
         };
         let run = pipeline::run(&world, &opts).expect("run");

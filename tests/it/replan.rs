@@ -1,7 +1,7 @@
 //! Receding-horizon replanning (issue 11 §4) and the planned acceleration energy (§3), on the
 //! real pipeline.
 
-use irsbot::pipeline::{self, PlanStage, RadioStage, ReplanMode, SimulateOptions};
+use irsbot::pipeline::{self, EpisodeConfig, PlanStage, RadioStage, ReplanMode};
 use irsbot::plan::PlanOptions;
 use irsbot::qos::QosOptions;
 use irsbot::world::{Overrides, World};
@@ -24,8 +24,8 @@ fn episode(w: &World, opts: &PlanOptions, mode: ReplanMode, seed: u64) -> pipeli
         w,
         &radio,
         &plan,
-        &SimulateOptions {
-            seed,
+        &EpisodeConfig {
+            seed: Some(seed),
             replan: irsbot::pipeline::ReplanPolicy::mode(mode),
             ..Default::default()
         },
@@ -179,9 +179,9 @@ fn recorded_shortfall_episode(path: &std::path::Path) -> pipeline::EpisodeReport
         &w,
         &radio,
         &plan,
-        &SimulateOptions {
-            seed: 2,
-            recording: Some(path),
+        &EpisodeConfig {
+            seed: Some(2),
+            recording: Some(path.to_path_buf()),
             replan: irsbot::pipeline::ReplanPolicy::mode(ReplanMode::Shortfall),
             ..Default::default()
         },
@@ -254,8 +254,8 @@ fn a_replan_fallback_searches_the_lagrangian_walks_when_mr_misses() {
         &w,
         &radio,
         &plan,
-        &SimulateOptions {
-            seed: 3,
+        &EpisodeConfig {
+            seed: Some(3),
             replan: irsbot::pipeline::ReplanPolicy::mode(ReplanMode::Slot),
             ..Default::default()
         },
