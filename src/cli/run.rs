@@ -51,10 +51,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let opts = pipeline::Options {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
-        recording: Some(path),
-        replan: args.replanning.policy(&args.planner)?,
-        cancel,
-        ..Default::default()
+        episode: pipeline::EpisodeConfig {
+            recording: Some(path),
+            replan: args.replanning.policy(&args.planner)?,
+            cancel,
+            ..Default::default()
+        },
     };
     let run = pipeline::run(&world, &opts)?;
     if args.json {
@@ -138,12 +140,12 @@ fn write_skipped(s: &mut String, world: &World, run: &Run) {
     let p = run.plan.plan();
     let sm = run.summary();
     let m = &world.mission;
-    let elapsed_ms = sm.elapsed_ms;
+    let elapsed_ms = sm.timings.elapsed_ms;
     let _ = writeln!(
         s,
         "episode     skipped: no path meets r_min by the promise in force ({}; best model rate \
          {} Gbit/s, exact map {} Gbit/s, r_min {} Gbit/s)",
-        sm.qos,
+        sm.setup.qos,
         gbps(p.avg_rate_bps_model),
         gbps(p.avg_rate_bps_map),
         gbps(m.rate_min_bps)
@@ -164,13 +166,13 @@ fn write_skipped(s: &mut String, world: &World, run: &Run) {
 fn write_energy(s: &mut String, world: &World, run: &Run, ep: &Episode<ReplanRecord>) {
     let sm = run.summary();
     let gap = ep.energy_gap_j();
-    if sm.replan != pipeline::ReplanMode::Off {
+    if sm.setup.replan != pipeline::ReplanMode::Off {
         let times: Vec<f64> = ep.replans.iter().map(|r| r.solve_ms).collect();
         let _ = writeln!(
             s,
             "replanning  {}: {} replan(s) ({} short of the budget left), re-solve mean {:.1} ms, \
              max {:.1} ms; the initial plan was {:.1} J, the slots as executed {:.1} J",
-            sm.replan.name(),
+            sm.setup.replan.name(),
             ep.replans.len(),
             ep.replans.iter().filter(|r| !r.feasible).count(),
             times.iter().sum::<f64>() / times.len().max(1) as f64,
@@ -226,7 +228,7 @@ fn write_outcome(
     let p = run.plan.plan();
     let sm = run.summary();
     let messages = run.report.messages;
-    let elapsed_ms = sm.elapsed_ms;
+    let elapsed_ms = sm.timings.elapsed_ms;
     let _ = writeln!(
         s,
         "rate        promised {} | exact map along the realised path {} (plan: {}) | realised {} \
@@ -275,6 +277,6 @@ fn write_outcome(
     let _ = writeln!(
         s,
         "elapsed     {:.0} ms (map {:.0}, model {:.0}, plan {:.0} [graph {:.0}, SCO {:.0}], episode + recording {:.0})",
-        elapsed_ms, sm.map_ms, sm.model_ms, sm.plan_ms, sm.graph_ms, sm.sco_ms, sm.episode_ms
+        elapsed_ms, sm.timings.map_ms, sm.timings.model_ms, sm.timings.plan_ms, sm.timings.graph_ms, sm.timings.sco_ms, sm.timings.episode_ms
     );
 }

@@ -9,7 +9,7 @@
 //! between stages and at every physics step.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use crate::cancel::CancelToken;
@@ -24,6 +24,7 @@ use crate::sim::{
 };
 use crate::world::World;
 
+pub mod finite;
 mod planned_energy;
 mod replan;
 mod summary;
@@ -56,13 +57,23 @@ pub enum PipelineError {
     },
 }
 
-/// What an episode needs beyond the world file.
+/// What a run needs beyond the world file: how to plan, and how to run the episode.
 #[derive(Debug, Clone, Default)]
 pub struct Options {
     /// Planner options (obstacle linearisation, solver overrides).
     pub plan: PlanOptions,
     /// The QoS promise of the plan.
     pub qos: QosOptions,
+    /// How the episode runs.
+    pub episode: EpisodeConfig,
+}
+
+/// How an episode runs once it has a plan: the one configuration of [`run`]'s and
+/// [`simulate`]'s episodes (a sweep holds one and sets the seed and recording per episode).
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeConfig {
+    /// Fading seed; `None`: the world's `sim.seed`.
+    pub seed: Option<u64>,
     /// Where to record the episode (MCAP); `None` records nothing.
     pub recording: Option<PathBuf>,
     /// Tracking-controller gains.
@@ -266,37 +277,27 @@ pub struct EpisodeReport {
     pub messages: usize,
 }
 
-/// How [`simulate`] runs an episode.
-#[derive(Debug, Clone, Default)]
-pub struct SimulateOptions<'a> {
-    /// Fading seed.
-    pub seed: u64,
-    /// Where to record (MCAP), if anywhere.
-    pub recording: Option<&'a Path>,
-    /// Tracking-controller gains.
-    pub gains: TrackerGains,
-    /// Receding-horizon replanning.
-    pub replan: ReplanPolicy,
-    /// Raised to stop the run.
-    pub cancel: CancelToken,
-}
-
-/// The episode stage: tracks `plan` in the physics with the fading of `o.seed` (replanning as
-/// `o.replan` says), recording to `o.recording` if given, and summarises. An infeasible plan is not simulated (its summary says
+/// The episode stage: tracks `plan` in the physics with the fading of `o.seed` (the world's
+/// `sim.seed` if none; replanning as `o.replan` says), recording to `o.recording` if given, and
+/// summarises. An infeasible plan is not simulated (its summary says
 /// `episode_skipped`) but is still recorded: the scene, the maps, the best path found and the
 /// planner's events, which is when a user most wants to look.
 pub fn simulate(
     world: &World,
     radio: &RadioStage,
     plan: &PlanStage,
-    o: &SimulateOptions<'_>,
+    o: &EpisodeConfig,
 ) -> Result<EpisodeReport, PipelineError> {
     let t = Instant::now();
-    let (seed, recording, cancel) = (o.seed, o.recording, &o.cancel);
+    let (seed, recording, cancel) = (
+        o.seed.unwrap_or(world.sim.seed),
+        o.recording.as_deref(),
+        &o.cancel,
+    );
     let p = plan.plan();
     let mut summary = EpisodeSummary::new(world, seed, radio, plan);
-    summary.replan = o.replan.mode;
-    summary.replan_confidence = o.replan.confidence;
+    summary.setup.replan = o.replan.mode;
+    summary.setup.replan_confidence = o.replan.confidence;
     let mut receding = plan.receding(o.replan);
     let eo = EpisodeOptions {
         averaging: Some(plan.promise.average),
@@ -385,7 +386,7 @@ fn record_episode_metadata(
 ) -> Result<(), RecordError> {
     let opt = |x: Option<f64>| x.map_or_else(|| "none".to_string(), |v| v.to_string());
     let entries: BTreeMap<String, String> = [
-        ("world", s.world.clone()),
+        ("world", s.setup.world.clone()),
         // The file's name, not the path as typed: the same episode, run from anywhere,
         // records the same bytes.
         (
@@ -395,20 +396,24 @@ fn record_episode_metadata(
                 .file_name()
                 .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
         ),
-        ("irs_elements", s.irs_elements.to_string()),
-        ("rate_min_gbps", s.rate_min_gbps.to_string()),
-        ("seed", s.seed.to_string()),
+        ("irs_elements", s.setup.irs_elements.to_string()),
+        ("rate_min_gbps", s.setup.rate_min_gbps.to_string()),
+        ("seed", s.setup.seed.to_string()),
         ("rate_model", plan_rate_model.to_string()),
-        ("qos", s.qos.clone()),
-        ("plan_status", format!("{:?}", s.plan_status).to_lowercase()),
-        ("feasible", s.feasible.to_string()),
+        ("qos", s.setup.qos.clone()),
+        (
+            "plan_status",
+            format!("{:?}", s.plan.plan_status).to_lowercase(),
+        ),
+        ("feasible", s.plan.feasible.to_string()),
         ("energy_planned_j", s.energy_planned_j.to_string()),
-        ("energy_realised_j", opt(s.energy_realised_j)),
-        ("avg_rate_bps_realised", opt(s.avg_rate_bps_realised)),
-        ("avg_rate_bps_map", opt(s.avg_rate_bps_map)),
+        ("energy_realised_j", opt(s.energy.energy_realised_j)),
+        ("avg_rate_bps_realised", opt(s.radio.avg_rate_bps_realised)),
+        ("avg_rate_bps_map", opt(s.radio.avg_rate_bps_map)),
         (
             "qos_met",
-            s.qos_met
+            s.radio
+                .qos_met
                 .map_or_else(|| "none".to_string(), |b| b.to_string()),
         ),
         ("irsbot_version", env!("CARGO_PKG_VERSION").to_string()),
@@ -449,27 +454,28 @@ impl Run {
 }
 
 /// Runs one closed-loop episode of `world` (its M, r_min and seed): map, fit, plan with QoS,
-/// then the simulation, recorded to `opts.recording`. The summary's `elapsed_ms` is the whole
+/// then the simulation, recorded to `opts.episode.recording`. The summary's `elapsed_ms` is the whole
 /// run's.
 pub fn run(world: &World, opts: &Options) -> Result<Run, PipelineError> {
     let t0 = Instant::now();
-    let radio = RadioStage::build_for(world, opts.plan.rate_model, opts.recording.is_some());
-    check(&opts.cancel, "the radio map")?;
+    let radio = RadioStage::build_for(
+        world,
+        opts.plan.rate_model,
+        opts.episode.recording.is_some(),
+    );
+    check(&opts.episode.cancel, "the radio map")?;
     let plan = PlanStage::build(world, &radio, &opts.plan, &opts.qos);
-    check(&opts.cancel, "planning")?;
+    check(&opts.episode.cancel, "planning")?;
     let mut report = simulate(
         world,
         &radio,
         &plan,
-        &SimulateOptions {
-            seed: world.sim.seed,
-            recording: opts.recording.as_deref(),
-            gains: opts.gains,
-            replan: opts.replan,
-            cancel: opts.cancel.clone(),
+        &EpisodeConfig {
+            seed: Some(opts.episode.seed.unwrap_or(world.sim.seed)),
+            ..opts.episode.clone()
         },
     )?;
-    report.summary.elapsed_ms = ms(t0);
+    report.summary.timings.elapsed_ms = ms(t0);
     Ok(Run {
         radio,
         plan,

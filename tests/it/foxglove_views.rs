@@ -30,7 +30,10 @@ fn record(world: &World, name: &str) -> (PathBuf, irsbot::pipeline::Run) {
     let run = pipeline::run(
         world,
         &Options {
-            recording: Some(path.clone()),
+            episode: pipeline::EpisodeConfig {
+                recording: Some(path.clone()),
+                ..Default::default()
+            },
             ..Default::default()
         },
     )
@@ -321,7 +324,7 @@ fn an_infeasible_plan_records_the_scene_maps_and_best_path() {
         })
         .unwrap();
     let (path, run) = record(&w, "infeasible.mcap");
-    assert!(!run.summary().feasible && run.summary().episode_skipped);
+    assert!(!run.summary().plan.feasible && run.summary().episode_skipped);
     assert_eq!(run.report.recording.as_deref(), Some(path.as_path()));
     let rec = read(&path);
     for t in [
@@ -398,10 +401,10 @@ fn assert_metadata_and_attachments(rec: &Recording, run: &irsbot::pipeline::Run)
     assert_eq!(md["world"], "paper");
     assert_eq!(md["irs_elements"], "64");
     assert_eq!(md["seed"], "0");
-    assert_eq!(md["qos_met"], s.qos_met.unwrap().to_string());
+    assert_eq!(md["qos_met"], s.radio.qos_met.unwrap().to_string());
     assert_eq!(
         md["energy_realised_j"],
-        s.energy_realised_j.unwrap().to_string()
+        s.energy.energy_realised_j.unwrap().to_string()
     );
     assert_eq!(md["irsbot_version"], env!("CARGO_PKG_VERSION"));
     let (mt, toml) = &rec.attachments["paper.toml"];

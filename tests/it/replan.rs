@@ -1,7 +1,7 @@
 //! Receding-horizon replanning (issue 11 §4) and the planned acceleration energy (§3), on the
 //! real pipeline.
 
-use irsbot::pipeline::{self, PlanStage, RadioStage, ReplanMode, SimulateOptions};
+use irsbot::pipeline::{self, EpisodeConfig, PlanStage, RadioStage, ReplanMode};
 use irsbot::plan::PlanOptions;
 use irsbot::qos::QosOptions;
 use irsbot::world::{Overrides, World};
@@ -24,8 +24,8 @@ fn episode(w: &World, opts: &PlanOptions, mode: ReplanMode, seed: u64) -> pipeli
         w,
         &radio,
         &plan,
-        &SimulateOptions {
-            seed,
+        &EpisodeConfig {
+            seed: Some(seed),
             replan: irsbot::pipeline::ReplanPolicy::mode(mode),
             ..Default::default()
         },
@@ -70,8 +70,8 @@ fn slot_replanning_keeps_the_bit_budget_and_reaches_the_goal() {
         "{} m from the goal",
         ep.final_error_m
     );
-    assert_eq!(rep.summary.replans, Some(ep.replans.len()));
-    assert_eq!(rep.summary.replan, ReplanMode::Slot);
+    assert_eq!(rep.summary.replanning.replans, Some(ep.replans.len()));
+    assert_eq!(rep.summary.setup.replan, ReplanMode::Slot);
 }
 
 /// `--replan shortfall` never replans a plan that keeps its budget: with r_min far below what
@@ -179,9 +179,9 @@ fn recorded_shortfall_episode(path: &std::path::Path) -> pipeline::EpisodeReport
         &w,
         &radio,
         &plan,
-        &SimulateOptions {
-            seed: 2,
-            recording: Some(path),
+        &EpisodeConfig {
+            seed: Some(2),
+            recording: Some(path.to_path_buf()),
             replan: irsbot::pipeline::ReplanPolicy::mode(ReplanMode::Shortfall),
             ..Default::default()
         },
@@ -254,15 +254,15 @@ fn a_replan_fallback_searches_the_lagrangian_walks_when_mr_misses() {
         &w,
         &radio,
         &plan,
-        &SimulateOptions {
-            seed: 3,
+        &EpisodeConfig {
+            seed: Some(3),
             replan: irsbot::pipeline::ReplanPolicy::mode(ReplanMode::Slot),
             ..Default::default()
         },
     )
     .unwrap();
     let s = rep.summary;
-    assert_eq!(s.replans_short, Some(0), "{s:?}");
+    assert_eq!(s.replanning.replans_short, Some(0), "{s:?}");
     assert!(s.energy_planned_executed_j.unwrap() < 1900.0);
 }
 
@@ -437,7 +437,7 @@ fn a_replanning_recording_is_byte_identical() {
     let record = |name: &str| {
         let path = std::env::temp_dir().join(format!("irsbot-{name}-{}.mcap", std::process::id()));
         let rep = recorded_shortfall_episode(&path);
-        assert!(rep.summary.replans.unwrap() > 0);
+        assert!(rep.summary.replanning.replans.unwrap() > 0);
         let bytes = std::fs::read(&path).unwrap();
         let _ = std::fs::remove_file(&path);
         bytes

@@ -90,8 +90,8 @@ fn rows_of_an_older_version_read_back_with_the_newer_fields_defaulted() {
         }
     }
     // The planned row's episode and the skipped one's absence survive the read.
-    assert!(!rows[0].episode_skipped && rows[0].energy_realised_j.is_some());
-    assert!(rows[1].episode_skipped && rows[1].energy_realised_j.is_none());
+    assert!(!rows[0].episode_skipped && rows[0].energy.energy_realised_j.is_some());
+    assert!(rows[1].episode_skipped && rows[1].energy.energy_realised_j.is_none());
 }
 
 #[test]
@@ -114,13 +114,17 @@ fn a_summary_with_a_non_finite_number_is_refused() {
     // field newer than the old schema, and a wall-clock timing.
     let fields: [(&str, Set); 6] = [
         ("energy_planned_j", |s, x| s.energy_planned_j = x),
-        ("avg_rate_bps_model", |s, x| s.avg_rate_bps_model = x),
-        ("energy_realised_j", |s, x| s.energy_realised_j = Some(x)),
-        ("min_clearance_m", |s, x| s.min_clearance_m = Some(x)),
-        ("energy_gap_copper_j", |s, x| {
-            s.energy_gap_copper_j = Some(x)
+        ("avg_rate_bps_model", |s, x| {
+            s.planned_rates.avg_rate_bps_model = x
         }),
-        ("plan_ms", |s, x| s.plan_ms = x),
+        ("energy_realised_j", |s, x| {
+            s.energy.energy_realised_j = Some(x)
+        }),
+        ("min_clearance_m", |s, x| s.motion.min_clearance_m = Some(x)),
+        ("energy_gap_copper_j", |s, x| {
+            s.energy.energy_gap_copper_j = Some(x)
+        }),
+        ("plan_ms", |s, x| s.timings.plan_ms = x),
     ];
     for (key, set) in fields {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {

@@ -185,9 +185,9 @@ impl SharedStages {
             w,
             radio,
             plan,
-            &pipeline::SimulateOptions {
-                seed: c.seed,
-                recording: recording.as_deref(),
+            &pipeline::EpisodeConfig {
+                seed: Some(c.seed),
+                recording,
                 gains: TrackerGains::default(),
                 replan: opts.replan,
                 cancel: cancel.clone(),
