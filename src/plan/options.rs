@@ -1,0 +1,92 @@
+//! The planner's options beyond the world file: the obstacle linearisation, the energy
+//! minimised, the initial paths, the rate model, the chance constraint and solver overrides.
+
+use serde::{Deserialize, Serialize};
+
+use crate::rate_model::RateModelKind;
+
+/// How the obstacle constraint Con_Ob is linearised in P4.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleMode {
+    /// Segment-safe half-planes (DESIGN §3.2): every straight segment stays outside.
+    #[default]
+    Segments,
+    /// The paper's waypoint-only form (with the corrected gradient).
+    Waypoints,
+}
+
+/// The energy the planner minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EnergyModelKind {
+    /// Eq. en_mot plus the copper loss of the reference's velocity changes ([`accel`]): what
+    /// the simulated drive spends.
+    #[default]
+    Drive,
+    /// Eq. en_mot alone, the paper's.
+    Paper,
+}
+
+impl EnergyModelKind {
+    /// `drive` or `paper`.
+    pub fn name(self) -> &'static str {
+        match self {
+            EnergyModelKind::Drive => "drive",
+            EnergyModelKind::Paper => "paper",
+        }
+    }
+}
+
+/// Which initial paths Algorithm 1 starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Starts {
+    /// ME, the Lagrangian DP and MR on the node rates of the model in force; SCO from each
+    /// feasible one, the cheapest result wins.
+    #[default]
+    Multi,
+    /// The paper's rule: ME if it meets r_min by the model, else MR (on the exact map's node
+    /// rates), else infeasible.
+    Paper,
+}
+
+/// Planner options beyond the world file.
+#[derive(Debug, Clone, Default)]
+pub struct PlanOptions {
+    /// Obstacle linearisation.
+    pub obstacles: ObstacleMode,
+    /// The rate model promised on (`--rate-model`).
+    pub rate_model: RateModelKind,
+    /// The initial paths (`--starts`).
+    pub starts: Starts,
+    /// The energy minimised (`--energy-model`).
+    pub energy_model: EnergyModelKind,
+    /// The chance constraint P(episode average ≥ r_min) ≥ P ([`chance`]), when set.
+    pub chance_confidence: Option<f64>,
+    /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
+    pub solver: SolverOverrides,
+}
+
+impl PlanOptions {
+    /// The paper's planner: its fitted rate model, its ME-else-MR starts and eq. en_mot.
+    pub fn paper() -> PlanOptions {
+        PlanOptions {
+            rate_model: RateModelKind::Paper,
+            starts: Starts::Paper,
+            energy_model: EnergyModelKind::Paper,
+            ..PlanOptions::default()
+        }
+    }
+}
+
+/// Overrides of the P4 solve, to reproduce solver trouble on purpose: the planner must then
+/// keep the last feasible iterate and say why (status [`super::PlanStatus::SolverFailed`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolverOverrides {
+    /// clarabel's iteration limit (its default is 200).
+    pub max_iter: Option<u32>,
+    /// Replaces the world's trust region T (m) in P4, bypassing its validation: a negative
+    /// value makes every P4 primal infeasible.
+    pub trust_region_m: Option<f64>,
+}

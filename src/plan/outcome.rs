@@ -1,0 +1,204 @@
+//! What planning returns: the [`Plan`], how it ended ([`PlanStatus`]), its iterates and what
+//! became of each initial path.
+
+use serde::{Deserialize, Serialize};
+
+use super::{promise, PathAverage, PathRate, Problem, Promise, RateModel, Sampling};
+use crate::geometry::Vec2;
+
+/// Which initial path Algorithm 1 started from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Initial {
+    /// Minimum energy.
+    #[serde(rename = "ME")]
+    Me,
+    /// Maximum rate.
+    #[serde(rename = "MR")]
+    Mr,
+    /// The Lagrangian DP: least Σ energy − λ·Σ rate, λ the smallest that meets r_min.
+    #[serde(rename = "Lagrangian")]
+    Lagrangian,
+}
+
+impl Initial {
+    /// `ME`, `MR` or `Lagrangian`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Initial::Me => "ME",
+            Initial::Mr => "MR",
+            Initial::Lagrangian => "Lagrangian",
+        }
+    }
+}
+
+/// What became of one initial path.
+#[derive(Debug, Clone, Serialize)]
+pub struct StartReport {
+    /// The initial path.
+    pub initial: Initial,
+    /// Energy of the initial path (J).
+    pub initial_energy_j: f64,
+    /// Its promised average rate (bit/s).
+    pub initial_avg_rate_bps: f64,
+    /// Whether it meets r_min by the promise (only feasible starts are optimised).
+    pub feasible: bool,
+    /// Energy after SCO (J; the initial energy when not optimised).
+    pub energy_j: f64,
+    /// SCO iterations run.
+    pub iterations: usize,
+    /// How SCO ended (`None` when not optimised).
+    pub status: Option<PlanStatus>,
+}
+
+/// How planning ended.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanStatus {
+    /// The relative energy change fell to the tolerance.
+    Converged,
+    /// The iteration limit was reached.
+    MaxIterations,
+    /// No initial path meets r_min by the fitted model.
+    Infeasible,
+    /// A P4 solve did not succeed; the last feasible iterate is kept.
+    SolverFailed,
+}
+
+/// One iterate of Algorithm 1 (iterate 0 is the initial path).
+#[derive(Debug, Clone, Serialize)]
+pub struct Iterate {
+    /// Energy of the iterate, eq. en_mot (J).
+    pub energy_j: f64,
+    /// Average rate by the fitted model, eq. avg_rate2 (bit/s).
+    pub avg_rate_bps: f64,
+    /// Wall-clock time of the P4 solve (ms; 0 for the initial path).
+    pub solve_ms: f64,
+    /// Average rate of the iterate on the exact mean map, with the promise's samples and
+    /// average (bit/s): equal to `avg_rate_bps` for the LOS-aware promise.
+    pub avg_rate_bps_map: f64,
+    /// Waypoints q_0..q_K.
+    #[serde(skip)]
+    pub waypoints: Vec<Vec2>,
+}
+
+/// The planner's result. Infeasibility and solver trouble are data here, not errors.
+#[derive(Debug, Clone, Serialize)]
+pub struct Plan {
+    /// True when a path meeting r_min by the model was found.
+    pub feasible: bool,
+    /// The initial path used.
+    pub initial: Option<Initial>,
+    /// How it ended.
+    pub status: PlanStatus,
+    /// Why it ended that way, for a person.
+    pub message: String,
+    /// The iterates, the initial path first.
+    pub iterations: Vec<Iterate>,
+    /// Final waypoints q_0..q_K (the last feasible iterate; the best initial path when
+    /// infeasible).
+    #[serde(skip)]
+    pub waypoints: Vec<Vec2>,
+    /// ME initial path, if one exists.
+    #[serde(skip)]
+    pub me_path: Option<Vec<Vec2>>,
+    /// MR initial path, if one exists.
+    #[serde(skip)]
+    pub mr_path: Option<Vec<Vec2>>,
+    /// Energy of the final waypoints (J).
+    pub energy_j: f64,
+    /// Average rate of the final waypoints by the fitted model (bit/s).
+    pub avg_rate_bps_model: f64,
+    /// Average rate of the final waypoints on the exact mean map, with the promise's samples
+    /// and average (bit/s; for the paper's promise, eq. avg_rate at the waypoints).
+    pub avg_rate_bps_map: f64,
+    /// The trapezoid average of the exact-map rate at the waypoints (bit/s).
+    pub avg_rate_bps_map_waypoints: f64,
+    /// The time average of the exact-map rate along the straight segments, (1/(KΔt))·∫ r dt
+    /// ([`promise::INTEGRAL_SUBSAMPLES`] sub-intervals per segment; bit/s).
+    pub avg_rate_bps_map_integral: f64,
+    /// The promise planned on ([`Promise::describe`]).
+    pub promise: String,
+    /// Every initial path tried, in the order ME, Lagrangian, MR.
+    pub starts: Vec<StartReport>,
+    /// When infeasible: the best promised average of any graph walk found (bit/s), below r_min.
+    pub rate_bound_bps: Option<f64>,
+    /// Time to build the graph and find the initial paths (ms).
+    pub graph_ms: f64,
+    /// Time of the SCO runs (ms, wall clock; parallel starts overlap).
+    pub sco_ms: f64,
+}
+
+impl Plan {
+    /// A plan on `promise` before a path is set: status [`PlanStatus::Infeasible`], no
+    /// message, no waypoints, no starts, zero figures and times. The planner starts every
+    /// plan from it and fills in what it found.
+    pub(super) fn without_path(promise: &Promise) -> Plan {
+        Plan {
+            feasible: false,
+            initial: None,
+            status: PlanStatus::Infeasible,
+            message: String::new(),
+            iterations: Vec::new(),
+            waypoints: Vec::new(),
+            me_path: None,
+            mr_path: None,
+            energy_j: 0.0,
+            avg_rate_bps_model: 0.0,
+            avg_rate_bps_map: 0.0,
+            avg_rate_bps_map_waypoints: 0.0,
+            avg_rate_bps_map_integral: 0.0,
+            promise: promise.describe(),
+            starts: Vec::new(),
+            rate_bound_bps: None,
+            graph_ms: 0.0,
+            sco_ms: 0.0,
+        }
+    }
+
+    /// Sets the plan's final waypoints and figures from iterate `it`.
+    pub(super) fn set_final(&mut self, problem: &Problem, promise: &Promise, it: &Iterate) {
+        self.waypoints = it.waypoints.clone();
+        self.energy_j = it.energy_j;
+        self.avg_rate_bps_model = it.avg_rate_bps;
+        let map = PathRate::MeanMap(&problem.env);
+        self.avg_rate_bps_map = match promise.model {
+            // The paper's figure, bit for bit: eq. avg_rate of the exact map at the waypoints.
+            RateModel::Fitted(_) => PathAverage::new(map, Sampling::Waypoints).bps(&it.waypoints),
+            RateModel::Classes(_) => it.avg_rate_bps_map,
+        };
+        let time_integral = |subsamples| {
+            PathAverage::new(
+                map,
+                Sampling::TimeIntegral {
+                    along: promise,
+                    subsamples,
+                },
+            )
+            .bps(&it.waypoints)
+        };
+        self.avg_rate_bps_map_waypoints = time_integral(1);
+        self.avg_rate_bps_map_integral = time_integral(promise::INTEGRAL_SUBSAMPLES);
+    }
+}
+
+impl Iterate {
+    /// The iterate at `waypoints` on `promise`: its energy, promised and exact-map rates.
+    pub(super) fn new(
+        problem: &Problem,
+        promise: &Promise,
+        waypoints: Vec<Vec2>,
+        solve_ms: f64,
+    ) -> Iterate {
+        Iterate {
+            energy_j: problem.path_energy_j(&waypoints),
+            avg_rate_bps: PathAverage::promised(problem, promise).bps(&waypoints),
+            avg_rate_bps_map: PathAverage::new(
+                PathRate::MeanMap(&problem.env),
+                Sampling::LikePromise(promise),
+            )
+            .bps(&waypoints),
+            solve_ms,
+            waypoints,
+        }
+    }
+}

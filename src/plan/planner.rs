@@ -1,0 +1,373 @@
+//! The planner's entry points: [`plan`] (initial paths, Algorithm 1 from each chosen one, the
+//! cheapest wins, polished) and [`replan`] (Algorithm 1 warm-started on the remaining slots).
+
+use super::algorithm1::sco_loop;
+use super::chance::Chance;
+use super::starts::{graph_start, Candidate, InitialPaths};
+use super::{
+    meets_rate_min, ms, sco, violations, Iterate, Plan, PlanOptions, PlanStatus, Problem, Promise,
+    StartReport, Starts, CHECK_REL_TOL,
+};
+use crate::geometry::Vec2;
+
+/// One SCO run: its iterates (the start first), how it ended and why.
+pub(super) type Run = (Vec<Iterate>, PlanStatus, String);
+
+/// A polished run: its iterates, the polish's status and message, and its time (ms).
+pub(super) type Polished = (Vec<Iterate>, PlanStatus, String, f64);
+
+/// What every step of one planning run reads: the problem (with the energy model in force),
+/// the promise, the options and the chance constraint of `opts.chance_confidence`.
+#[derive(Clone, Copy)]
+pub(super) struct Planner<'a> {
+    pub problem: &'a Problem,
+    pub promise: &'a Promise,
+    pub opts: &'a PlanOptions,
+    pub chance: Option<&'a Chance>,
+}
+
+impl Planner<'_> {
+    /// The promised rate of a path; with the chance constraint, the smaller of the promise
+    /// and the chance value (E A − z·σ_A), so that "≥ r_min" means both hold.
+    pub(super) fn rate_of(&self, p: &[Vec2]) -> f64 {
+        let r = super::PathAverage::promised(self.problem, self.promise).bps(p);
+        match self.chance {
+            Some(ch) => r.min(sco::chance_rate_bps(self.problem, self.promise, ch, p)),
+            None => r,
+        }
+    }
+
+    /// "Meets r_min": the promise first, the (dearer) chance value only if the promise holds.
+    pub(super) fn meets(&self, p: &[Vec2]) -> bool {
+        meets_rate_min(self.problem, self.promise, self.chance, p)
+    }
+
+    /// Algorithm 1's SCO from `p` at the world's tolerance ε.
+    pub(super) fn sco_from(&self, p: &[Vec2]) -> Run {
+        let mut iters = vec![Iterate::new(self.problem, self.promise, p.to_vec(), 0.0)];
+        let (status, message) = sco_loop(
+            self.problem,
+            self.promise,
+            self.opts,
+            self.chance,
+            None,
+            &mut iters,
+        );
+        (iters, status, message)
+    }
+
+    /// Multi-start polishes the winner: SCO goes on from `iters` until |ΔE|/E ≤ ε/10 (or N_it
+    /// in all), since several starts end within ε of each other and the stopping rule, not
+    /// the optimum, then decides which wins. (The paper's rule, one start, stops at ε as
+    /// written.) At a converged point P4 may return the same path up to the solver's accuracy,
+    /// a hair dearer: the polish never keeps a dearer iterate, and returns `iters` unchanged
+    /// then.
+    pub(super) fn polish(&self, iters: &[Iterate]) -> Polished {
+        let t = std::time::Instant::now();
+        let mut out = iters.to_vec();
+        let before = out.len();
+        let (st, msg) = sco_loop(
+            self.problem,
+            self.promise,
+            self.opts,
+            self.chance,
+            Some(self.problem.planner.tolerance / 10.0),
+            &mut out,
+        );
+        if out.len() > before && out[out.len() - 1].energy_j > out[before - 1].energy_j {
+            out.truncate(before);
+        }
+        (out, st, msg, ms(t))
+    }
+
+    /// The starts SCO runs from: the paper's rule optimises one, ME if feasible, else MR;
+    /// Multi optimises all the feasible ones (indices into `candidates`).
+    fn chosen(&self, candidates: &[Candidate]) -> Vec<usize> {
+        let r_min = self.problem.mission.rate_min_bps;
+        match self.opts.starts {
+            Starts::Paper => candidates
+                .iter()
+                .position(|c| c.rate_bps >= r_min)
+                .into_iter()
+                .collect(),
+            Starts::Multi => (0..candidates.len())
+                .filter(|&i| candidates[i].rate_bps >= r_min)
+                .collect(),
+        }
+    }
+
+    /// The plan when no start meets r_min: the path of largest promised rate (if any), with
+    /// the best rate found, or for Multi MR's bound, in the message.
+    fn no_feasible_start(&self, mut result: Plan, paths: &InitialPaths, coarse_note: &str) -> Plan {
+        let (problem, promise) = (self.problem, self.promise);
+        let r_min = problem.mission.rate_min_bps;
+        let candidates = &paths.candidates;
+        let best = candidates
+            .iter()
+            .enumerate()
+            .fold(None::<usize>, |b, (i, c)| match b {
+                Some(j) if candidates[j].rate_bps >= c.rate_bps => Some(j),
+                _ => Some(i),
+            });
+        let (rate, path) = best.map_or((0.0, Vec::new()), |i| {
+            (candidates[i].rate_bps, candidates[i].path.clone())
+        });
+        let bound = match self.opts.starts {
+            Starts::Multi => result
+                .starts
+                .iter()
+                .find(|s| s.initial == super::Initial::Mr)
+                .map(|s| s.initial_avg_rate_bps),
+            Starts::Paper => None,
+        };
+        result.rate_bound_bps = bound;
+        result.message = match bound {
+            Some(b) => format!(
+                "infeasible: r_min = {:.3} Gbit/s is above what any walk of the time-expanded \
+                 graph promises ({}): the largest summed node rate (MR) averages {:.3} Gbit/s",
+                r_min / 1e9,
+                promise.describe(),
+                b / 1e9
+            ),
+            None => format!(
+                "infeasible: no initial path meets r_min = {:.3} Gbit/s by the {} promise; \
+                 the best found averages {:.3} Gbit/s",
+                r_min / 1e9,
+                promise.kind().name(),
+                rate / 1e9
+            ),
+        } + coarse_note;
+        if !path.is_empty() {
+            let it = Iterate::new(problem, promise, path, 0.0);
+            result.set_final(problem, promise, &it);
+            result.iterations.push(it);
+        }
+        result
+    }
+
+    /// SCO from every chosen start (in parallel), reusing the runs made during the search:
+    /// (candidate, run) in the order of `chosen`.
+    fn runs_from(&self, chosen: &[usize], paths: &mut InitialPaths) -> Vec<(usize, Run)> {
+        use rayon::prelude::*;
+        let mut early: Vec<Option<Run>> = vec![None; paths.candidates.len()];
+        for (i, run) in paths.early_runs.drain(..) {
+            early[i] = Some(run);
+        }
+        let done: Vec<Option<Run>> = chosen.iter().map(|&i| early[i].take()).collect();
+        let candidates = &paths.candidates;
+        chosen
+            .par_iter()
+            .zip(done)
+            .map(|(&i, done)| {
+                (
+                    i,
+                    done.unwrap_or_else(|| self.sco_from(&candidates[i].path)),
+                )
+            })
+            .collect()
+    }
+
+    /// The cheapest final iterate of `runs` wins (ties go to the earlier start: ME,
+    /// Lagrangian, MR); every run's figures go to its start report. Multi polishes a
+    /// converged winner ([`Planner::polish`]). Returns the winner's candidate and run.
+    fn winner(
+        &self,
+        result: &mut Plan,
+        paths: &mut InitialPaths,
+        runs: Vec<(usize, Run)>,
+    ) -> (usize, Run) {
+        let mut win = 0;
+        for (j, (i, (iters, status, _))) in runs.iter().enumerate() {
+            let last = iters.last().expect("the initial iterate is there");
+            let s = &mut result.starts[*i];
+            s.energy_j = last.energy_j;
+            s.iterations = iters.len() - 1;
+            s.status = Some(status.clone());
+            let best = runs[win].1 .0.last().expect("the initial iterate is there");
+            if last.energy_j < best.energy_j {
+                win = j;
+            }
+        }
+        let (i, (mut iters, mut status, mut message)) =
+            runs.into_iter().nth(win).expect("one run at least");
+        if self.opts.starts == Starts::Multi && status == PlanStatus::Converged {
+            let (polished, st, msg, polish_ms) = match paths.early_polish.take() {
+                Some((c, done)) if c == i => done,
+                _ => self.polish(&iters),
+            };
+            result.sco_ms += polish_ms;
+            if polished.len() > iters.len() {
+                status = st;
+                message = format!("{message}; polished: {msg}");
+            }
+            iters = polished;
+            let s = &mut result.starts[i];
+            s.energy_j = iters.last().expect("kept").energy_j;
+            s.iterations = iters.len() - 1;
+        }
+        (i, (iters, status, message))
+    }
+}
+
+/// One report per start, in the order ME, Lagrangian, MR, before any SCO.
+fn start_reports(problem: &Problem, candidates: &[Candidate]) -> Vec<StartReport> {
+    let r_min = problem.mission.rate_min_bps;
+    candidates
+        .iter()
+        .map(|c| {
+            let e = problem.path_energy_j(&c.path);
+            StartReport {
+                initial: c.initial,
+                initial_energy_j: e,
+                initial_avg_rate_bps: c.rate_bps,
+                feasible: c.rate_bps >= r_min,
+                energy_j: e,
+                iterations: 0,
+                status: None,
+            }
+        })
+        .collect()
+}
+
+/// Plans a trajectory for `problem` on the rate promise `promise` (a [`Promise`], or a fitted
+/// [`crate::rate_model::SnrModel`] for the paper's): problem P3 by Algorithm 1.
+///
+/// 1. Initial solutions on the time-expanded graph ([`super::graph::TimeGraph`]).
+///    - [`Starts::Paper`]: ME (least energy, eq. en_mot) and, if ME misses r_min by the
+///      promise, MR (largest summed exact mean map rate at the graph nodes). Neither meeting
+///      r_min gives [`PlanStatus::Infeasible`] with the best path and rate found.
+///    - [`Starts::Multi`]: ME, the Lagrangian DP (least Σ energy − λ·Σ rate, λ the smallest
+///      whose walk meets r_min) and MR, all on the node rates of the promise's own model.
+///      SCO runs from every feasible one (in parallel) and the cheapest result is the plan.
+///      When none is feasible, MR — the walk of largest summed node rate by that model, the
+///      best any graph walk can promise at the waypoints — is below r_min: the plan is
+///      [`PlanStatus::Infeasible`] with that bound ([`Plan::rate_bound_bps`]).
+/// 2. SCO: P4 ([`sco::solve_p4`]) around the previous iterate until
+///    |E_j − E_{j−1}|/E_{j−1} ≤ ε (DESIGN §3.6) or N_it iterations. Every new iterate is
+///    checked against P3's constraints ([`violations`]); a failed solve or a rejected iterate
+///    ends the loop with [`PlanStatus::SolverFailed`], the last feasible iterate kept.
+///
+/// Infeasibility and solver trouble are data in the [`Plan`], never panics or errors.
+/// `Plan.waypoints` has K+1 points (slot times k·Δt), except when no graph path exists at
+/// all (start or goal blocked, goal out of reach), when it is empty.
+pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) -> Plan {
+    let problem = &*problem.with_energy_model(opts.energy_model);
+    let promise = promise.into();
+    let t_graph = std::time::Instant::now();
+    let mut result = Plan::without_path(&promise);
+    if let Some(pc) = opts.chance_confidence {
+        if !(pc > 0.0 && pc < 1.0) {
+            result.message = format!(
+                "PlanOptions::chance_confidence = {pc} is not a probability strictly between 0 \
+                 and 1: nothing was planned"
+            );
+            return result;
+        }
+    }
+    let mut start = match graph_start(problem) {
+        Ok(start) => start,
+        Err(message) => {
+            result.message = message;
+            result.graph_ms = ms(t_graph);
+            return result;
+        }
+    };
+    let chance = opts
+        .chance_confidence
+        .map(|pc| Chance::for_problem(problem, pc));
+    let planner = Planner {
+        problem,
+        promise: &promise,
+        opts,
+        chance: chance.as_ref(),
+    };
+    let me = std::mem::take(&mut start.me);
+    let mut paths = planner.initial_paths(&mut start.graph, me);
+    result.me_path = paths.path_of(super::Initial::Me).cloned();
+    result.mr_path = paths.path_of(super::Initial::Mr).cloned();
+    // With the overlapped stages, the graph's share is up to the Lagrangian search's end.
+    result.graph_ms = ms(t_graph) - paths.early_sco_ms + paths.lagrangian_ms;
+    result.starts = start_reports(problem, &paths.candidates);
+    let chosen = planner.chosen(&paths.candidates);
+    if chosen.is_empty() {
+        return planner.no_feasible_start(result, &paths, &start.coarse_note);
+    }
+    let t_sco = std::time::Instant::now();
+    let runs = planner.runs_from(&chosen, &mut paths);
+    result.sco_ms = ms(t_sco) + paths.early_sco_ms - paths.lagrangian_ms;
+    let (i, (iters, status, message)) = planner.winner(&mut result, &mut paths, runs);
+    result.feasible = true;
+    result.initial = Some(paths.candidates[i].initial);
+    result.iterations = iters;
+    result.status = status;
+    result.message = message + &start.coarse_note;
+    let last = result
+        .iterations
+        .last()
+        .expect("the initial iterate was pushed above")
+        .clone();
+    result.set_final(problem, &promise, &last);
+    result
+}
+
+/// Re-solves `problem` (the remaining slots of an episode, [`Problem::remaining`]) warm-started
+/// from `warm`, the plan in force from the robot's true position on (`warm[0]` is the start,
+/// K' + 1 points): Algorithm 1's SCO from `warm` at tolerance ε, with the rate model, obstacle
+/// mode and chance constraint of `opts`. P4 needs no feasible start: its tangent rows make
+/// the first iterate meet r_min' whenever P4 is solvable within the trust region of `warm`.
+/// When it is not (the budget left is out of reach of small moves, or `warm` has the wrong
+/// length), the whole planner runs on `problem` ([`plan`]), whose result is then feasible or
+/// the best path it found. `chance` is the constraint of `opts.chance_confidence`, built once
+/// by the caller ([`Chance::for_problem`]) since an episode replans many times.
+pub fn replan(
+    problem: &Problem,
+    promise: impl Into<Promise>,
+    opts: &PlanOptions,
+    chance: Option<&Chance>,
+    warm: &[Vec2],
+) -> Plan {
+    let problem = &*problem.with_energy_model(opts.energy_model);
+    let promise = promise.into();
+    let k = problem.mission.timeslots;
+    let warm_ok = warm.len() == k + 1
+        && (warm[0] - problem.robot.start_m).norm() <= 1e-9
+        && (warm[k] - problem.robot.goal_m).norm() <= 1e-9;
+    let mut why = String::from("the warm start does not fit the problem");
+    if warm_ok {
+        let t_sco = std::time::Instant::now();
+        let mut iters = vec![Iterate::new(problem, &promise, warm.to_vec(), 0.0)];
+        let (status, message) = sco_loop(problem, &promise, opts, chance, None, &mut iters);
+        let last = iters.last().expect("the warm start is there").clone();
+        let r_min = problem.mission.rate_min_bps;
+        let meets = last.avg_rate_bps >= r_min * (1.0 - CHECK_REL_TOL)
+            && chance.is_none_or(|ch| {
+                sco::chance_rate_bps(problem, &promise, ch, &last.waypoints)
+                    >= r_min * (1.0 - CHECK_REL_TOL)
+            });
+        // Every iterate after the first passed `violations` in `sco_loop`; the warm start
+        // itself is checked here.
+        if meets
+            && (iters.len() > 1 || violations(problem, promise, warm, opts.obstacles).is_empty())
+        {
+            let mut result = Plan {
+                feasible: true,
+                status,
+                message: format!("warm start: {message}"),
+                sco_ms: ms(t_sco),
+                ..Plan::without_path(&promise)
+            };
+            result.set_final(problem, &promise, &last);
+            result.iterations = iters;
+            return result;
+        }
+        why = format!(
+            "{:?}: {message}; promised {:.4} Gbit/s for {:.4}",
+            status,
+            last.avg_rate_bps / 1e9,
+            r_min / 1e9
+        );
+    }
+    let mut p = plan(problem, promise, opts);
+    p.message = format!("warm start failed ({why}), planned afresh: {}", p.message);
+    p
+}

@@ -1,0 +1,207 @@
+//! The initial paths of Algorithm 1 on the time-expanded graph: ME, then (when ME misses
+//! r_min) MR for the paper's rule, or the Lagrangian DP and MR in parallel for
+//! [`Starts::Multi`], with the SCO runs already made from them while the search ran.
+
+use super::graph::{self, TimeGraph};
+use super::planner::{Planner, Polished, Run};
+use super::{ms, Initial, PlanStatus, Problem, Starts};
+use crate::geometry::Vec2;
+
+/// Bisections of the Lagrangian multiplier λ after bracketing: the start only has to be
+/// feasible and cheap, SCO refines it; each bisection is one DP over the graph.
+pub const LAGRANGIAN_BISECTIONS: usize = 4;
+
+/// The exact mean map rate B·log2(1 + E\[SNR*\]) at each of `nodes` ("the radio map" evaluated
+/// at the graph nodes; the LOS test is exact, with the radio map's fast box prefilter).
+pub fn node_map_rates(problem: &Problem, nodes: &[Vec2]) -> Vec<f64> {
+    let env = &problem.env;
+    let los = crate::radiomap::FastLos::new(&problem.obstacles);
+    let z = problem.robot.antenna_height_m;
+    nodes
+        .iter()
+        .map(|&q| {
+            let r = crate::geometry::Vec3::new(q.x, q.y, z);
+            let state = los.state(r, env.ap, env.irs);
+            env.rate_bps(env.mean_snr(&env.link_with(q, state)))
+        })
+        .collect()
+}
+
+/// One initial path: which it is, its waypoints and its promised rate (bit/s; with the chance
+/// constraint the smaller of the promise and the chance value).
+pub(super) struct Candidate {
+    pub initial: Initial,
+    pub path: Vec<Vec2>,
+    pub rate_bps: f64,
+}
+
+/// The graph, its grid note and ME, the first initial path: what every start search begins
+/// with.
+pub(super) struct GraphStart {
+    pub graph: TimeGraph,
+    /// Appended to the plan's message when the grid was coarsened (else empty).
+    pub coarse_note: String,
+    /// The ME path.
+    pub me: Vec<Vec2>,
+}
+
+/// Builds the time-expanded graph of `problem` and finds ME on it; `Err` says, for the plan's
+/// message, why there is no initial path.
+pub(super) fn graph_start(problem: &Problem) -> Result<GraphStart, String> {
+    let mut g = TimeGraph::build(problem).map_err(|e| format!("no initial path: {e}"))?;
+    let coarse_note = if g.resolution_m > problem.planner.graph_resolution_m * (1.0 + 1e-12) {
+        format!(
+            " (graph grid coarsened from {} m to {:.3} m to keep the neighbour lists under {:.0e} entries)",
+            problem.planner.graph_resolution_m,
+            g.resolution_m,
+            graph::MAX_EDGE_ENTRIES
+        )
+    } else {
+        String::new()
+    };
+    let Some(me) = g.min_energy(problem) else {
+        return Err(
+            "no initial path: the goal cannot be reached from the start within \
+                    K slots on the time-expanded graph"
+                .into(),
+        );
+    };
+    Ok(GraphStart {
+        graph: g,
+        coarse_note,
+        me,
+    })
+}
+
+/// The initial paths found, in the order ME, Lagrangian, MR, and the SCO runs made while the
+/// search ran (indices into `candidates`).
+pub(super) struct InitialPaths {
+    pub candidates: Vec<Candidate>,
+    /// SCO runs already made: (candidate, run).
+    pub early_runs: Vec<(usize, Run)>,
+    /// A polish already made (of MR's run), with its candidate.
+    pub early_polish: Option<(usize, Polished)>,
+    /// Wall-clock time of the SCO runs overlapped with the search (ms).
+    pub early_sco_ms: f64,
+    /// Wall-clock time of the Lagrangian search (ms).
+    pub lagrangian_ms: f64,
+}
+
+impl InitialPaths {
+    /// The path of the start `initial`, if found.
+    pub fn path_of(&self, initial: Initial) -> Option<&Vec<Vec2>> {
+        self.candidates
+            .iter()
+            .find(|c| c.initial == initial)
+            .map(|c| &c.path)
+    }
+}
+
+impl Planner<'_> {
+    /// The initial paths from ME on `g` by the rule of `opts.starts`.
+    pub(super) fn initial_paths(&self, g: &mut TimeGraph, me: Vec<Vec2>) -> InitialPaths {
+        let r_min = self.problem.mission.rate_min_bps;
+        let me_rate = self.rate_of(&me);
+        let mut paths = InitialPaths {
+            candidates: vec![Candidate {
+                initial: Initial::Me,
+                path: me,
+                rate_bps: me_rate,
+            }],
+            early_runs: Vec::new(),
+            early_polish: None,
+            early_sco_ms: 0.0,
+            lagrangian_ms: 0.0,
+        };
+        if me_rate < r_min {
+            match self.opts.starts {
+                Starts::Paper => self.paper_mr(g, &mut paths),
+                Starts::Multi => self.lagrangian_and_mr(g, &mut paths),
+            }
+        }
+        paths
+    }
+
+    /// The paper's second start: MR on the exact map's node rates.
+    fn paper_mr(&self, g: &mut TimeGraph, paths: &mut InitialPaths) {
+        let node_rate = node_map_rates(self.problem, &g.nodes);
+        if let Some(p) = g.max_rate(&node_rate) {
+            let r = self.rate_of(&p);
+            paths.candidates.push(Candidate {
+                initial: Initial::Mr,
+                path: p,
+                rate_bps: r,
+            });
+        }
+    }
+
+    /// The Lagrangian walk and MR on the node rates of the promise's model. MR first (one DP,
+    /// cached for the Lagrangian search), then the Lagrangian search and SCO from MR at once
+    /// on two threads: the search's DPs are the planner's longest serial stage. The same
+    /// runs as one after the other.
+    fn lagrangian_and_mr(&self, g: &mut TimeGraph, paths: &mut InitialPaths) {
+        let r_min = self.problem.mission.rate_min_bps;
+        let node_rate = self.promise.node_rates(self.problem, &g.nodes);
+        let mr = g.max_rate(&node_rate);
+        let mr_rate = mr.as_ref().map(|p| self.rate_of(p));
+        let t_sco = std::time::Instant::now();
+        // The search runs even when MR misses r_min: MR maximises the node rates, not the
+        // promise along the path (sub-samples on the blended reference), so a Lagrangian walk
+        // can meet r_min where MR does not (a replan's fallback does, when the budget left is
+        // tight).
+        let (lag, mr_run) = rayon::join(
+            || {
+                let t = std::time::Instant::now();
+                let found = g.lagrangian_start(
+                    self.problem,
+                    &node_rate,
+                    |p| self.meets(p),
+                    LAGRANGIAN_BISECTIONS,
+                );
+                let search_ms = ms(t);
+                let found = found.map(|(p, _lambda)| {
+                    let r = self.rate_of(&p);
+                    let run = (r >= r_min).then(|| self.sco_from(&p));
+                    (p, r, run)
+                });
+                (found, search_ms)
+            },
+            // MR's run usually ends before the search's: its polish is computed on this
+            // thread while the other still runs, and used if MR wins. The same computation as
+            // after the choice, so the plan is the same.
+            || match (&mr, mr_rate) {
+                (Some(p), Some(r)) if r >= r_min => {
+                    let run = self.sco_from(p);
+                    let polished = (run.1 == PlanStatus::Converged).then(|| self.polish(&run.0));
+                    Some((run, polished))
+                }
+                _ => None,
+            },
+        );
+        paths.early_sco_ms = ms(t_sco);
+        let (lag, search_ms) = lag;
+        paths.lagrangian_ms = search_ms;
+        if let Some((p, r, run)) = lag {
+            paths.candidates.push(Candidate {
+                initial: Initial::Lagrangian,
+                path: p,
+                rate_bps: r,
+            });
+            if let Some(run) = run {
+                paths.early_runs.push((paths.candidates.len() - 1, run));
+            }
+        }
+        if let (Some(p), Some(r)) = (mr, mr_rate) {
+            paths.candidates.push(Candidate {
+                initial: Initial::Mr,
+                path: p,
+                rate_bps: r,
+            });
+            if let Some((run, polished)) = mr_run {
+                let i = paths.candidates.len() - 1;
+                paths.early_runs.push((i, run));
+                paths.early_polish = polished.map(|x| (i, x));
+            }
+        }
+    }
+}
