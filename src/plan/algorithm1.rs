@@ -1,10 +1,204 @@
 //! Algorithm 1 (SCO): P4 around the previous iterate until the relative energy change meets
 //! the tolerance, every iterate checked against P3.
+//!
+//! ```text
+//! j = |iterates| .. N_it:
+//!     x_j = P4(x_{j−1}, T)          (T halved while the chance value overshoots, ≤ 4 times)
+//!     reject: solver failure, or x_j breaks P3          → SolverFailed, keep x_{j−1}
+//!     |E_j − E_{j−1}| / |E_{j−1}| ≤ ε                   → Converged
+//! N_it reached                                          → MaxIterations
+//! ```
+
+use clarabel::solver::SolverStatus;
 
 use super::chance::Chance;
-use super::{sco, violations, Iterate, PlanOptions, PlanStatus, Problem, Promise, CHECK_REL_TOL};
+use super::sco::{self, P4Solution};
+use super::{violations, Iterate, PlanOptions, PlanStatus, Problem, Promise, CHECK_REL_TOL};
 
-/// Algorithm 1's SCO loop from `iters[0]`, appending accepted iterates.
+/// Retries of one step with half the trust region when the exact chance value of P4's
+/// solution slips below r_min (its σ term is linearised to first order only).
+const CHANCE_HALVINGS: usize = 4;
+
+/// How Algorithm 1 ended, and why (for a person).
+pub(super) type Ending = (PlanStatus, String);
+
+/// Algorithm 1's state: what it solves on, its tolerance and trust region, and the accepted
+/// iterates so far (the start first).
+pub(super) struct Sco<'a> {
+    problem: &'a Problem,
+    promise: &'a Promise,
+    opts: &'a PlanOptions,
+    chance: Option<&'a Chance>,
+    /// ε: the run converges when |ΔE|/E ≤ ε.
+    tolerance: f64,
+    /// T (m), P4's trust region around the previous iterate.
+    trust_m: f64,
+    /// The accepted iterates, the start first.
+    iterates: Vec<Iterate>,
+}
+
+impl<'a> Sco<'a> {
+    /// SCO on `problem` and `promise` from `iterates` (at least the start), at tolerance
+    /// `tolerance` (the world's ε when `None`), with the trust region of `opts` or the world.
+    pub(super) fn new(
+        problem: &'a Problem,
+        promise: &'a Promise,
+        opts: &'a PlanOptions,
+        chance: Option<&'a Chance>,
+        tolerance: Option<f64>,
+        iterates: Vec<Iterate>,
+    ) -> Sco<'a> {
+        Sco {
+            problem,
+            promise,
+            opts,
+            chance,
+            tolerance: tolerance.unwrap_or(problem.planner.tolerance),
+            trust_m: opts
+                .solver
+                .trust_region_m
+                .unwrap_or(problem.planner.trust_region_m),
+            iterates,
+        }
+    }
+
+    /// The accepted iterates, the start first.
+    pub(super) fn into_iterates(self) -> Vec<Iterate> {
+        self.iterates
+    }
+
+    /// Runs the iterations from the last accepted iterate to N_it (module docs).
+    pub(super) fn run(&mut self) -> Ending {
+        let max_it = self.problem.planner.max_iterations;
+        if self.problem.mission.timeslots < 2 {
+            return (
+                PlanStatus::Converged,
+                "K = 1: the straight start-goal segment is the only path".into(),
+            );
+        }
+        for j in self.iterates.len()..=max_it {
+            if let Some(end) = self.iteration(j) {
+                return end;
+            }
+        }
+        (
+            PlanStatus::MaxIterations,
+            format!(
+                "stopped at N_it = {max_it} iterations without meeting the tolerance {}",
+                self.tolerance
+            ),
+        )
+    }
+
+    /// Iteration `j`: P4 around the last iterate, the new iterate checked and accepted, then
+    /// the stopping test. `Some` when the run ends here.
+    fn iteration(&mut self, j: usize) -> Option<Ending> {
+        let sol = match self.solve_p4(j) {
+            Ok(sol) => sol,
+            Err(end) => return Some(end),
+        };
+        if let Err(end) = self.check(j, &sol) {
+            return Some(end);
+        }
+        let e_prev = self.last().energy_j;
+        let it = Iterate::new(self.problem, self.promise, sol.waypoints, sol.solve_ms);
+        let e_new = it.energy_j;
+        self.iterates.push(it);
+        let rel = (e_new - e_prev).abs() / e_prev.abs().max(f64::MIN_POSITIVE);
+        let tol = self.tolerance;
+        (rel <= tol).then(|| {
+            (
+                PlanStatus::Converged,
+                format!("converged after {j} iteration(s): |ΔE|/E = {rel:.2e} ≤ {tol}"),
+            )
+        })
+    }
+
+    /// The last accepted iterate.
+    fn last(&self) -> &Iterate {
+        &self.iterates[self.iterates.len() - 1]
+    }
+
+    /// P4 around the last iterate. With the chance constraint, a solution whose exact chance
+    /// value slips below r_min is retried with half the trust region (at most
+    /// [`CHANCE_HALVINGS`] times); `Err` when every retry overshot, the last iterate kept.
+    fn solve_p4(&self, j: usize) -> Result<P4Solution, Ending> {
+        let r_min = self.problem.mission.rate_min_bps;
+        let prev = self.last();
+        let mut t_j = self.trust_m;
+        let mut halvings = 0;
+        loop {
+            let sol = sco::solve_p4_with(
+                self.problem,
+                self.promise,
+                &prev.waypoints,
+                self.opts.obstacles,
+                t_j,
+                self.opts.solver.max_iter,
+                self.chance,
+            );
+            let Some(ch) = self.chance else {
+                return Ok(sol);
+            };
+            if sol.waypoints.is_empty()
+                || sco::chance_rate_bps(self.problem, self.promise, ch, &sol.waypoints)
+                    >= r_min * (1.0 - CHECK_REL_TOL)
+            {
+                return Ok(sol);
+            }
+            if halvings == CHANCE_HALVINGS {
+                return Err((
+                    PlanStatus::Converged,
+                    format!(
+                        "stopped at iteration {j}: the chance constraint's linearisation \
+                         overshot at every trust region down to {t_j:.3} m; kept iterate {}",
+                        self.iterates.len() - 1
+                    ),
+                ));
+            }
+            halvings += 1;
+            t_j *= 0.5;
+        }
+    }
+
+    /// `Err` when P4 at iteration `j` failed or its solution breaks P3 (the last iterate is
+    /// kept, status [`PlanStatus::SolverFailed`]).
+    fn check(&self, j: usize, sol: &P4Solution) -> Result<(), Ending> {
+        let kept = self.iterates.len() - 1;
+        let accepted = matches!(sol.status, SolverStatus::Solved)
+            || matches!(sol.status, SolverStatus::AlmostSolved);
+        if !accepted || sol.waypoints.is_empty() {
+            return Err((
+                PlanStatus::SolverFailed,
+                format!(
+                    "P4 at iteration {j}: clarabel returned {:?}; kept iterate {kept}",
+                    sol.status
+                ),
+            ));
+        }
+        let v = violations(
+            self.problem,
+            self.promise,
+            &sol.waypoints,
+            self.opts.obstacles,
+        );
+        if !v.is_empty() {
+            return Err((
+                PlanStatus::SolverFailed,
+                format!(
+                    "P4 at iteration {j} ({:?}) gave an iterate that breaks P3 ({}); kept \
+                     iterate {kept}",
+                    sol.status,
+                    v.join("; "),
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Algorithm 1 from `iters` (at least the start), appending the accepted iterates: [`Sco`]
+/// run to its end.
 pub(super) fn sco_loop(
     problem: &Problem,
     promise: &Promise,
@@ -12,97 +206,16 @@ pub(super) fn sco_loop(
     chance: Option<&Chance>,
     tolerance: Option<f64>,
     iters: &mut Vec<Iterate>,
-) -> (PlanStatus, String) {
-    let k = problem.mission.timeslots;
-    let max_it = problem.planner.max_iterations;
-    let tol = tolerance.unwrap_or(problem.planner.tolerance);
-    let trust = opts
-        .solver
-        .trust_region_m
-        .unwrap_or(problem.planner.trust_region_m);
-    if k < 2 {
-        return (
-            PlanStatus::Converged,
-            "K = 1: the straight start-goal segment is the only path".into(),
-        );
-    }
-    let r_min = problem.mission.rate_min_bps;
-    for j in iters.len()..=max_it {
-        let prev = &iters[iters.len() - 1];
-        // With the chance constraint, whose σ term is linearised only to first order
-        // (plan::chance), an iterate whose exact chance value slips below r_min is retried
-        // with half the trust region (at most 4 times), then the last iterate is kept.
-        let mut t_j = trust;
-        let mut halvings = 0;
-        let sol = loop {
-            let sol = sco::solve_p4_with(
-                problem,
-                promise,
-                &prev.waypoints,
-                opts.obstacles,
-                t_j,
-                opts.solver.max_iter,
-                chance,
-            );
-            let Some(ch) = chance else { break sol };
-            if sol.waypoints.is_empty()
-                || sco::chance_rate_bps(problem, promise, ch, &sol.waypoints)
-                    >= r_min * (1.0 - CHECK_REL_TOL)
-            {
-                break sol;
-            }
-            if halvings == 4 {
-                return (
-                    PlanStatus::Converged,
-                    format!(
-                        "stopped at iteration {j}: the chance constraint's linearisation \
-                         overshot at every trust region down to {t_j:.3} m; kept iterate {}",
-                        iters.len() - 1
-                    ),
-                );
-            }
-            halvings += 1;
-            t_j *= 0.5;
-        };
-        let accepted = matches!(sol.status, clarabel::solver::SolverStatus::Solved)
-            || matches!(sol.status, clarabel::solver::SolverStatus::AlmostSolved);
-        if !accepted || sol.waypoints.is_empty() {
-            return (
-                PlanStatus::SolverFailed,
-                format!(
-                    "P4 at iteration {j}: clarabel returned {:?}; kept iterate {}",
-                    sol.status,
-                    iters.len() - 1
-                ),
-            );
-        }
-        let v = violations(problem, promise, &sol.waypoints, opts.obstacles);
-        if !v.is_empty() {
-            return (
-                PlanStatus::SolverFailed,
-                format!(
-                    "P4 at iteration {j} ({:?}) gave an iterate that breaks P3 ({}); kept \
-                     iterate {}",
-                    sol.status,
-                    v.join("; "),
-                    iters.len() - 1
-                ),
-            );
-        }
-        let e_prev = prev.energy_j;
-        let it = Iterate::new(problem, promise, sol.waypoints, sol.solve_ms);
-        let e_new = it.energy_j;
-        iters.push(it);
-        let rel = (e_new - e_prev).abs() / e_prev.abs().max(f64::MIN_POSITIVE);
-        if rel <= tol {
-            return (
-                PlanStatus::Converged,
-                format!("converged after {j} iteration(s): |ΔE|/E = {rel:.2e} ≤ {tol}"),
-            );
-        }
-    }
-    (
-        PlanStatus::MaxIterations,
-        format!("stopped at N_it = {max_it} iterations without meeting the tolerance {tol}"),
-    )
+) -> Ending {
+    let mut sco = Sco::new(
+        problem,
+        promise,
+        opts,
+        chance,
+        tolerance,
+        std::mem::take(iters),
+    );
+    let end = sco.run();
+    *iters = sco.into_iterates();
+    end
 }

@@ -10,6 +10,7 @@ pub mod chance;
 pub mod graph;
 mod options;
 mod outcome;
+mod p4;
 mod planner;
 pub mod problem;
 pub mod promise;

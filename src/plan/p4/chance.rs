@@ -1,0 +1,55 @@
+//! The chance constraint's row ([`crate::plan::chance`]), linearised at the previous
+//! iterate: G0 + Σ ∂G/∂d·(d − d0) ≥ D·r_min, i.e. Σ_i (c_a,i t_a,i + c_i,i t_i,i) ≤
+//! G0 + Σ_i (c_a,i d_a,i⁰ + c_i,i d_i,i⁰) − D·r_min with c = −∂G/∂d ≥ 0, on the distance
+//! epigraphs of the rate rows.
+
+use super::layout::{Around, Columns, Rows};
+use super::rate::DistanceEpigraphs;
+use crate::plan::chance::Chance;
+use crate::plan::sco::chance_args;
+
+/// The chance row's weights and constant (all zero without the chance constraint).
+pub(super) struct ChanceRow {
+    /// c_a,i ≥ 0 per sample.
+    pub c_a: Vec<f64>,
+    /// c_i,i ≥ 0 per sample.
+    pub c_i: Vec<f64>,
+    /// The right-hand side (bit/s).
+    pub constant: f64,
+    /// Whether the constraint is imposed.
+    pub imposed: bool,
+}
+
+impl ChanceRow {
+    /// Linearises G around `at` when `chance` is set.
+    pub fn linearise(at: &Around, cols: &Columns, chance: Option<&Chance>) -> ChanceRow {
+        let n_samples = at.samples.len();
+        let mut row = ChanceRow {
+            c_a: vec![0.0; n_samples],
+            c_i: vec![0.0; n_samples],
+            constant: 0.0,
+            imposed: chance.is_some(),
+        };
+        if let Some(ch) = chance {
+            let args = chance_args(at.problem, at.promise, &at.samples, &at.classes);
+            let (g0, grad) = ch.evaluate(&args);
+            row.constant = g0 - at.denom() * at.problem.mission.rate_min_bps;
+            for (i, smp) in at.samples.iter().enumerate() {
+                if at.sample_var(cols, smp) {
+                    let (di, da) = (args[i].3, args[i].4);
+                    row.c_i[i] = (-grad[i][0]).max(0.0);
+                    row.c_a[i] = (-grad[i][1]).max(0.0);
+                    row.constant += row.c_i[i] * di + row.c_a[i] * da;
+                }
+            }
+        }
+        row
+    }
+
+    /// Appends the chance row, scaled by 1/B, when imposed.
+    pub fn append(&self, at: &Around, eps: &DistanceEpigraphs, rows: &mut Rows) {
+        if self.imposed {
+            eps.weighted_row(at, &self.c_a, &self.c_i, self.constant, rows);
+        }
+    }
+}

@@ -1,0 +1,174 @@
+//! Problem P4 on clarabel: one convex step of Algorithm 1 around the previous iterate, built
+//! by one row builder per constraint family ([`objective`], [`motion`], [`rate`], [`chance`],
+//! [`obstacles`], [`shadows`]) on the shared layout of [`layout`].
+//!
+//! Variables x = [q_1..q_{K−1} (x, y interleaved), s_1..s_K, t_a,k, t_i,k], the ends
+//! q_0 = q_s and q_K = q_d substituted as constants. clarabel minimises ½xᵀPx + cᵀx subject to
+//! Ax + s = b, s in a product of cones, listed in row order:
+//!
+//! * objective (eq. en_mot, P4's objective): Σ_k c1‖Δq_k‖²/Δt in P (upper triangle only),
+//!   c2·s_k linear, with the epigraphs s_k ≥ ‖Δq_k‖ (SOC, k = 1..K);
+//! * Con_Dist4: s_k ≤ D_max (non-negative rows);
+//! * con_Rate4 (eq. avg_rate_appx with each partial paired with its own distance, DESIGN §3.3):
+//!   r̄*_app ≥ r_min ⇔ Σ_k (w_a,k t_a,k + w_i,k t_i,k) ≤ Σ_k (r_k⁰ + w_a,k d_a,k⁰ + w_i,k d_i,k⁰)
+//!   − K·r_min, w = −∂r*/∂d ≥ 0, with t_a,k ≥ ‖(q_k − q_a, z_a − z_r)‖ and
+//!   t_i,k ≥ ‖(q_k − q_i, z_i − z_r)‖ (SOC); the fixed ends contribute constants;
+//! * Con_Trust: ‖q_k − q_{j−1,k}‖ ≤ T (SOC);
+//! * Con_Ob4, linearised with the gradient 2P⁻¹(q − q_c) (DESIGN §3.1): in
+//!   [`ObstacleMode::Segments`] at the point p* of each previous segment where f is smallest,
+//!   imposed on both ends of the new segment (DESIGN §3.2); in [`ObstacleMode::Waypoints`] at
+//!   each previous waypoint, on that waypoint (the paper's form). Only obstacles the segment
+//!   (or waypoint) could reach within the trust region get a row;
+//! * the room: T-near walls keep waypoints the robot radius inside (non-negative rows).
+//!
+//! Every constraint is satisfied by the previous iterate when it is feasible for P3 (the
+//! tangent of a convex function is exact at its point; p* is a minimiser along the old
+//! segment), so the previous iterate is feasible for P4 and the energy cannot increase
+//! (Theorem 1).
+
+#![allow(clippy::needless_range_loop)] // index maths over k mirrors the paper
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus};
+
+use super::chance::Chance;
+use super::{ObstacleMode, Problem, Promise};
+use crate::geometry::Vec2;
+
+mod chance;
+mod layout;
+mod motion;
+mod objective;
+mod obstacles;
+mod rate;
+mod shadows;
+
+use layout::{Around, Columns, Rows};
+pub use obstacles::obstacle_half_plane;
+pub use shadows::{SHADOW_MARGIN_CONE, SHADOW_MARGIN_M};
+
+/// The result of one P4 solve.
+#[derive(Debug, Clone)]
+pub struct P4Solution {
+    /// The clarabel status.
+    pub status: SolverStatus,
+    /// The new waypoints q_0..q_K (ends fixed), present when the solver returned a point.
+    pub waypoints: Vec<Vec2>,
+    /// Wall-clock time of setup + solve (ms).
+    pub solve_ms: f64,
+    /// Number of variables and constraint rows.
+    pub size: (usize, usize),
+}
+
+/// Builds and solves P4 around `prev` (q_0..q_K, K ≥ 2) for `problem` and the rate promise
+/// `promise`, with trust region `trust_m`.
+pub fn solve_p4(
+    problem: &Problem,
+    promise: impl Into<Promise>,
+    prev: &[Vec2],
+    mode: ObstacleMode,
+    trust_m: f64,
+) -> P4Solution {
+    solve_p4_with(problem, &promise.into(), prev, mode, trust_m, None, None)
+}
+
+/// [`solve_p4`] with clarabel's iteration limit replaced by `max_iter` (when `Some`) and the
+/// chance constraint of `chance` (when `Some`). The columns: x, s, then the distance
+/// epigraphs, then the NLOS cones' λ; the rows in the order of the module docs, the
+/// non-negative ones first.
+pub fn solve_p4_with(
+    problem: &Problem,
+    promise: &Promise,
+    prev: &[Vec2],
+    mode: ObstacleMode,
+    trust_m: f64,
+    max_iter: Option<u32>,
+    chance: Option<&Chance>,
+) -> P4Solution {
+    let t0 = std::time::Instant::now();
+    let mut cols = Columns::new(prev.len() - 1);
+    let at = Around::new(problem, promise, prev);
+    let rate = rate::RateRow::linearise(&at, &cols);
+    let chance_row = chance::ChanceRow::linearise(&at, &cols, chance);
+    let epigraphs = rate::DistanceEpigraphs::allocate(&rate, &chance_row, &mut cols);
+    let shadows = shadows::ShadowRows::collect(&at, &mut cols, trust_m);
+    let objective = objective::Objective::build(&at, &cols);
+    let reach = 1.05 * trust_m + 1e-3;
+    let mut rows = Rows::default();
+    // ---- non-negative rows ----
+    motion::append_distance_limits(&at, &cols, &mut rows);
+    rate.append(&at, &epigraphs, &mut rows);
+    chance_row.append(&at, &epigraphs, &mut rows);
+    obstacles::append_obstacles(&at, &cols, mode, reach, &mut rows);
+    obstacles::append_room(&at, &cols, reach, &mut rows);
+    shadows.append_los_planes(&at, &cols, &mut rows);
+    shadows.append_lambda_bounds(&at, &mut rows);
+    rows.close_nonnegative();
+    // ---- second-order cones ----
+    motion::append_step_epigraphs(&at, &cols, &mut rows);
+    motion::append_trust_region(&at, &cols, trust_m, &mut rows);
+    epigraphs.append_cones(&at, &cols, &mut rows);
+    shadows.append_cones(&at, &cols, &mut rows);
+    solve(promise, prev, &cols, objective, rows, max_iter, t0)
+}
+
+/// Assembles A and calls clarabel on the built problem; the solution's waypoints are the
+/// ends of `prev` with the interior read from x.
+fn solve(
+    promise: &Promise,
+    prev: &[Vec2],
+    cols: &Columns,
+    objective: objective::Objective,
+    rows: Rows,
+    max_iter: Option<u32>,
+    t0: std::time::Instant,
+) -> P4Solution {
+    let (ncols, nrows) = (cols.n, rows.b.len());
+    let a_mat = CscMatrix::new_from_triplets(nrows, ncols, rows.ri, rows.ci, rows.v);
+    let mut builder = DefaultSettingsBuilder::default();
+    builder.verbose(false);
+    // The LOS-aware P4 solves its KKT systems without iterative refinement: the interior
+    // point method only needs good-enough directions, and its stopping test uses the exact
+    // residuals, so the tolerances still hold (BENCHMARKS.md has the timings). The paper's
+    // fitted promise keeps clarabel's defaults.
+    if promise.is_los_aware() {
+        builder.iterative_refinement_enable(false);
+    }
+    if let Some(n) = max_iter {
+        builder.max_iter(n);
+    }
+    // A setup clarabel refuses is reported like a numerical failure of the solve.
+    let failed = || P4Solution {
+        status: SolverStatus::NumericalError,
+        waypoints: Vec::new(),
+        solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+        size: (ncols, nrows),
+    };
+    let Ok(settings) = builder.build() else {
+        return failed();
+    };
+    let Ok(mut solver) = DefaultSolver::new(
+        &objective.p,
+        &objective.c,
+        &a_mat,
+        &rows.b,
+        &rows.cones,
+        settings,
+    ) else {
+        return failed();
+    };
+    solver.solve();
+    let status = solver.solution.status;
+    let x = &solver.solution.x;
+    let mut wp = prev.to_vec();
+    for k in 1..cols.k_slots {
+        wp[k] = Vec2::new(x[cols.q(k)], x[cols.q(k) + 1]);
+    }
+    let ok = wp.iter().all(|p| p.x.is_finite() && p.y.is_finite());
+    P4Solution {
+        status,
+        waypoints: if ok { wp } else { Vec::new() },
+        solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+        size: (ncols, nrows),
+    }
+}
