@@ -43,7 +43,7 @@ fn bench(c: &mut Criterion) {
     let fit = fit_map(&world, &map, world.radio_map.fit_domain);
     let problem = Problem::from_world(&world);
     let the_plan = plan(&problem, fit.model, &PlanOptions::paper());
-    assert!(the_plan.feasible);
+    assert!(the_plan.feasible());
     g.bench_function("paper_plan_only", |b| {
         b.iter(|| black_box(plan(&problem, fit.model, &PlanOptions::paper())))
     });

@@ -239,10 +239,10 @@ pub fn plan_with_qos(
             )
         };
         if q.is_model() {
-            return (p.clone(), p.feasible, 0.0, None);
+            return (p.clone(), p.feasible(), 0.0, None);
         }
         let mean = mean_rate_integral_with_pool(env, &p.waypoints, &pool);
-        let mut ok = p.feasible;
+        let mut ok = p.feasible();
         if q.mode == QosMode::Map {
             ok &= mean >= r_min;
         }
@@ -266,7 +266,7 @@ pub fn plan_with_qos(
         qos_held: ok,
     };
     let (p0, ok0, mean0, frac0) = attempt(0.0);
-    if ok0 || !p0.feasible || q.is_model() {
+    if ok0 || !p0.feasible() || q.is_model() {
         return pack(p0, 0.0, ok0, mean0, frac0, computed);
     }
     // Bracket: lo fails, hi passes.
@@ -281,7 +281,7 @@ pub fn plan_with_qos(
             best = Some((delta, p, mean, frac));
             break;
         }
-        if !p.feasible {
+        if !p.feasible() {
             infeasible_at = Some(delta);
             break;
         }
@@ -299,7 +299,7 @@ pub fn plan_with_qos(
                 best = Some((mid, p, mean, frac));
                 break;
             }
-            if p.feasible {
+            if p.feasible() {
                 lo = mid;
                 closest = (mid, p, mean, frac);
             } else {
@@ -309,7 +309,6 @@ pub fn plan_with_qos(
     }
     let Some((mut hi, mut hp, mut hmean, mut hfrac)) = best else {
         let (d, mut p, mean, frac) = closest;
-        p.feasible = false;
         p.status = PlanStatus::Infeasible;
         p.message = format!(
             "QoS {}: no margin meets it (largest feasible margin tried {:.3} Gbit/s: mean rate \
@@ -547,7 +546,7 @@ fn plan_chance_constrained(
     let pool = Chance::for_problem(problem, target);
     let r_min = problem.mission.rate_min_bps;
     let mut rounds = 0;
-    while plan_out.feasible && rounds < INTEGRAL_ROUNDS {
+    while plan_out.feasible() && rounds < INTEGRAL_ROUNDS {
         let nodes = crate::plan::promise::integration_nodes(
             &problem.env,
             &plan_out.waypoints,
@@ -584,7 +583,7 @@ fn plan_chance_constrained(
             &plan_out.waypoints,
         );
         rounds += 1;
-        if !next.feasible {
+        if !next.feasible() {
             // No plan at the raised P′: the last plan stands, and the verification says
             // whether it holds.
             plan_out.message = format!(
@@ -606,7 +605,7 @@ fn plan_chance_constrained(
             planned_for,
         )
     });
-    let held = plan_out.feasible && v.is_some_and(|v| v.lower_bound >= p);
+    let held = plan_out.feasible() && v.is_some_and(|v| v.lower_bound >= p);
     if let Some(v) = &v {
         plan_out.message = format!(
             "{} (QoS {}: chance constraint at P' = {planned_for:.4} after {rounds} re-solve(s) \

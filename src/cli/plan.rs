@@ -69,7 +69,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             points: initial,
             color: (230, 120, 20),
         }];
-        if p.feasible {
+        if p.feasible() {
             overlays.push(PathOverlay {
                 label: "plan (Algorithm 1)",
                 points: &p.waypoints,
@@ -114,7 +114,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "irs_elements": w.irs.elements,
             "rate_min_bps": w.mission.rate_min_bps,
             "obstacles": stage.options.obstacles,
-            "feasible": p.feasible,
+            "feasible": p.feasible(),
             "rate_model": stage.options.rate_model,
             "average": stage.promise.average,
             "subsamples": stage.promise.subsamples,
@@ -195,7 +195,11 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let initial = p.initial.map_or("none", |i| i.name());
     println!(
         "  result      {} — initial {initial}, status {:?}",
-        if p.feasible { "feasible" } else { "INFEASIBLE" },
+        if p.feasible() {
+            "feasible"
+        } else {
+            "INFEASIBLE"
+        },
         p.status
     );
     println!("  why         {}", p.message);
@@ -226,7 +230,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         gbps(p.avg_rate_bps_map_waypoints),
         gbps(p.avg_rate_bps_map_integral)
     );
-    if p.feasible && p.avg_rate_bps_map < w.mission.rate_min_bps {
+    if p.feasible() && p.avg_rate_bps_map < w.mission.rate_min_bps {
         println!(
             "  note        the exact map rate misses r_min by {:.4} Gbit/s (the fitted model is blind to LOS/NLOS)",
             gbps(w.mission.rate_min_bps - p.avg_rate_bps_map)

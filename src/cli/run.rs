@@ -127,7 +127,11 @@ fn summary_text(world: &World, run: &Run) -> String {
     let _ = writeln!(
         s,
         "plan        {}, initial path {}: {}",
-        if p.feasible { "feasible" } else { "INFEASIBLE" },
+        if p.feasible() {
+            "feasible"
+        } else {
+            "INFEASIBLE"
+        },
         initial,
         p.message
     );

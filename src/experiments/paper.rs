@@ -157,7 +157,7 @@ impl PaperStudy {
                     irs_elements: c.m,
                     rate_min_gbps: *r,
                     fit_rms_db: c.fit.rms_db,
-                    feasible: p.feasible,
+                    feasible: p.feasible(),
                     initial: p.initial,
                     status: p.status.clone(),
                     energy_iterates_j: p.iterations.iter().map(|i| i.energy_j).collect(),

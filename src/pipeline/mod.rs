@@ -313,7 +313,7 @@ pub fn simulate(
         e => PipelineError::Episode(e),
     };
     let Some(path) = recording else {
-        let episode = if p.feasible {
+        let episode = if p.feasible() {
             let ep = run_episode_replanning(world, &p.waypoints, &eo, &mut (), &mut receding)
                 .map_err(interrupted)?;
             summary.add_episode(&ep, None, ms(t));
@@ -344,7 +344,7 @@ pub fn simulate(
     };
     rec.write_maps(map);
     rec.write_plan(p, world.robot.antenna_height_m * 0.1);
-    let episode = if p.feasible {
+    let episode = if p.feasible() {
         let ep = run_episode_replanning(world, &p.waypoints, &eo, &mut rec, &mut receding)
             .map_err(interrupted)?;
         summary.add_episode(&ep, Some(path), ms(t));

@@ -169,7 +169,7 @@ impl Replanner for Receding {
             reason,
             energy_planned_j: p.energy_j,
             avg_rate_bps_promised: p.avg_rate_bps_model,
-            feasible: p.feasible,
+            feasible: p.feasible(),
             message: p.message.clone(),
             solve_ms: t0.elapsed().as_secs_f64() * 1e3,
         };

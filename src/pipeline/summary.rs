@@ -217,7 +217,7 @@ impl EpisodeSummary {
             starts: plan.options.starts,
             energy_model: plan.options.energy_model,
             qos: qp.qos.clone(),
-            feasible: p.feasible,
+            feasible: p.feasible(),
             initial: p.initial,
             plan_status: p.status.clone(),
             plan_message: p.message.clone(),

@@ -4,6 +4,7 @@
 //! ```text
 //! j = |iterates| .. N_it:
 //!     x_j = P4(x_{j−1}, T)          (T halved while the chance value overshoots, ≤ 4 times)
+//!     every halving overshot the chance value           → Stalled, keep x_{j−1}
 //!     reject: solver failure, or x_j breaks P3          → SolverFailed, keep x_{j−1}
 //!     |E_j − E_{j−1}| / |E_{j−1}| ≤ ε                   → Converged
 //! N_it reached                                          → MaxIterations
@@ -148,7 +149,7 @@ impl<'a> Sco<'a> {
             }
             if halvings == CHANCE_HALVINGS {
                 return Err((
-                    PlanStatus::Converged,
+                    PlanStatus::Stalled,
                     format!(
                         "stopped at iteration {j}: the chance constraint's linearisation \
                          overshot at every trust region down to {t_j:.3} m; kept iterate {}",

@@ -1,6 +1,7 @@
 //! What planning returns: the [`Plan`], how it ended ([`PlanStatus`]), its iterates and what
 //! became of each initial path.
 
+use serde::ser::{SerializeStruct, Serializer};
 use serde::{Deserialize, Serialize};
 
 use super::{promise, PathAverage, PathRate, Problem, Promise, RateModel, Sampling};
@@ -58,10 +59,21 @@ pub enum PlanStatus {
     Converged,
     /// The iteration limit was reached.
     MaxIterations,
-    /// No initial path meets r_min by the fitted model.
+    /// No initial path meets r_min by the promise (and the chance value, when set).
     Infeasible,
     /// A P4 solve did not succeed; the last feasible iterate is kept.
     SolverFailed,
+    /// With the chance constraint: P4's solution broke the exact chance value at every trust
+    /// region tried (its linearisation overshot); the last feasible iterate is kept.
+    Stalled,
+}
+
+impl PlanStatus {
+    /// True when multi-start polishes a winning run that ended so: converged, or stalled on
+    /// the chance constraint's linearisation (the polish may still move from there).
+    pub fn polishable(&self) -> bool {
+        matches!(self, PlanStatus::Converged | PlanStatus::Stalled)
+    }
 }
 
 /// One iterate of Algorithm 1 (iterate 0 is the initial path).
@@ -81,11 +93,11 @@ pub struct Iterate {
     pub waypoints: Vec<Vec2>,
 }
 
-/// The planner's result. Infeasibility and solver trouble are data here, not errors.
-#[derive(Debug, Clone, Serialize)]
+/// The planner's result. Infeasibility and solver trouble are data here, not errors; the
+/// verdict is [`Plan::status`] ([`Plan::feasible`] reads it). Serialised with `feasible`
+/// first, then the fields in order (the paths skipped).
+#[derive(Debug, Clone)]
 pub struct Plan {
-    /// True when a path meeting r_min by the model was found.
-    pub feasible: bool,
     /// The initial path used.
     pub initial: Option<Initial>,
     /// How it ended.
@@ -96,13 +108,10 @@ pub struct Plan {
     pub iterations: Vec<Iterate>,
     /// Final waypoints q_0..q_K (the last feasible iterate; the best initial path when
     /// infeasible).
-    #[serde(skip)]
     pub waypoints: Vec<Vec2>,
     /// ME initial path, if one exists.
-    #[serde(skip)]
     pub me_path: Option<Vec<Vec2>>,
     /// MR initial path, if one exists.
-    #[serde(skip)]
     pub mr_path: Option<Vec<Vec2>>,
     /// Energy of the final waypoints (J).
     pub energy_j: f64,
@@ -129,12 +138,17 @@ pub struct Plan {
 }
 
 impl Plan {
+    /// True when a path meeting r_min by the promise was found: every status but
+    /// [`PlanStatus::Infeasible`].
+    pub fn feasible(&self) -> bool {
+        self.status != PlanStatus::Infeasible
+    }
+
     /// A plan on `promise` before a path is set: status [`PlanStatus::Infeasible`], no
     /// message, no waypoints, no starts, zero figures and times. The planner starts every
     /// plan from it and fills in what it found.
     pub(super) fn without_path(promise: &Promise) -> Plan {
         Plan {
-            feasible: false,
             initial: None,
             status: PlanStatus::Infeasible,
             message: String::new(),
@@ -200,5 +214,30 @@ impl Iterate {
             solve_ms,
             waypoints,
         }
+    }
+}
+
+impl Serialize for Plan {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut st = serializer.serialize_struct("Plan", 15)?;
+        st.serialize_field("feasible", &self.feasible())?;
+        st.serialize_field("initial", &self.initial)?;
+        st.serialize_field("status", &self.status)?;
+        st.serialize_field("message", &self.message)?;
+        st.serialize_field("iterations", &self.iterations)?;
+        st.serialize_field("energy_j", &self.energy_j)?;
+        st.serialize_field("avg_rate_bps_model", &self.avg_rate_bps_model)?;
+        st.serialize_field("avg_rate_bps_map", &self.avg_rate_bps_map)?;
+        st.serialize_field(
+            "avg_rate_bps_map_waypoints",
+            &self.avg_rate_bps_map_waypoints,
+        )?;
+        st.serialize_field("avg_rate_bps_map_integral", &self.avg_rate_bps_map_integral)?;
+        st.serialize_field("promise", &self.promise)?;
+        st.serialize_field("starts", &self.starts)?;
+        st.serialize_field("rate_bound_bps", &self.rate_bound_bps)?;
+        st.serialize_field("graph_ms", &self.graph_ms)?;
+        st.serialize_field("sco_ms", &self.sco_ms)?;
+        st.end()
     }
 }

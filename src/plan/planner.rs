@@ -190,7 +190,7 @@ impl Planner<'_> {
         }
         let (i, (mut iters, mut status, mut message)) =
             runs.into_iter().nth(win).expect("one run at least");
-        if self.opts.starts == Starts::Multi && status == PlanStatus::Converged {
+        if self.opts.starts == Starts::Multi && status.polishable() {
             let (polished, st, msg, polish_ms) = match paths.early_polish.take() {
                 Some((c, done)) if c == i => done,
                 _ => self.polish(&iters),
@@ -296,7 +296,6 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     let runs = planner.runs_from(&chosen, &mut paths);
     result.sco_ms = ms(t_sco) + paths.early_sco_ms - paths.lagrangian_ms;
     let (i, (iters, status, message)) = planner.winner(&mut result, &mut paths, runs);
-    result.feasible = true;
     result.initial = Some(paths.candidates[i].initial);
     result.iterations = iters;
     result.status = status;
@@ -350,7 +349,6 @@ pub fn replan(
             && (iters.len() > 1 || violations(problem, promise, warm, opts.obstacles).is_empty())
         {
             let mut result = Plan {
-                feasible: true,
                 status,
                 message: format!("warm start: {message}"),
                 sco_ms: ms(t_sco),

@@ -4,7 +4,7 @@
 
 use super::graph::{self, TimeGraph};
 use super::planner::{Planner, Polished, Run};
-use super::{ms, Initial, PlanStatus, Problem, Starts};
+use super::{ms, Initial, Problem, Starts};
 use crate::geometry::Vec2;
 
 /// Bisections of the Lagrangian multiplier λ after bracketing: the start only has to be
@@ -172,7 +172,7 @@ impl Planner<'_> {
             || match (&mr, mr_rate) {
                 (Some(p), Some(r)) if r >= r_min => {
                     let run = self.sco_from(p);
-                    let polished = (run.1 == PlanStatus::Converged).then(|| self.polish(&run.0));
+                    let polished = run.1.polishable().then(|| self.polish(&run.0));
                     Some((run, polished))
                 }
                 _ => None,

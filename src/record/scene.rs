@@ -328,7 +328,7 @@ impl Recorder {
             0u64,
         );
         self.messages += 2;
-        let level = if plan.feasible {
+        let level = if plan.feasible() {
             log::Level::Info
         } else {
             log::Level::Warning

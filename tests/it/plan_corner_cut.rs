@@ -35,7 +35,7 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
             ..PlanOptions::paper()
         },
     );
-    assert!(paper_form.feasible, "{}", paper_form.message);
+    assert!(paper_form.feasible(), "{}", paper_form.message);
     // Every waypoint is outside (what the paper's form guarantees) ...
     assert!(violations(
         &Problem::from_world(&w),
@@ -57,7 +57,7 @@ fn waypoint_only_form_cuts_the_post_and_segment_safe_form_does_not() {
     .is_empty());
 
     let safe = plan(&Problem::from_world(&w), m, &PlanOptions::paper());
-    assert!(safe.feasible, "{}", safe.message);
+    assert!(safe.feasible(), "{}", safe.message);
     for (j, it) in safe.iterations.iter().enumerate() {
         let (f, d) = worst_segment(&w, &it.waypoints);
         assert!(f >= ds * (1.0 - 1e-6), "iterate {j}: min f {f}");

@@ -74,7 +74,7 @@ fn the_los_aware_promise_is_the_exact_map_and_energy_never_increases() {
         let problem = Problem::from_world(&w);
         let promise = Promise::los_aware(&problem.env);
         let p = plan(&problem, promise, &PlanOptions::default());
-        assert!(p.feasible, "{file} M={m} r={r}: {}", p.message);
+        assert!(p.feasible(), "{file} M={m} r={r}: {}", p.message);
         assert!(
             matches!(p.status, PlanStatus::Converged | PlanStatus::MaxIterations),
             "{file}: {:?} {}",
@@ -137,7 +137,7 @@ fn multi_start_is_never_worse_than_the_paper_starts() {
             };
             let a = plan(&problem, fit.model, &paper_opts);
             let b = plan(&problem, fit.model, &multi_opts);
-            assert!(a.feasible && b.feasible, "M={m} r={r}");
+            assert!(a.feasible() && b.feasible(), "M={m} r={r}");
             assert!(
                 b.energy_j <= a.energy_j * (1.0 + 1e-9),
                 "M={m} r={r}: multi {} J > paper starts {} J",
@@ -163,14 +163,14 @@ fn infeasible_only_above_the_graph_bound() {
         ..Promise::los_aware(&problem.env)
     };
     let p = plan(&problem, promise, &PlanOptions::default());
-    assert!(!p.feasible);
+    assert!(!p.feasible());
     assert_eq!(p.status, PlanStatus::Infeasible);
     let bound = p.rate_bound_bps.expect("a bound");
     assert!(bound < problem.mission.rate_min_bps, "{bound}");
     assert!(p.message.contains("any walk"), "{}", p.message);
     let below = problem.with_rate_min_bps(bound * (1.0 - 1e-6));
     let q = plan(&below, promise, &PlanOptions::default());
-    assert!(q.feasible, "at the bound: {}", q.message);
+    assert!(q.feasible(), "at the bound: {}", q.message);
 }
 
 /// The chance constraint's linearisation (plan::chance): the mean part is a tangent, the σ part
@@ -245,7 +245,7 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
         ..QosOptions::default()
     };
     let qp = plan_with_qos(&problem, promise, &PlanOptions::default(), &q);
-    assert!(qp.plan.feasible, "{}", qp.plan.message);
+    assert!(qp.plan.feasible(), "{}", qp.plan.message);
     let v = qp.verification.expect("verified");
     assert_eq!(v.trials, 1000);
     assert!(v.lower_bound >= 0.95, "{v:?}");
@@ -304,7 +304,7 @@ fn a_chance_confidence_outside_zero_one_is_refused() {
             ..PlanOptions::default()
         };
         let p = plan(&problem, Promise::los_aware(&problem.env), &o);
-        assert!(!p.feasible && p.waypoints.is_empty(), "{pc}");
+        assert!(!p.feasible() && p.waypoints.is_empty(), "{pc}");
         assert!(p.message.contains("chance_confidence"), "{}", p.message);
     }
 }
@@ -320,7 +320,7 @@ fn integration_nodes_see_the_class_changes_between_samples() {
     let problem = Problem::from_world(&w);
     let promise = Promise::los_aware_for(&problem);
     let p = plan(&problem, promise, &PlanOptions::default());
-    assert!(p.feasible, "{}", p.message);
+    assert!(p.feasible(), "{}", p.message);
     let env = &problem.env;
     let blend = promise.blend.as_ref();
     let exact = irsbot::plan::PathAverage::new(

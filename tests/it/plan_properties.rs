@@ -18,7 +18,7 @@ const ENERGY_SLACK: f64 = 1e-7;
 
 fn check_all_iterates(w: &World, p: &Plan, mode: ObstacleMode) {
     let m = los_model(w);
-    assert!(p.feasible, "{}", p.message);
+    assert!(p.feasible(), "{}", p.message);
     for (j, it) in p.iterations.iter().enumerate() {
         let v = violations(&Problem::from_world(w), m, &it.waypoints, mode);
         assert!(v.is_empty(), "iterate {j}: {v:?}");
@@ -115,7 +115,7 @@ fn no_obstacles_and_no_rate_gives_the_constant_speed_straight_line() {
         los_model(&w),
         &PlanOptions::paper(),
     );
-    assert!(p.feasible, "{}", p.message);
+    assert!(p.feasible(), "{}", p.message);
     let k = w.mission.timeslots as f64;
     let dt = w.mission.slot_s;
     let (qs, qd) = (w.robot.start_m, w.robot.goal_m);
@@ -142,7 +142,7 @@ fn unreachable_rate_is_reported_infeasible_with_the_best_rate() {
     let w = edited(&paper(), |f| f.mission.rate_min_gbps = 50.0);
     let m = los_model(&w);
     let p = plan(&Problem::from_world(&w), m, &PlanOptions::paper());
-    assert!(!p.feasible);
+    assert!(!p.feasible());
     assert_eq!(p.status, PlanStatus::Infeasible);
     assert!(p.initial.is_none());
     assert!(p.message.contains("infeasible"), "{}", p.message);
@@ -313,7 +313,7 @@ fn tiny_horizons_work() {
         });
         let m = los_model(&w);
         let p = plan(&Problem::from_world(&w), m, &PlanOptions::paper());
-        assert!(p.feasible, "K = {k}: {}", p.message);
+        assert!(p.feasible(), "K = {k}: {}", p.message);
         assert_eq!(p.waypoints.len(), k as usize + 1);
         check_all_iterates(&w, &p, ObstacleMode::Segments);
     }

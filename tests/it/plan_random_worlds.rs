@@ -66,7 +66,7 @@ proptest! {
         let w = w.unwrap();
         let model = plan_common::los_model(&w);
         let p = plan(&Problem::from_world(&w), model, &PlanOptions::paper());
-        if p.feasible {
+        if p.feasible() {
             // The message says how Algorithm 1 ended.
             prop_assert!(
                 p.message.starts_with("converged after")

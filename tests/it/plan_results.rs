@@ -65,7 +65,7 @@ fn results_table() {
                     p.avg_rate_bps_map / 1e9,
                     min_irs_distance(&w, &p.waypoints),
                 );
-                if p.feasible {
+                if p.feasible() {
                     finals.push((m, r, p.waypoints.clone()));
                 }
             }

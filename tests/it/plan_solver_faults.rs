@@ -30,7 +30,7 @@ fn an_infeasible_trust_region_keeps_the_initial_path() {
     assert!(p.message.contains("kept iterate 0"), "{}", p.message);
     // The kept plan is the initial path, still feasible and still reported truthfully.
     assert_eq!(p.iterations.len(), 1);
-    assert!(p.feasible);
+    assert!(p.feasible());
     assert_eq!(p.waypoints, p.iterations[0].waypoints);
     assert!(violations(
         &Problem::from_world(&w),
@@ -58,7 +58,7 @@ fn a_tiny_iteration_limit_is_reported_not_hidden() {
     );
     assert_eq!(p.status, PlanStatus::SolverFailed, "{}", p.message);
     assert!(p.message.contains("MaxIterations"), "{}", p.message);
-    assert!(p.feasible);
+    assert!(p.feasible());
     // Every iterate it did keep is feasible, and the energy never rose.
     for it in &p.iterations {
         assert!(violations(

@@ -120,7 +120,7 @@ fn check(file: &Path, ex: &ExpectFile, run: &Run) -> Vec<String> {
             };
             let run = pipeline::run(&world, &opts).expect("pipeline");
             plan_integral = Some(run.plan.plan().avg_rate_bps_map_integral);
-            (run.plan.plan().feasible, run.report.episode)
+            (run.plan.plan().feasible(), run.report.episode)
         }
     };
     let mut fails = Vec::new();
@@ -275,7 +275,7 @@ fn same_seed_byte_identical_paper_recordings() {
             ..Default::default()
         };
         let run = pipeline::run(&world, &opts).expect("run");
-        assert!(run.plan.plan().feasible && run.report.episode.is_some());
+        assert!(run.plan.plan().feasible() && run.report.episode.is_some());
         assert_eq!(run.report.recording.as_deref(), Some(p.as_path()));
     }
     let (ba, bb) = (std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));

@@ -62,7 +62,7 @@ where
     let infeasible: Vec<String> = s
         .cases
         .iter()
-        .filter(|c| c.plans.get(j).is_some_and(|p| !p.1.plan.feasible))
+        .filter(|c| c.plans.get(j).is_some_and(|p| !p.1.plan.feasible()))
         .map(|c| c.m.to_string())
         .collect();
     let note = if infeasible.is_empty() {
@@ -97,7 +97,7 @@ where
             &mut chart,
             &p.waypoints,
             color(i),
-            !p.feasible,
+            !p.feasible(),
             path_width(i, s.cases.len()),
         )?;
         let init = p.initial.map_or_else(
@@ -105,7 +105,7 @@ where
             |i| format!("from {}", i.name()),
         );
         legend.push((
-            Mark::Line(color(i), !p.feasible),
+            Mark::Line(color(i), !p.feasible()),
             format!("M = {} ({init}), {:.0} J", c.m, p.energy_j),
         ));
     }
@@ -123,7 +123,7 @@ where
     let n_r = s.cases.first().map_or(0, |c| c.plans.len());
     for (i, c) in s.cases.iter().enumerate() {
         for (j, (r, qp)) in c.plans.iter().enumerate() {
-            if !qp.plan.feasible {
+            if !qp.plan.feasible() {
                 continue;
             }
             let pts: Vec<(f64, f64)> = qp
