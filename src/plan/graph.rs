@@ -631,7 +631,7 @@ impl TimeGraph {
     }
 
     /// The Lagrangian initial path: the walk of [`TimeGraph::lagrangian`] for the smallest λ
-    /// whose walk is `feasible` (e.g. "meets r_min by the fitted model"), and that λ.
+    /// whose walk is `feasible` (e.g. "meets r_min by the promise"), and that λ.
     ///
     /// λ = 0 (ME, the walk [`TimeGraph::min_energy`] found if it ran) first; if ME is not
     /// feasible, λ starts at the slope λ₀ = (E_MR − E_ME)/(R_MR − R_ME) of the chord from ME to

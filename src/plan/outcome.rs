@@ -81,7 +81,8 @@ impl PlanStatus {
 pub struct Iterate {
     /// Energy of the iterate, eq. en_mot (J).
     pub energy_j: f64,
-    /// Average rate by the fitted model, eq. avg_rate2 (bit/s).
+    /// The promised average rate r̄* of the iterate ([`PathAverage::promised`]; for the
+    /// paper's promise eq. avg_rate2 of the fitted model; bit/s).
     pub avg_rate_bps: f64,
     /// Wall-clock time of the P4 solve (ms; 0 for the initial path).
     pub solve_ms: f64,
@@ -115,7 +116,7 @@ pub struct Plan {
     pub mr_path: Option<Vec<Vec2>>,
     /// Energy of the final waypoints (J).
     pub energy_j: f64,
-    /// Average rate of the final waypoints by the fitted model (bit/s).
+    /// The promised average rate r̄* of the final waypoints ([`PathAverage::promised`]; bit/s).
     pub avg_rate_bps_model: f64,
     /// Average rate of the final waypoints on the exact mean map, with the promise's samples
     /// and average (bit/s; for the paper's promise, eq. avg_rate at the waypoints).

@@ -4,7 +4,8 @@
 use super::{chance, sco, ObstacleMode, PathAverage, Problem, Promise};
 use crate::geometry::Vec2;
 
-/// Relative tolerance of the post-solve checks (solver accuracy is ~1e-8).
+/// Relative tolerance of the post-solve checks: P4's solutions are accepted when they meet
+/// P3 to this relative accuracy (far above clarabel's default tolerances).
 pub const CHECK_REL_TOL: f64 = 1e-6;
 
 /// True when `waypoints` meet `problem`'s r_min by `promise` and, with the chance constraint,
@@ -25,7 +26,7 @@ pub fn meets_rate_min(
 
 /// Every way `waypoints` violates P3's constraints (empty when feasible), with the relative
 /// tolerance [`CHECK_REL_TOL`]: K+1 points, the fixed ends (Con_Traj), D_max (Con_Dist),
-/// r̄* ≥ r_min by the fitted model (con_Rate3), the room, and Con_Ob at every waypoint (and, in
+/// r̄* ≥ r_min by the promise (con_Rate3), the room, and Con_Ob at every waypoint (and, in
 /// [`ObstacleMode::Segments`], along every segment, exactly).
 pub fn violations(
     problem: &Problem,

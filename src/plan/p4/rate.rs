@@ -80,16 +80,23 @@ impl DistanceEpigraphs {
         DistanceEpigraphs { ta_col, ti_col }
     }
 
-    /// The row Σ_i (a_i t_a,i + i_i t_i,i)/B ≤ constant/B over the allocated columns.
-    pub fn weighted_row(&self, at: &Around, a: &[f64], i_: &[f64], constant: f64, rows: &mut Rows) {
+    /// The row Σ_i (w_ap,i t_a,i + w_irs,i t_i,i)/B ≤ constant/B over the allocated columns.
+    pub fn weighted_row(
+        &self,
+        at: &Around,
+        w_ap: &[f64],
+        w_irs: &[f64],
+        constant: f64,
+        rows: &mut Rows,
+    ) {
         let scale = 1.0 / at.problem.radio.bandwidth_hz;
         let mut ent = Vec::new();
         for i in 0..self.ta_col.len() {
             if self.ta_col[i] != usize::MAX {
-                ent.push((self.ta_col[i], a[i] * scale));
+                ent.push((self.ta_col[i], w_ap[i] * scale));
             }
             if self.ti_col[i] != usize::MAX {
-                ent.push((self.ti_col[i], i_[i] * scale));
+                ent.push((self.ti_col[i], w_irs[i] * scale));
             }
         }
         rows.row(&ent, constant * scale);
