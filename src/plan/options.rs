@@ -20,7 +20,7 @@ pub enum ObstacleMode {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EnergyModelKind {
-    /// Eq. en_mot plus the copper loss of the reference's velocity changes ([`accel`]): what
+    /// Eq. en_mot plus the copper loss of the reference's velocity changes ([`super::accel`]): what
     /// the simulated drive spends.
     #[default]
     Drive,
@@ -62,7 +62,7 @@ pub struct PlanOptions {
     pub starts: Starts,
     /// The energy minimised (`--energy-model`).
     pub energy_model: EnergyModelKind,
-    /// The chance constraint P(episode average ≥ r_min) ≥ P ([`chance`]), when set.
+    /// The chance constraint P(episode average ≥ r_min) ≥ P ([`super::chance`]), when set.
     pub chance_confidence: Option<f64>,
     /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
     pub solver: SolverOverrides,

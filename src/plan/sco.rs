@@ -1,6 +1,6 @@
 //! What Algorithm 1 measures on a path beside P4: the link distances, the fading block of a
 //! sample and the chance value E A − z·σ_A of [`crate::plan::chance`]. P4 itself is built and
-//! solved in [`super::p4`] (re-exported here).
+//! solved in `plan/p4/` (its entry points re-exported here: [`solve_p4`], [`solve_p4_with`]).
 
 use super::chance::Chance;
 use super::promise::{Promise, Sample};
