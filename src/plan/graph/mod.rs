@@ -1,0 +1,345 @@
+//! The time-expanded graph of the initial solutions (paper §IV, "as done in MAPP").
+//!
+//! Positions: the centres of the cells of a grid of spacing `planner.graph_resolution_m` that
+//! lie outside every inflated ellipse and at least the robot radius inside the walls, plus the
+//! start and the goal. Edges: positions at most D_max' apart whose straight segment is clear of
+//! every inflated ellipse (exactly: [`crate::geometry::EllipticCylinder::segment_min_quad_form`]); staying in
+//! place is an edge. The graph is the same in every timeslot, so each node's neighbour list is
+//! built once, on demand (ME needs only the nodes its energy bound admits), and the K+1 layers
+//! are never materialised: the layered DAG is solved exactly by
+//! dynamic programming over the layers, pruned to the nodes that can be reached from the start
+//! in k steps and can still reach the goal in the remaining steps (Euclidean, so exact).
+//!
+//! **Time coarsening.** When D_max is small against the grid (long horizons: K = 300 with the
+//! paper's deadline gives D_max = 0.3 m on a 0.5 m grid, and the graph would have no edges),
+//! one graph step spans `m` slots, m the smallest integer with m·D_max ≥ 2√2·resolution.
+//! The K slots are shared out over K' = ⌊K/m⌋ graph steps as evenly as possible: step j spans
+//! n_j ∈ {⌊K/K'⌋, ⌈K/K'⌉} slots (the first K mod K' steps the longer ones), Σ n_j = K, and
+//! n_j ≥ m since K'·m ≤ K. Every graph edge (length ≤ m·D_max) is cut into n_j equal
+//! sub-segments, one per slot, so each slot still moves at most D_max along a clear segment
+//! and a walk expands to exactly K+1 waypoints. (A step of n_j > m slots could reach farther
+//! than m·D_max; the graph keeps the reach of m slots for all steps.) ME then charges each edge the exact energy
+//! of its n sub-slots, n·e(L/n); MR counts the rate of a graph node once per slot spent
+//! reaching it (the rate along the sub-segments is not evaluated). With m = 1 (the paper's
+//! K = 30 world) the graph is exactly the paper's.
+//!
+//! **Between ME and MR** ([`TimeGraph::lagrangian`], DESIGN §6): the same DP minimising
+//! Σ energy − λ·Σ rate traces, as λ grows from 0 (ME) to ∞ (a max-rate walk), the lower convex
+//! hull of the (energy, rate) points of the graph's walks; [`TimeGraph::lagrangian_start`]
+//! bisects λ for the cheapest hull walk that is feasible, which meets a rate target at far
+//! lower energy than MR.
+
+use super::Problem;
+use crate::geometry::Vec2;
+
+mod walks;
+
+/// One chunk of the parallel build: cumulative counts per node and the (neighbour, length)
+/// entries.
+type ChunkEdges = (Vec<u32>, Vec<(u32, f32)>);
+
+/// Largest number of neighbour entries the graph may hold (8 bytes each: 160 MB).
+pub const MAX_EDGE_ENTRIES: f64 = 2.0e7;
+
+/// A node index that means "none".
+const NONE: u32 = u32::MAX;
+
+/// The graph: positions and, per position, its clear neighbours (CSR).
+#[derive(Debug, Clone)]
+pub struct TimeGraph {
+    /// Node positions (m). The start is node `start`, the goal node `goal`.
+    pub nodes: Vec<Vec2>,
+    /// Index of the start node.
+    pub start: usize,
+    /// Index of the goal node.
+    pub goal: usize,
+    /// Per node, (offset, count) of its neighbour list in `adj`/`len`; count = `NONE` until
+    /// the list is built (lists are built on demand: ME needs only the nodes it can use).
+    rows: Vec<(u32, u32)>,
+    /// Neighbour indices, each node itself included (waiting).
+    adj: Vec<u32>,
+    /// Edge lengths (m), parallel to `adj`.
+    len: Vec<f32>,
+    /// What building a list needs: the grid map cell → node (or `NONE`), its size, the
+    /// number of grid nodes, the stencil of offsets within reach, per-node obstacle masks,
+    /// the obstacles and d_s.
+    cell: Vec<u32>,
+    nx: usize,
+    ny: usize,
+    n_grid: usize,
+    stencil: Vec<(i64, i64, f64)>,
+    near: Vec<u64>,
+    obstacles: Vec<crate::geometry::EllipticCylinder>,
+    safety: f64,
+    /// Slots per graph step (1 unless coarsened), one entry per graph step.
+    pub step_slots: Vec<usize>,
+    /// D_max of one graph step (m).
+    pub step_reach_m: f64,
+    /// Grid spacing used (m): `planner.graph_resolution_m`, or coarser when the neighbour
+    /// lists would exceed [`MAX_EDGE_ENTRIES`].
+    pub resolution_m: f64,
+    /// ME's walk, kept by [`TimeGraph::min_energy`] for the Lagrangian search.
+    me_walk: Option<Vec<usize>>,
+    /// MR's walk and a fingerprint of the node rates it was computed for.
+    mr_cache: Option<(u64, Vec<usize>)>,
+}
+
+/// A fingerprint of a node-rate vector (FNV-1a over the bits): MR is cached per vector.
+fn fingerprint(rates: &[f64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for r in rates {
+        h ^= r.to_bits();
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h ^ rates.len() as u64
+}
+
+/// Why no graph could be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GraphError {
+    /// The start or the goal is inside an inflated ellipse or outside the room.
+    #[error("the {0} is inside an inflated obstacle (Con_Ob) or outside the room")]
+    EndNotFree(&'static str),
+}
+
+/// True when the segment p0→p1 stays outside every inflated ellipse (f ≥ d_s all along).
+pub fn segment_clear(problem: &Problem, p0: Vec2, p1: Vec2) -> bool {
+    problem
+        .planning_obstacles
+        .iter()
+        .all(|o| o.segment_min_quad_form(p0, p1).1 >= problem.planner.safety)
+}
+
+/// The graph steps and their reach for K = `k_slots` slots of at most `d_max` (m) on a grid
+/// of spacing `h` in a room `room` = (w, d) (module docs, time coarsening), and a memory cap:
+/// the neighbour lists hold about cells·π(reach/h)² entries; beyond [`MAX_EDGE_ENTRIES`] the
+/// grid is coarsened. Returns (slots per step, reach (m), the grid spacing used (m)).
+fn graph_steps(k_slots: usize, d_max: f64, h: f64, room: (f64, f64)) -> (Vec<usize>, f64, f64) {
+    let (w, d) = room;
+    let mut h = h;
+    let (step_slots, reach) = loop {
+        let want = 2.0 * std::f64::consts::SQRT_2 * h;
+        let m = if d_max >= want {
+            1
+        } else {
+            (want / d_max).ceil() as usize
+        }
+        .clamp(1, k_slots.max(1));
+        // K' = ⌊K/m⌋ ≥ 1 graph steps share all K slots as evenly as possible: the first
+        // K mod K' span ⌈K/K'⌉ slots, the others ⌊K/K'⌋ ≥ m (K'·m ≤ K), so every
+        // sub-slot of an edge of length ≤ m·D_max moves at most D_max. With m = 1 every
+        // step spans one slot: the paper's graph.
+        let k_graph = (k_slots / m).max(1);
+        let (base, extra) = (k_slots / k_graph, k_slots % k_graph);
+        let reach = m as f64 * d_max;
+        let entries = (w / h) * (d / h) * std::f64::consts::PI * (reach / h + 1.0).powi(2);
+        if entries > MAX_EDGE_ENTRIES {
+            h *= (entries / MAX_EDGE_ENTRIES).powf(0.25).max(1.05);
+            continue;
+        }
+        let slots: Vec<usize> = (0..k_graph)
+            .map(|j| base + usize::from(j < extra))
+            .collect();
+        break (slots, reach);
+    };
+    (step_slots, reach, h)
+}
+
+impl TimeGraph {
+    /// Builds the graph of `world` (see the module docs).
+    pub fn build(problem: &Problem) -> Result<TimeGraph, GraphError> {
+        let k_slots = problem.mission.timeslots;
+        let d_max = problem.d_max_m();
+        let h = problem.planner.graph_resolution_m;
+        let r = problem.robot.radius_m;
+        let (w, d) = (problem.room_m[0], problem.room_m[1]);
+        let inside = |q: Vec2| q.x >= r && q.y >= r && q.x <= w - r && q.y <= d - r;
+        let start = problem.robot.start_m;
+        let goal = problem.robot.goal_m;
+        if !(inside(start) && problem.is_free(start)) {
+            return Err(GraphError::EndNotFree("start"));
+        }
+        if !(inside(goal) && problem.is_free(goal)) {
+            return Err(GraphError::EndNotFree("goal"));
+        }
+
+        let (step_slots, reach, h) = graph_steps(k_slots, d_max, h, (w, d));
+
+        // Grid nodes.
+        let nx = (w / h).floor().max(0.0) as usize;
+        let ny = (d / h).floor().max(0.0) as usize;
+        let mut cell: Vec<u32> = vec![NONE; nx * ny];
+        let mut nodes: Vec<Vec2> = Vec::new();
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let q = Vec2::new((ix as f64 + 0.5) * h, (iy as f64 + 0.5) * h);
+                if inside(q) && problem.is_free(q) {
+                    cell[iy * nx + ix] = nodes.len() as u32;
+                    nodes.push(q);
+                }
+            }
+        }
+        let n_grid = nodes.len();
+        let start_id = nodes.len();
+        nodes.push(start);
+        let goal_id = nodes.len();
+        nodes.push(goal);
+        // Per node, the obstacles a segment of length ≤ reach from it could touch (a bit
+        // mask; with more than 64 obstacles every node checks them all).
+        let sq = problem.planner.safety.sqrt();
+        let many = problem.planning_obstacles.len() > 64;
+        let near: Vec<u64> = nodes
+            .iter()
+            .map(|&q| {
+                if many {
+                    return u64::MAX;
+                }
+                let mut mask = 0u64;
+                for (i, o) in problem.planning_obstacles.iter().enumerate() {
+                    let r_out = sq * o.semi_axes[0].max(o.semi_axes[1]);
+                    if (q - o.center).norm() - r_out < reach + 1e-9 {
+                        mask |= 1 << i;
+                    }
+                }
+                mask
+            })
+            .collect();
+        // The stencil of grid offsets within reach.
+        let rr = (reach / h).floor() as i64;
+        let mut stencil: Vec<(i64, i64, f64)> = Vec::new();
+        for dy in -rr..=rr {
+            for dx in -rr..=rr {
+                let l = h * ((dx * dx + dy * dy) as f64).sqrt();
+                if l <= reach + 1e-12 {
+                    stencil.push((dx, dy, l));
+                }
+            }
+        }
+
+        let n = nodes.len();
+        Ok(TimeGraph {
+            nodes,
+            start: start_id,
+            goal: goal_id,
+            rows: vec![(0, NONE); n],
+            adj: Vec::new(),
+            len: Vec::new(),
+            step_slots,
+            step_reach_m: reach,
+            resolution_m: h,
+            me_walk: None,
+            mr_cache: None,
+            cell,
+            nx,
+            ny,
+            n_grid,
+            stencil,
+            near,
+            obstacles: problem.planning_obstacles.clone(),
+            safety: problem.planner.safety,
+        })
+    }
+
+    /// True when the segment p→q is clear of the obstacles in `mask`.
+    fn clear(&self, p: Vec2, q: Vec2, mask: u64) -> bool {
+        let many = self.obstacles.len() > 64;
+        self.obstacles.iter().enumerate().all(|(i, o)| {
+            (!many && mask & (1 << i) == 0) || o.segment_min_quad_form(p, q).1 >= self.safety
+        })
+    }
+
+    /// Node i's neighbour list (itself included), in a fixed order, appended to `out`.
+    fn edges_of(&self, i: usize, out: &mut Vec<(u32, f32)>) {
+        let p = self.nodes[i];
+        let reach = self.step_reach_m;
+        let h = self.resolution_m;
+        let mask = self.near[i];
+        // `known`: the edge length when it comes from the stencil (grid to grid).
+        let mut push = |j: usize, known: Option<f64>| {
+            let q = self.nodes[j];
+            let l = known.unwrap_or_else(|| (q - p).norm());
+            if l > reach + 1e-12 {
+                return;
+            }
+            if i != j && mask != 0 && !self.clear(p, q, mask) {
+                return;
+            }
+            out.push((j as u32, l as f32));
+        };
+        if i < self.n_grid {
+            let ix = ((p.x / h) - 0.5).round() as i64;
+            let iy = ((p.y / h) - 0.5).round() as i64;
+            for &(dx, dy, l) in &self.stencil {
+                let (jx, jy) = (ix + dx, iy + dy);
+                if jx < 0 || jy < 0 || jx >= self.nx as i64 || jy >= self.ny as i64 {
+                    continue;
+                }
+                let j = self.cell[jy as usize * self.nx + jx as usize];
+                if j != NONE {
+                    push(j as usize, Some(l));
+                }
+            }
+            for e in [self.start, self.goal] {
+                push(e, None);
+            }
+        } else {
+            for j in 0..self.nodes.len() {
+                push(j, None);
+            }
+        }
+    }
+
+    /// Builds the neighbour lists of the nodes with `want(v)` that are not built yet, in
+    /// parallel by chunks, appended in node order (deterministic).
+    fn ensure_rows(&mut self, want: impl Fn(usize) -> bool + Sync) {
+        use rayon::prelude::*;
+        let missing: Vec<usize> = (0..self.nodes.len())
+            .filter(|&v| self.rows[v].1 == NONE && want(v))
+            .collect();
+        if missing.is_empty() {
+            return;
+        }
+        let this = &*self;
+        let chunks: Vec<ChunkEdges> = missing
+            .par_chunks(512)
+            .map(|ids| {
+                let mut counts = Vec::with_capacity(ids.len());
+                let mut out = Vec::with_capacity(ids.len() * this.stencil.len());
+                for &i in ids {
+                    this.edges_of(i, &mut out);
+                    counts.push(out.len() as u32);
+                }
+                (counts, out)
+            })
+            .collect();
+        let mut k = 0;
+        for (counts, out) in chunks {
+            let base = self.adj.len() as u32;
+            let mut prev = 0u32;
+            for c in counts {
+                self.rows[missing[k]] = (base + prev, c - prev);
+                prev = c;
+                k += 1;
+            }
+            for (j, l) in out {
+                self.adj.push(j);
+                self.len.push(l);
+            }
+        }
+    }
+
+    /// Builds every node's neighbour list (MR and the exhaustive ME need them all).
+    pub fn build_all_edges(&mut self) {
+        self.ensure_rows(|_| true);
+    }
+
+    /// Number of graph steps K' (= K unless coarsened).
+    pub fn steps(&self) -> usize {
+        self.step_slots.len()
+    }
+
+    /// Number of neighbour entries (edges, waiting included) built so far.
+    pub fn edge_count(&self) -> usize {
+        self.adj.len()
+    }
+}
