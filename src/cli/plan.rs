@@ -97,7 +97,7 @@ fn draw_figure(
         points: initial,
         color: (230, 120, 20),
     }];
-    if p.feasible {
+    if p.feasible() {
         overlays.push(PathOverlay {
             label: "plan (Algorithm 1)",
             points: &p.waypoints,
@@ -168,7 +168,7 @@ impl PlanReport<'_> {
             "irs_elements": w.irs.elements,
             "rate_min_bps": w.mission.rate_min_bps,
             "obstacles": stage.options.obstacles,
-            "feasible": p.feasible,
+            "feasible": p.feasible(),
             "rate_model": stage.options.rate_model,
             "average": stage.promise.average,
             "subsamples": stage.promise.subsamples,
@@ -281,7 +281,11 @@ impl PlanReport<'_> {
         let initial = p.initial.map_or("none", |i| i.name());
         println!(
             "  result      {} — initial {initial}, status {:?}",
-            if p.feasible { "feasible" } else { "INFEASIBLE" },
+            if p.feasible() {
+                "feasible"
+            } else {
+                "INFEASIBLE"
+            },
             p.status
         );
         println!("  why         {}", p.message);
@@ -312,7 +316,7 @@ impl PlanReport<'_> {
             gbps(p.avg_rate_bps_map_waypoints),
             gbps(p.avg_rate_bps_map_integral)
         );
-        if p.feasible && p.avg_rate_bps_map < w.mission.rate_min_bps {
+        if p.feasible() && p.avg_rate_bps_map < w.mission.rate_min_bps {
             let why = match self.stage.options.rate_model {
                 irsbot::rate_model::RateModelKind::Paper => {
                     " (the paper's fitted model is blind to LOS/NLOS)"

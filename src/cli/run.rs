@@ -129,7 +129,11 @@ fn write_setup(s: &mut String, world: &World, run: &Run) {
     let _ = writeln!(
         s,
         "plan        {}, initial path {}: {}",
-        if p.feasible { "feasible" } else { "INFEASIBLE" },
+        if p.feasible() {
+            "feasible"
+        } else {
+            "INFEASIBLE"
+        },
         initial,
         p.message
     );

@@ -286,7 +286,7 @@ impl EpisodeSummary {
                 replan_confidence: None,
             },
             plan: PlanSummary {
-                feasible: p.feasible,
+                feasible: p.feasible(),
                 initial: p.initial,
                 plan_status: p.status.clone(),
                 plan_message: p.message.clone(),

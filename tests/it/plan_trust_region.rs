@@ -29,7 +29,7 @@ fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
     // Without the fault the same plan takes steps.
     let normal = plan(&problem, promise, &chance(SolverOverrides::default()));
     assert!(
-        normal.feasible && normal.iterations.len() > 1,
+        normal.feasible() && normal.iterations.len() > 1,
         "{}",
         normal.message
     );
@@ -52,5 +52,5 @@ fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
     assert_eq!(p.waypoints, p.iterations[0].waypoints);
     assert_eq!(p.energy_j, p.iterations[0].energy_j);
     // The kept plan is still the feasible start it was.
-    assert!(p.feasible, "{}", p.message);
+    assert!(p.feasible(), "{}", p.message);
 }

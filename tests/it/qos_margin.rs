@@ -120,7 +120,7 @@ fn an_infeasible_bracket_without_a_pass_gives_an_infeasible_plan() {
     };
     let stage = PlanStage::build(&w, &radio, &opts, &map);
     let q = &stage.qos_plan;
-    assert!(!q.qos_held && !q.plan.feasible);
+    assert!(!q.qos_held && !q.plan.feasible());
     assert_eq!(q.plan.status, PlanStatus::Infeasible);
     assert!(
         q.plan.message.contains("no margin meets it"),
@@ -148,8 +148,8 @@ fn an_infeasible_bracket_without_a_pass_gives_an_infeasible_plan() {
         PlanStage::build(&w, &radio, &opts, &model).qos_plan.plan
     };
     let kept = plain(q.margin_bps);
-    assert!(kept.feasible);
+    assert!(kept.feasible());
     assert_eq!(kept.waypoints, q.plan.waypoints);
     let up = STEP_BPS * f64::from(1u32 << j);
-    assert!(!plain(up).feasible, "r_min + {up} bit/s");
+    assert!(!plain(up).feasible(), "r_min + {up} bit/s");
 }

@@ -161,7 +161,7 @@ mod corpus {
                 };
                 let run = pipeline::run(&world, &opts).expect("pipeline");
                 Outcome {
-                    feasible: run.plan.plan().feasible,
+                    feasible: run.plan.plan().feasible(),
                     plan_integral: Some(run.plan.plan().avg_rate_bps_map_integral),
                     episode: run.report.episode,
                 }
@@ -340,7 +340,7 @@ fn same_seed_byte_identical_paper_recordings() {
             ..Default::default()
         };
         let run = pipeline::run(&world, &opts).expect("run");
-        assert!(run.plan.plan().feasible && run.report.episode.is_some());
+        assert!(run.plan.plan().feasible() && run.report.episode.is_some());
         assert_eq!(run.report.recording.as_deref(), Some(p.as_path()));
     }
     let (ba, bb) = (std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));

@@ -312,7 +312,7 @@ fn the_linear_reference_gives_the_paper_episode_the_maths_predicts() {
             ..Default::default()
         };
         let run = pipeline::run(w, &opts).expect("pipeline");
-        assert!(run.plan.plan().feasible);
+        assert!(run.plan.plan().feasible());
         let wps = run.plan.plan().waypoints.clone();
         (run.report.episode.expect("simulated"), wps)
     };
