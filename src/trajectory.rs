@@ -65,7 +65,7 @@ pub fn ramp_window_s(j: usize, k_slots: usize, t0_s: f64, slot_s: f64, tau_s: f6
 /// - **Linear** ([`Reference::new`]): waypoint q_k at time k·slot_s, straight lines at
 ///   constant speed in between (the path the energy model of eq. en_mot charges for), and the
 ///   last waypoint held afterwards. Its velocity jumps at every slot boundary, which no motor
-///   can follow: the tracker pays for each jump in copper loss (issue 11 §3).
+///   can follow: the tracker pays for each jump in copper loss.
 /// - **Blended** ([`Reference::blended`]): the same lines, with the velocity ramped linearly
 ///   over a window of `blend_s` centred on each interior slot boundary (a parabolic blend, as
 ///   in industrial trajectory generation), from the robot's velocity at the start, and down to

@@ -1,4 +1,5 @@
-//! One closed-loop episode, end to end, in one place: exact radio map → fitted rate model →
+//! One closed-loop episode, end to end, in one place: the rate model (by default the exact
+//! model of each LOS class; with the paper's, eq. snr_max_est fitted to the exact radio map) →
 //! plan (Algorithm 1 with the QoS options) → recorder → the DC-motor robot tracking the plan
 //! in rapier2d → an [`EpisodeSummary`].
 //!
@@ -30,7 +31,7 @@ mod replan;
 mod summary;
 
 pub use planned_energy::PlannedAcceleration;
-pub use replan::{Receding, ReplanMode, ReplanPolicy, ReplanRecord};
+pub use replan::{RecedingHorizon, ReplanMode, ReplanPolicy, ReplanRecord};
 pub use summary::EpisodeSummary;
 
 /// Why an episode could not be run to its end. An infeasible plan, a collision or a missed
@@ -99,9 +100,9 @@ fn check(cancel: &CancelToken, stage: &str) -> Result<(), PipelineError> {
     }
 }
 
-/// The radio stage: the exact mean map of a world and eq. snr_max_est fitted to it. It
-/// depends on the world's radio, geometry and M only, so a sweep shares one per M. Either
-/// is left out where nothing needs it ([`RadioStage::build_for`]): the LOS-aware planner
+/// The radio stage: the exact mean map of a world and, for the paper's rate model, eq.
+/// snr_max_est fitted to it. It depends on the world's radio, geometry and M only, so a sweep
+/// shares one per M. Either is left out where nothing needs it ([`RadioStage::build_for`]): the LOS-aware planner
 /// needs neither, a recording or a figure needs the map.
 #[derive(Debug, Clone)]
 pub struct RadioStage {
@@ -152,8 +153,9 @@ impl RadioStage {
     }
 }
 
-/// The planning stage: Algorithm 1 on the fitted model, wrapped by the QoS options. It does
-/// not depend on the fading seed, so a sweep shares one per (M, r_min).
+/// The planning stage: Algorithm 1 on the rate model of the options (the exact per-class one
+/// by default, the fitted one for the paper's), wrapped by the QoS options. It does not depend
+/// on the fading seed, so a sweep shares one per (M, r_min).
 #[derive(Debug, Clone)]
 pub struct PlanStage {
     /// The plan with its QoS margin.
@@ -229,14 +231,14 @@ impl PlanStage {
     /// for P = `policy.confidence`, else the plan's own `--qos-confidence` (the same P′ either
     /// way: the re-solves are not verified, so the verification's power and the initial plan's
     /// time-integral raise are not theirs), and otherwise the paper's QoS margin.
-    pub fn receding(&self, policy: ReplanPolicy) -> Receding {
+    pub fn receding(&self, policy: ReplanPolicy) -> RecedingHorizon {
         let qp = &self.qos_plan;
         let chance = match policy.confidence.or(self.qos_confidence) {
             Some(p) if self.promise.is_los_aware() => Some(crate::qos::planning_confidence(p)),
             _ => None,
         };
         let mode = policy.mode;
-        Receding::new(
+        RecedingHorizon::new(
             mode,
             self.problem.clone(),
             self.promise,

@@ -1,4 +1,4 @@
-//! Receding-horizon replanning (issue 11 §4): at slot boundaries the remaining slots are
+//! Receding-horizon replanning: at slot boundaries the remaining slots are
 //! re-solved from the robot's true position with the bit budget that is left, warm-started
 //! from the plan in force ([`crate::plan::replan`]).
 //!
@@ -140,7 +140,7 @@ impl ReplanEvent for ReplanRecord {
 
 /// The receding-horizon replanner of an episode.
 #[derive(Debug, Clone)]
-pub struct Receding {
+pub struct RecedingHorizon {
     mode: ReplanMode,
     problem: Problem,
     promise: Promise,
@@ -149,7 +149,7 @@ pub struct Receding {
     margin_bps: f64,
 }
 
-impl Receding {
+impl RecedingHorizon {
     /// Replans `problem` (the whole episode's) in `mode` with `promise` and `options` (the
     /// initial plan's, the chance constraint included), adding `margin_bps` to every remaining
     /// budget's rate (the paper's QoS margin; 0 otherwise).
@@ -159,11 +159,11 @@ impl Receding {
         promise: Promise,
         options: PlanOptions,
         margin_bps: f64,
-    ) -> Receding {
+    ) -> RecedingHorizon {
         let chance = options
             .chance_confidence
             .map(|pc| Chance::for_problem(&problem, pc));
-        Receding {
+        RecedingHorizon {
             mode,
             chance,
             problem,
@@ -187,7 +187,7 @@ impl Receding {
     }
 }
 
-impl Replanner for Receding {
+impl Replanner for RecedingHorizon {
     type Record = ReplanRecord;
     fn replan(&mut self, st: &SlotState<'_>) -> Option<Replanned<ReplanRecord>> {
         if self.mode == ReplanMode::Off {

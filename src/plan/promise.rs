@@ -74,10 +74,11 @@ pub struct Sample {
     pub tau: f64,
     /// The point (m).
     pub p: Vec2,
-    /// (k, c): the point's coefficients on the waypoints (`n` of them used).
-    pub w: [(usize, f64); 4],
-    /// Coefficients used in `w`.
-    pub n: usize,
+    /// (k, c): the point's coefficients on the waypoints (the first `terms_used` of them;
+    /// [`Sample::weights`]).
+    pub waypoint_terms: [(usize, f64); 4],
+    /// Entries used in `waypoint_terms`.
+    pub terms_used: usize,
     /// The coefficient c_v of the start velocity.
     pub v0w: f64,
 }
@@ -85,7 +86,7 @@ pub struct Sample {
 impl Sample {
     /// The used (k, c) pairs.
     pub fn weights(&self) -> &[(usize, f64)] {
-        &self.w[..self.n]
+        &self.waypoint_terms[..self.terms_used]
     }
 }
 
@@ -239,8 +240,8 @@ pub fn sample_path(waypoints: &[Vec2], s: usize, blend: Option<&Blend>) -> Vec<S
                 seg: 0,
                 tau: 0.0,
                 p,
-                w: [(0, 1.0); 4],
-                n: 1,
+                waypoint_terms: [(0, 1.0); 4],
+                terms_used: 1,
                 v0w: 0.0,
             })
             .collect();
@@ -274,8 +275,8 @@ pub fn sample_at(waypoints: &[Vec2], seg: usize, tau: f64, blend: Option<&Blend>
                 seg,
                 tau,
                 p: a * (1.0 - tau) + b * tau,
-                w,
-                n,
+                waypoint_terms: w,
+                terms_used: n,
                 v0w: 0.0,
             }
         }
@@ -292,8 +293,8 @@ pub fn sample_at(waypoints: &[Vec2], seg: usize, tau: f64, blend: Option<&Blend>
                 seg,
                 tau,
                 p,
-                w: l.terms_array(),
-                n: l.waypoint_terms().len(),
+                waypoint_terms: l.terms_array(),
+                terms_used: l.waypoint_terms().len(),
                 v0w: l.v0_coefficient(),
             }
         }

@@ -13,8 +13,7 @@ pub struct TrackerGains {
 }
 
 impl Default for TrackerGains {
-    /// ω_n = 8 rad/s, ζ = 1: a velocity step of 3 m/s costs about 0.14 m of peak error, and
-    /// the loop stays well below the 200 Hz physics rate.
+    /// ω_n = 8 rad/s, ζ = 1 (critically damped), well below the physics rate.
     fn default() -> Self {
         TrackerGains {
             natural_frequency_rad_s: 8.0,
