@@ -1,5 +1,5 @@
 //! Contacts and clearance over an episode: each contact from its first to its last step
-//! ([`ContactLog`]), and the least clearance to the true obstacles ([`ClearanceMeter`]).
+//! (`ContactLog`), and the least clearance to the true obstacles (`ClearanceMeter`).
 
 use serde::Serialize;
 

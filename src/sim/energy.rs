@@ -1,5 +1,5 @@
-//! The episode's energy: what the drive draws ([`EnergyMeter`]), what the plan in force
-//! charges over time ([`PlannedEnergy`]: eq. en_mot per slot plus the [`RampCost`] of the
+//! The episode's energy: what the drive draws (`EnergyMeter`), what the plan in force
+//! charges over time (`PlannedEnergy`: eq. en_mot per slot plus the [`RampCost`] of the
 //! velocity changes, if any), and where the two part ([`EnergyBreakdown`]).
 
 use std::sync::Arc;

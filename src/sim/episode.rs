@@ -1,7 +1,7 @@
 //! One closed-loop episode: the robot starts at rest at q_0 and tracks the waypoints for K
 //! slots in rapier2d; the drive's energy, the realised radio and the collisions are measured
 //! every physics step, and emitted to an observer (telemetry, slots, collisions). The loop
-//! itself is [`super::runner`]'s.
+//! itself is the episode runner's (`sim/runner.rs`).
 
 use std::sync::Arc;
 

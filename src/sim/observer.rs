@@ -127,7 +127,7 @@ pub fn slot_los(s: &SlotSample) -> LosState {
 }
 
 /// Receives what an episode does, as it happens. All methods default to doing nothing. `R` is
-/// the replanner's record ([`Replanner::Record`]; `()` without replanning).
+/// the replanner's record ([`crate::sim::Replanner::Record`]; `()` without replanning).
 pub trait EpisodeObserver<R = ()> {
     /// Before the first step.
     fn start(&mut self, _start: &EpisodeStart<'_>) {}

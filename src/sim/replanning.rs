@@ -1,5 +1,5 @@
 //! Replanning at slot boundaries: what a [`Replanner`] sees ([`SlotState`]) and returns
-//! ([`Replanned`]), and the plan in force that a replan changes ([`PlanInForce`]).
+//! ([`Replanned`]), and the plan in force that a replan changes (`PlanInForce`).
 
 use super::episode::SimError;
 use crate::geometry::Vec2;
@@ -27,7 +27,7 @@ pub struct SlotState<'a> {
 pub struct Replanned<R> {
     /// q_k..q_K (K − k + 1 points): the first is the robot's true position, the last the goal.
     pub waypoints: Vec<Vec2>,
-    /// The replanner's record of the replan (kept in [`Episode::replans`]).
+    /// The replanner's record of the replan (kept in [`crate::sim::Episode::replans`]).
     pub record: R,
 }
 

@@ -228,7 +228,7 @@ impl<'w, R> EpisodeRunner<'w, R> {
         let (q_ref, v_ref) = self.plan.reference.at(t);
         let err = self.tracking.measure(q, q_ref);
         let is_slot = self.sampler.is_slot_step(&clock, n);
-        let sampled = is_slot || n % clock.tel_every == 0 || n == clock.steps;
+        let sampled = is_slot || n.is_multiple_of(clock.tel_every) || n == clock.steps;
         let clearance = self.clearance.measure(&self.world.obstacles, q, t, sampled);
         let block = self.radio.enter_block(t);
         // The links at the state after n steps: for the throughput integral (every step but
