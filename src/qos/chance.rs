@@ -1,0 +1,183 @@
+//! The chance loop: `--qos-confidence P` with the LOS-aware promise, a plan with the chance
+//! constraint in P4, re-solved while its time integral falls short, then verified.
+
+use super::path_average::mean_rate_average_like_bps;
+use super::verify::{
+    verified_confidence, verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS,
+};
+use super::{QosOptions, QosPlan};
+use crate::geometry::Vec2;
+use crate::plan::chance::Chance;
+use crate::plan::{plan, Plan, PlanOptions, Problem, Promise};
+use crate::stats::{normal_cdf, normal_quantile};
+
+/// A plan re-solved warm from `first` (its last iterate the re-solve's start) reported as one:
+/// the re-solve's path, status and figures, the first plan's initial paths and starts, and
+/// the iterates of both (the re-solve's warm start, the same path as the first's last
+/// iterate, once); graph and SCO times added. A re-solve that fell back to the whole planner
+/// ran its own graph and starts, and is kept as it is.
+fn continued(first: Plan, next: Plan) -> Plan {
+    if next.initial.is_some() || !next.starts.is_empty() {
+        return next;
+    }
+    let mut iterations = first.iterations;
+    iterations.extend(next.iterations.into_iter().skip(1));
+    Plan {
+        initial: first.initial,
+        iterations,
+        me_path: first.me_path,
+        mr_path: first.mr_path,
+        starts: first.starts,
+        rate_bound_bps: next.rate_bound_bps.or(first.rate_bound_bps),
+        graph_ms: first.graph_ms + next.graph_ms,
+        sco_ms: first.sco_ms + next.sco_ms,
+        ..next
+    }
+}
+
+/// Most re-solves of a `--qos-confidence` plan at a raised P′ (`plan_with_qos`, the time
+/// integral).
+pub const INTEGRAL_ROUNDS: usize = 3;
+
+/// `--qos-confidence P` with the LOS-aware promise: a plan with the chance constraint
+/// P(A ≥ r_min) ≥ P′ ([`crate::plan::chance`], P′ = [`verified_confidence`]\(P\)) in P4, no
+/// margin search, then [`verify_chance`] on independent draws.
+///
+/// **The time integral.** P4 sees the rate at the promise's samples; a plan can dip into a
+/// shadow between two of them, and the episode's time average then falls below what the
+/// samples promise. So the plan's chance model is also evaluated on the time integral (the
+/// nodes of [`crate::plan::promise::integration_nodes`], the planner's own pool): while its
+/// z-score (E A − r_min)/σ_A falls short of z′ = Φ⁻¹(P′) by Δz, the plan is re-solved (warm
+/// SCO, [`crate::plan::replan`]) with the sampled constraint at Φ(z + Δz), at most
+/// [`INTEGRAL_ROUNDS`] times. The verification's draws take no part in this.
+///
+/// The QoS holds when the plan is feasible and the verification's lower bound is ≥ P.
+pub(super) fn plan_chance_constrained(
+    problem: &Problem,
+    promise: &Promise,
+    opts: &PlanOptions,
+    q: &QosOptions,
+    p: f64,
+) -> QosPlan {
+    let target = verified_confidence(p);
+    let (mut plan_out, planned_for, rounds) =
+        raise_for_time_integral(problem, promise, opts, target);
+    let v = (!plan_out.waypoints.is_empty()).then(|| {
+        verify_chance(
+            problem,
+            promise,
+            &plan_out.waypoints,
+            VERIFY_TRIALS,
+            VERIFY_SEED,
+            planned_for,
+        )
+    });
+    let held = plan_out.feasible && v.is_some_and(|v| v.lower_bound >= p);
+    if let Some(v) = &v {
+        plan_out.message = format!(
+            "{} (QoS {}: chance constraint at P' = {planned_for:.4} after {rounds} re-solve(s) \
+             for the time integral; {} of {} independent episodes at the planned path, \
+             {VERIFY_SUBSAMPLES} points per slot, met r_min, 95% lower bound {:.4})",
+            plan_out.message,
+            q.name(),
+            v.successes,
+            v.trials,
+            v.lower_bound
+        );
+    }
+    let mean = mean_rate_average_like_bps(&problem.env, promise, &plan_out.waypoints);
+    QosPlan {
+        qos: q.name(),
+        margin_bps: 0.0,
+        target_bps: problem.mission.rate_min_bps,
+        mean_rate_bps: mean,
+        success_estimate: v.map(|v| v.success),
+        verification: v,
+        plans_computed: 1 + rounds,
+        qos_held: held,
+        plan: plan_out,
+    }
+}
+
+/// The chance-constrained plan at `target` = P′, re-solved at a raised P′ while the z-score of
+/// its time integral ([`integral_z_score`]) falls short of Φ⁻¹(P′) (at most
+/// [`INTEGRAL_ROUNDS`] times, the raised P′ at most 0.9995). Returns the plan, the P′ it was
+/// last planned for, and the re-solves made.
+fn raise_for_time_integral(
+    problem: &Problem,
+    promise: &Promise,
+    opts: &PlanOptions,
+    target: f64,
+) -> (Plan, f64, usize) {
+    let z_target = normal_quantile(target);
+    let with = |pc: f64| PlanOptions {
+        chance_confidence: Some(pc),
+        ..opts.clone()
+    };
+    let mut planned_for = target;
+    let mut plan_out = plan(problem, promise, &with(planned_for));
+    let pool = Chance::for_problem(problem, target);
+    let mut rounds = 0;
+    while plan_out.feasible && rounds < INTEGRAL_ROUNDS {
+        let z_fine = integral_z_score(problem, promise, &pool, &plan_out.waypoints);
+        if z_fine >= z_target || !z_fine.is_finite() {
+            break;
+        }
+        let raised = normal_cdf(normal_quantile(planned_for) + (z_target - z_fine)).min(0.9995);
+        if raised <= planned_for {
+            break;
+        }
+        // The same pool at the raised z.
+        let chance = Chance {
+            confidence: raised,
+            z: normal_quantile(raised),
+            factors: pool.factors.clone(),
+        };
+        let next = crate::plan::replan(
+            problem,
+            *promise,
+            &with(raised),
+            Some(&chance),
+            &plan_out.waypoints,
+        );
+        rounds += 1;
+        if !next.feasible {
+            // No plan at the raised P′: the last plan stands, and the verification says
+            // whether it holds.
+            plan_out.message = format!(
+                "{} (raising P′ to {raised:.4} for the time integral found no plan: {})",
+                plan_out.message, next.message
+            );
+            break;
+        }
+        planned_for = raised;
+        plan_out = continued(plan_out, next);
+    }
+    (plan_out, planned_for, rounds)
+}
+
+/// The z-score (E A − r_min)/σ_A of the time average A of the rate along `waypoints` (the
+/// nodes of [`crate::plan::promise::integration_nodes`], [`VERIFY_SUBSAMPLES`] per slot) over
+/// the planner's pool; ±∞ where σ_A = 0.
+fn integral_z_score(
+    problem: &Problem,
+    promise: &Promise,
+    pool: &Chance,
+    waypoints: &[Vec2],
+) -> f64 {
+    let r_min = problem.mission.rate_min_bps;
+    let nodes = crate::plan::promise::integration_nodes(
+        &problem.env,
+        waypoints,
+        VERIFY_SUBSAMPLES,
+        promise.blend.as_ref(),
+    );
+    let (mean, sigma) = crate::plan::sco::chance_moments_nodes_bps(problem, promise, pool, &nodes);
+    if sigma > 0.0 {
+        (mean - r_min) / sigma
+    } else if mean >= r_min {
+        f64::INFINITY
+    } else {
+        f64::NEG_INFINITY
+    }
+}

@@ -1,0 +1,96 @@
+//! The estimators over a fading pool: the mean rate at a point, the fraction of Monte Carlo
+//! episodes meeting r_min, and the time average of the mean rate along a path.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::geometry::Vec2;
+use crate::radio::{FadingStats, RadioEnv};
+use crate::rate_model::Averaging;
+
+/// E[B·log2(1 + SNR*(q))] over `pool` (bit/s) and its standard error, at `q` with exact LOS.
+pub fn mean_rate_with_error_bps(env: &RadioEnv, q: Vec2, pool: &[FadingStats]) -> (f64, f64) {
+    let link = env.link(q);
+    let n = pool.len().max(1) as f64;
+    let (mut s, mut s2) = (0.0, 0.0);
+    for f in pool {
+        let r = env.rate_bps(env.snr(&link, f));
+        s += r;
+        s2 += r * r;
+    }
+    let mean = s / n;
+    let var = (s2 / n - mean * mean).max(0.0);
+    (mean, (var / n).sqrt())
+}
+
+/// The per-waypoint rates for every pool draw: `rates[k][d]` (bit/s).
+fn rate_table(env: &RadioEnv, waypoints: &[Vec2], pool: &[FadingStats]) -> Vec<Vec<f64>> {
+    waypoints
+        .iter()
+        .map(|&q| {
+            let link = env.link(q);
+            pool.iter()
+                .map(|f| env.rate_bps(env.snr(&link, f)))
+                .collect()
+        })
+        .collect()
+}
+
+/// Sub-intervals per segment of the margin search's estimates: the episode's verdict is the
+/// time integral of the rate along the path (DESIGN §7), which these samples track.
+pub const ESTIMATE_SUBSAMPLES: usize = 8;
+
+/// Estimated fraction of episodes whose realised throughput — the time average of the rate
+/// along the planned segments ([`ESTIMATE_SUBSAMPLES`] per segment, trapezoid), each slot's
+/// samples sharing one fading draw — is ≥ `r_min_bps`: `episodes` Monte Carlo episodes, each
+/// slot's draw taken uniformly from `pool` by a generator seeded with `seed` (no physics).
+pub fn success_fraction(
+    env: &RadioEnv,
+    waypoints: &[Vec2],
+    r_min_bps: f64,
+    pool: &[FadingStats],
+    episodes: usize,
+    seed: u64,
+) -> f64 {
+    use rand::RngExt;
+    if waypoints.is_empty() || pool.is_empty() || episodes == 0 {
+        return 0.0;
+    }
+    let samples = crate::plan::promise::samples_of(waypoints, ESTIMATE_SUBSAMPLES);
+    let pts: Vec<Vec2> = samples.iter().map(|s| s.p).collect();
+    let table = rate_table(env, &pts, pool);
+    let blocks: Vec<usize> = samples.iter().map(crate::plan::sco::sample_block).collect();
+    let n_blocks = blocks.last().map_or(0, |b| b + 1);
+    let n = samples.len();
+    let avg = Averaging::Trapezoid;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_c0de);
+    let mut met = 0usize;
+    let mut pick = vec![0usize; n_blocks];
+    for _ in 0..episodes {
+        for p in pick.iter_mut() {
+            *p = rng.random_range(0..pool.len());
+        }
+        let mut s = 0.0;
+        for (i, row) in table.iter().enumerate() {
+            s += avg.raw_weight(i, n) * row[pick[blocks[i]]];
+        }
+        if s / (n.max(2) - 1) as f64 >= r_min_bps {
+            met += 1;
+        }
+    }
+    met as f64 / episodes as f64
+}
+
+/// The time average along the planned segments of the mean rate over `pool` (bit/s): what
+/// `--qos map` holds to r_min.
+pub(super) fn mean_rate_integral_with_pool(
+    env: &RadioEnv,
+    waypoints: &[Vec2],
+    pool: &[FadingStats],
+) -> f64 {
+    let r: Vec<f64> = crate::plan::promise::samples_of(waypoints, ESTIMATE_SUBSAMPLES)
+        .iter()
+        .map(|s| mean_rate_with_error_bps(env, s.p, pool).0)
+        .collect();
+    Averaging::Trapezoid.average(&r)
+}

@@ -1,0 +1,138 @@
+//! QoS that holds in realised episodes (issue 5 §3): what the final plan must keep beyond the
+//! planner's own promise, and how [`plan_with_qos`] makes it keep it.
+//!
+//! The planner promises r̄* ≥ r_min by its promise's rate model ([`crate::plan::Promise`]: by
+//! default the exact model of each LOS class, DESIGN §6.1; the paper's one LOS-blind fitted
+//! model with `--rate-model paper`). A model's rate is a rate of the *mean* SNR,
+//! B·log2(1 + E\[SNR*\]), while a realised episode averages B·log2(1 + SNR*) over fresh fading
+//! each slot, whose mean is smaller (Jensen). Beside the paper's behaviour ([`QosMode::Model`]
+//! without a confidence, the default: exactly [`crate::plan::plan`]) there are two targets:
+//!
+//! - [`QosMode::Map`]: r_min on the exact map of the mean *rate*,
+//!   (1/K)·Σ_k E[B·log2(1 + SNR*(q_k))] (the time average along the planned segments of the
+//!   per-point mean rate; exact LOS per point).
+//! - [`QosOptions::confidence`] = P: r_min met in at least a fraction P of episodes.
+//!   With the LOS-aware promise the plan carries a chance constraint and is verified on
+//!   independent draws (`chance`, `verify`); with the paper's promise, the fraction is
+//!   estimated by Monte Carlo over fresh per-slot fading along the planned segments (no
+//!   physics; the tracking error is ignored).
+//!
+//! Where no chance constraint is used, [`crate::plan::plan`] is wrapped without change: the
+//! planner's internal target is raised to r_min + δ, and the margin δ is found by bisection
+//! (`margin`).
+//!
+//! The expectation over fading uses a fixed, seeded pool of
+//! [`FadingStats`](crate::radio::FadingStats) draws (common random numbers: the estimate is a
+//! deterministic, smooth function of the path). SNR* depends on the fading only through
+//! ‖h̃_r‖₁, |b̃ᵀh̃_d| and ‖h̃_d‖², so one pool serves every waypoint; the standard error of the
+//! mean rate at one point is σ_r/√draws ([`mean_rate_with_error_bps`] reports it).
+//!
+//! - `estimate`: the estimators over a pool (mean rate, success fraction, time average);
+//! - `margin`: [`plan_with_qos`] and the margin bisection;
+//! - `verify`: the calibration ([`planning_confidence`], [`verified_confidence`]) and the
+//!   verification ([`verify_chance`]) of a chance-constrained plan;
+//! - `chance`: the chance-constrained plan and its re-solves for the time integral.
+
+mod chance;
+mod estimate;
+mod margin;
+mod path_average;
+mod verify;
+
+use serde::Serialize;
+
+use crate::plan::Plan;
+
+pub use chance::INTEGRAL_ROUNDS;
+pub use estimate::{mean_rate_with_error_bps, success_fraction, ESTIMATE_SUBSAMPLES};
+pub use margin::plan_with_qos;
+pub use path_average::{mean_rate_average_bps, mean_rate_average_like_bps};
+pub use verify::{
+    planning_confidence, verified_confidence, verify_chance, ChanceVerification, VERIFY_POWER,
+    VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS,
+};
+
+/// Which promise the final plan must keep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QosMode {
+    /// The paper's: r_min by the planner's own promise (its rate model, `--rate-model`).
+    #[default]
+    Model,
+    /// r_min on the exact map of the mean rate E[B·log2(1 + SNR*)].
+    Map,
+}
+
+/// QoS options.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QosOptions {
+    /// The promise of the final plan.
+    pub mode: QosMode,
+    /// If set (0 < P < 1): also require that a fraction ≥ P of Monte Carlo episodes meets r_min.
+    pub confidence: Option<f64>,
+    /// Size of the fading pool (default 4096).
+    pub draws: usize,
+    /// Monte Carlo episodes for the confidence estimate (default 4000).
+    pub episodes: usize,
+    /// Seed of the pool and of the Monte Carlo episodes (independent of the episode seeds).
+    pub seed: u64,
+    /// Bisection stops when the bracket on δ is narrower than this (bit/s; default 5 Mbit/s).
+    pub tolerance_bps: f64,
+}
+
+impl Default for QosOptions {
+    fn default() -> Self {
+        QosOptions {
+            mode: QosMode::Model,
+            confidence: None,
+            draws: 4096,
+            episodes: 4000,
+            seed: 0x9e37_79b9,
+            tolerance_bps: 5e6,
+        }
+    }
+}
+
+impl QosOptions {
+    /// True for the paper's behaviour (no margin search).
+    pub fn is_model(&self) -> bool {
+        self.mode == QosMode::Model && self.confidence.is_none()
+    }
+
+    /// A short name (`model`, `map`, `model+p0.9`, `map+p0.95`).
+    pub fn name(&self) -> String {
+        let m = match self.mode {
+            QosMode::Model => "model",
+            QosMode::Map => "map",
+        };
+        match self.confidence {
+            Some(p) => format!("{m}+p{p}"),
+            None => m.to_string(),
+        }
+    }
+}
+
+/// A plan with its QoS margin.
+#[derive(Debug, Clone, Serialize)]
+pub struct QosPlan {
+    /// The plan (planned with target r_min + margin). When no margin meets the QoS it is
+    /// marked infeasible (status `infeasible`), with the closest plan's waypoints kept.
+    pub plan: Plan,
+    /// The QoS options' name.
+    pub qos: String,
+    /// δ (bit/s).
+    pub margin_bps: f64,
+    /// The planner's internal target r_min + δ (bit/s).
+    pub target_bps: f64,
+    /// (1/K)·Σ E[B·log2(1 + SNR*)] at the final waypoints (bit/s).
+    pub mean_rate_bps: f64,
+    /// Estimated fraction of episodes meeting r_min (Monte Carlo, when computed).
+    pub success_estimate: Option<f64>,
+    /// The verification of a chance-constrained plan on fading draws independent of the
+    /// planner's pool (LOS-aware `--qos-confidence`; [`verify_chance`]).
+    pub verification: Option<ChanceVerification>,
+    /// Plans computed.
+    pub plans_computed: usize,
+    /// Whether the QoS requirement holds for the returned plan.
+    pub qos_held: bool,
+}
