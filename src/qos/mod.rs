@@ -36,7 +36,6 @@
 mod chance;
 mod estimate;
 mod margin;
-mod path_average;
 mod verify;
 
 use serde::Serialize;
@@ -46,7 +45,6 @@ use crate::plan::Plan;
 pub use chance::INTEGRAL_ROUNDS;
 pub use estimate::{mean_rate_with_error_bps, success_fraction, ESTIMATE_SUBSAMPLES};
 pub use margin::plan_with_qos;
-pub use path_average::{mean_rate_average_bps, mean_rate_average_like_bps};
 pub use verify::{
     planning_confidence, verified_confidence, verify_chance, ChanceVerification, VERIFY_POWER,
     VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS,
