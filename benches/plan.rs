@@ -129,7 +129,7 @@ fn issue10(c: &mut Criterion) {
         .expect("world");
     g.bench_function("los_aware_confidence_0.95_calibrated_m64_r2.4", |b| {
         let q = QosOptions {
-            confidence: Some(0.95),
+            confidence: Some(irsbot::stats::Confidence::new(0.95).unwrap()),
             ..QosOptions::default()
         };
         b.iter(|| {
@@ -140,7 +140,7 @@ fn issue10(c: &mut Criterion) {
     });
     g.bench_function("los_aware_confidence_0.95_calibrated_m64_r2.5", |b| {
         let q = QosOptions {
-            confidence: Some(0.95),
+            confidence: Some(irsbot::stats::Confidence::new(0.95).unwrap()),
             ..QosOptions::default()
         };
         b.iter(|| {
@@ -185,7 +185,7 @@ fn issue11(c: &mut Criterion) {
         ("paper_m64_r1.5_k15_confidence_0.95", Some(0.95)),
     ] {
         let qos = QosOptions {
-            confidence: conf,
+            confidence: conf.map(|p| irsbot::stats::Confidence::new(p).unwrap()),
             ..QosOptions::default()
         };
         let stage = PlanStage::build(&w, &radio, &opts, &qos);

@@ -8,6 +8,63 @@
 //! bound is 0.05^(1/n), 0.741 at 10/10, and 59/59 are the fewest that reach 0.95 (0.9505).
 //! Wilson's bound there is n/(n + z²): 0.787 at 10/10, 0.95 from 52/52 on.
 
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+/// A probability strictly between 0 and 1: the confidence P of a QoS target (the fraction of
+/// episodes that must meet r_min), or the P′ a chance constraint is set to. Every layer that
+/// takes a confidence takes this type, so a bad one cannot be built: [`Confidence::new`]
+/// refuses 0, 1, values outside them and NaN, and so does deserialising. It prints and
+/// serialises as its number. (What a P becomes in the planner, P′, is
+/// [`Confidence::verified`] for a verified plan and [`Confidence::for_resolves`] for the
+/// re-solves of an episode, in [`crate::qos`].)
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd, Serialize, Deserialize)]
+#[serde(try_from = "f64", into = "f64")]
+pub struct Confidence(f64);
+
+/// A value given as a [`Confidence`] that is not a probability strictly between 0 and 1.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("{0} is not a probability strictly between 0 and 1")]
+pub struct ConfidenceError(pub f64);
+
+impl Confidence {
+    /// `p` if 0 < p < 1, else the error.
+    pub fn new(p: f64) -> Result<Confidence, ConfidenceError> {
+        if p > 0.0 && p < 1.0 {
+            Ok(Confidence(p))
+        } else {
+            Err(ConfidenceError(p))
+        }
+    }
+
+    /// The probability, in (0, 1).
+    pub fn get(self) -> f64 {
+        self.0
+    }
+}
+
+impl TryFrom<f64> for Confidence {
+    type Error = ConfidenceError;
+
+    fn try_from(p: f64) -> Result<Confidence, ConfidenceError> {
+        Confidence::new(p)
+    }
+}
+
+impl From<Confidence> for f64 {
+    fn from(c: Confidence) -> f64 {
+        c.0
+    }
+}
+
+impl fmt::Display for Confidence {
+    /// The number, as `f64` prints it (precision and width honoured).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Display::fmt(&self.0, f)
+    }
+}
+
 /// P(X ≥ k) for X ~ Binomial(n, p), exactly: the pmf summed in log space (ln pmf by the ratio
 /// of consecutive terms from ln pmf(0) = n·ln(1 − p)), so no term underflows before it is
 /// compared with the largest. 1 for k = 0, 0 for k > n.

@@ -254,11 +254,8 @@ impl ReplanArgs {
                      --rate-model paper the re-solves keep the plan's QoS margin",
                 ));
             }
-            if !(x > 0.0 && x < 1.0) {
-                return Err(usage(
-                    "--replan-confidence",
-                    format!("{x} is not a probability strictly between 0 and 1"),
-                ));
+            if let Err(e) = irsbot::stats::Confidence::new(x) {
+                return Err(usage("--replan-confidence", e));
             }
             if self.replan == ReplanArg::Off {
                 return Err(usage(
@@ -269,7 +266,9 @@ impl ReplanArgs {
         }
         Ok(irsbot::pipeline::ReplanPolicy {
             mode: self.replan.into(),
-            confidence: self.replan_confidence,
+            confidence: self
+                .replan_confidence
+                .map(|x| irsbot::stats::Confidence::new(x).expect("checked above")),
         })
     }
 }
@@ -337,20 +336,20 @@ impl PlannerArgs {
 
     /// The QoS options; `--qos-confidence` must be a probability strictly between 0 and 1.
     pub fn qos_options(&self) -> Result<irsbot::qos::QosOptions, CliError> {
-        if let Some(x) = self.qos_confidence {
-            if !(x > 0.0 && x < 1.0) {
-                return Err(CliError::Usage {
-                    flag: "--qos-confidence".into(),
-                    problem: format!("{x} is not a probability strictly between 0 and 1"),
-                });
-            }
-        }
+        let confidence = self
+            .qos_confidence
+            .map(irsbot::stats::Confidence::new)
+            .transpose()
+            .map_err(|e| CliError::Usage {
+                flag: "--qos-confidence".into(),
+                problem: e.to_string(),
+            })?;
         Ok(irsbot::qos::QosOptions {
             mode: match self.qos {
                 QosArg::Model => irsbot::qos::QosMode::Model,
                 QosArg::Map => irsbot::qos::QosMode::Map,
             },
-            confidence: self.qos_confidence,
+            confidence,
             ..Default::default()
         })
     }

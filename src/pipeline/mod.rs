@@ -148,7 +148,7 @@ pub struct PlanStage {
     /// The options it was planned with.
     pub options: PlanOptions,
     /// The `--qos-confidence` P it was planned for, if any.
-    pub qos_confidence: Option<f64>,
+    pub qos_confidence: Option<crate::stats::Confidence>,
     /// The mean over fading of the rate, E[B·log2(1 + SNR*)], at the promise's samples of the
     /// plan, averaged as the promise averages (bit/s; default fading pool; for the paper's
     /// promise eq. avg_rate at the waypoints).
@@ -222,14 +222,14 @@ impl PlanStage {
     }
 
     /// The replanner of an episode tracking this plan: the plan's promise and options, with
-    /// the LOS-aware promise the chance constraint P′ = [`crate::qos::planning_confidence`]\(P\)
-    /// for P = `policy.confidence`, else the plan's own `--qos-confidence` (the same P′ either
+    /// the LOS-aware promise the chance constraint P′ =
+    /// [`P.for_resolves()`](crate::stats::Confidence::for_resolves) for P = `policy.confidence`, else the plan's own `--qos-confidence` (the same P′ either
     /// way: the re-solves are not verified, so the verification's power and the initial plan's
     /// time-integral raise are not theirs), and otherwise the paper's QoS margin.
     pub fn receding(&self, policy: ReplanPolicy) -> Receding {
         let qp = &self.qos_plan;
         let chance = match policy.confidence.or(self.qos_confidence) {
-            Some(p) if self.promise.is_los_aware() => Some(crate::qos::planning_confidence(p)),
+            Some(p) if self.promise.is_los_aware() => Some(p.for_resolves()),
             _ => None,
         };
         let mode = policy.mode;
@@ -294,7 +294,7 @@ pub fn simulate(
     let p = plan.plan();
     let mut summary = EpisodeSummary::new(world, seed, radio, plan);
     summary.replan = o.replan.mode;
-    summary.replan_confidence = o.replan.confidence;
+    summary.replan_confidence = o.replan.confidence.map(crate::stats::Confidence::get);
     let mut receding = plan.receding(o.replan);
     let eo = EpisodeOptions {
         averaging: Some(plan.promise.average),

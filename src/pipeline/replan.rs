@@ -59,7 +59,7 @@ pub struct ReplanPolicy {
     /// The probability the re-solves keep for the remaining slots (`--replan-confidence`),
     /// when it is not the initial plan's `--qos-confidence`: a plan made on the mean and
     /// repaired with a margin only where it falls short.
-    pub confidence: Option<f64>,
+    pub confidence: Option<crate::stats::Confidence>,
 }
 
 impl ReplanPolicy {
@@ -96,7 +96,7 @@ impl Receding {
     ) -> Receding {
         let chance = options
             .chance_confidence
-            .map(|pc| Chance::for_problem(&problem, pc));
+            .map(|pc| Chance::for_problem(&problem, pc.get()));
         Receding {
             mode,
             chance,

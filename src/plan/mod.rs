@@ -95,7 +95,7 @@ pub struct PlanOptions {
     /// The energy minimised (`--energy-model`).
     pub energy_model: EnergyModelKind,
     /// The chance constraint P(episode average ≥ r_min) ≥ P ([`chance`]), when set.
-    pub chance_confidence: Option<f64>,
+    pub chance_confidence: Option<crate::stats::Confidence>,
     /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
     pub solver: SolverOverrides,
 }
@@ -444,15 +444,6 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     let t_graph = std::time::Instant::now();
     let r_min = problem.mission.rate_min_bps;
     let mut result = Plan::nothing(&promise);
-    if let Some(pc) = opts.chance_confidence {
-        if !(pc > 0.0 && pc < 1.0) {
-            result.message = format!(
-                "PlanOptions::chance_confidence = {pc} is not a probability strictly between 0 \
-                 and 1: nothing was planned"
-            );
-            return result;
-        }
-    }
     let mut g = match graph::TimeGraph::build(problem) {
         Ok(g) => g,
         Err(e) => {
@@ -480,7 +471,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     };
     let chance = opts
         .chance_confidence
-        .map(|pc| chance::Chance::for_problem(problem, pc));
+        .map(|pc| chance::Chance::for_problem(problem, pc.get()));
     // The promised rate of a path; with the chance constraint, the smaller of the promise
     // and the chance value (E A − z·σ_A), so that "≥ r_min" means both hold.
     let rate_of = |p: &[Vec2]| {

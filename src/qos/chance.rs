@@ -1,15 +1,13 @@
 //! The chance loop: `--qos-confidence P` with the LOS-aware promise, a plan with the chance
 //! constraint in P4, re-solved while its time integral falls short, then verified.
 
-use super::verify::{
-    verified_confidence, verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS,
-};
+use super::verify::{verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS};
 use super::{QosOptions, QosPlan};
 use crate::geometry::Vec2;
 use crate::plan::chance::Chance;
 use crate::plan::{plan, PathAverage, PathRate, Plan, PlanOptions, Problem, Promise, Sampling};
 use crate::radio::fading_pool;
-use crate::stats::{normal_cdf, normal_quantile};
+use crate::stats::{normal_cdf, normal_quantile, Confidence};
 
 /// A plan re-solved warm from `first` (its last iterate the re-solve's start) reported as one:
 /// the re-solve's path, status and figures, the first plan's initial paths and starts, and
@@ -40,7 +38,7 @@ fn continued(first: Plan, next: Plan) -> Plan {
 pub const INTEGRAL_ROUNDS: usize = 3;
 
 /// `--qos-confidence P` with the LOS-aware promise: a plan with the chance constraint
-/// P(A ≥ r_min) ≥ P′ ([`crate::plan::chance`], P′ = [`verified_confidence`]\(P\)) in P4, no
+/// P(A ≥ r_min) ≥ P′ ([`crate::plan::chance`], P′ = [`Confidence::verified`]\(P\)) in P4, no
 /// margin search, then [`verify_chance`] on independent draws.
 ///
 /// **The time integral.** P4 sees the rate at the promise's samples; a plan can dip into a
@@ -57,9 +55,9 @@ pub(super) fn plan_chance_constrained(
     promise: &Promise,
     opts: &PlanOptions,
     q: &QosOptions,
-    p: f64,
+    p: Confidence,
 ) -> QosPlan {
-    let target = verified_confidence(p);
+    let target = p.verified();
     let (mut plan_out, planned_for, rounds) =
         raise_for_time_integral(problem, promise, opts, target);
     let v = (!plan_out.waypoints.is_empty()).then(|| {
@@ -69,10 +67,9 @@ pub(super) fn plan_chance_constrained(
             &plan_out.waypoints,
             VERIFY_TRIALS,
             VERIFY_SEED,
-            planned_for,
+            planned_for.get(),
         )
     });
-    let held = plan_out.feasible && v.is_some_and(|v| v.lower_bound >= p);
     if let Some(v) = &v {
         plan_out.message = format!(
             "{} (QoS {}: chance constraint at P' = {planned_for:.4} after {rounds} re-solve(s) \
@@ -103,7 +100,7 @@ pub(super) fn plan_chance_constrained(
         success_estimate: v.map(|v| v.success),
         verification: v,
         plans_computed: 1 + rounds,
-        qos_held: held,
+        confidence: Some(p),
         plan: plan_out,
     }
 }
@@ -116,30 +113,32 @@ fn raise_for_time_integral(
     problem: &Problem,
     promise: &Promise,
     opts: &PlanOptions,
-    target: f64,
-) -> (Plan, f64, usize) {
-    let z_target = normal_quantile(target);
-    let with = |pc: f64| PlanOptions {
+    target: Confidence,
+) -> (Plan, Confidence, usize) {
+    let z_target = normal_quantile(target.get());
+    let with = |pc: Confidence| PlanOptions {
         chance_confidence: Some(pc),
         ..opts.clone()
     };
     let mut planned_for = target;
     let mut plan_out = plan(problem, promise, &with(planned_for));
-    let pool = Chance::for_problem(problem, target);
+    let pool = Chance::for_problem(problem, target.get());
     let mut rounds = 0;
     while plan_out.feasible && rounds < INTEGRAL_ROUNDS {
         let z_fine = integral_z_score(problem, promise, &pool, &plan_out.waypoints);
         if z_fine >= z_target || !z_fine.is_finite() {
             break;
         }
-        let raised = normal_cdf(normal_quantile(planned_for) + (z_target - z_fine)).min(0.9995);
-        if raised <= planned_for {
+        let raised =
+            normal_cdf(normal_quantile(planned_for.get()) + (z_target - z_fine)).min(0.9995);
+        if raised <= planned_for.get() {
             break;
         }
+        let raised = Confidence::new(raised).expect("P′ < raised ≤ 0.9995");
         // The same pool at the raised z.
         let chance = Chance {
-            confidence: raised,
-            z: normal_quantile(raised),
+            confidence: raised.get(),
+            z: normal_quantile(raised.get()),
             factors: pool.factors.clone(),
         };
         let next = crate::plan::replan(

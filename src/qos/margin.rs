@@ -138,7 +138,7 @@ impl<'a> MarginSearch<'a> {
         if let Some(pc) = q.confidence {
             let f = success_fraction(env, &p.waypoints, r_min, &self.pool, q.episodes, q.seed);
             frac = Some(f);
-            ok &= f >= pc;
+            ok &= f >= pc.get();
         }
         Attempt {
             delta,
@@ -250,7 +250,7 @@ impl<'a> MarginSearch<'a> {
             success_estimate: a.success_estimate,
             verification: None,
             plans_computed: self.computed,
-            qos_held: a.held,
+            confidence: self.q.confidence,
         }
     }
 }

@@ -41,6 +41,7 @@ mod verify;
 use serde::Serialize;
 
 use crate::plan::Plan;
+use crate::stats::Confidence;
 
 pub use chance::INTEGRAL_ROUNDS;
 pub use estimate::{mean_rate_with_error_bps, success_fraction, ESTIMATE_SUBSAMPLES};
@@ -66,8 +67,8 @@ pub enum QosMode {
 pub struct QosOptions {
     /// The promise of the final plan.
     pub mode: QosMode,
-    /// If set (0 < P < 1): also require that a fraction ≥ P of Monte Carlo episodes meets r_min.
-    pub confidence: Option<f64>,
+    /// If set: also require that a fraction ≥ P of episodes meets r_min.
+    pub confidence: Option<Confidence>,
     /// Size of the fading pool (default 4096).
     pub draws: usize,
     /// Monte Carlo episodes for the confidence estimate (default 4000).
@@ -131,6 +132,19 @@ pub struct QosPlan {
     pub verification: Option<ChanceVerification>,
     /// Plans computed.
     pub plans_computed: usize,
-    /// Whether the QoS requirement holds for the returned plan.
-    pub qos_held: bool,
+    /// The confidence P asked ([`QosOptions::confidence`]).
+    pub confidence: Option<Confidence>,
+}
+
+impl QosPlan {
+    /// Whether the QoS holds for the returned plan: the plan is feasible (the margin search
+    /// marks its plan infeasible when no margin meets the QoS) and, for a chance-constrained
+    /// plan, its [`verification`](QosPlan::verification)'s lower bound is at least P.
+    pub fn qos_held(&self) -> bool {
+        self.plan.feasible
+            && match (&self.verification, self.confidence) {
+                (Some(v), Some(p)) => v.lower_bound >= p.get(),
+                _ => true,
+            }
+    }
 }

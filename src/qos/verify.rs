@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::geometry::Vec2;
 use crate::plan::{Problem, Promise};
 use crate::radio::FadingStats;
-use crate::stats::{binomial_tail, wilson_lower_bound};
+use crate::stats::{binomial_tail, wilson_lower_bound, Confidence};
 
 /// Verification trials of a chance-constrained plan (episodes evaluated at the planned path).
 pub const VERIFY_TRIALS: usize = 1000;
@@ -74,6 +74,20 @@ pub fn verified_confidence(p: f64) -> f64 {
         }
     }
     0.9995
+}
+
+impl Confidence {
+    /// The P′ a plan verified by [`verify_chance`] is made for: [`verified_confidence`] of P
+    /// (at least P, at most 0.9995).
+    pub fn verified(self) -> Confidence {
+        Confidence::new(verified_confidence(self.get())).expect("P′ lies in [P, 0.9995]")
+    }
+
+    /// The P′ of the re-solves of an episode, which are not verified: [`planning_confidence`]
+    /// of P (at least P, at most 0.9995).
+    pub fn for_resolves(self) -> Confidence {
+        Confidence::new(planning_confidence(self.get())).expect("P′ lies in [P, 0.9995]")
+    }
 }
 
 /// Sub-intervals per slot at which [`verify_chance`] integrates the rate along the planned

@@ -10,6 +10,7 @@ use irsbot::qos::{plan_with_qos, QosOptions};
 use irsbot::radio::RadioEnv;
 use irsbot::radiomap::build_exact;
 use irsbot::rate_model::exact_class_models;
+use irsbot::stats::Confidence;
 use irsbot::world::{Overrides, World};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -241,7 +242,7 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     let promise = Promise::los_aware(&problem.env);
     let plain = plan(&problem, promise, &PlanOptions::default());
     let q = QosOptions {
-        confidence: Some(0.95),
+        confidence: Some(Confidence::new(0.95).unwrap()),
         ..QosOptions::default()
     };
     let qp = plan_with_qos(&problem, promise, &PlanOptions::default(), &q);
@@ -249,7 +250,7 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     let v = qp.verification.expect("verified");
     assert_eq!(v.trials, 1000);
     assert!(v.lower_bound >= 0.95, "{v:?}");
-    assert!(qp.qos_held);
+    assert!(qp.qos_held());
     assert!(qp.plan.energy_j > plain.energy_j);
     // The chance model on the time integral (64 points per slot, the planner's pool) meets
     // the z-score of the verification's P′ = verified_confidence(0.95): the sampled
@@ -292,21 +293,16 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     );
 }
 
-/// A chance confidence outside (0, 1) through the library (the command line refuses it with
-/// exit 2) plans nothing and says why, instead of planning with an infinite z.
+/// A chance confidence outside (0, 1) cannot reach the planner: the library refuses to build
+/// it (the command line refuses it with exit 2), instead of planning with an infinite z.
 #[test]
 fn a_chance_confidence_outside_zero_one_is_refused() {
-    let w = world("worlds/paper-calibrated.toml", 64, 2.3);
-    let problem = Problem::from_world(&w);
-    for pc in [1.5, 0.0, f64::NAN] {
-        let o = PlanOptions {
-            chance_confidence: Some(pc),
-            ..PlanOptions::default()
-        };
-        let p = plan(&problem, Promise::los_aware(&problem.env), &o);
-        assert!(!p.feasible && p.waypoints.is_empty(), "{pc}");
-        assert!(p.message.contains("chance_confidence"), "{}", p.message);
+    for pc in [1.5, 0.0, 1.0, -0.5, f64::NAN, f64::INFINITY] {
+        let e = Confidence::new(pc).expect_err("not a probability in (0, 1)");
+        assert!(e.to_string().contains("strictly between 0 and 1"), "{e}");
     }
+    assert_eq!(Confidence::new(0.95).map(Confidence::get), Ok(0.95));
+    assert!(serde_json::from_str::<Confidence>("1.5").is_err());
 }
 
 /// The integration nodes see every LOS class change: on a plan optimised at 8 samples per slot

@@ -246,7 +246,7 @@ fn a_replan_fallback_searches_the_lagrangian_walks_when_mr_misses() {
     let opts = PlanOptions::default();
     let radio = RadioStage::build_for(&w, opts.rate_model, false);
     let q = QosOptions {
-        confidence: Some(0.95),
+        confidence: Some(irsbot::stats::Confidence::new(0.95).unwrap()),
         ..QosOptions::default()
     };
     let plan = PlanStage::build(&w, &radio, &opts, &q);
