@@ -1,7 +1,7 @@
 //! The estimators over a fading pool: the mean rate at a point, the fraction of Monte Carlo
 //! episodes meeting r_min, and the time average of the mean rate along a path.
 
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::geometry::Vec2;
@@ -52,7 +52,6 @@ pub fn success_fraction(
     episodes: usize,
     seed: u64,
 ) -> f64 {
-    use rand::RngExt;
     if waypoints.is_empty() || pool.is_empty() || episodes == 0 {
         return 0.0;
     }
