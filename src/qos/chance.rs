@@ -124,7 +124,7 @@ fn raise_for_time_integral(
     let mut plan_out = plan(problem, promise, &with(planned_for));
     let pool = Chance::for_problem(problem, target.get());
     let mut rounds = 0;
-    while plan_out.feasible && rounds < INTEGRAL_ROUNDS {
+    while plan_out.feasible() && rounds < INTEGRAL_ROUNDS {
         let z_fine = integral_z_score(problem, promise, &pool, &plan_out.waypoints);
         if z_fine >= z_target || !z_fine.is_finite() {
             break;
@@ -149,7 +149,7 @@ fn raise_for_time_integral(
             &plan_out.waypoints,
         );
         rounds += 1;
-        if !next.feasible {
+        if !next.feasible() {
             // No plan at the raised P′: the last plan stands, and the verification says
             // whether it holds.
             plan_out.message = format!(

@@ -29,7 +29,7 @@ pub fn plan_with_qos(
     }
     let mut search = MarginSearch::new(problem, promise, opts, q);
     let first = search.attempt(0.0);
-    if first.held || !first.plan.feasible || q.is_model() {
+    if first.held || !first.plan.feasible() || q.is_model() {
         return search.report(first);
     }
     let mut bracket = search.bracket(first);
@@ -123,14 +123,14 @@ impl<'a> MarginSearch<'a> {
         if q.is_model() {
             return Attempt {
                 delta,
-                held: p.feasible,
+                held: p.feasible(),
                 plan: p,
                 mean_rate_bps: 0.0,
                 success_estimate: None,
             };
         }
         let mean = mean_rate_integral_with_pool(env, &p.waypoints, &self.pool);
-        let mut ok = p.feasible;
+        let mut ok = p.feasible();
         if q.mode == QosMode::Map {
             ok &= mean >= r_min;
         }
@@ -166,7 +166,7 @@ impl<'a> MarginSearch<'a> {
                 bracket.passing = Some(a);
                 break;
             }
-            if !a.plan.feasible {
+            if !a.plan.feasible() {
                 bracket.infeasible_at = Some(delta);
                 break;
             }
@@ -187,7 +187,7 @@ impl<'a> MarginSearch<'a> {
                 bracket.passing = Some(a);
                 break;
             }
-            if a.plan.feasible {
+            if a.plan.feasible() {
                 bracket.lo = mid;
                 bracket.closest = a;
             } else {
@@ -221,7 +221,6 @@ impl<'a> MarginSearch<'a> {
     fn no_margin(self, mut closest: Attempt) -> QosPlan {
         let r_min = self.problem.mission.rate_min_bps;
         let p = &mut closest.plan;
-        p.feasible = false;
         p.status = PlanStatus::Infeasible;
         p.message = format!(
             "QoS {}: no margin meets it (largest feasible margin tried {:.3} Gbit/s: mean rate \

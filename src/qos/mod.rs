@@ -141,7 +141,7 @@ impl QosPlan {
     /// marks its plan infeasible when no margin meets the QoS) and, for a chance-constrained
     /// plan, its [`verification`](QosPlan::verification)'s lower bound is at least P.
     pub fn qos_held(&self) -> bool {
-        self.plan.feasible
+        self.plan.feasible()
             && match (&self.verification, self.confidence) {
                 (Some(v), Some(p)) => v.lower_bound >= p.get(),
                 _ => true,
