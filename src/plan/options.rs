@@ -63,7 +63,7 @@ pub struct PlanOptions {
     /// The energy minimised (`--energy-model`).
     pub energy_model: EnergyModelKind,
     /// The chance constraint P(episode average ≥ r_min) ≥ P ([`super::chance`]), when set.
-    pub chance_confidence: Option<f64>,
+    pub chance_confidence: Option<crate::stats::Confidence>,
     /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
     pub solver: SolverOverrides,
 }

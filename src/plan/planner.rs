@@ -255,15 +255,6 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     let promise = promise.into();
     let t_graph = std::time::Instant::now();
     let mut result = Plan::without_path(&promise);
-    if let Some(pc) = opts.chance_confidence {
-        if !(pc > 0.0 && pc < 1.0) {
-            result.message = format!(
-                "PlanOptions::chance_confidence = {pc} is not a probability strictly between 0 \
-                 and 1: nothing was planned"
-            );
-            return result;
-        }
-    }
     let mut start = match graph_start(problem) {
         Ok(start) => start,
         Err(message) => {
@@ -274,7 +265,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     };
     let chance = opts
         .chance_confidence
-        .map(|pc| Chance::for_problem(problem, pc));
+        .map(|pc| Chance::for_problem(problem, pc.get()));
     let planner = Planner {
         problem,
         promise: &promise,
