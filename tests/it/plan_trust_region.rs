@@ -22,7 +22,7 @@ fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
     let promise = Promise::los_aware(&problem.env);
     let t = w.planner.trust_region_m;
     let chance = |solver: SolverOverrides| PlanOptions {
-        chance_confidence: Some(0.95),
+        chance_confidence: Some(irsbot::stats::Confidence::new(0.95).expect("a probability")),
         solver,
         ..PlanOptions::default()
     };

@@ -120,7 +120,7 @@ fn an_infeasible_bracket_without_a_pass_gives_an_infeasible_plan() {
     };
     let stage = PlanStage::build(&w, &radio, &opts, &map);
     let q = &stage.qos_plan;
-    assert!(!q.qos_held && !q.plan.feasible());
+    assert!(!q.qos_held() && !q.plan.feasible());
     assert_eq!(q.plan.status, PlanStatus::Infeasible);
     assert!(
         q.plan.message.contains("no margin meets it"),
