@@ -5,6 +5,7 @@
 //! Run one module with `cargo test --test it MODULE::` (for example `cargo test --test it
 //! regression::`).
 
+mod architecture;
 mod bad_worlds;
 mod blend;
 mod determinism;
