@@ -6,15 +6,15 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use irsbot::fit::fit_map;
-use irsbot::geometry::Vec2;
+use irsbot::internals::fit::fit_map;
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::plan::Problem;
+use irsbot::internals::plan::{plan, PlanOptions};
+use irsbot::internals::radiomap::build_exact;
+use irsbot::internals::record::Recorder;
+use irsbot::internals::sim::{run_episode, EpisodeOptions, PhysicsScene};
+use irsbot::internals::world::World;
 use irsbot::pipeline;
-use irsbot::plan::Problem;
-use irsbot::plan::{plan, PlanOptions};
-use irsbot::radiomap::build_exact;
-use irsbot::record::Recorder;
-use irsbot::sim::{run_episode, EpisodeOptions, PhysicsScene};
-use irsbot::world::World;
 
 fn paper() -> World {
     World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).expect("paper")

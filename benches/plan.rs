@@ -7,12 +7,12 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use irsbot::fit::fit_map;
-use irsbot::plan::Problem;
-use irsbot::plan::{graph::TimeGraph, plan, sco::solve_p4, ObstacleMode, PlanOptions};
-use irsbot::radiomap::build_exact;
-use irsbot::rate_model::SnrModel;
-use irsbot::world::World;
+use irsbot::internals::fit::fit_map;
+use irsbot::internals::plan::Problem;
+use irsbot::internals::plan::{graph::TimeGraph, plan, sco::solve_p4, ObstacleMode, PlanOptions};
+use irsbot::internals::radiomap::build_exact;
+use irsbot::internals::rate_model::SnrModel;
+use irsbot::internals::world::World;
 
 fn load(name: &str) -> World {
     World::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("worlds/{name}.toml")))
@@ -99,10 +99,10 @@ fn benches(c: &mut Criterion) {
 /// map and no fit), with `--qos-confidence 0.95`, and the paper's fit and the exact map it
 /// needs.
 fn issue10(c: &mut Criterion) {
-    use irsbot::plan::Promise;
-    use irsbot::qos::{plan_with_qos, QosOptions};
+    use irsbot::internals::plan::Promise;
+    use irsbot::internals::qos::{plan_with_qos, QosOptions};
     let w = load("paper-calibrated")
-        .with_overrides(&irsbot::world::Overrides {
+        .with_overrides(&irsbot::internals::world::Overrides {
             irs_elements: Some(64),
             rate_min_gbps: Some(2.5),
             seed: None,
@@ -122,14 +122,14 @@ fn issue10(c: &mut Criterion) {
     // the blended reference (docs/planner.md §5): timed as it is, and at 2.4 Gbit/s where
     // a plan exists.
     let w24 = w
-        .with_overrides(&irsbot::world::Overrides {
+        .with_overrides(&irsbot::internals::world::Overrides {
             rate_min_gbps: Some(2.4),
             ..Default::default()
         })
         .expect("world");
     g.bench_function("los_aware_confidence_0.95_calibrated_m64_r2.4", |b| {
         let q = QosOptions {
-            confidence: Some(irsbot::stats::Confidence::new(0.95).unwrap()),
+            confidence: Some(irsbot::internals::stats::Confidence::new(0.95).unwrap()),
             ..QosOptions::default()
         };
         b.iter(|| {
@@ -140,7 +140,7 @@ fn issue10(c: &mut Criterion) {
     });
     g.bench_function("los_aware_confidence_0.95_calibrated_m64_r2.5", |b| {
         let q = QosOptions {
-            confidence: Some(irsbot::stats::Confidence::new(0.95).unwrap()),
+            confidence: Some(irsbot::internals::stats::Confidence::new(0.95).unwrap()),
             ..QosOptions::default()
         };
         b.iter(|| {
@@ -166,11 +166,11 @@ fn issue10(c: &mut Criterion) {
 /// or chance value, expects by then): the warm-started SCO on the 15 slots left, plain and with the chance
 /// constraint of `--qos-confidence 0.95`.
 fn issue11(c: &mut Criterion) {
+    use irsbot::internals::qos::QosOptions;
+    use irsbot::internals::sim::{Replanner, SlotState};
     use irsbot::pipeline::{PlanStage, RadioStage, ReplanMode, ReplanPolicy};
-    use irsbot::qos::QosOptions;
-    use irsbot::sim::{Replanner, SlotState};
     let w = load("paper")
-        .with_overrides(&irsbot::world::Overrides {
+        .with_overrides(&irsbot::internals::world::Overrides {
             irs_elements: Some(64),
             rate_min_gbps: Some(1.5),
             seed: None,
@@ -185,7 +185,7 @@ fn issue11(c: &mut Criterion) {
         ("paper_m64_r1.5_k15_confidence_0.95", Some(0.95)),
     ] {
         let qos = QosOptions {
-            confidence: conf.map(|p| irsbot::stats::Confidence::new(p).unwrap()),
+            confidence: conf.map(|p| irsbot::internals::stats::Confidence::new(p).unwrap()),
             ..QosOptions::default()
         };
         let stage = PlanStage::build(&w, &radio, &opts, &qos);
@@ -194,10 +194,10 @@ fn issue11(c: &mut Criterion) {
         let dt = w.mission.slot_s;
         // The robot on its reference at t_15 (position and velocity of the blended reference),
         // and exactly on budget: the bits the plan's own promise expects by then.
-        let (position, velocity) = irsbot::trajectory::Reference::blended(
+        let (position, velocity) = irsbot::internals::trajectory::Reference::blended(
             &wps,
             0,
-            irsbot::geometry::Vec2::zeros(),
+            irsbot::internals::geometry::Vec2::zeros(),
             dt,
             w.sim.blend_s,
         )
@@ -213,10 +213,10 @@ fn issue11(c: &mut Criterion) {
         // chance value E A − z·σ_A.
         let promised = match &stage.qos_plan.verification {
             Some(v) => {
-                let ch = irsbot::plan::chance::Chance::for_problem(&sub, v.planned_for);
-                irsbot::plan::sco::chance_rate_bps(&sub, &promise, &ch, &tail)
+                let ch = irsbot::internals::plan::chance::Chance::for_problem(&sub, v.planned_for);
+                irsbot::internals::plan::sco::chance_rate_bps(&sub, &promise, &ch, &tail)
             }
-            None => irsbot::plan::PathAverage::promised(&sub, &promise).bps(&tail),
+            None => irsbot::internals::plan::PathAverage::promised(&sub, &promise).bps(&tail),
         };
         let budget = w.mission.rate_min_bps * w.mission.timeslots as f64 * dt;
         let state = SlotState {

@@ -13,10 +13,10 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use irsbot::fit::fit_map;
-use irsbot::radio::FadingStats;
-use irsbot::radiomap::{build_exact, build_monte_carlo, cell_rng};
-use irsbot::world::{FitDomain, Overrides, World};
+use irsbot::internals::fit::fit_map;
+use irsbot::internals::radio::FadingStats;
+use irsbot::internals::radiomap::{build_exact, build_monte_carlo, cell_rng};
+use irsbot::internals::world::{FitDomain, Overrides, World};
 
 fn paper(resolution: f64, m: i64) -> World {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds/paper.toml");

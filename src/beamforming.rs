@@ -1,5 +1,5 @@
 //! Explicit IRS/AP beamforming with complex vectors (eqs. sol_alpha, sol_phi, sol_w), used to
-//! check the closed form of [`crate::radio`].
+//! check the closed form of [`radio`](crate::internals::radio).
 //!
 //! The uplink of one slot (paper eqs. rec_sig, snr): the AP receives
 //! (h_rᴴ Φ G + h_dᴴ) w √p_t s + η, with h_r = √(ρ d_i^−ν) h̃_r ∈ C^M (eq. cha_r),

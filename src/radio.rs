@@ -10,7 +10,7 @@
 //!
 //! and its mean over h̃ ~ CN(0, I) is closed form: E‖h̃_r‖₁² = M + M(M−1)π/4,
 //! E[‖h̃_r‖₁ |b̃ᵀh̃_d|] = Mπ/4, E‖h̃_d‖² = N. The explicit vector form, used to check all this,
-//! is in [`crate::beamforming`].
+//! is in [`beamforming`](crate::internals::beamforming).
 
 use std::f64::consts::PI;
 

@@ -1,7 +1,7 @@
 //! The rate models the planner can promise on (DESIGN §6.1, issue 10).
 //!
 //! - [`RateModelKind::Paper`]: the paper's one LOS-blind eq. snr_max_est fitted to the radio map
-//!   ([`crate::fit`]), averaged by eq. avg_rate as written ((1/K)·Σ_{k=0..K}).
+//!   ([`fit`](crate::internals::fit)), averaged by eq. avg_rate as written ((1/K)·Σ_{k=0..K}).
 //! - [`RateModelKind::LosAware`]: one eq. snr_max_est per LOS class. Within a class (robot→IRS
 //!   LOS or NLOS, robot→AP LOS or NLOS) the paper's own closed-form mean SNR *is* that form,
 //!   with known coefficients:
@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::radio::{LosClass, LosState, RadioEnv};
 
-/// A model of the form of eq. snr_max_est (fitted to a map by [`crate::fit`], or exact per LOS
+/// A model of the form of eq. snr_max_est (fitted to a map by [`fit`](crate::internals::fit), or exact per LOS
 /// class by [`exact_class_models`]), with the constants it needs to give rates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SnrModel {

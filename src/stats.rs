@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 /// refuses 0, 1, values outside them and NaN, and so does deserialising. It prints and
 /// serialises as its number. (What a P becomes in the planner, P′, is
 /// [`Confidence::verified`] for a verified plan and [`Confidence::for_resolves`] for the
-/// re-solves of an episode, in [`crate::qos`].)
+/// re-solves of an episode, in [`qos`](crate::internals::qos).)
 #[derive(Debug, Clone, Copy, PartialEq, PartialOrd, Serialize, Deserialize)]
 #[serde(try_from = "f64", into = "f64")]
 pub struct Confidence(f64);

@@ -11,7 +11,7 @@
 //!
 //!   u_j = (d_j − v₀·τ·[j = 0]) / (Δt − τ·([j = 0] + [j = K − 1])).
 //!
-//! This module depends on [`crate::geometry`] only; `plan` and `sim` both build on it.
+//! This module depends on [`geometry`](crate::internals::geometry) only; `plan` and `sim` both build on it.
 
 use crate::geometry::Vec2;
 

@@ -1,6 +1,6 @@
 //! `irsbot check`: validate a world file and print a one-screen summary.
-use irsbot::radio::{LosClass, RadioEnv};
-use irsbot::world::{linear_to_db, World};
+use irsbot::internals::radio::{LosClass, RadioEnv};
+use irsbot::internals::world::{linear_to_db, World};
 
 /// Flags of `irsbot check`.
 #[derive(Debug, clap::Args)]

@@ -7,7 +7,7 @@ use std::time::Instant;
 use super::{usage, CliError};
 use irsbot::experiments::paper::{self, StudyConfig};
 use irsbot::experiments::{figures, stats, sweep};
-use irsbot::world::Overrides;
+use irsbot::internals::world::Overrides;
 
 /// Flags of `irsbot figures`.
 #[derive(Debug, clap::Args)]

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use irsbot::world::{Overrides, World, WorldError};
+use irsbot::internals::world::{Overrides, World, WorldError};
 
 pub mod check;
 pub mod figures;
@@ -257,7 +257,7 @@ impl ReplanArgs {
                      --rate-model paper the re-solves keep the plan's QoS margin",
                 ));
             }
-            if let Err(e) = irsbot::stats::Confidence::new(x) {
+            if let Err(e) = irsbot::internals::stats::Confidence::new(x) {
                 return Err(usage("--replan-confidence", e));
             }
             if self.replan == ReplanArg::Off {
@@ -271,7 +271,7 @@ impl ReplanArgs {
             mode: self.replan.into(),
             confidence: self
                 .replan_confidence
-                .map(|x| irsbot::stats::Confidence::new(x).expect("checked above")),
+                .map(|x| irsbot::internals::stats::Confidence::new(x).expect("checked above")),
         })
     }
 }
@@ -315,42 +315,42 @@ pub struct PlannerArgs {
 
 impl PlannerArgs {
     /// The planner options.
-    pub fn plan_options(&self) -> irsbot::plan::PlanOptions {
-        irsbot::plan::PlanOptions {
+    pub fn plan_options(&self) -> irsbot::internals::plan::PlanOptions {
+        irsbot::internals::plan::PlanOptions {
             obstacles: match self.obstacles {
-                ObstaclesArg::Segments => irsbot::plan::ObstacleMode::Segments,
-                ObstaclesArg::Waypoints => irsbot::plan::ObstacleMode::Waypoints,
+                ObstaclesArg::Segments => irsbot::internals::plan::ObstacleMode::Segments,
+                ObstaclesArg::Waypoints => irsbot::internals::plan::ObstacleMode::Waypoints,
             },
             rate_model: match self.rate_model {
-                RateModelArg::Paper => irsbot::rate_model::RateModelKind::Paper,
-                RateModelArg::LosAware => irsbot::rate_model::RateModelKind::LosAware,
+                RateModelArg::Paper => irsbot::internals::rate_model::RateModelKind::Paper,
+                RateModelArg::LosAware => irsbot::internals::rate_model::RateModelKind::LosAware,
             },
             starts: match self.starts {
-                StartsArg::Multi => irsbot::plan::Starts::Multi,
-                StartsArg::Paper => irsbot::plan::Starts::Paper,
+                StartsArg::Multi => irsbot::internals::plan::Starts::Multi,
+                StartsArg::Paper => irsbot::internals::plan::Starts::Paper,
             },
             energy_model: match self.energy_model {
-                EnergyModelArg::Drive => irsbot::plan::EnergyModelKind::Drive,
-                EnergyModelArg::Paper => irsbot::plan::EnergyModelKind::Paper,
+                EnergyModelArg::Drive => irsbot::internals::plan::EnergyModelKind::Drive,
+                EnergyModelArg::Paper => irsbot::internals::plan::EnergyModelKind::Paper,
             },
             ..Default::default()
         }
     }
 
     /// The QoS options; `--qos-confidence` must be a probability strictly between 0 and 1.
-    pub fn qos_options(&self) -> Result<irsbot::qos::QosOptions, CliError> {
+    pub fn qos_options(&self) -> Result<irsbot::internals::qos::QosOptions, CliError> {
         let confidence = self
             .qos_confidence
-            .map(irsbot::stats::Confidence::new)
+            .map(irsbot::internals::stats::Confidence::new)
             .transpose()
             .map_err(|e| CliError::Usage {
                 flag: "--qos-confidence".into(),
                 problem: e.to_string(),
             })?;
-        Ok(irsbot::qos::QosOptions {
+        Ok(irsbot::internals::qos::QosOptions {
             mode: match self.qos {
-                QosArg::Model => irsbot::qos::QosMode::Model,
-                QosArg::Map => irsbot::qos::QosMode::Map,
+                QosArg::Model => irsbot::internals::qos::QosMode::Model,
+                QosArg::Map => irsbot::internals::qos::QosMode::Map,
             },
             confidence,
             ..Default::default()
@@ -399,9 +399,9 @@ pub fn parse_point(flag: &str, s: &str) -> Result<[f64; 2], CliError> {
     Ok(out)
 }
 
-/// Writes `bytes` to `path` atomically ([`irsbot::fsutil::write_atomic`]).
+/// Writes `bytes` to `path` atomically ([`irsbot::internals::fsutil::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    irsbot::fsutil::write_atomic(path, bytes).map_err(|e| CliError::Output {
+    irsbot::internals::fsutil::write_atomic(path, bytes).map_err(|e| CliError::Output {
         path: path.to_path_buf(),
         reason: e.to_string(),
     })

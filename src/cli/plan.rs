@@ -1,6 +1,6 @@
 //! `irsbot plan`: plan a trajectory.
 //!
-//! Runs the planner ([`irsbot::plan::plan`]) with the rate model the flags choose: the exact
+//! Runs the planner ([`irsbot::internals::plan::plan`]) with the rate model the flags choose: the exact
 //! model of each LOS class by default, or, with `--rate-model paper`, eq. snr_max_est fitted to
 //! the exact radio map (in the world's `radio_map.fit_domain`). The map is built only where the
 //! fit or `--png` needs it. An infeasible plan is a result (exit 0), reported with the best
@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use irsbot::experiments::figures::{draw_plan_png, PathOverlay};
+use irsbot::internals::world::World;
 use irsbot::pipeline::{PlanStage, RadioStage};
-use irsbot::world::World;
 
 /// Flags of `irsbot plan`.
 #[derive(Debug, clap::Args)]
@@ -29,7 +29,7 @@ pub struct PlanArgs {
     pub json: bool,
 }
 
-fn xy(points: &[irsbot::geometry::Vec2]) -> Vec<[f64; 2]> {
+fn xy(points: &[irsbot::internals::geometry::Vec2]) -> Vec<[f64; 2]> {
     points.iter().map(|p| [p.x, p.y]).collect()
 }
 
@@ -53,10 +53,10 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     }
     let p = &stage.qos_plan.plan;
     let initial_map_rate = p.iterations.first().map(|i| {
-        let problem = irsbot::plan::Problem::from_world(&w);
-        irsbot::plan::PathAverage::new(
-            irsbot::plan::PathRate::MeanMap(&problem.env),
-            irsbot::plan::Sampling::Waypoints,
+        let problem = irsbot::internals::plan::Problem::from_world(&w);
+        irsbot::internals::plan::PathAverage::new(
+            irsbot::internals::plan::PathRate::MeanMap(&problem.env),
+            irsbot::internals::plan::Sampling::Waypoints,
         )
         .bps(&i.waypoints)
     });
@@ -87,7 +87,7 @@ fn draw_figure(
         || "best initial path (infeasible)".to_string(),
         |i| format!("initial ({})", i.name()),
     );
-    let initial: &[irsbot::geometry::Vec2] = p
+    let initial: &[irsbot::internals::geometry::Vec2] = p
         .iterations
         .first()
         .map(|i| i.waypoints.as_slice())
@@ -318,10 +318,10 @@ impl PlanReport<'_> {
         );
         if p.feasible() && p.avg_rate_bps_map < w.mission.rate_min_bps {
             let why = match self.stage.options.rate_model {
-                irsbot::rate_model::RateModelKind::Paper => {
+                irsbot::internals::rate_model::RateModelKind::Paper => {
                     " (the paper's fitted model is blind to LOS/NLOS)"
                 }
-                irsbot::rate_model::RateModelKind::LosAware => "",
+                irsbot::internals::rate_model::RateModelKind::LosAware => "",
             };
             println!(
                 "  note        the exact map rate misses r_min by {:.4} Gbit/s{why}",

@@ -1,10 +1,10 @@
 //! `irsbot probe`: links, LOS, SNR and rate at one point.
 use super::CliError;
-use irsbot::fit::{fit_map, FitReport};
-use irsbot::geometry::Vec2;
-use irsbot::radio::{Link, LosClass, RadioEnv};
-use irsbot::radiomap::build_exact;
-use irsbot::world::{linear_to_db, World};
+use irsbot::internals::fit::{fit_map, FitReport};
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::radio::{Link, LosClass, RadioEnv};
+use irsbot::internals::radiomap::build_exact;
+use irsbot::internals::world::{linear_to_db, World};
 
 /// Flags of `irsbot probe`.
 #[derive(Debug, clap::Args)]
@@ -117,7 +117,7 @@ fn probe_json(p: &Probe) -> serde_json::Value {
         "los_irs": link.los.irs,
         "class": class.name(),
         "inside_obstacles": inside,
-        "free": irsbot::plan::Problem::from_world(world).is_free(q),
+        "free": irsbot::internals::plan::Problem::from_world(world).is_free(q),
         "distance_ap_m": link.d_a_m,
         "distance_irs_m": link.d_i_m,
         "exponent_ap": link.mu,
@@ -161,7 +161,7 @@ fn print_probe(p: &Probe) {
     );
     if !inside.is_empty() {
         println!("  note         inside obstacle(s) {inside:?}");
-    } else if !irsbot::plan::Problem::from_world(world).is_free(q) {
+    } else if !irsbot::internals::plan::Problem::from_world(world).is_free(q) {
         println!(
             "  note         inside the inflated safety region (d_s = {})",
             world.planner.safety

@@ -6,10 +6,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::CliError;
 use irsbot::experiments::figures::{draw_map_png, PathOverlay};
-use irsbot::fit::{fit_map, FitReport};
-use irsbot::radio::LosClass;
-use irsbot::radiomap::{build_exact, build_monte_carlo, MapMethod, RadioMap};
-use irsbot::world::{linear_to_db, FitDomain, World};
+use irsbot::internals::fit::{fit_map, FitReport};
+use irsbot::internals::radio::LosClass;
+use irsbot::internals::radiomap::{build_exact, build_monte_carlo, MapMethod, RadioMap};
+use irsbot::internals::world::{linear_to_db, FitDomain, World};
 
 /// Largest `--monte-carlo N` accepted (the world file's own limit).
 pub const MAX_MONTE_CARLO: i64 = 100_000_000;
@@ -241,7 +241,7 @@ impl MapReport<'_> {
             snr_max,
             mean_se_rel,
         } = self.stats;
-        let env = irsbot::radio::RadioEnv::new(world);
+        let env = irsbot::internals::radio::RadioEnv::new(world);
         let mut los = serde_json::Map::new();
         for c in LosClass::ALL {
             los.insert(c.name().into(), frac[c as usize].into());
@@ -290,7 +290,7 @@ impl MapReport<'_> {
             snr_max,
             mean_se_rel,
         } = self.stats;
-        let env = irsbot::radio::RadioEnv::new(world);
+        let env = irsbot::internals::radio::RadioEnv::new(world);
         println!(
             "radio map of {:?}, M = {}: {} × {} cells of {} m ({} free), {}",
             world.name,

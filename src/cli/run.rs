@@ -6,9 +6,9 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 use super::CliError;
+use irsbot::internals::sim::Episode;
+use irsbot::internals::world::World;
 use irsbot::pipeline::{self, ReplanRecord, Run};
-use irsbot::sim::Episode;
-use irsbot::world::World;
 
 /// Flags of `irsbot run`.
 #[derive(Debug, clap::Args)]

@@ -6,7 +6,7 @@ use std::time::Instant;
 use super::{usage, CliError};
 use irsbot::experiments::sweep::{self, Combination, Grid, Shard, SweepOptions};
 use irsbot::experiments::ExperimentError;
-use irsbot::world::World;
+use irsbot::internals::world::World;
 
 /// Flags of `irsbot sweep`.
 #[derive(Debug, clap::Args)]

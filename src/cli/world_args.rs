@@ -4,7 +4,7 @@
 //! its parsing are the same wherever it appears).
 use std::path::PathBuf;
 
-use irsbot::world::{Overrides, World};
+use irsbot::internals::world::{Overrides, World};
 
 /// The overrides of a world that a subcommand offers, as the library's [`Overrides`].
 pub trait WorldOverrides {

@@ -1,7 +1,7 @@
 //! Statistics of a sweep's results: per (M, r_min) cell the seeds, the episodes that met r_min
 //! and the mean rates and energies; the QoS frontier per M. The rows are the sweep's lines,
 //! read back as [`EpisodeSummary`], the type that wrote them. The bounds themselves are in
-//! [`crate::stats`].
+//! [`stats`](crate::internals::stats).
 use std::path::Path;
 
 use serde::Serialize;

@@ -3,7 +3,7 @@
 //!
 //! SNR̂*(d_i, d_a) = (p_t/σ²)·(Â d_i^−ν̂ + B̂ d_i^−ν̂/2 d_a^−μ̂/2 + Ĉ d_a^−μ̂), with
 //! Â, B̂, Ĉ, ν̂, μ̂ ≥ 0: the model itself is [`SnrModel`](crate::rate_model::SnrModel), in
-//! [`crate::rate_model`]; this module only estimates it.
+//! [`rate_model`](crate::internals::rate_model); this module only estimates it.
 //!
 //! - `driver`: [`fit_map`], [`fit_points`] (the whole-map fit: grid, refinement, report);
 //! - `per_class`: [`fit_map_per_class`], [`ClassFit`] (the segmented regression of DESIGN §6.1);

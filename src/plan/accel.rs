@@ -13,7 +13,7 @@
 //!   E_acc = β·Σ_{j=0..K} ‖u_j − u_{j−1}‖²,  β = α·m²/T_b,  u_{−1} = v₀, u_K = 0,
 //!
 //! with α = (c1 − b)/b² the drive's copper coefficient (DESIGN §4). Each u_j is affine in the
-//! waypoints ([`crate::trajectory`]: interior segments d_j/Δt; the first (d_0 − v₀τ)/(Δt − τ)
+//! waypoints ([`trajectory`](crate::internals::trajectory): interior segments d_j/Δt; the first (d_0 − v₀τ)/(Δt − τ)
 //! and the last d/(Δt − τ), τ = T_b/2), so E_acc is a convex
 //! quadratic and P4 keeps its form. Neglected: braking harder than friction (lost at
 //! `regen_efficiency` = 0; the planner avoids it by the same term), the ramps' effect on the

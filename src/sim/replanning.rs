@@ -73,7 +73,7 @@ impl PlanInForce {
     }
 
     /// The reference from slot `first` on, from velocity `v0` (`sim.blend_s`; module docs of
-    /// [`crate::trajectory`]).
+    /// [`trajectory`](crate::internals::trajectory)).
     fn reference(wps: &[Vec2], first: usize, v0: Vec2, slot_s: f64, blend_s: f64) -> Reference {
         if blend_s > 0.0 {
             Reference::blended(wps, first, v0, slot_s, blend_s)

@@ -25,6 +25,7 @@ const LAYERS: &[(&str, u8)] = &[
     ("record", 7),
     ("pipeline", 8),
     ("experiments", 9),
+    ("internals", 10),
 ];
 
 /// Largest source file, in lines, before it should be split by concern.
@@ -155,7 +156,11 @@ fn every_import_runs_down_a_layer() {
             }
         }
     }
-    assert!(problems.is_empty(), "imports that climb:\n{}", problems.join("\n"));
+    assert!(
+        problems.is_empty(),
+        "imports that climb:\n{}",
+        problems.join("\n")
+    );
 }
 
 #[test]

@@ -2,9 +2,9 @@
 //! `plan::promise::Blend` (closed form per knot) against `trajectory::Reference::blended` (integrated
 //! knots), at every sample time, from rest and from a moving start, for K = 1..6.
 
-use irsbot::geometry::Vec2;
-use irsbot::plan::promise::{sample_path, Blend};
-use irsbot::trajectory::Reference;
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::plan::promise::{sample_path, Blend};
+use irsbot::internals::trajectory::Reference;
 use proptest::prelude::*;
 
 proptest! {

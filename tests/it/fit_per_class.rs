@@ -12,12 +12,12 @@
 //! not fit in.
 use std::path::Path;
 
-use irsbot::fit::{fit_map_per_class, fit_points};
-use irsbot::radio::{LosClass, RadioEnv};
-use irsbot::radiomap::build_exact;
-use irsbot::rate_model::exact_class_models;
-use irsbot::rate_model::SnrModel;
-use irsbot::world::{FitDomain, Overrides, World};
+use irsbot::internals::fit::{fit_map_per_class, fit_points};
+use irsbot::internals::radio::{LosClass, RadioEnv};
+use irsbot::internals::radiomap::build_exact;
+use irsbot::internals::rate_model::exact_class_models;
+use irsbot::internals::rate_model::SnrModel;
+use irsbot::internals::world::{FitDomain, Overrides, World};
 use proptest::prelude::*;
 
 const REL: f64 = 1e-6;
@@ -102,7 +102,7 @@ fn per_class_fit_without_a_class_falls_back_to_the_los_blind_fit() {
     }
     let fit = fit_map_per_class(&w, &map, FitDomain::Db);
     assert!(fit.reports[LosClass::NlosBoth as usize].is_none());
-    let blind = irsbot::fit::fit_map(&w, &map, FitDomain::Db).model;
+    let blind = irsbot::internals::fit::fit_map(&w, &map, FitDomain::Db).model;
     assert_eq!(fit.models.get(LosClass::NlosBoth), &blind);
     // Five cells: the exponents stay at the physical ones, the coefficients are still exact.
     let few = fit.reports[LosClass::NlosIrs as usize].expect("five cells");

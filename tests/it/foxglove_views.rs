@@ -14,8 +14,8 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+use irsbot::internals::record::topics;
 use irsbot::pipeline::{self, Options};
-use irsbot::record::topics;
 use irsbot::World;
 use serde_json::Value;
 
@@ -356,12 +356,12 @@ fn assert_shadows_inscribed(rec: &Recording, world: &World) {
         (
             "shadows-ap",
             world.access_point.site,
-            irsbot::radio::LosClass::NlosAp,
+            irsbot::internals::radio::LosClass::NlosAp,
         ),
         (
             "shadows-irs",
             world.irs.site,
-            irsbot::radio::LosClass::NlosIrs,
+            irsbot::internals::radio::LosClass::NlosIrs,
         ),
     ] {
         let e = scene
@@ -370,7 +370,11 @@ fn assert_shadows_inscribed(rec: &Recording, world: &World) {
             .find(|e| e.id == id)
             .unwrap_or_else(|| panic!("no entity {id}"));
         assert!(!e.triangles.is_empty(), "{id}");
-        let at = irsbot::geometry::Vec3::new(site.position_m.x, site.position_m.y, site.height_m);
+        let at = irsbot::internals::geometry::Vec3::new(
+            site.position_m.x,
+            site.position_m.y,
+            site.height_m,
+        );
         for t in &e.triangles {
             let c = t.color.as_ref().expect("colour");
             let (r, g, b) = class.rgb();
@@ -384,9 +388,9 @@ fn assert_shadows_inscribed(rec: &Recording, world: &World) {
             for tri in t.points.chunks_exact(3) {
                 let x = (tri[0].x + tri[1].x + tri[2].x) / 3.0;
                 let y = (tri[0].y + tri[1].y + tri[2].y) / 3.0;
-                let q = irsbot::geometry::Vec3::new(x, y, z_r);
+                let q = irsbot::internals::geometry::Vec3::new(x, y, z_r);
                 assert!(
-                    !irsbot::geometry::line_of_sight(&world.obstacles, q, at),
+                    !irsbot::internals::geometry::line_of_sight(&world.obstacles, q, at),
                     "{id}: ({x}, {y})"
                 );
             }

@@ -7,8 +7,8 @@
 
 use std::path::Path;
 
-use irsbot::plan::Problem;
-use irsbot::world::World;
+use irsbot::internals::plan::Problem;
+use irsbot::internals::world::World;
 use proptest::prelude::*;
 
 const PAPER: &str = include_str!("../../worlds/paper.toml");
@@ -42,7 +42,9 @@ fn sane(w: &World) {
     assert!((w.robot.goal_m - w.robot.start_m).norm() <= w.deadline_s() * w.robot.v_max_mps + 1e-9);
     // Every robot–site distance is at least the 1 m reference distance of the path loss.
     for z in [w.access_point.site.height_m, w.irs.site.height_m] {
-        assert!((z - w.robot.antenna_height_m).abs() >= irsbot::world::MIN_SITE_HEIGHT_GAP_M);
+        assert!(
+            (z - w.robot.antenna_height_m).abs() >= irsbot::internals::world::MIN_SITE_HEIGHT_GAP_M
+        );
     }
 }
 

@@ -1,7 +1,7 @@
 //! Geometry: exact ellipse distances, segment minima, footprint chords and the 3D LOS test,
 //! against hand-computed cases and brute-force samplers.
 
-use irsbot::geometry::{line_of_sight, EllipticCylinder, Vec2, Vec3};
+use irsbot::internals::geometry::{line_of_sight, EllipticCylinder, Vec2, Vec3};
 use proptest::prelude::*;
 
 /// O1 of the paper world: centre (25, 19), semi-axes 3 × 2, yaw 0, 2 m tall.
@@ -238,18 +238,18 @@ proptest::proptest! {
         ),
         q in (-25.0f64..25.0, -25.0f64..25.0),
     ) {
-        let obstacles: Vec<irsbot::geometry::EllipticCylinder> = obs
+        let obstacles: Vec<irsbot::internals::geometry::EllipticCylinder> = obs
             .iter()
             .map(|&((x, y), (a, b), yaw)| {
-                irsbot::geometry::EllipticCylinder::new(irsbot::geometry::Vec2::new(x, y), [a, b], yaw, 1.0)
+                irsbot::internals::geometry::EllipticCylinder::new(irsbot::internals::geometry::Vec2::new(x, y), [a, b], yaw, 1.0)
             })
             .collect();
-        let q = irsbot::geometry::Vec2::new(q.0, q.1);
+        let q = irsbot::internals::geometry::Vec2::new(q.0, q.1);
         let want = obstacles
             .iter()
             .map(|o| o.signed_distance(q))
             .fold(None, |m: Option<f64>, c| Some(m.map_or(c, |m| m.min(c))));
-        let got = irsbot::geometry::nearest_signed_distance(&obstacles, q);
+        let got = irsbot::internals::geometry::nearest_signed_distance(&obstacles, q);
         proptest::prop_assert_eq!(want.map(f64::to_bits), got.map(f64::to_bits));
     }
 }

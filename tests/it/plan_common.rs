@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use irsbot::rate_model::SnrModel;
-use irsbot::world::World;
+use irsbot::internals::rate_model::SnrModel;
+use irsbot::internals::world::World;
 
 /// The closed-form all-LOS mean model of a world: eq. snr_max with the fading means
 /// (A = Nργ²(M + M(M−1)π/4), B = 2√Nργ·Mπ/4, C = ρN, ν = μ = 2).
@@ -42,7 +42,7 @@ pub fn world(rel: &str) -> World {
 }
 
 /// `w` with the file edited by `edit`, validated again.
-pub fn edited(w: &World, edit: impl FnOnce(&mut irsbot::world::WorldFile)) -> World {
+pub fn edited(w: &World, edit: impl FnOnce(&mut irsbot::internals::world::WorldFile)) -> World {
     let mut f = w.file().clone();
     edit(&mut f);
     World::from_parts(f, String::new(), w.source.clone()).expect("edited world is valid")

@@ -3,10 +3,13 @@
 //! inflated ellipse (every waypoint outside), and the default segment-safe form does not.
 use crate::plan_common;
 
-use irsbot::plan::Problem;
-use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions};
+use irsbot::internals::plan::Problem;
+use irsbot::internals::plan::{plan, violations, ObstacleMode, PlanOptions};
 
-fn worst_segment(w: &irsbot::world::World, p: &[irsbot::geometry::Vec2]) -> (f64, f64) {
+fn worst_segment(
+    w: &irsbot::internals::world::World,
+    p: &[irsbot::internals::geometry::Vec2],
+) -> (f64, f64) {
     // (smallest f along any segment, smallest signed distance to the inflated ellipse)
     let s = w.planner.safety.sqrt();
     let mut f_min = f64::INFINITY;

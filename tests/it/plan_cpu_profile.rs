@@ -8,8 +8,10 @@
 //! ```
 use crate::plan_common;
 
-use irsbot::plan::Problem;
-use irsbot::plan::{graph::TimeGraph, node_map_rates, plan, sco, ObstacleMode, PlanOptions};
+use irsbot::internals::plan::Problem;
+use irsbot::internals::plan::{
+    graph::TimeGraph, node_map_rates, plan, sco, ObstacleMode, PlanOptions,
+};
 
 #[cfg(target_os = "linux")]
 fn cpu_ms() -> f64 {
@@ -41,8 +43,8 @@ fn per<T>(n: usize, mut f: impl FnMut() -> T) -> f64 {
 #[ignore = "measures CPU time per planner stage; prints, does not assert"]
 fn cpu_profile() {
     let w = plan_common::paper();
-    let map = irsbot::radiomap::build_exact(&w);
-    let m = irsbot::fit::fit_map(&w, &map, w.radio_map.fit_domain).model;
+    let map = irsbot::internals::radiomap::build_exact(&w);
+    let m = irsbot::internals::fit::fit_map(&w, &map, w.radio_map.fit_domain).model;
     let mut g = TimeGraph::build(&Problem::from_world(&w)).expect("graph");
     let r = node_map_rates(&Problem::from_world(&w), &g.nodes);
     let mr = g.max_rate(&r).expect("MR");

@@ -3,14 +3,14 @@
 //! coarsening of long horizons keeps those properties.
 use crate::plan_common;
 
-use irsbot::plan::graph::{segment_clear, TimeGraph};
-use irsbot::plan::node_map_rates;
-use irsbot::plan::Problem;
-use irsbot::world::World;
+use irsbot::internals::plan::graph::{segment_clear, TimeGraph};
+use irsbot::internals::plan::node_map_rates;
+use irsbot::internals::plan::Problem;
+use irsbot::internals::world::World;
 use plan_common::{edited, paper, world};
 use proptest::prelude::*;
 
-fn check_path(w: &World, p: &[irsbot::geometry::Vec2]) {
+fn check_path(w: &World, p: &[irsbot::internals::geometry::Vec2]) {
     assert_eq!(p.len(), w.mission.timeslots + 1);
     assert_eq!(p[0], w.robot.start_m);
     assert_eq!(p[p.len() - 1], w.robot.goal_m);
@@ -32,7 +32,9 @@ fn pruned_me_equals_the_exhaustive_dp() {
         let slow = g
             .min_energy_exhaustive(&Problem::from_world(&w))
             .expect("ME");
-        let e = |p: &[irsbot::geometry::Vec2]| w.robot.energy.path_energy_j(p, w.mission.slot_s);
+        let e = |p: &[irsbot::internals::geometry::Vec2]| {
+            w.robot.energy.path_energy_j(p, w.mission.slot_s)
+        };
         assert!(
             (e(&fast) - e(&slow)).abs() <= 1e-9 * e(&slow),
             "{}: pruned {} vs exhaustive {}",
@@ -86,12 +88,12 @@ fn a_fine_grid_is_coarsened_to_keep_memory_bounded() {
     let mut g = TimeGraph::build(&Problem::from_world(&w)).expect("graph");
     assert!(g.resolution_m > 0.1);
     g.build_all_edges();
-    assert!((g.edge_count() as f64) <= irsbot::plan::graph::MAX_EDGE_ENTRIES);
+    assert!((g.edge_count() as f64) <= irsbot::internals::plan::graph::MAX_EDGE_ENTRIES);
     let m = plan_common::los_model(&w);
-    let p = irsbot::plan::plan(
+    let p = irsbot::internals::plan::plan(
         &Problem::from_world(&w),
         m,
-        &irsbot::plan::PlanOptions::paper(),
+        &irsbot::internals::plan::PlanOptions::paper(),
     );
     assert!(p.message.contains("coarsened"), "{}", p.message);
 }

@@ -11,10 +11,10 @@
 //! every waypoint is a graph node), exact up to the summation's rounding (1e-12 relative).
 use crate::plan_common;
 
-use irsbot::geometry::Vec2;
-use irsbot::plan::graph::TimeGraph;
-use irsbot::plan::{node_map_rates, PathAverage, PathRate, Problem, Sampling};
-use irsbot::world::World;
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::plan::graph::TimeGraph;
+use irsbot::internals::plan::{node_map_rates, PathAverage, PathRate, Problem, Sampling};
+use irsbot::internals::world::World;
 use plan_common::{edited, world};
 
 /// 2⁻²²: the f32-length tolerance of an energy comparison (module docs).

@@ -2,16 +2,16 @@
 //! map's, multi-start that is never worse than the paper's starts, certified infeasibility,
 //! and the chance constraint of `--qos-confidence`.
 
-use irsbot::fit::fit_map;
-use irsbot::geometry::Vec2;
-use irsbot::plan::chance::Chance;
-use irsbot::plan::{plan, ObstacleMode, PlanOptions, PlanStatus, Problem, Promise};
-use irsbot::qos::{plan_with_qos, QosOptions};
-use irsbot::radio::RadioEnv;
-use irsbot::radiomap::build_exact;
-use irsbot::rate_model::exact_class_models;
-use irsbot::stats::Confidence;
-use irsbot::world::{Overrides, World};
+use irsbot::internals::fit::fit_map;
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::plan::chance::Chance;
+use irsbot::internals::plan::{plan, ObstacleMode, PlanOptions, PlanStatus, Problem, Promise};
+use irsbot::internals::qos::{plan_with_qos, QosOptions};
+use irsbot::internals::radio::RadioEnv;
+use irsbot::internals::radiomap::build_exact;
+use irsbot::internals::rate_model::exact_class_models;
+use irsbot::internals::stats::Confidence;
+use irsbot::internals::world::{Overrides, World};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -45,7 +45,7 @@ fn the_class_model_of_a_point_is_the_exact_map_rate() {
                     rng.random_range(0.0..w.room_m[1]),
                 );
                 let link = env.link(q);
-                seen[irsbot::radio::LosClass::of(link.los) as usize] = true;
+                seen[irsbot::internals::radio::LosClass::of(link.los) as usize] = true;
                 let exact = env.mean_map_rate_bps(q);
                 let model = models.of(link.los).rate_bps(link.d_i_m, link.d_a_m);
                 assert!(
@@ -111,7 +111,12 @@ fn the_los_aware_promise_is_the_exact_map_and_energy_never_increases() {
             gap.abs() <= 0.01,
             "{file}: integral {gap:+.4} of the promise"
         );
-        let v = irsbot::plan::violations(&problem, promise, &p.waypoints, ObstacleMode::Segments);
+        let v = irsbot::internals::plan::violations(
+            &problem,
+            promise,
+            &p.waypoints,
+            ObstacleMode::Segments,
+        );
         assert!(v.is_empty(), "{file}: {v:?}");
     }
 }
@@ -133,7 +138,7 @@ fn multi_start_is_never_worse_than_the_paper_starts() {
                 ..PlanOptions::paper()
             };
             let multi_opts = PlanOptions {
-                starts: irsbot::plan::Starts::Multi,
+                starts: irsbot::internals::plan::Starts::Multi,
                 ..paper_opts.clone()
             };
             let a = plan(&problem, fit.model, &paper_opts);
@@ -255,18 +260,18 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     // The chance model on the time integral (64 points per slot, the planner's pool) meets
     // the z-score of the verification's P′ = verified_confidence(0.95): the sampled
     // constraint alone falls short of it here, so P′ was raised and the plan re-solved.
-    let target = irsbot::qos::verified_confidence(0.95);
-    let nodes = irsbot::plan::promise::integration_nodes(
+    let target = irsbot::internals::qos::verified_confidence(0.95);
+    let nodes = irsbot::internals::plan::promise::integration_nodes(
         &problem.env,
         &qp.plan.waypoints,
-        irsbot::qos::VERIFY_SUBSAMPLES,
+        irsbot::internals::qos::VERIFY_SUBSAMPLES,
         promise.blend.as_ref(),
     );
-    let pool = irsbot::plan::chance::Chance::for_problem(&problem, target);
+    let pool = irsbot::internals::plan::chance::Chance::for_problem(&problem, target);
     let (mean, sigma) =
-        irsbot::plan::sco::chance_moments_nodes_bps(&problem, &promise, &pool, &nodes);
+        irsbot::internals::plan::sco::chance_moments_nodes_bps(&problem, &promise, &pool, &nodes);
     let z = (mean - problem.mission.rate_min_bps) / sigma;
-    let z_target = irsbot::stats::normal_quantile(target);
+    let z_target = irsbot::internals::stats::normal_quantile(target);
     assert!(z >= z_target, "time-integral z = {z}, want ≥ {z_target}");
     assert!(qp.plans_computed >= 2 && v.planned_for > target, "{qp:?}");
     // The re-solved plan still reports the multi-start that chose its path.
@@ -277,7 +282,7 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     );
     // Another seed gives other draws of the same success probability: the two estimates
     // differ by less than 4 standard errors of their difference, √2·√(p(1 − p)/n).
-    let again = irsbot::qos::verify_chance(
+    let again = irsbot::internals::qos::verify_chance(
         &problem,
         &promise,
         &qp.plan.waypoints,
@@ -319,15 +324,15 @@ fn integration_nodes_see_the_class_changes_between_samples() {
     assert!(p.feasible(), "{}", p.message);
     let env = &problem.env;
     let blend = promise.blend.as_ref();
-    let exact = irsbot::plan::PathAverage::new(
-        irsbot::plan::PathRate::MeanMap(env),
-        irsbot::plan::Sampling::TimeIntegral {
+    let exact = irsbot::internals::plan::PathAverage::new(
+        irsbot::internals::plan::PathRate::MeanMap(env),
+        irsbot::internals::plan::Sampling::TimeIntegral {
             along: &promise,
             subsamples: 4000,
         },
     )
     .bps(&p.waypoints);
-    let nodes = irsbot::plan::promise::integration_nodes(env, &p.waypoints, 8, blend);
+    let nodes = irsbot::internals::plan::promise::integration_nodes(env, &p.waypoints, 8, blend);
     let total: f64 = nodes.iter().map(|n| n.weight).sum();
     assert!((total - 240.0).abs() <= 1e-9, "{total}");
     assert!(nodes.len() > 241, "no class change found");
@@ -336,9 +341,9 @@ fn integration_nodes_see_the_class_changes_between_samples() {
         .map(|n| n.weight * env.rate_bps(env.mean_snr(&env.link_with(n.p, n.los))))
         .sum::<f64>()
         / total;
-    let plain64 = irsbot::plan::PathAverage::new(
-        irsbot::plan::PathRate::MeanMap(env),
-        irsbot::plan::Sampling::TimeIntegral {
+    let plain64 = irsbot::internals::plan::PathAverage::new(
+        irsbot::internals::plan::PathRate::MeanMap(env),
+        irsbot::internals::plan::Sampling::TimeIntegral {
             along: &promise,
             subsamples: 64,
         },

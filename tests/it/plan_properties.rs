@@ -4,13 +4,13 @@
 //! All use hand-built SNR models so they do not depend on the fit.
 use crate::plan_common;
 
-use irsbot::geometry::{EllipticCylinder, Vec2};
-use irsbot::plan::sco::{link_distances, obstacle_half_plane};
-use irsbot::plan::Problem;
-use irsbot::plan::{
+use irsbot::internals::geometry::{EllipticCylinder, Vec2};
+use irsbot::internals::plan::sco::{link_distances, obstacle_half_plane};
+use irsbot::internals::plan::Problem;
+use irsbot::internals::plan::{
     plan, violations, ObstacleMode, PathAverage, Plan, PlanOptions, PlanStatus, Promise,
 };
-use irsbot::world::World;
+use irsbot::internals::world::World;
 use plan_common::{edited, los_model, paper};
 
 /// Relative slack for "non-increasing": the solver's own accuracy (~1e-8), not a fudge.
@@ -189,7 +189,7 @@ fn obstacle_half_plane_has_the_factor_two() {
 }
 
 /// Models with every term present and exponents away from the LOS values.
-fn models() -> Vec<irsbot::rate_model::SnrModel> {
+fn models() -> Vec<irsbot::internals::rate_model::SnrModel> {
     let w = paper();
     let base = los_model(&w);
     let mut out = vec![base];
@@ -198,7 +198,7 @@ fn models() -> Vec<irsbot::rate_model::SnrModel> {
         (1e3, 1e1, 1.2, 2.2),
         (1e6, 1e3, 4.0, 1.5),
     ] {
-        out.push(irsbot::rate_model::SnrModel {
+        out.push(irsbot::internals::rate_model::SnrModel {
             a: base.a * sa,
             b: base.b * sb,
             nu,

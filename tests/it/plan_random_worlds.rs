@@ -4,9 +4,9 @@
 //! infeasibility with a reason. Few cases, small K, coarse graph: the suite stays fast.
 use crate::plan_common;
 
-use irsbot::plan::Problem;
-use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions, PlanStatus};
-use irsbot::world::{ObstacleFile, World};
+use irsbot::internals::plan::Problem;
+use irsbot::internals::plan::{plan, violations, ObstacleMode, PlanOptions, PlanStatus};
+use irsbot::internals::world::{ObstacleFile, World};
 use proptest::prelude::*;
 
 fn obstacle() -> impl Strategy<Value = ObstacleFile> {

@@ -7,12 +7,12 @@
 //! and it prints the Markdown table of `docs/planner.md`.
 use std::path::Path;
 
-use irsbot::fit::fit_map;
-use irsbot::geometry::Vec2;
-use irsbot::plan::Problem;
-use irsbot::plan::{plan, PlanOptions};
-use irsbot::radiomap::build_exact;
-use irsbot::world::{Overrides, World};
+use irsbot::internals::fit::fit_map;
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::plan::Problem;
+use irsbot::internals::plan::{plan, PlanOptions};
+use irsbot::internals::radiomap::build_exact;
+use irsbot::internals::world::{Overrides, World};
 
 fn min_irs_distance(w: &World, p: &[Vec2]) -> f64 {
     p.iter()
@@ -100,7 +100,7 @@ fn worst_cut(w: &World, p: &[Vec2]) -> f64 {
 #[test]
 #[ignore = "slow: compares the two obstacle forms; prints a docs/planner.md table"]
 fn obstacle_mode_table() {
-    use irsbot::plan::ObstacleMode;
+    use irsbot::internals::plan::ObstacleMode;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     println!("| world | M | r_min | obstacles | status | iterations | E (J) | deepest segment entry (m) |");
     println!("|---|---|---|---|---|---|---|---|");

@@ -3,8 +3,10 @@
 //! plan it returns.
 use crate::plan_common;
 
-use irsbot::plan::Problem;
-use irsbot::plan::{plan, violations, ObstacleMode, PlanOptions, PlanStatus, SolverOverrides};
+use irsbot::internals::plan::Problem;
+use irsbot::internals::plan::{
+    plan, violations, ObstacleMode, PlanOptions, PlanStatus, SolverOverrides,
+};
 
 fn with(solver: SolverOverrides) -> PlanOptions {
     PlanOptions {

@@ -12,8 +12,8 @@
 //! after 2 to 12 iterations, the point already keeps the chance value and is refused as
 //! `MaxIterations` instead, without halving.)
 
-use irsbot::plan::{plan, PlanOptions, Problem, Promise, SolverOverrides};
-use irsbot::world::World;
+use irsbot::internals::plan::{plan, PlanOptions, Problem, Promise, SolverOverrides};
+use irsbot::internals::world::World;
 
 #[test]
 fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
@@ -22,7 +22,9 @@ fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
     let promise = Promise::los_aware(&problem.env);
     let t = w.planner.trust_region_m;
     let chance = |solver: SolverOverrides| PlanOptions {
-        chance_confidence: Some(irsbot::stats::Confidence::new(0.95).expect("a probability")),
+        chance_confidence: Some(
+            irsbot::internals::stats::Confidence::new(0.95).expect("a probability"),
+        ),
         solver,
         ..PlanOptions::default()
     };

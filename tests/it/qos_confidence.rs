@@ -6,10 +6,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use irsbot::qos::{mean_rate_with_error_bps, success_fraction};
-use irsbot::radio::fading_pool;
-use irsbot::radio::RadioEnv;
-use irsbot::world::World;
+use irsbot::internals::qos::{mean_rate_with_error_bps, success_fraction};
+use irsbot::internals::radio::fading_pool;
+use irsbot::internals::radio::RadioEnv;
+use irsbot::internals::world::World;
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("irsbot-qos-{name}-{}", std::process::id()));
@@ -96,9 +96,9 @@ fn mean_rate_is_below_the_rate_of_the_mean_snr_within_its_error() {
     let env = RadioEnv::new(&w);
     let pool = fading_pool(env.m, env.n, 4096, 7);
     for q in [
-        irsbot::geometry::Vec2::new(10.0, 15.0),
-        irsbot::geometry::Vec2::new(25.0, 5.0),
-        irsbot::geometry::Vec2::new(40.0, 25.0),
+        irsbot::internals::geometry::Vec2::new(10.0, 15.0),
+        irsbot::internals::geometry::Vec2::new(25.0, 5.0),
+        irsbot::internals::geometry::Vec2::new(40.0, 25.0),
     ] {
         let (mean, se) = mean_rate_with_error_bps(&env, q, &pool);
         let map = env.mean_map_rate_bps(q);
@@ -116,7 +116,7 @@ fn mean_rate_is_below_the_rate_of_the_mean_snr_within_its_error() {
     }
     // Success fraction: a path far below r_min never succeeds, far above always does.
     let path: Vec<_> = (0..=w.mission.timeslots)
-        .map(|_| irsbot::geometry::Vec2::new(25.0, 25.0))
+        .map(|_| irsbot::internals::geometry::Vec2::new(25.0, 25.0))
         .collect();
     let r = env.mean_map_rate_bps(path[0]);
     assert_eq!(success_fraction(&env, &path, 0.5 * r, &pool, 500, 1), 1.0);

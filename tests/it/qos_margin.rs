@@ -15,11 +15,11 @@
 
 use std::process::Command;
 
+use irsbot::internals::plan::{PlanOptions, PlanStatus};
+use irsbot::internals::qos::{QosMode, QosOptions};
+use irsbot::internals::rate_model::RateModelKind;
+use irsbot::internals::world::{Overrides, World};
 use irsbot::pipeline::{PlanStage, RadioStage};
-use irsbot::plan::{PlanOptions, PlanStatus};
-use irsbot::qos::{QosMode, QosOptions};
-use irsbot::rate_model::RateModelKind;
-use irsbot::world::{Overrides, World};
 use serde_json::Value;
 
 const STEP_BPS: f64 = 5e6;

@@ -4,10 +4,10 @@
 //!     |(h_rᴴΦG + h_dᴴ)w|²·p_t/σ², to 1e-9 relative, for M ∈ {0, 1, 16, 128};
 //! (b) no random choice of IRS phases and unit-norm combiner beats it;
 //! (c) the paper's literal α = −arg(b̃ᴴh̃_d) (erratum 5, DESIGN §3.5) is worse.
-use irsbot::beamforming::{draw_cn, CVec, Channel};
-use irsbot::geometry::{Vec2, Vec3};
-use irsbot::radio::{Link, RadioEnv};
-use irsbot::world::{Overrides, World};
+use irsbot::internals::beamforming::{draw_cn, CVec, Channel};
+use irsbot::internals::geometry::{Vec2, Vec3};
+use irsbot::internals::radio::{Link, RadioEnv};
+use irsbot::internals::world::{Overrides, World};
 use nalgebra::Complex;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

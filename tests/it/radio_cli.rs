@@ -156,9 +156,9 @@ fn probe_reports_links_and_rates() {
             .output()
             .expect("run"),
     );
-    let wld = irsbot::world::World::from_file(&world).expect("world");
-    let env = irsbot::radio::RadioEnv::new(&wld);
-    let l = env.link(irsbot::geometry::Vec2::new(9.5, 15.5));
+    let wld = irsbot::internals::world::World::from_file(&world).expect("world");
+    let env = irsbot::internals::radio::RadioEnv::new(&wld);
+    let l = env.link(irsbot::internals::geometry::Vec2::new(9.5, 15.5));
     assert_eq!(v["los_ap"], l.los.ap);
     assert_eq!(v["los_irs"], l.los.irs);
     assert!((v["distance_ap_m"].as_f64().unwrap_or(0.0) - l.d_a_m).abs() < 1e-12);

@@ -3,11 +3,11 @@
 //! `docs/radio.md` come from the ignored report on the worlds' own 0.1 m grid:
 //!
 //! `cargo test --test it radio_findings:: -- --ignored --nocapture`
-use irsbot::geometry::Vec2;
-use irsbot::plan::Problem;
-use irsbot::radio::{paper_average_rate_bps, RadioEnv};
-use irsbot::radiomap::{build_exact, RadioMap};
-use irsbot::world::{FitDomain, Overrides, World};
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::plan::Problem;
+use irsbot::internals::radio::{paper_average_rate_bps, RadioEnv};
+use irsbot::internals::radiomap::{build_exact, RadioMap};
+use irsbot::internals::world::{FitDomain, Overrides, World};
 
 fn world(file: &str, resolution: Option<f64>, m: i64) -> World {
     let text = std::fs::read_to_string(file).expect("world file");
@@ -249,8 +249,8 @@ fn report() {
                 best_graph_path_rate(&w, 0.5) / 1e9,
                 rate_upper_bound(&w, &map) / 1e9,
             );
-            let fd = irsbot::fit::fit_map(&w, &map, FitDomain::Db);
-            let fl = irsbot::fit::fit_map(&w, &map, FitDomain::Linear);
+            let fd = irsbot::internals::fit::fit_map(&w, &map, FitDomain::Db);
+            let fl = irsbot::internals::fit::fit_map(&w, &map, FitDomain::Linear);
             fits.push((m, fd, fl));
         }
         println!("\n| M | domain | A | B | C | ν | μ | RMS (dB) | mean (dB) | max abs (dB) | rate RMS (Gbit/s) | rate mean (Gbit/s) |");

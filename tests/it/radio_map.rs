@@ -1,8 +1,8 @@
 //! The exact radio map: every cell agrees with [`RadioEnv`] evaluated at its centre.
-use irsbot::geometry::Vec2;
-use irsbot::radio::{LosClass, RadioEnv};
-use irsbot::radiomap::build_exact;
-use irsbot::world::World;
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::radio::{LosClass, RadioEnv};
+use irsbot::internals::radiomap::build_exact;
+use irsbot::internals::world::World;
 
 fn paper_at(resolution: f64) -> World {
     let text = std::fs::read_to_string("worlds/paper.toml").expect("paper world");
@@ -42,13 +42,13 @@ fn db_fit_of_paper_map_is_unbiased_and_bounded() {
     // amount, so at the least-squares optimum the mean residual is zero.
     let w = paper_at(0.25);
     let map = build_exact(&w);
-    let r = irsbot::fit::fit_map(&w, &map, irsbot::world::FitDomain::Db);
+    let r = irsbot::internals::fit::fit_map(&w, &map, irsbot::internals::world::FitDomain::Db);
     assert_eq!(r.cells, map.free.iter().filter(|f| **f).count());
     assert!(r.mean_db.abs() < 1e-6, "mean {}", r.mean_db);
     assert!(r.rms_db > 0.0 && r.rms_db.is_finite());
     // The reported RMS is the model's RMS against the map, and the fit is a minimum: no step
     // of any parameter (1% of Â, B̂, Ĉ; 0.01 of ν̂, μ̂, inside their box [0, 10]) lowers it.
-    let rms = |m: &irsbot::rate_model::SnrModel| {
+    let rms = |m: &irsbot::internals::rate_model::SnrModel| {
         let (mut s, mut n) = (0.0, 0usize);
         for i in (0..map.len()).filter(|&i| map.free[i]) {
             let (di, da) = map.distances_m[i];
@@ -62,16 +62,16 @@ fn db_fit_of_paper_map_is_unbiased_and_bounded() {
     assert!((rms(&m) - r.rms_db).abs() < 1e-9 * r.rms_db.max(1.0));
     let mut steps = Vec::new();
     for f in [0.99, 1.01] {
-        steps.push(irsbot::rate_model::SnrModel { a: m.a * f, ..m });
-        steps.push(irsbot::rate_model::SnrModel { b: m.b * f, ..m });
-        steps.push(irsbot::rate_model::SnrModel { c: m.c * f, ..m });
+        steps.push(irsbot::internals::rate_model::SnrModel { a: m.a * f, ..m });
+        steps.push(irsbot::internals::rate_model::SnrModel { b: m.b * f, ..m });
+        steps.push(irsbot::internals::rate_model::SnrModel { c: m.c * f, ..m });
     }
     for d in [-0.01, 0.01] {
         if (0.0..=10.0).contains(&(m.nu + d)) {
-            steps.push(irsbot::rate_model::SnrModel { nu: m.nu + d, ..m });
+            steps.push(irsbot::internals::rate_model::SnrModel { nu: m.nu + d, ..m });
         }
         if (0.0..=10.0).contains(&(m.mu + d)) {
-            steps.push(irsbot::rate_model::SnrModel { mu: m.mu + d, ..m });
+            steps.push(irsbot::internals::rate_model::SnrModel { mu: m.mu + d, ..m });
         }
     }
     for s in &steps {
@@ -83,14 +83,14 @@ fn db_fit_of_paper_map_is_unbiased_and_bounded() {
         );
     }
     // The linear fit minimises relative residuals; its dB error is no smaller.
-    let l = irsbot::fit::fit_map(&w, &map, irsbot::world::FitDomain::Linear);
+    let l = irsbot::internals::fit::fit_map(&w, &map, irsbot::internals::world::FitDomain::Linear);
     assert!(l.rms_db >= r.rms_db - 1e-9);
     assert!(r.rms_rel >= l.rms_rel - 1e-9);
 }
 
 mod fast_los {
-    use irsbot::geometry::{line_of_sight, EllipticCylinder, Vec2, Vec3};
-    use irsbot::radiomap::FastLos;
+    use irsbot::internals::geometry::{line_of_sight, EllipticCylinder, Vec2, Vec3};
+    use irsbot::internals::radiomap::FastLos;
     use proptest::prelude::*;
 
     fn obstacle() -> impl Strategy<Value = EllipticCylinder> {

@@ -1,7 +1,7 @@
 //! The Monte Carlo map (the paper's method) against the closed-form mean, and its
 //! determinism whatever the thread count.
-use irsbot::radiomap::{build_exact, build_monte_carlo, MapMethod};
-use irsbot::world::{Overrides, World};
+use irsbot::internals::radiomap::{build_exact, build_monte_carlo, MapMethod};
+use irsbot::internals::world::{Overrides, World};
 
 /// The paper world on a coarse grid (2 m cells: 25 × 15).
 fn coarse_world(irs_elements: i64) -> World {

@@ -6,8 +6,8 @@
 
 use std::path::Path;
 
+use irsbot::internals::world::World;
 use irsbot::pipeline;
-use irsbot::world::World;
 
 include!(concat!(env!("OUT_DIR"), "/regression_cases.rs"));
 
@@ -15,11 +15,11 @@ include!(concat!(env!("OUT_DIR"), "/regression_cases.rs"));
 mod corpus {
     use std::path::{Path, PathBuf};
 
-    use irsbot::geometry::Vec2;
+    use irsbot::internals::geometry::Vec2;
+    use irsbot::internals::plan::{ObstacleMode, PlanOptions};
+    use irsbot::internals::sim::{run_episode, Episode, EpisodeOptions};
+    use irsbot::internals::world::{Overrides, World};
     use irsbot::pipeline;
-    use irsbot::plan::{ObstacleMode, PlanOptions};
-    use irsbot::sim::{run_episode, Episode, EpisodeOptions};
-    use irsbot::world::{Overrides, World};
     use serde::Deserialize;
 
     #[derive(Debug, Deserialize)]

@@ -1,10 +1,10 @@
 //! Receding-horizon replanning (issue 11 §4) and the planned acceleration energy (§3), on the
 //! real pipeline.
 
+use irsbot::internals::plan::PlanOptions;
+use irsbot::internals::qos::QosOptions;
+use irsbot::internals::world::{Overrides, World};
 use irsbot::pipeline::{self, EpisodeConfig, PlanStage, RadioStage, ReplanMode};
-use irsbot::plan::PlanOptions;
-use irsbot::qos::QosOptions;
-use irsbot::world::{Overrides, World};
 
 fn paper(m: i64, r: f64) -> World {
     World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml"))
@@ -221,7 +221,7 @@ fn replans_are_recorded_on_events_and_plan() {
     // The initial plan at t = 0, then one per replan at its slot time.
     assert_eq!(plans.len(), 1 + replans.len());
     for (t, r) in plans[1..].iter().zip(&replans) {
-        assert_eq!(*t, irsbot::record::time_ns(r.t_s));
+        assert_eq!(*t, irsbot::internals::record::time_ns(r.t_s));
     }
     let _ = std::fs::remove_file(&path);
 }
@@ -246,7 +246,7 @@ fn a_replan_fallback_searches_the_lagrangian_walks_when_mr_misses() {
     let opts = PlanOptions::default();
     let radio = RadioStage::build_for(&w, opts.rate_model, false);
     let q = QosOptions {
-        confidence: Some(irsbot::stats::Confidence::new(0.95).unwrap()),
+        confidence: Some(irsbot::internals::stats::Confidence::new(0.95).unwrap()),
         ..QosOptions::default()
     };
     let plan = PlanStage::build(&w, &radio, &opts, &q);
@@ -282,7 +282,7 @@ fn paper_with_blend(blend_s: f64) -> World {
 
 /// The largest velocity change at a slot boundary of the constant-speed segments through
 /// `wps` (from rest at the start, to rest at the goal; m/s).
-fn largest_velocity_change_mps(wps: &[irsbot::geometry::Vec2], dt: f64) -> f64 {
+fn largest_velocity_change_mps(wps: &[irsbot::internals::geometry::Vec2], dt: f64) -> f64 {
     let v: Vec<_> = wps.windows(2).map(|s| (s[1] - s[0]) / dt).collect();
     let mut dv = v[0].norm().max(v[v.len() - 1].norm());
     for w in v.windows(2) {
@@ -387,9 +387,9 @@ fn the_linear_reference_gives_the_paper_episode_the_maths_predicts() {
 #[test]
 fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
     #[derive(Default)]
-    struct Last(Option<irsbot::sim::Telemetry>);
-    impl<R> irsbot::sim::EpisodeObserver<R> for Last {
-        fn telemetry(&mut self, t: &irsbot::sim::Telemetry) {
+    struct Last(Option<irsbot::internals::sim::Telemetry>);
+    impl<R> irsbot::internals::sim::EpisodeObserver<R> for Last {
+        fn telemetry(&mut self, t: &irsbot::internals::sim::Telemetry) {
             self.0 = Some(*t);
         }
     }
@@ -398,7 +398,7 @@ fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
     let radio = RadioStage::build_for(&w, opts.rate_model, false);
     let plan = PlanStage::build(&w, &radio, &opts, &QosOptions::default());
     for mode in [ReplanMode::Off, ReplanMode::Slot] {
-        let eo = irsbot::sim::EpisodeOptions {
+        let eo = irsbot::internals::sim::EpisodeOptions {
             averaging: Some(plan.promise.average),
             ramp_cost: plan
                 .problem
@@ -408,7 +408,7 @@ fn telemetry_and_slots_plan_the_same_energy_as_the_summary() {
         };
         let mut last = Last::default();
         let mut receding = plan.receding(irsbot::pipeline::ReplanPolicy::mode(mode));
-        let ep = irsbot::sim::run_episode_replanning(
+        let ep = irsbot::internals::sim::run_episode_replanning(
             &w,
             &plan.plan().waypoints,
             &eo,

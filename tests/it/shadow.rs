@@ -10,8 +10,8 @@
 //! points are excluded from, and every excluded point is counted and bounded. The projection's
 //! target accuracy is 10⁻⁹ m (the task's), and the tests use that for the projection itself.
 
-use irsbot::geometry::shadow::{shadows_of, Shadow};
-use irsbot::geometry::{line_of_sight, EllipticCylinder, Vec2, Vec3};
+use irsbot::internals::geometry::shadow::{shadows_of, Shadow};
+use irsbot::internals::geometry::{line_of_sight, EllipticCylinder, Vec2, Vec3};
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -2,12 +2,12 @@
 //! between two waypoints. The slot instants never see it; the throughput integrated over the
 //! physics does, by the time the robot spends in the shadow.
 
-use irsbot::geometry::shadow::shadows_of;
-use irsbot::geometry::Vec2;
-use irsbot::radio::RadioEnv;
-use irsbot::rate_model::Averaging;
-use irsbot::sim::{run_episode, EpisodeOptions};
-use irsbot::world::World;
+use irsbot::internals::geometry::shadow::shadows_of;
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::radio::RadioEnv;
+use irsbot::internals::rate_model::Averaging;
+use irsbot::internals::sim::{run_episode, EpisodeOptions};
+use irsbot::internals::world::World;
 
 #[test]
 fn the_integral_sees_the_shadow_the_slot_instants_miss() {

@@ -1,9 +1,9 @@
 //! Closed-loop episodes on plain waypoints: the DC-motor energy, tracking, collisions and
 //! determinism of `sim::run_episode`.
 
-use irsbot::geometry::Vec2;
-use irsbot::sim::{run_episode, Contact, Episode, EpisodeOptions};
-use irsbot::world::World;
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::sim::{run_episode, Contact, Episode, EpisodeOptions};
+use irsbot::internals::world::World;
 
 fn paper() -> World {
     World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).expect("paper")
@@ -197,8 +197,8 @@ fn regenerative_braking_is_credited_at_its_efficiency() {
 fn coherence_time_sets_the_fading_blocks() {
     #[derive(Default)]
     struct Blocks(Vec<(f64, usize, usize)>);
-    impl irsbot::sim::EpisodeObserver for Blocks {
-        fn telemetry(&mut self, t: &irsbot::sim::Telemetry) {
+    impl irsbot::internals::sim::EpisodeObserver for Blocks {
+        fn telemetry(&mut self, t: &irsbot::internals::sim::Telemetry) {
             self.0.push((t.t_s, t.slot, t.fading_block));
         }
     }

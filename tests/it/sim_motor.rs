@@ -1,7 +1,7 @@
 //! The DC-motor drive (DESIGN §4) against its closed forms.
 
-use irsbot::sim::DcDrive;
-use irsbot::world::World;
+use irsbot::internals::sim::DcDrive;
+use irsbot::internals::world::World;
 use proptest::prelude::*;
 
 fn paper() -> World {

@@ -1,7 +1,7 @@
 //! The obstacle polygons of the physics world against the true ellipses.
 
-use irsbot::geometry::{EllipticCylinder, Vec2};
-use irsbot::sim::physics::{
+use irsbot::internals::geometry::{EllipticCylinder, Vec2};
+use irsbot::internals::sim::physics::{
     circumscribed_polygon, polygon_deviation_bound, polygon_sides, POLYGON_TOLERANCE_M,
 };
 use proptest::prelude::*;

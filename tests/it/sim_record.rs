@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use foxglove::messages::{FrameTransform, Log};
 use foxglove::Decode;
-use irsbot::geometry::Vec2;
-use irsbot::record::{temp_path_for, topics, Recorder};
-use irsbot::sim::{run_episode, Episode, EpisodeOptions, SimError};
-use irsbot::world::World;
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::record::{temp_path_for, topics, Recorder};
+use irsbot::internals::sim::{run_episode, Episode, EpisodeOptions, SimError};
+use irsbot::internals::world::World;
 
 fn out(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("sim_record");

@@ -6,7 +6,7 @@
 //! bound is 0.05^(1/n), 0.7411 at 10/10 and 0.9505 at 59/59 (58/58 gives 0.9497). Wilson's
 //! bound is n/(n + z²) there: 0.7871 at 10/10, and 52/52 (0.9505) already reach 0.95.
 
-use irsbot::stats::{
+use irsbot::internals::stats::{
     binomial_tail, clopper_pearson_lower_bound, normal_cdf, normal_quantile, wilson_lower_bound,
 };
 use rand::{RngExt, SeedableRng};
@@ -91,16 +91,16 @@ fn binomial_tail_and_the_verified_confidence() {
         .find(|&k| wilson_lower_bound(k, 1000, 0.95) >= 0.95)
         .expect("reachable");
     assert_eq!(k_star, 962);
-    let p = irsbot::qos::verified_confidence(0.95);
+    let p = irsbot::internals::qos::verified_confidence(0.95);
     assert!(
-        binomial_tail(1000, k_star, p) >= irsbot::qos::VERIFY_POWER,
+        binomial_tail(1000, k_star, p) >= irsbot::internals::qos::VERIFY_POWER,
         "{p}"
     );
     assert!(
-        binomial_tail(1000, k_star, p - 0.0005) < irsbot::qos::VERIFY_POWER,
+        binomial_tail(1000, k_star, p - 0.0005) < irsbot::internals::qos::VERIFY_POWER,
         "{p}"
     );
-    assert!(p > irsbot::qos::planning_confidence(0.95));
+    assert!(p > irsbot::internals::qos::planning_confidence(0.95));
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! synthetic rows whose answers are known.
 
 use irsbot::experiments::stats::{cell_stats, frontier};
-use irsbot::stats::wilson_lower_bound;
+use irsbot::internals::stats::wilson_lower_bound;
 use irsbot::EpisodeSummary;
 
 /// A sweep line as `irsbot sweep` writes it, read back through the type that wrote it.

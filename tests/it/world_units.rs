@@ -7,7 +7,7 @@
 //! round trip x → ratio → dB is within (ln 10·|x| + 64)·ε of x, and a ratio r → dB → ratio
 //! within (ln 10·|10·log10 r|/10 + 64)·ε relative.
 
-use irsbot::world::units::{db_to_linear, dbm_to_w, linear_to_db};
+use irsbot::internals::world::units::{db_to_linear, dbm_to_w, linear_to_db};
 use proptest::prelude::*;
 
 const EPS: f64 = f64::EPSILON;

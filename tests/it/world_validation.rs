@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use irsbot::world::{World, WorldError};
+use irsbot::internals::world::{World, WorldError};
 
 const PAPER: &str = include_str!("../../worlds/paper.toml");
 
