@@ -107,8 +107,11 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     let options = SweepOptions {
         plan: args.planner.plan_options(),
         qos: args.planner.qos_options()?,
+        episode: irsbot::EpisodeConfig {
+            replan: args.replanning.policy(&args.planner)?,
+            ..Default::default()
+        },
         record: args.record,
-        replan: args.replanning.policy(&args.planner)?,
     };
     let grid = grid_of(&world, args, &options)?;
     let shard = shard_of(args)?;

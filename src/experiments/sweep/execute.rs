@@ -12,7 +12,6 @@ use crate::experiments::ExperimentError;
 use crate::pipeline::{self, EpisodeSummary, PlanStage, RadioStage};
 use crate::plan::PlanOptions;
 use crate::qos::QosOptions;
-use crate::sim::TrackerGains;
 use crate::world::{Overrides, World};
 
 /// What every episode of a sweep shares beyond its combination.
@@ -22,11 +21,12 @@ pub struct SweepOptions {
     pub plan: PlanOptions,
     /// QoS options.
     pub qos: QosOptions,
+    /// How every episode runs (tracker gains, replanning); its `seed` and `recording` are
+    /// each combination's, and the sweep's cancel token replaces its `cancel`.
+    pub episode: pipeline::EpisodeConfig,
     /// Also write each episode's recording to `recordings/` (the default name of
     /// [`pipeline::default_recording_path`]).
     pub record: bool,
-    /// Receding-horizon replanning in every episode.
-    pub replan: pipeline::ReplanPolicy,
 }
 
 impl SweepOptions {
@@ -47,8 +47,9 @@ impl SweepOptions {
             self.plan.rate_model.name(),
             name(serde_json::to_value(self.plan.starts)),
             self.plan.energy_model.name(),
-            self.replan.mode.name()
+            self.episode.replan.mode.name()
         ) + &self
+            .episode
             .replan
             .confidence
             .map_or(String::new(), |p| format!(",replan_confidence={p}"))
@@ -188,9 +189,8 @@ impl SharedStages {
             &pipeline::EpisodeConfig {
                 seed: Some(c.seed),
                 recording,
-                gains: TrackerGains::default(),
-                replan: opts.replan,
                 cancel: cancel.clone(),
+                ..opts.episode.clone()
             },
         )?;
         Ok(report.summary)
