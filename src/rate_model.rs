@@ -1,4 +1,4 @@
-//! The rate models the planner can promise on (DESIGN §6.1, issue 10).
+//! The rate models the planner can promise on (DESIGN §6.1).
 //!
 //! - [`RateModelKind::Paper`]: the paper's one LOS-blind eq. snr_max_est fitted to the radio map
 //!   ([`fit`](crate::internals::fit)), averaged by eq. avg_rate as written ((1/K)·Σ_{k=0..K}).

@@ -1,4 +1,4 @@
-//! What the robot spends beyond eq. en_mot (issue 11 §3): the copper loss of its velocity
+//! What the robot spends beyond eq. en_mot: the copper loss of its velocity
 //! changes, as the blended reference ([`crate::trajectory::Reference::blended`]) makes them.
 //!
 //! **The model.** The reference drives segment j at the velocity u_j and ramps linearly from

@@ -1,4 +1,4 @@
-//! The chance constraint of `--qos-confidence P` (issue 10 §5): P(episode average ≥ r_min) ≥ P.
+//! The chance constraint of `--qos-confidence P`: P(episode average ≥ r_min) ≥ P.
 //!
 //! **Model.** Slot b's fading is one draw f_b of the statistics (‖h̃_r‖₁, |b̃ᵀh̃_d|, ‖h̃_d‖²),
 //! independent across slots (one coherence block per slot). A sample i of the promise at

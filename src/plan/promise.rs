@@ -32,9 +32,8 @@ use crate::rate_model::{exact_class_models, Averaging, ClassModels, RateModelKin
 pub use crate::trajectory::Blend;
 
 /// Sub-intervals per segment of the LOS-aware promise (DESIGN §7: the promise tracks the time
-/// integral the simulation measures). Measured on both paper worlds (M ∈ {0, 64}, r_min ∈
-/// {1.5, 2.0, 2.3}): the 64-point time integral of the plan is 1.3–2.0% below the promise with
-/// 4, 0.5–1.3% with 6 and 0.2–0.9% with 8 sub-intervals; SCO time grows about linearly.
+/// integral the simulation measures; how far it falls below it with 4, 6 and 8 is measured in
+/// docs/planner.md §5). P4's size, and the SCO's time, grow linearly with it.
 pub const LOS_AWARE_SUBSAMPLES: usize = 8;
 
 /// Sub-intervals per segment used to estimate the time integral of the exact-map rate along a
@@ -80,7 +79,7 @@ pub struct Sample {
     /// Entries used in `waypoint_terms`.
     pub terms_used: usize,
     /// The coefficient c_v of the start velocity.
-    pub v0w: f64,
+    pub v0_coefficient: f64,
 }
 
 impl Sample {
@@ -221,7 +220,7 @@ pub fn sample_path(waypoints: &[Vec2], s: usize, blend: Option<&Blend>) -> Vec<S
                 p,
                 waypoint_terms: [(0, 1.0); 4],
                 terms_used: 1,
-                v0w: 0.0,
+                v0_coefficient: 0.0,
             })
             .collect();
     }
@@ -256,7 +255,7 @@ pub fn sample_at(waypoints: &[Vec2], seg: usize, tau: f64, blend: Option<&Blend>
                 p: a * (1.0 - tau) + b * tau,
                 waypoint_terms: w,
                 terms_used: n,
-                v0w: 0.0,
+                v0_coefficient: 0.0,
             }
         }
         Some(bl) => {
@@ -274,7 +273,7 @@ pub fn sample_at(waypoints: &[Vec2], seg: usize, tau: f64, blend: Option<&Blend>
                 p,
                 waypoint_terms: l.terms_array(),
                 terms_used: l.waypoint_terms().len(),
-                v0w: l.v0_coefficient(),
+                v0_coefficient: l.v0_coefficient(),
             }
         }
     }
@@ -299,10 +298,9 @@ pub struct IntegrationNode {
 /// sub-intervals per slot, that see every LOS class change: the trapezoid rule on each
 /// sub-interval whose two ends share a class, and where they do not, the change located by
 /// bisection (to 2⁻³⁰ of the sub-interval) and each side's trapezoid closed at it with that
-/// side's class. A plan optimised at a few samples per slot grazes shadows between them: on
-/// the chance-constrained plans of both paper worlds the plain trapezoid with 64 points per
-/// slot overestimates the exact-map integral by 0.04% (against 4000 points per slot), this one
-/// with 8 or 16 points is within 0.0003%. Σ weight·r / (K·s) is the average. (Two class
+/// side's class. A plan optimised at a few samples per slot grazes shadows between them, which
+/// a plain trapezoid misses (docs/planner.md compares the two). Σ weight·r / (K·s) is the
+/// average. (Two class
 /// changes inside one sub-interval count as none, or as one.)
 pub fn integration_nodes(
     env: &RadioEnv,

@@ -1,4 +1,4 @@
-//! QoS that holds in realised episodes (issue 5 §3): what the final plan must keep beyond the
+//! QoS that holds in realised episodes: what the final plan must keep beyond the
 //! planner's own promise, and how [`plan_with_qos`] makes it keep it.
 //!
 //! The planner promises r̄* ≥ r_min by its promise's rate model ([`crate::plan::Promise`]: by

@@ -31,7 +31,7 @@ proptest! {
             let (q, _) = r.at(t);
             prop_assert!((q - s.p).norm() <= 1e-9 * scale, "t = {t}: {q:?} vs {:?}", s.p);
             // And the affine form reproduces the point.
-            let p = s.weights().iter().fold(v0 * s.v0w, |a, &(k, c)| a + tail[k] * c);
+            let p = s.weights().iter().fold(v0 * s.v0_coefficient, |a, &(k, c)| a + tail[k] * c);
             prop_assert!((p - s.p).norm() <= 1e-9 * scale);
         }
     }

@@ -110,7 +110,7 @@ impl<'a> Around<'a> {
         dd: usize,
     ) -> (Vec<(usize, f64)>, f64) {
         let mut ent: Vec<(usize, f64)> = Vec::new();
-        let mut fixed = smp.v0w * self.v0[dd];
+        let mut fixed = smp.v0_coefficient * self.v0[dd];
         for &(k, c) in smp.weights() {
             if c == 0.0 {
                 continue;
