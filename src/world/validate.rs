@@ -203,6 +203,19 @@ impl Validator<'_> {
                 ));
             }
         }
+        // The IRS–AP hop has the same path-loss form ρ_ia·d^−exponent, valid for d ≥ 1 m:
+        // co-located sites would give an infinite gain γ² (and 0·∞ with M = 0).
+        let d_ia = ((ap - irs).norm_squared() + (z_a - z_i) * (z_a - z_i)).sqrt();
+        if d_ia < MIN_SITE_HEIGHT_GAP_M {
+            let shown = (d_ia * 1e6).round() / 1e6;
+            return Err(self.err(
+                "irs.position_m",
+                format!(
+                    "the IRS is {shown} m from the access point (3D); the IRS–AP path-loss model \
+                     needs ≥ {MIN_SITE_HEIGHT_GAP_M} m, its reference distance"
+                ),
+            ));
+        }
         Ok(CheckedSites { ap, z_a, irs })
     }
 
@@ -253,6 +266,18 @@ impl Validator<'_> {
                     format!("a path-loss exponent of {x} is not physical (≤ 10)"),
                 ));
             }
+        }
+        // A blocked ray never gains: the planner treats a sample whose LOS it cannot certify
+        // as NLOS, which is safe only when NLOS is never the stronger class.
+        if ra.exponent_nlos < ra.exponent_los {
+            return Err(self.err(
+                "radio.exponent_nlos",
+                format!(
+                    "{} is below radio.exponent_los = {}: a blocked link would be stronger than \
+                     a clear one",
+                    ra.exponent_nlos, ra.exponent_los
+                ),
+            ));
         }
         Ok(())
     }
