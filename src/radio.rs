@@ -293,6 +293,23 @@ impl RadioEnv {
         )
     }
 
+    /// E\[B·log2(1 + SNR*(q))\] over the draws of `pool` (bit/s) and its standard error, at
+    /// `q` with exact LOS: the mean is the sum of the draws' rates in pool order over
+    /// max(|pool|, 1).
+    pub fn pool_mean_rate_bps(&self, q: Vec2, pool: &[FadingStats]) -> (f64, f64) {
+        let link = self.link(q);
+        let n = pool.len().max(1) as f64;
+        let (mut s, mut s2) = (0.0, 0.0);
+        for f in pool {
+            let r = self.rate_bps(self.snr(&link, f));
+            s += r;
+            s2 += r * r;
+        }
+        let mean = s / n;
+        let var = (s2 / n - mean * mean).max(0.0);
+        (mean, (var / n).sqrt())
+    }
+
     /// B·log2(1 + SNR) (bit/s).
     pub fn rate_bps(&self, snr: f64) -> f64 {
         rate_bps(self.bandwidth_hz, snr)

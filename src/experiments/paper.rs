@@ -179,15 +179,5 @@ impl PaperStudy {
 /// E\[B·log2(1 + SNR*)\] of `waypoints` over the default QoS fading pool, at the promise's
 /// samples and averaged as it averages (bit/s).
 fn mean_rate_bps(world: &World, promise: &plan::Promise, waypoints: &[Vec2]) -> f64 {
-    let env = RadioEnv::new(world);
-    let o = QosOptions::default();
-    let pool = crate::radio::fading_pool(env.m, env.n, o.draws, o.seed);
-    plan::PathAverage::new(
-        plan::PathRate::MeanOverPool {
-            env: &env,
-            pool: &pool,
-        },
-        plan::Sampling::LikePromise(promise),
-    )
-    .bps(waypoints)
+    qos::mean_rate_like_promise_bps(&RadioEnv::new(world), promise, waypoints)
 }

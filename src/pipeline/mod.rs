@@ -15,8 +15,8 @@ use std::time::Instant;
 
 use crate::cancel::CancelToken;
 use crate::fit::{fit_map, FitReport};
-use crate::plan::{PathAverage, PathRate, Plan, PlanOptions, Problem, Promise, Sampling};
-use crate::qos::{plan_with_qos, QosOptions, QosPlan};
+use crate::plan::{Plan, PlanOptions, Problem, Promise};
+use crate::qos::{mean_rate_like_promise_bps, plan_with_qos, QosOptions, QosPlan};
 use crate::radiomap::{build_exact, RadioMap};
 use crate::rate_model::RateModelKind;
 use crate::record::{RecordError, Recorder};
@@ -209,21 +209,8 @@ impl PlanStage {
         };
         let qos_plan = plan_with_qos(&problem, promise, opts, qos);
         let plan_ms = ms(t);
-        let pool_options = QosOptions::default();
-        let pool = crate::radio::fading_pool(
-            problem.env.m,
-            problem.env.n,
-            pool_options.draws,
-            pool_options.seed,
-        );
-        let mean_rate_bps = PathAverage::new(
-            PathRate::MeanOverPool {
-                env: &problem.env,
-                pool: &pool,
-            },
-            Sampling::LikePromise(&promise),
-        )
-        .bps(&qos_plan.plan.waypoints);
+        let mean_rate_bps =
+            mean_rate_like_promise_bps(&problem.env, &promise, &qos_plan.plan.waypoints);
         PlanStage {
             qos_plan,
             options: opts.clone(),

@@ -29,7 +29,7 @@ pub enum PathRate<'a> {
     /// The exact mean radio map B·log2(1 + E\[SNR*\]) ([`RadioEnv::mean_map_rate_bps`]).
     MeanMap(&'a RadioEnv),
     /// The mean rate over a fading pool, E\[B·log2(1 + SNR*)\] over the draws of `pool`, with
-    /// exact LOS ([`pool_mean_rate_bps`]).
+    /// exact LOS ([`RadioEnv::pool_mean_rate_bps`]).
     MeanOverPool {
         /// The radio environment.
         env: &'a RadioEnv,
@@ -44,7 +44,7 @@ impl PathRate<'_> {
         match *self {
             PathRate::Promised { problem, promise } => promise.rate_bps(problem, q),
             PathRate::MeanMap(env) => env.mean_map_rate_bps(q),
-            PathRate::MeanOverPool { env, pool } => pool_mean_rate_bps(env, q, pool),
+            PathRate::MeanOverPool { env, pool } => env.pool_mean_rate_bps(q, pool).0,
         }
     }
 }
@@ -117,16 +117,4 @@ impl<'a> PathAverage<'a> {
             }
         }
     }
-}
-
-/// E\[B·log2(1 + SNR*(q))\] over the draws of `pool` (bit/s), at `q` with exact LOS: the sum
-/// of the draws' rates in pool order over max(|pool|, 1).
-pub fn pool_mean_rate_bps(env: &RadioEnv, q: Vec2, pool: &[FadingStats]) -> f64 {
-    let link = env.link(q);
-    let n = pool.len().max(1) as f64;
-    let mut s = 0.0;
-    for f in pool {
-        s += env.rate_bps(env.snr(&link, f));
-    }
-    s / n
 }

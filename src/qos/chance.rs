@@ -1,12 +1,12 @@
 //! The chance loop: `--qos-confidence P` with the LOS-aware promise, a plan with the chance
 //! constraint in P4, re-solved while its time integral falls short, then verified.
 
+use super::estimate::mean_rate_like_promise_bps;
 use super::verify::{verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS};
 use super::{QosOptions, QosPlan};
 use crate::geometry::Vec2;
 use crate::plan::chance::Chance;
-use crate::plan::{plan, PathAverage, PathRate, Plan, PlanOptions, Problem, Promise, Sampling};
-use crate::radio::fading_pool;
+use crate::plan::{plan, Plan, PlanOptions, Problem, Promise};
 use crate::stats::{normal_cdf, normal_quantile, Confidence};
 
 /// A plan re-solved warm from `first` (its last iterate the re-solve's start) reported as one:
@@ -82,16 +82,7 @@ pub(super) fn plan_chance_constrained(
             v.lower_bound
         );
     }
-    let o = QosOptions::default();
-    let pool = fading_pool(problem.env.m, problem.env.n, o.draws, o.seed);
-    let mean = PathAverage::new(
-        PathRate::MeanOverPool {
-            env: &problem.env,
-            pool: &pool,
-        },
-        Sampling::LikePromise(promise),
-    )
-    .bps(&plan_out.waypoints);
+    let mean = mean_rate_like_promise_bps(&problem.env, promise, &plan_out.waypoints);
     QosPlan {
         qos: q.name(),
         margin_bps: 0.0,

@@ -4,24 +4,11 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::QosOptions;
 use crate::geometry::Vec2;
-use crate::radio::{FadingStats, RadioEnv};
+use crate::plan::{PathAverage, PathRate, Promise, Sampling};
+use crate::radio::{fading_pool, FadingStats, RadioEnv};
 use crate::rate_model::Averaging;
-
-/// E[B·log2(1 + SNR*(q))] over `pool` (bit/s) and its standard error, at `q` with exact LOS.
-pub fn mean_rate_with_error_bps(env: &RadioEnv, q: Vec2, pool: &[FadingStats]) -> (f64, f64) {
-    let link = env.link(q);
-    let n = pool.len().max(1) as f64;
-    let (mut s, mut s2) = (0.0, 0.0);
-    for f in pool {
-        let r = env.rate_bps(env.snr(&link, f));
-        s += r;
-        s2 += r * r;
-    }
-    let mean = s / n;
-    let var = (s2 / n - mean * mean).max(0.0);
-    (mean, (var / n).sqrt())
-}
 
 /// The per-waypoint rates for every pool draw: `rates[k][d]` (bit/s).
 fn rate_table(env: &RadioEnv, waypoints: &[Vec2], pool: &[FadingStats]) -> Vec<Vec<f64>> {
@@ -89,7 +76,20 @@ pub(super) fn mean_rate_integral_with_pool(
 ) -> f64 {
     let r: Vec<f64> = crate::plan::promise::samples_of(waypoints, ESTIMATE_SUBSAMPLES)
         .iter()
-        .map(|s| mean_rate_with_error_bps(env, s.p, pool).0)
+        .map(|s| env.pool_mean_rate_bps(s.p, pool).0)
         .collect();
     Averaging::Trapezoid.average(&r)
+}
+
+/// E\[B·log2(1 + SNR*)\] of `waypoints` over the default QoS fading pool
+/// ([`QosOptions::default`]'s draws and seed), at `promise`'s samples and averaged as it
+/// averages (bit/s): the mean-rate figure every plan reports beside its promise.
+pub fn mean_rate_like_promise_bps(env: &RadioEnv, promise: &Promise, waypoints: &[Vec2]) -> f64 {
+    let o = QosOptions::default();
+    let pool = fading_pool(env.m, env.n, o.draws, o.seed);
+    PathAverage::new(
+        PathRate::MeanOverPool { env, pool: &pool },
+        Sampling::LikePromise(promise),
+    )
+    .bps(waypoints)
 }

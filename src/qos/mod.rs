@@ -25,7 +25,7 @@
 //! [`FadingStats`](crate::radio::FadingStats) draws (common random numbers: the estimate is a
 //! deterministic, smooth function of the path). SNR* depends on the fading only through
 //! ‖h̃_r‖₁, |b̃ᵀh̃_d| and ‖h̃_d‖², so one pool serves every waypoint; the standard error of the
-//! mean rate at one point is σ_r/√draws ([`mean_rate_with_error_bps`] reports it).
+//! mean rate at one point is σ_r/√draws ([`RadioEnv::pool_mean_rate_bps`](crate::radio::RadioEnv::pool_mean_rate_bps) reports it).
 //!
 //! - `estimate`: the estimators over a pool (mean rate, success fraction, time average);
 //! - `margin`: [`plan_with_qos`] and the margin bisection;
@@ -44,7 +44,7 @@ use crate::plan::Plan;
 use crate::stats::Confidence;
 
 pub use chance::INTEGRAL_ROUNDS;
-pub use estimate::{mean_rate_with_error_bps, success_fraction, ESTIMATE_SUBSAMPLES};
+pub use estimate::{mean_rate_like_promise_bps, success_fraction, ESTIMATE_SUBSAMPLES};
 pub use margin::plan_with_qos;
 pub use verify::{
     planning_confidence, verified_confidence, verify_chance, ChanceVerification, VERIFY_POWER,

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use irsbot::internals::qos::{mean_rate_with_error_bps, success_fraction};
+use irsbot::internals::qos::success_fraction;
 use irsbot::internals::radio::fading_pool;
 use irsbot::internals::radio::RadioEnv;
 use irsbot::internals::world::World;
@@ -100,7 +100,7 @@ fn mean_rate_is_below_the_rate_of_the_mean_snr_within_its_error() {
         irsbot::internals::geometry::Vec2::new(25.0, 5.0),
         irsbot::internals::geometry::Vec2::new(40.0, 25.0),
     ] {
-        let (mean, se) = mean_rate_with_error_bps(&env, q, &pool);
+        let (mean, se) = env.pool_mean_rate_bps(q, &pool);
         let map = env.mean_map_rate_bps(q);
         // Jensen: E[log(1+X)] ≤ log(1+E[X]).
         assert!(mean <= map + 4.0 * se, "{q:?}: {mean} > {map}");
@@ -108,7 +108,7 @@ fn mean_rate_is_below_the_rate_of_the_mean_snr_within_its_error() {
         assert!(se < 1e7, "{q:?}: standard error {se} bit/s");
         // A second, independent pool agrees within the error bars.
         let other = fading_pool(env.m, env.n, 4096, 8);
-        let (m2, se2) = mean_rate_with_error_bps(&env, q, &other);
+        let (m2, se2) = env.pool_mean_rate_bps(q, &other);
         assert!(
             (mean - m2).abs() < 5.0 * (se * se + se2 * se2).sqrt(),
             "{mean} vs {m2}"
