@@ -60,6 +60,51 @@ impl Checker {
 
 type Done = Result<(), NonFiniteAt>;
 
+/// Serializer methods of values that hold no number: nothing to check.
+macro_rules! ignore_scalars {
+    ($($method:ident: $ty:ty),* $(,)?) => {
+        $(fn $method(self, _: $ty) -> Done {
+            Ok(())
+        })*
+    };
+}
+
+/// A compound whose elements carry no name: each is checked under the compound's path.
+macro_rules! elements_in_place {
+    ($compound:ident :: $method:ident) => {
+        impl ser::$compound for &mut Checker {
+            type Ok = ();
+            type Error = NonFiniteAt;
+            fn $method<T: Serialize + ?Sized>(&mut self, value: &T) -> Done {
+                value.serialize(&mut **self)
+            }
+            fn end(self) -> Done {
+                Ok(())
+            }
+        }
+    };
+}
+
+/// A compound of named fields: each is checked under its name.
+macro_rules! named_fields {
+    ($compound:ident) => {
+        impl ser::$compound for &mut Checker {
+            type Ok = ();
+            type Error = NonFiniteAt;
+            fn serialize_field<T: Serialize + ?Sized>(
+                &mut self,
+                key: &'static str,
+                value: &T,
+            ) -> Done {
+                self.field(key.to_string(), value)
+            }
+            fn end(self) -> Done {
+                Ok(())
+            }
+        }
+    };
+}
+
 impl<'a> ser::Serializer for &'a mut Checker {
     type Ok = ();
     type Error = NonFiniteAt;
@@ -77,41 +122,10 @@ impl<'a> ser::Serializer for &'a mut Checker {
     fn serialize_f32(self, v: f32) -> Done {
         self.float(f64::from(v))
     }
-    fn serialize_bool(self, _: bool) -> Done {
-        Ok(())
-    }
-    fn serialize_i8(self, _: i8) -> Done {
-        Ok(())
-    }
-    fn serialize_i16(self, _: i16) -> Done {
-        Ok(())
-    }
-    fn serialize_i32(self, _: i32) -> Done {
-        Ok(())
-    }
-    fn serialize_i64(self, _: i64) -> Done {
-        Ok(())
-    }
-    fn serialize_u8(self, _: u8) -> Done {
-        Ok(())
-    }
-    fn serialize_u16(self, _: u16) -> Done {
-        Ok(())
-    }
-    fn serialize_u32(self, _: u32) -> Done {
-        Ok(())
-    }
-    fn serialize_u64(self, _: u64) -> Done {
-        Ok(())
-    }
-    fn serialize_char(self, _: char) -> Done {
-        Ok(())
-    }
-    fn serialize_str(self, _: &str) -> Done {
-        Ok(())
-    }
-    fn serialize_bytes(self, _: &[u8]) -> Done {
-        Ok(())
+    ignore_scalars! {
+        serialize_bool: bool, serialize_i8: i8, serialize_i16: i16, serialize_i32: i32,
+        serialize_i64: i64, serialize_u8: u8, serialize_u16: u16, serialize_u32: u32,
+        serialize_u64: u64, serialize_char: char, serialize_str: &str, serialize_bytes: &[u8],
     }
     fn serialize_none(self) -> Done {
         Ok(())
@@ -178,71 +192,13 @@ impl<'a> ser::Serializer for &'a mut Checker {
     }
 }
 
-impl ser::SerializeSeq for &mut Checker {
-    type Ok = ();
-    type Error = NonFiniteAt;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, value: &T) -> Done {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Done {
-        Ok(())
-    }
-}
+elements_in_place!(SerializeSeq::serialize_element);
+elements_in_place!(SerializeTuple::serialize_element);
+elements_in_place!(SerializeTupleStruct::serialize_field);
+elements_in_place!(SerializeTupleVariant::serialize_field);
 
-impl ser::SerializeTuple for &mut Checker {
-    type Ok = ();
-    type Error = NonFiniteAt;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, value: &T) -> Done {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Done {
-        Ok(())
-    }
-}
-
-impl ser::SerializeTupleStruct for &mut Checker {
-    type Ok = ();
-    type Error = NonFiniteAt;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, value: &T) -> Done {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Done {
-        Ok(())
-    }
-}
-
-impl ser::SerializeTupleVariant for &mut Checker {
-    type Ok = ();
-    type Error = NonFiniteAt;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, value: &T) -> Done {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Done {
-        Ok(())
-    }
-}
-
-impl ser::SerializeStruct for &mut Checker {
-    type Ok = ();
-    type Error = NonFiniteAt;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, value: &T) -> Done {
-        self.field(key.to_string(), value)
-    }
-    fn end(self) -> Done {
-        Ok(())
-    }
-}
-
-impl ser::SerializeStructVariant for &mut Checker {
-    type Ok = ();
-    type Error = NonFiniteAt;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, value: &T) -> Done {
-        self.field(key.to_string(), value)
-    }
-    fn end(self) -> Done {
-        Ok(())
-    }
-}
+named_fields!(SerializeStruct);
+named_fields!(SerializeStructVariant);
 
 /// A map (a flattened struct serialises as one): its keys name the values.
 struct MapChecker<'a> {
