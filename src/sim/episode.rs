@@ -160,48 +160,6 @@ impl<R> Episode<R> {
     pub fn energy_gap_waiting_j(&self) -> f64 {
         self.energy_waiting_realised_j - self.energy_waiting_planned_j
     }
-
-    /// The same episode with each replan record mapped by `f` (to hold the episodes of
-    /// different replanners, or of none, as one type).
-    pub fn map_replans<S>(self, f: impl FnMut(R) -> S) -> Episode<S> {
-        Episode {
-            step_s: self.step_s,
-            sim_steps: self.sim_steps,
-            slot_s: self.slot_s,
-            energy_realised_j: self.energy_realised_j,
-            energy_planned_j: self.energy_planned_j,
-            energy_planned_initial_j: self.energy_planned_initial_j,
-            energy_planned_acceleration_j: self.energy_planned_acceleration_j,
-            replans: self.replans.into_iter().map(f).collect(),
-            energy_breakdown: self.energy_breakdown,
-            energy_regenerated_j: self.energy_regenerated_j,
-            waiting_slots: self.waiting_slots,
-            energy_waiting_realised_j: self.energy_waiting_realised_j,
-            energy_waiting_planned_j: self.energy_waiting_planned_j,
-            electronics_power_w: self.electronics_power_w,
-            avg_rate_bps_realised: self.avg_rate_bps_realised,
-            avg_rate_bps_map: self.avg_rate_bps_map,
-            bits_delivered: self.bits_delivered,
-            avg_rate_bps_realised_waypoints: self.avg_rate_bps_realised_waypoints,
-            avg_rate_bps_map_waypoints: self.avg_rate_bps_map_waypoints,
-            rate_min_bps: self.rate_min_bps,
-            qos_met: self.qos_met,
-            collisions: self.collisions,
-            obstacle_collisions: self.obstacle_collisions,
-            wall_collisions: self.wall_collisions,
-            first_collision_s: self.first_collision_s,
-            deepest_penetration_m: self.deepest_penetration_m,
-            min_clearance_m: self.min_clearance_m,
-            min_clearance_s: self.min_clearance_s,
-            rms_tracking_error_m: self.rms_tracking_error_m,
-            max_tracking_error_m: self.max_tracking_error_m,
-            max_waypoint_error_m: self.max_waypoint_error_m,
-            final_error_m: self.final_error_m,
-            saturated_steps: self.saturated_steps,
-            slots: self.slots,
-            drive: self.drive,
-        }
-    }
 }
 
 /// Runs one episode of `world` tracking `waypoints` (q_0..q_K at times k·`world.mission.slot_s`)

@@ -109,12 +109,19 @@ mod corpus {
             .collect()
     }
 
-    /// What a run gave.
+    /// What a run gave: the plan's verdict, and the expectations its episode missed (`None`
+    /// when no episode ran).
     struct Outcome {
         feasible: bool,
-        episode: Option<Episode<pipeline::ReplanRecord>>,
-        /// The plan's time integral of the exact-map rate (bit/s; planned runs only).
-        plan_integral: Option<f64>,
+        episode_fails: Option<Vec<String>>,
+    }
+
+    /// The expectations an episode missed; `plan_integral` is the plan's time integral of the
+    /// exact-map rate (bit/s; planned runs only).
+    fn episode_fails<R>(e: &Expect, ep: &Episode<R>, plan_integral: Option<f64>) -> Vec<String> {
+        let mut fails = contacts(e, ep);
+        fails.extend(radio_and_energy(e, ep, plan_integral));
+        fails
     }
 
     /// Plans and simulates one run (or feeds its waypoints to the tracker).
@@ -140,8 +147,7 @@ mod corpus {
                     .expect("episode");
                 Outcome {
                     feasible: true,
-                    episode: Some(ep.map_replans(|()| unreachable!("no replanner"))),
-                    plan_integral: None,
+                    episode_fails: Some(episode_fails(&run.expect, &ep, None)),
                 }
             }
             Some(w) => panic!("{}: unknown waypoints {w}", file.display()),
@@ -159,11 +165,14 @@ mod corpus {
                     },
                     ..Default::default()
                 };
-                let run = pipeline::run(&world, &opts).expect("pipeline");
+                let out = pipeline::run(&world, &opts).expect("pipeline");
+                let plan_integral = Some(out.plan.plan().avg_rate_bps_map_integral);
                 Outcome {
-                    feasible: run.plan.plan().feasible(),
-                    plan_integral: Some(run.plan.plan().avg_rate_bps_map_integral),
-                    episode: run.report.episode,
+                    feasible: out.plan.plan().feasible(),
+                    episode_fails: out
+                        .report
+                        .episode
+                        .map(|ep| episode_fails(&run.expect, &ep, plan_integral)),
                 }
             }
         }
@@ -180,14 +189,13 @@ mod corpus {
                 fails.push(format!("feasible {feasible}, expected {f}"));
             }
         }
-        let Some(ep) = out.episode else {
+        let Some(episode_fails) = out.episode_fails else {
             if e.collisions.is_some() || e.collisions_at_least.is_some() {
                 fails.push("no episode ran".into());
             }
             return fails;
         };
-        fails.extend(contacts(e, &ep));
-        fails.extend(radio_and_energy(e, &ep, out.plan_integral));
+        fails.extend(episode_fails);
         fails
     }
 
