@@ -12,7 +12,7 @@
 //! after 2 to 12 iterations, the point already keeps the chance value and is refused as
 //! `MaxIterations` instead, without halving.)
 
-use irsbot::internals::plan::{plan, PlanOptions, Problem, Promise, SolverOverrides};
+use irsbot::internals::plan::{plan, PlanOptions, PlanStatus, Problem, Promise, SolverOverrides};
 use irsbot::internals::world::World;
 
 #[test]
@@ -50,6 +50,7 @@ fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
         t / 16.0
     );
     assert!(p.message.contains(&msg), "{}", p.message);
+    assert_eq!(p.status, PlanStatus::Stalled, "{}", p.message);
     assert_eq!(p.iterations.len(), 1, "{}", p.message);
     assert_eq!(p.waypoints, p.iterations[0].waypoints);
     assert_eq!(p.energy_j, p.iterations[0].energy_j);
