@@ -252,3 +252,29 @@ pub fn clopper_pearson_lower_bound(successes: usize, n: usize, confidence: f64) 
         }
     }
 }
+
+/// The fewest trials n whose best outcome, n successes of n, has a one-sided
+/// [`clopper_pearson_lower_bound`] at `confidence` of at least `p`: that bound is α^(1/n),
+/// α = 1 − `confidence`, so n is the smallest integer ≥ ln α / ln p (0.05^(1/n) ≥ 0.95 from
+/// n = 59 on; 1000 trials certify no p above 0.05^(1/1000) = 0.997009). Computed in closed
+/// form and checked against the bound itself, so the two never disagree by a rounding.
+///
+/// # Panics
+/// If `p` or `confidence` is not in (0, 1).
+pub fn clopper_pearson_trials_needed(p: f64, confidence: f64) -> u64 {
+    assert!(p > 0.0 && p < 1.0, "probability {p} is not in (0, 1)");
+    assert!(
+        confidence > 0.0 && confidence < 1.0,
+        "confidence {confidence} is not in (0, 1)"
+    );
+    let alpha = 1.0 - confidence;
+    let reaches = |n: u64| alpha.powf(1.0 / n as f64) >= p;
+    let mut n = ((alpha.ln() / p.ln()).ceil() as u64).max(1);
+    while n > 1 && reaches(n - 1) {
+        n -= 1;
+    }
+    while !reaches(n) {
+        n += 1;
+    }
+    n
+}

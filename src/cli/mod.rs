@@ -308,9 +308,14 @@ pub struct PlannerArgs {
     /// mean-rate map).
     #[arg(long, value_enum, default_value_t = QosArg::Model)]
     pub qos: QosArg,
-    /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
+    /// Also require that a fraction P of episodes meets r_min, certified by a one-sided 95%
+    /// Clopper–Pearson bound over --qos-trials independent verification episodes (docs/qos.md).
     #[arg(long, allow_hyphen_values = true)]
     pub qos_confidence: Option<f64>,
+    /// Verification episodes of a --qos-confidence plan (default 1000); a P they cannot
+    /// certify (P above 0.05^(1/N)) is refused with the number needed.
+    #[arg(long, default_value_t = irsbot::internals::qos::VERIFY_TRIALS)]
+    pub qos_trials: usize,
 }
 
 impl PlannerArgs {
@@ -337,24 +342,31 @@ impl PlannerArgs {
         }
     }
 
-    /// The QoS options; `--qos-confidence` must be a probability strictly between 0 and 1.
+    /// The QoS options; `--qos-confidence` must be a probability strictly between 0 and 1
+    /// that `--qos-trials` (at least 1) verification episodes can certify.
     pub fn qos_options(&self) -> Result<irsbot::internals::qos::QosOptions, CliError> {
         let confidence = self
             .qos_confidence
             .map(irsbot::internals::stats::Confidence::new)
             .transpose()
-            .map_err(|e| CliError::Usage {
-                flag: "--qos-confidence".into(),
-                problem: e.to_string(),
-            })?;
-        Ok(irsbot::internals::qos::QosOptions {
+            .map_err(|e| usage("--qos-confidence", e))?;
+        if self.qos_trials == 0 {
+            return Err(usage(
+                "--qos-trials",
+                "0 verification episodes certify nothing: give at least 1",
+            ));
+        }
+        let q = irsbot::internals::qos::QosOptions {
             mode: match self.qos {
                 QosArg::Model => irsbot::internals::qos::QosMode::Model,
                 QosArg::Map => irsbot::internals::qos::QosMode::Map,
             },
             confidence,
+            trials: self.qos_trials,
             ..Default::default()
-        })
+        };
+        q.check().map_err(|e| usage("--qos-confidence", e))?;
+        Ok(q)
     }
 }
 

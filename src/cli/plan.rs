@@ -189,6 +189,8 @@ impl PlanReport<'_> {
             "qos_success_estimate": qp.success_estimate,
             "qos_success": qp.verification.map(|v| v.success),
             "qos_success_lower_bound": qp.verification.map(|v| v.lower_bound),
+            "qos_success_lower_bound_wilson": qp.verification.map(|v| v.lower_bound_wilson),
+            "qos_held": qp.qos_held(),
             "qos_trials": qp.verification.map(|v| v.trials),
             "qos_planned_for": qp.verification.map(|v| v.planned_for),
             "waypoints": xy(&p.waypoints),

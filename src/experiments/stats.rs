@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::ExperimentError;
 use crate::pipeline::EpisodeSummary;
-use crate::stats::wilson_lower_bound;
+use crate::stats::{clopper_pearson_lower_bound, wilson_lower_bound};
 
 /// Reads a sweep's results (JSON lines, one [`EpisodeSummary`] each). A line that does not
 /// parse is an error naming the file, the line and the problem.
@@ -62,9 +62,12 @@ pub struct CellStats {
     pub feasible: bool,
     /// Seeds whose realised throughput met r_min (an infeasible plan meets nothing).
     pub met: usize,
-    /// The one-sided 95% Wilson lower bound of the probability of meeting r_min, from `met` of
-    /// `seeds` (DESIGN §8).
+    /// The one-sided 95% Clopper–Pearson (exact) lower bound of the probability of meeting
+    /// r_min, from `met` of `seeds` (DESIGN §8): what the frontier rests on.
     pub met_lower_bound: f64,
+    /// The one-sided 95% Wilson lower bound of the same count, shown beside it (approximate;
+    /// above the exact bound).
+    pub met_lower_bound_wilson: f64,
     /// Model rate of the plan (Gbit/s).
     pub rate_model_gbps: f64,
     /// Exact mean-SNR map rate of the plan (Gbit/s).
@@ -108,6 +111,7 @@ pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
                 .filter_map(|r| r.energy.energy_realised_j)
                 .collect();
             let ep: Vec<f64> = g.iter().map(|r| r.energy_planned_j).collect();
+            let met = g.iter().filter(|r| r.radio.qos_met == Some(true)).count();
             let model: Vec<f64> = g
                 .iter()
                 .map(|r| r.planned_rates.avg_rate_bps_model)
@@ -117,12 +121,9 @@ pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
                 rate_min_gbps: f64::from_bits(rb),
                 seeds: g.len(),
                 feasible: g.iter().any(|r| r.plan.feasible),
-                met: g.iter().filter(|r| r.radio.qos_met == Some(true)).count(),
-                met_lower_bound: wilson_lower_bound(
-                    g.iter().filter(|r| r.radio.qos_met == Some(true)).count(),
-                    g.len(),
-                    0.95,
-                ),
+                met,
+                met_lower_bound: clopper_pearson_lower_bound(met, g.len(), 0.95),
+                met_lower_bound_wilson: wilson_lower_bound(met, g.len(), 0.95),
                 rate_model_gbps: mean(&model).unwrap_or(0.0) / 1e9,
                 rate_map_gbps: mean(&maps).map(|x| x / 1e9),
                 rate_realised_mean_gbps: mean(&real).map(|x| x / 1e9),
@@ -136,8 +137,9 @@ pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
 
 /// The QoS frontier per M: the largest swept r_min feasible by the model, and the largest
 /// whose probability of being met is at least `confidence` with 95% confidence: the one-sided
-/// Wilson lower bound of met/seeds is ≥ `confidence` (DESIGN §8; 10 seeds can never show
-/// more than 0.787, 59 of 59 are needed for 0.95 by Clopper–Pearson, 52 by Wilson).
+/// Clopper–Pearson lower bound of met/seeds is ≥ `confidence` (DESIGN §8; 10 seeds can never
+/// show more than 0.05^(1/10) = 0.741, 59 of 59 are the fewest that show 0.95; Wilson's
+/// approximate bound would already call 52 of 52 enough, where the exact bound is 0.944).
 pub fn frontier(rows: &[EpisodeSummary], confidence: f64) -> Vec<FrontierPoint> {
     let cells = cell_stats(rows);
     let mut ms: Vec<usize> = cells.iter().map(|c| c.irs_elements).collect();

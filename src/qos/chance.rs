@@ -2,7 +2,7 @@
 //! constraint in P4, re-solved while its time integral falls short, then verified.
 
 use super::estimate::mean_rate_like_promise_bps;
-use super::verify::{verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS};
+use super::verify::{verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES};
 use super::{QosOptions, QosPlan};
 use crate::geometry::Vec2;
 use crate::plan::chance::Chance;
@@ -49,7 +49,9 @@ pub const INTEGRAL_ROUNDS: usize = 3;
 /// SCO, [`crate::plan::replan`]) with the sampled constraint at Φ(z + Δz), at most
 /// [`INTEGRAL_ROUNDS`] times. The verification's draws take no part in this.
 ///
-/// The QoS holds when the plan is feasible and the verification's lower bound is ≥ P.
+/// The QoS holds when the plan is feasible and the verification's Clopper–Pearson lower
+/// bound is ≥ P. A P that `q.trials` cannot certify ([`QosOptions::check`], which the CLI
+/// refuses) is planned at P itself and reported unverifiable: its bound stays below P.
 pub(super) fn plan_chance_constrained(
     problem: &Problem,
     promise: &Promise,
@@ -57,15 +59,18 @@ pub(super) fn plan_chance_constrained(
     q: &QosOptions,
     p: Confidence,
 ) -> QosPlan {
-    let target = p.verified();
-    let (mut plan_out, planned_for, rounds) =
+    let (target, refused) = match p.verified(q.trials) {
+        Ok(t) => (t, String::new()),
+        Err(e) => (p, format!("; {e}")),
+    };
+    let (mut plan_out, planned_for, rounds, stop) =
         raise_for_time_integral(problem, promise, opts, target);
     let v = (!plan_out.waypoints.is_empty()).then(|| {
         verify_chance(
             problem,
             promise,
             &plan_out.waypoints,
-            VERIFY_TRIALS,
+            q.trials,
             VERIFY_SEED,
             planned_for.get(),
         )
@@ -73,8 +78,9 @@ pub(super) fn plan_chance_constrained(
     if let Some(v) = &v {
         plan_out.message = format!(
             "{} (QoS {}: chance constraint at P' = {planned_for:.4} after {rounds} re-solve(s) \
-             for the time integral; {} of {} independent episodes at the planned path, \
-             {VERIFY_SUBSAMPLES} points per slot, met r_min, 95% lower bound {:.4})",
+             for the time integral ({stop}); {} of {} independent episodes at the planned \
+             path, {VERIFY_SUBSAMPLES} points per slot, met r_min, 95% Clopper-Pearson lower \
+             bound {:.4}{refused})",
             plan_out.message,
             q.name(),
             v.successes,
@@ -97,15 +103,15 @@ pub(super) fn plan_chance_constrained(
 }
 
 /// The chance-constrained plan at `target` = P′, re-solved at a raised P′ while the z-score of
-/// its time integral ([`integral_z_score`]) falls short of Φ⁻¹(P′) (at most
-/// [`INTEGRAL_ROUNDS`] times, the raised P′ at most 0.9995). Returns the plan, the P′ it was
-/// last planned for, and the re-solves made.
+/// its time integral ([`integral_z_score`]) falls short of Φ⁻¹(P′), at most
+/// [`INTEGRAL_ROUNDS`] times. Returns the plan, the P′ it was last planned for, the re-solves
+/// made and why they stopped (every way out names itself: no round ends at a clamp).
 fn raise_for_time_integral(
     problem: &Problem,
     promise: &Promise,
     opts: &PlanOptions,
     target: Confidence,
-) -> (Plan, Confidence, usize) {
+) -> (Plan, Confidence, usize, String) {
     let z_target = normal_quantile(target.get());
     let with = |pc: Confidence| PlanOptions {
         chance_confidence: Some(pc),
@@ -115,17 +121,34 @@ fn raise_for_time_integral(
     let mut plan_out = plan(problem, promise, &with(planned_for));
     let pool = Chance::for_problem(problem, target.get());
     let mut rounds = 0;
-    while plan_out.feasible() && rounds < INTEGRAL_ROUNDS {
+    let stop = loop {
+        if !plan_out.feasible() {
+            break "no feasible plan to raise".to_string();
+        }
         let z_fine = integral_z_score(problem, promise, &pool, &plan_out.waypoints);
-        if z_fine >= z_target || !z_fine.is_finite() {
-            break;
+        if z_fine >= z_target || z_fine == f64::INFINITY {
+            break format!("time-integral z {z_fine:.3} ≥ z' {z_target:.3}");
         }
-        let raised =
-            normal_cdf(normal_quantile(planned_for.get()) + (z_target - z_fine)).min(0.9995);
-        if raised <= planned_for.get() {
-            break;
+        if !z_fine.is_finite() {
+            break format!("time-integral z {z_fine} (σ_A = 0 below r_min): not raisable");
         }
-        let raised = Confidence::new(raised).expect("P′ < raised ≤ 0.9995");
+        if rounds == INTEGRAL_ROUNDS {
+            break format!(
+                "{INTEGRAL_ROUNDS} re-solves made, time-integral z {z_fine:.3} still below z' \
+                 {z_target:.3}"
+            );
+        }
+        let raised = normal_cdf(normal_quantile(planned_for.get()) + (z_target - z_fine));
+        let Some(raised) = Confidence::new(raised)
+            .ok()
+            .filter(|r| r.get() > planned_for.get())
+        else {
+            break format!(
+                "the raised P' Φ(z + {:.3}) = {raised} is no probability above P' = {planned_for} \
+                 in f64",
+                z_target - z_fine
+            );
+        };
         // The same pool at the raised z.
         let chance = Chance {
             confidence: raised.get(),
@@ -143,16 +166,15 @@ fn raise_for_time_integral(
         if !next.feasible() {
             // No plan at the raised P′: the last plan stands, and the verification says
             // whether it holds.
-            plan_out.message = format!(
-                "{} (raising P′ to {raised:.4} for the time integral found no plan: {})",
-                plan_out.message, next.message
+            break format!(
+                "raising P' to {raised:.4} found no plan: {}; the last plan stands",
+                next.message
             );
-            break;
         }
         planned_for = raised;
         plan_out = continued(plan_out, next);
-    }
-    (plan_out, planned_for, rounds)
+    };
+    (plan_out, planned_for, rounds, stop)
 }
 
 /// The z-score (E A − r_min)/σ_A of the time average A of the rate along `waypoints` (the

@@ -47,8 +47,8 @@ pub use chance::INTEGRAL_ROUNDS;
 pub use estimate::{mean_rate_like_promise_bps, success_fraction, ESTIMATE_SUBSAMPLES};
 pub use margin::plan_with_qos;
 pub use verify::{
-    planning_confidence, verified_confidence, verify_chance, ChanceVerification, VERIFY_POWER,
-    VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS,
+    check_certifiable, planning_confidence, verified_confidence, verify_chance, ChanceVerification,
+    Uncertifiable, BOUND_LEVEL, VERIFY_POWER, VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS,
 };
 
 /// Which promise the final plan must keep.
@@ -73,6 +73,10 @@ pub struct QosOptions {
     pub draws: usize,
     /// Monte Carlo episodes for the confidence estimate (default 4000).
     pub episodes: usize,
+    /// Trials of the verification that judges a confidence's plan on independent draws
+    /// (`--qos-trials`, default [`VERIFY_TRIALS`]); a P they cannot certify is refused
+    /// ([`QosOptions::check`]).
+    pub trials: usize,
     /// Seed of the pool and of the Monte Carlo episodes (independent of the episode seeds).
     pub seed: u64,
     /// Bisection stops when the bracket on δ is narrower than this (bit/s; default 5 Mbit/s).
@@ -86,6 +90,7 @@ impl Default for QosOptions {
             confidence: None,
             draws: 4096,
             episodes: 4000,
+            trials: VERIFY_TRIALS,
             seed: 0x9e37_79b9,
             tolerance_bps: 5e6,
         }
@@ -96,6 +101,15 @@ impl QosOptions {
     /// True for the paper's behaviour (no margin search).
     pub fn is_model(&self) -> bool {
         self.mode == QosMode::Model && self.confidence.is_none()
+    }
+
+    /// Ok unless the confidence asked is one that [`QosOptions::trials`] verification trials
+    /// cannot certify by a one-sided 95% Clopper–Pearson bound ([`check_certifiable`]).
+    pub fn check(&self) -> Result<(), Uncertifiable> {
+        match self.confidence {
+            Some(p) => check_certifiable(p.get(), self.trials),
+            None => Ok(()),
+        }
     }
 
     /// A short name (`model`, `map`, `model+p0.9`, `map+p0.95`).
@@ -139,7 +153,8 @@ pub struct QosPlan {
 impl QosPlan {
     /// Whether the QoS holds for the returned plan: the plan is feasible (the margin search
     /// marks its plan infeasible when no margin meets the QoS) and, for a chance-constrained
-    /// plan, its [`verification`](QosPlan::verification)'s lower bound is at least P.
+    /// plan, its [`verification`](QosPlan::verification)'s Clopper–Pearson lower bound is at
+    /// least P.
     pub fn qos_held(&self) -> bool {
         self.plan.feasible()
             && match (&self.verification, self.confidence) {

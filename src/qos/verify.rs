@@ -10,14 +10,21 @@ use serde::Serialize;
 use crate::geometry::Vec2;
 use crate::plan::{Problem, Promise};
 use crate::radio::FadingStats;
-use crate::stats::{binomial_tail, wilson_lower_bound, Confidence};
+use crate::stats::{
+    binomial_tail, clopper_pearson_lower_bound, clopper_pearson_trials_needed, wilson_lower_bound,
+    Confidence,
+};
 
-/// Verification trials of a chance-constrained plan (episodes evaluated at the planned path).
+/// Verification trials of a chance-constrained plan (episodes evaluated at the planned path)
+/// unless `--qos-trials` sets them ([`QosOptions::trials`](super::QosOptions::trials)).
 pub const VERIFY_TRIALS: usize = 1000;
 
 /// Seed of the verification draws (independent of the planner's pool,
 /// [`crate::plan::chance::CHANCE_POOL_SEED`], and of the episode seeds).
 pub const VERIFY_SEED: u64 = 0x7e51_f1ed;
+
+/// The level of every bound a verification states: one-sided 95%.
+pub const BOUND_LEVEL: f64 = 0.95;
 
 /// How a chance-constrained plan fared on independent fading draws.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -28,65 +35,157 @@ pub struct ChanceVerification {
     pub successes: usize,
     /// successes / trials.
     pub success: f64,
-    /// The one-sided 95% Wilson lower bound of the success probability.
+    /// The one-sided 95% Clopper–Pearson (exact) lower bound of the success probability: the
+    /// QoS holds when it is ≥ P.
     pub lower_bound: f64,
+    /// The one-sided 95% Wilson lower bound of the same count, shown beside it (approximate:
+    /// above the exact bound, and not what the verdict rests on).
+    pub lower_bound_wilson: f64,
     /// The probability the planner's constraint was set to (above P: [`verified_confidence`],
-    /// raised where the time integral fell short)).
+    /// raised where the time integral fell short).
     pub planned_for: f64,
 }
 
-/// The probability to plan for so that a plan meeting it exactly would show, over
-/// [`VERIFY_TRIALS`] independent trials, a 95% Wilson lower bound ≥ `p`: the smallest p′ on
-/// a 0.0005 grid with wilson(⌊p′·n⌋, n) ≥ p, at most 0.9995. (A plan at exactly P would
-/// verify at P with its bound below P half of the time; DESIGN §8.)
-pub fn planning_confidence(p: f64) -> f64 {
-    let n = VERIFY_TRIALS;
-    let start = (p * 2000.0).ceil() as u32;
-    for i in start..1999 {
-        let x = f64::from(i) / 2000.0;
-        let k = (x * n as f64).floor() as usize;
-        if wilson_lower_bound(k, n, 0.95) >= p {
-            return x;
-        }
-    }
-    0.9995
+/// A confidence P that `trials` verification trials cannot certify: even all of them
+/// successes give a one-sided 95% Clopper–Pearson bound 0.05^(1/trials) below P.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "P = {p} cannot be certified by {trials} verification trials: even {trials} of {trials} \
+     successes give a one-sided 95% Clopper–Pearson lower bound of {best:.6}; it needs at least \
+     {needed} trials (--qos-trials {needed})"
+)]
+pub struct Uncertifiable {
+    /// The confidence asked.
+    pub p: f64,
+    /// The trials available.
+    pub trials: usize,
+    /// The best bound they can give, 0.05^(1/trials).
+    pub best: f64,
+    /// The fewest trials that can certify P ([`clopper_pearson_trials_needed`]).
+    pub needed: u64,
 }
 
-/// The power asked of the verification: the probability that [`VERIFY_TRIALS`] trials of a
-/// plan whose success probability is exactly its P′ show a Wilson bound ≥ P.
-pub const VERIFY_POWER: f64 = 0.9;
+/// Ok when `trials` verification trials can certify `p` (some count of successes has a
+/// one-sided 95% Clopper–Pearson bound ≥ p), else why not and how many trials it needs.
+pub fn check_certifiable(p: f64, trials: usize) -> Result<(), Uncertifiable> {
+    fewest_certifying_successes(p, trials).map(|_| ())
+}
 
-/// The probability a `--qos-confidence p` plan is made for: the smallest p′ on a 0.0005 grid
-/// (at most 0.9995) at which [`VERIFY_TRIALS`] trials meet, with probability
-/// [`VERIFY_POWER`] (exact binomial tail), the fewest successes k* whose Wilson bound is ≥ p.
-/// [`planning_confidence`] asks only that k* be the expected count, so a plan exactly at it
-/// verified half of the time: 0.9625 for p = 0.95, where this gives about 0.97.
-pub fn verified_confidence(p: f64) -> f64 {
-    let n = VERIFY_TRIALS;
-    let Some(k_star) = (0..=n).find(|&k| wilson_lower_bound(k, n, 0.95) >= p) else {
-        return 0.9995;
-    };
-    let start = (p * 2000.0).ceil() as u32;
-    for i in start..1999 {
-        let x = f64::from(i) / 2000.0;
-        if binomial_tail(n, k_star, x) >= VERIFY_POWER {
-            return x;
+/// k*: the fewest successes of `trials` whose one-sided 95% Clopper–Pearson bound is ≥ `p`
+/// (the bound increases with the count: binary search), or why there is none.
+fn fewest_certifying_successes(p: f64, trials: usize) -> Result<usize, Uncertifiable> {
+    let cp = |k: usize| clopper_pearson_lower_bound(k, trials, BOUND_LEVEL);
+    if trials == 0 || cp(trials) < p {
+        return Err(Uncertifiable {
+            p,
+            trials,
+            best: if trials == 0 { 0.0 } else { cp(trials) },
+            needed: clopper_pearson_trials_needed(p, BOUND_LEVEL),
+        });
+    }
+    let (mut lo, mut hi) = (0usize, trials); // cp(lo) < p ≤ cp(hi) (cp(0) = 0 < p)
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if cp(mid) >= p {
+            hi = mid;
+        } else {
+            lo = mid;
         }
     }
-    0.9995
+    Ok(hi)
+}
+
+/// The smallest x ≥ `p` on a 0.0005 grid below 1 with `holds(x)`, or, where no grid point
+/// below 1 holds, the smallest x in (0.9995, 1) with it, found by bisection to the last bit
+/// (`holds` is monotone in x and true at 1). None only when no number below 1 holds.
+fn smallest_holding(p: f64, holds: impl Fn(f64) -> bool) -> Option<f64> {
+    let start = (p * 2000.0).ceil() as u32;
+    if let Some(x) = (start..2000)
+        .map(|i| f64::from(i) / 2000.0)
+        .find(|&x| x >= p && holds(x))
+    {
+        return Some(x);
+    }
+    let (mut lo, mut hi) = (p.max(0.9995), 1.0f64);
+    loop {
+        let mid = 0.5 * (lo + hi);
+        if !(mid > lo && mid < hi) {
+            return (hi < 1.0).then_some(hi);
+        }
+        if holds(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+}
+
+/// The probability to plan for so that a plan meeting it exactly would show, over `trials`
+/// independent trials, a one-sided 95% Clopper–Pearson bound ≥ `p` in about half of the
+/// verifications: the smallest x ≥ p (a 0.0005 grid, then exact above 0.9995) whose expected count
+/// ⌊x·trials⌋ reaches k* (the fewest successes certifying p), or, where that needs x = 1
+/// (k* = trials), the x at which k* successes have probability ½. An error when `trials`
+/// cannot certify `p` at all. (DESIGN §8: a plan at exactly P would verify at P with its
+/// bound below P half of the time.)
+pub fn planning_confidence(p: f64, trials: usize) -> Result<f64, Uncertifiable> {
+    let k_star = fewest_certifying_successes(p, trials)?;
+    let n = trials as f64;
+    let on_grid = (p * 2000.0).ceil() as u32..2000;
+    if let Some(x) = on_grid
+        .map(|i| f64::from(i) / 2000.0)
+        .find(|&x| x >= p && (x * n).floor() as usize >= k_star)
+    {
+        return Ok(x);
+    }
+    smallest_holding(p, |x| binomial_tail(trials, k_star, x) >= 0.5)
+        .ok_or_else(|| no_plan_probability(p, trials))
+}
+
+/// The power asked of the verification: the probability that the trials of a plan whose
+/// success probability is exactly its P′ show a Clopper–Pearson bound ≥ P.
+pub const VERIFY_POWER: f64 = 0.9;
+
+/// The probability a `--qos-confidence p` plan verified on `trials` trials is made for: the
+/// smallest x ≥ p (a 0.0005 grid, then exact above 0.9995) at which the
+/// trials meet, with probability [`VERIFY_POWER`] (exact binomial tail), k*, the fewest
+/// successes whose Clopper–Pearson bound is ≥ p. An error when `trials` cannot certify `p`
+/// (no k* exists), with the trials it would need.
+pub fn verified_confidence(p: f64, trials: usize) -> Result<f64, Uncertifiable> {
+    let k_star = fewest_certifying_successes(p, trials)?;
+    smallest_holding(p, |x| binomial_tail(trials, k_star, x) >= VERIFY_POWER)
+        .ok_or_else(|| no_plan_probability(p, trials))
+}
+
+/// The error where k* exists but no probability below 1 in f64 gives the asked chance of
+/// reaching it (only for trials far beyond any verification run).
+fn no_plan_probability(p: f64, trials: usize) -> Uncertifiable {
+    Uncertifiable {
+        p,
+        trials,
+        best: clopper_pearson_lower_bound(trials, trials.max(1), BOUND_LEVEL),
+        needed: clopper_pearson_trials_needed(p, BOUND_LEVEL),
+    }
 }
 
 impl Confidence {
-    /// The P′ a plan verified by [`verify_chance`] is made for: [`verified_confidence`] of P
-    /// (at least P, at most 0.9995).
-    pub fn verified(self) -> Confidence {
-        Confidence::new(verified_confidence(self.get())).expect("P′ lies in [P, 0.9995]")
+    /// The P′ a plan verified by [`verify_chance`] on `trials` trials is made for:
+    /// [`verified_confidence`] of P (at least P, below 1), or why `trials` cannot certify P.
+    pub fn verified(self, trials: usize) -> Result<Confidence, Uncertifiable> {
+        let x = verified_confidence(self.get(), trials)?;
+        Confidence::new(x).map_err(|_| no_plan_probability(self.get(), trials))
     }
 
     /// The P′ of the re-solves of an episode, which are not verified: [`planning_confidence`]
-    /// of P (at least P, at most 0.9995).
+    /// of P for a verification of [`VERIFY_TRIALS`] trials, or of the fewest trials that can
+    /// certify P where that is more (a re-solve has no trials of its own to refuse P by).
     pub fn for_resolves(self) -> Confidence {
-        Confidence::new(planning_confidence(self.get())).expect("P′ lies in [P, 0.9995]")
+        let p = self.get();
+        let needed = clopper_pearson_trials_needed(p, BOUND_LEVEL);
+        let trials = usize::try_from(needed).map_or(usize::MAX, |n| n.max(VERIFY_TRIALS));
+        planning_confidence(p, trials)
+            .ok()
+            .and_then(|x| Confidence::new(x).ok())
+            .unwrap_or(self)
     }
 }
 
@@ -161,7 +260,8 @@ pub fn verify_chance(
         trials,
         successes,
         success,
-        lower_bound: wilson_lower_bound(successes, trials, 0.95),
+        lower_bound: clopper_pearson_lower_bound(successes, trials, BOUND_LEVEL),
+        lower_bound_wilson: wilson_lower_bound(successes, trials, BOUND_LEVEL),
         planned_for,
     }
 }

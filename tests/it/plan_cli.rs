@@ -99,3 +99,85 @@ fn bad_flags_are_input_errors() {
     ]);
     assert_eq!(code, 3);
 }
+
+/// No silent clamp (issue 19 §5): a `--qos-confidence` that `--qos-trials` verification
+/// episodes cannot certify is refused by `plan`, `run` and `sweep` alike (exit 2) with the
+/// flag, P, the best bound those trials give, 0.05^(1/N), and the trials it needs,
+/// ⌈ln 0.05 / ln P⌉; the trials it names are then accepted; 0 trials are refused.
+#[test]
+fn an_uncertifiable_confidence_is_refused_with_the_trials_it_needs() {
+    let refused = |p: &str, n: usize, best: &str, need: usize| {
+        format!(
+            "error: <command line>: --qos-confidence: P = {p} cannot be certified by {n} \
+             verification trials: even {n} of {n} successes give a one-sided 95% \
+             Clopper–Pearson lower bound of {best}; it needs at least {need} trials \
+             (--qos-trials {need})\n"
+        )
+    };
+    let sweep_out = std::env::temp_dir().join(format!("irsbot-qt-{}.jsonl", std::process::id()));
+    let sweep_out = sweep_out.to_str().unwrap();
+    let cases: [(&[&str], String); 4] = [
+        (
+            &["plan", "worlds/paper.toml", "--qos-confidence", "0.998"],
+            refused("0.998", 1000, "0.997009", 1497),
+        ),
+        (
+            &[
+                "run",
+                "worlds/paper.toml",
+                "--qos-confidence",
+                "0.95",
+                "--qos-trials",
+                "58",
+            ],
+            refused("0.95", 58, "0.949661", 59),
+        ),
+        (
+            &[
+                "sweep",
+                "worlds/paper.toml",
+                "--seeds",
+                "0..1",
+                "--out",
+                sweep_out,
+                "--qos-confidence",
+                "0.9999",
+                "--rate-model",
+                "paper",
+            ],
+            refused("0.9999", 1000, "0.997009", 29956),
+        ),
+        (
+            &[
+                "plan",
+                "worlds/paper.toml",
+                "--qos-confidence",
+                "0.9",
+                "--qos-trials",
+                "0",
+            ],
+            "error: <command line>: --qos-trials: 0 verification episodes certify nothing: \
+             give at least 1\n"
+                .to_string(),
+        ),
+    ];
+    for (args, want) in cases {
+        let (code, _, err) = irsbot(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err, want, "{args:?}");
+    }
+    assert!(!std::path::Path::new(sweep_out).exists());
+    // The trials it names certify it: the plan runs and reports them.
+    let (code, out, err) = irsbot(&[
+        "plan",
+        "worlds/paper.toml",
+        "--qos-confidence",
+        "0.998",
+        "--qos-trials",
+        "1497",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["qos_trials"], 1497, "{v}");
+}

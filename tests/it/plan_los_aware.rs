@@ -260,7 +260,8 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     // The chance model on the time integral (64 points per slot, the planner's pool) meets
     // the z-score of the verification's P′ = verified_confidence(0.95): the sampled
     // constraint alone falls short of it here, so P′ was raised and the plan re-solved.
-    let target = irsbot::internals::qos::verified_confidence(0.95);
+    let target =
+        irsbot::internals::qos::verified_confidence(0.95, 1000).expect("1000 trials certify 0.95");
     let nodes = irsbot::internals::plan::promise::integration_nodes(
         &problem.env,
         &qp.plan.waypoints,

@@ -88,10 +88,10 @@ fn binomial_tail_and_the_verified_confidence() {
     assert_eq!(binomial_tail(5, 0, 0.3), 1.0);
     assert_eq!(binomial_tail(5, 6, 0.3), 0.0);
     let k_star = (0..=1000)
-        .find(|&k| wilson_lower_bound(k, 1000, 0.95) >= 0.95)
+        .find(|&k| clopper_pearson_lower_bound(k, 1000, 0.95) >= 0.95)
         .expect("reachable");
     assert_eq!(k_star, 962);
-    let p = irsbot::internals::qos::verified_confidence(0.95);
+    let p = irsbot::internals::qos::verified_confidence(0.95, 1000).expect("certifiable");
     assert!(
         binomial_tail(1000, k_star, p) >= irsbot::internals::qos::VERIFY_POWER,
         "{p}"
@@ -100,7 +100,52 @@ fn binomial_tail_and_the_verified_confidence() {
         binomial_tail(1000, k_star, p - 0.0005) < irsbot::internals::qos::VERIFY_POWER,
         "{p}"
     );
-    assert!(p > irsbot::internals::qos::planning_confidence(0.95));
+    assert!(p > irsbot::internals::qos::planning_confidence(0.95, 1000).unwrap());
+}
+
+/// No silent clamp (issue 19 §5): n trials certify P exactly when n of n successes do,
+/// 0.05^(1/n) ≥ P, so the fewest trials are ⌈ln 0.05 / ln P⌉ (59 for 0.95, 1497 for 0.998,
+/// 29 956 for 0.9999), checked on both sides of the edge; past it the calibrations refuse P
+/// with that count, and just inside it (k* = n) they still give a P′ below 1 that reaches
+/// k* with the asked probability (exactly where the 0.0005 grid has none below 1), not a
+/// grid's end.
+#[test]
+fn a_confidence_the_trials_cannot_certify_is_refused_with_the_trials_it_needs() {
+    use irsbot::internals::qos::{check_certifiable, planning_confidence, verified_confidence};
+    use irsbot::internals::stats::clopper_pearson_trials_needed;
+    for (p, want) in [(0.95, 59u64), (0.998, 1497), (0.9999, 29_956), (0.5, 5)] {
+        let n = clopper_pearson_trials_needed(p, 0.95);
+        assert_eq!(n, want, "P = {p}");
+        let n = usize::try_from(n).unwrap();
+        assert!(clopper_pearson_lower_bound(n, n, 0.95) >= p);
+        assert!(clopper_pearson_lower_bound(n - 1, n - 1, 0.95) < p);
+        assert!(check_certifiable(p, n).is_ok());
+        let e = check_certifiable(p, n - 1).unwrap_err();
+        assert_eq!((e.trials, e.needed), (n - 1, want));
+        assert!(verified_confidence(p, n - 1).is_err());
+        assert!(planning_confidence(p, n - 1).is_err());
+    }
+    let edge = 0.05f64.powf(1.0 / 1000.0); // 0.997009…: certified only by 1000 of 1000
+    let e = check_certifiable(edge + 1e-6, 1000).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        format!(
+            "P = {} cannot be certified by 1000 verification trials: even 1000 of 1000 \
+             successes give a one-sided 95% Clopper–Pearson lower bound of 0.997009; it needs \
+             at least 1001 trials (--qos-trials 1001)",
+            edge + 1e-6
+        )
+    );
+    let p = verified_confidence(edge, 1000).unwrap();
+    // k* = 1000: P′^1000 ≥ 0.9, P′ = 0.9^(1/1000) = 0.999894644… to the last bits.
+    assert!(p < 1.0 && binomial_tail(1000, 1000, p) >= 0.9, "{p}");
+    assert!((p - 0.9f64.powf(1e-3)).abs() < 1e-12, "{p}");
+    // The re-solves' calibration asks k* with probability ½ there: 0.5^(1/1000) = 0.999307
+    // lies between grid points, so the grid's 0.9995 (0.9995^1000 = 0.606; 0.999 gives 0.368).
+    let half = planning_confidence(edge, 1000).unwrap();
+    assert_eq!(half, 0.9995);
+    assert!(binomial_tail(1000, 1000, half) >= 0.5);
+    assert!(binomial_tail(1000, 1000, half - 0.0005) < 0.5);
 }
 
 #[test]

@@ -304,7 +304,7 @@ where
     chart
         .draw_series(met.iter().map(|&p| TriangleMarker::new(p, 7, red.filled())))?
         .label(format!(
-            "largest r_min met with P ≥ {:.0}% (95% lower bound over the seeds, closed loop)",
+            "largest r_min met with P ≥ {:.0}% (95% Clopper–Pearson lower bound over the seeds, closed loop)",
             100.0 * confidence
         ))
         .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, red.filled()));
