@@ -1,8 +1,16 @@
 //! [`plan_with_qos`]: the margin δ of the planner's internal target r_min + δ, found by
 //! bisection, for `--qos map` and for a confidence with the paper's promise.
+//!
+//! A confidence P with the paper's promise is judged like the LOS-aware plan: the bisection
+//! tunes the margin until the estimate over its own pool reaches P′ = [`verified_confidence`]
+//! of P (the probability at which the verification's trials certify P with power 0.9), and
+//! the plan it returns is then verified on independent draws
+//! ([`verify_chance`], [`VERIFY_SEED`]) along the path the robot drives (the blended
+//! reference of the problem), the QoS holding only when the Clopper–Pearson bound reaches P.
 
 use super::chance::plan_chance_constrained;
 use super::estimate::{mean_rate_integral_with_pool, success_fraction};
+use super::verify::{verified_confidence, verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES};
 use super::{QosMode, QosOptions, QosPlan};
 use crate::plan::{plan, Plan, PlanOptions, PlanStatus, Problem, Promise};
 use crate::radio::{fading_pool, FadingStats};
@@ -16,7 +24,8 @@ use crate::radio::{fading_pool, FadingStats};
 /// `q.tolerance_bps`, and the plan of the smallest passing δ is returned. If the planner
 /// reports infeasible first, the bracket between the last feasible margin and the first
 /// infeasible one is bisected for a passing plan; if none passes, the QoS is unattainable and
-/// the closest feasible plan is returned marked infeasible. Deterministic.
+/// the closest feasible plan is returned marked infeasible. With a confidence the returned
+/// plan is then verified (module docs). Deterministic.
 pub fn plan_with_qos(
     problem: &Problem,
     promise: impl Into<Promise>,
@@ -27,6 +36,68 @@ pub fn plan_with_qos(
     if let (Some(pc), true) = (q.confidence, promise.is_los_aware()) {
         return plan_chance_constrained(problem, &promise, opts, q, pc);
     }
+    let mut qp = search_margin(problem, promise, opts, q);
+    if let Some(pc) = q.confidence {
+        verify_margin_plan(problem, promise, q, pc.get(), &mut qp);
+    }
+    qp
+}
+
+/// The target the margin search tunes a confidence P to: P′ = [`verified_confidence`] of P
+/// for `q.trials` trials, or P itself where they cannot certify P (the verification then
+/// says so).
+fn tuned_for(q: &QosOptions, p: f64) -> (f64, Option<super::Uncertifiable>) {
+    match verified_confidence(p, q.trials) {
+        Ok(x) => (x, None),
+        Err(e) => (p, Some(e)),
+    }
+}
+
+/// Verifies the margin search's plan `qp` for confidence `p` on `q.trials` fading draws
+/// independent of the search's pool, along the problem's driven reference (the blended one
+/// unless `sim.blend_s` is 0), and states the verdict in its message.
+fn verify_margin_plan(
+    problem: &Problem,
+    promise: Promise,
+    q: &QosOptions,
+    p: f64,
+    qp: &mut QosPlan,
+) {
+    if qp.plan.waypoints.is_empty() {
+        return;
+    }
+    let (planned_for, refused) = tuned_for(q, p);
+    let driven = promise.on_reference(problem.reference_blend);
+    let v = verify_chance(
+        problem,
+        &driven,
+        &qp.plan.waypoints,
+        q.trials,
+        VERIFY_SEED,
+        planned_for,
+    );
+    qp.plan.message = format!(
+        "{} (verified: {} of {} independent episodes along the driven path, \
+         {VERIFY_SUBSAMPLES} points per slot, met r_min, 95% Clopper-Pearson lower bound {:.4} \
+         {} P = {p}; margin tuned to a pool estimate ≥ {planned_for:.4}{})",
+        qp.plan.message,
+        v.successes,
+        v.trials,
+        v.lower_bound,
+        if v.lower_bound >= p { "≥" } else { "<" },
+        refused.map(|e| format!("; {e}")).unwrap_or_default()
+    );
+    qp.verification = Some(v);
+}
+
+/// The margin search of [`plan_with_qos`] (everything but the chance-constrained plan and the
+/// verification).
+fn search_margin(
+    problem: &Problem,
+    promise: Promise,
+    opts: &PlanOptions,
+    q: &QosOptions,
+) -> QosPlan {
     let mut search = MarginSearch::new(problem, promise, opts, q);
     let first = search.attempt(0.0);
     if first.held || !first.plan.feasible() || q.is_model() {
@@ -138,7 +209,7 @@ impl<'a> MarginSearch<'a> {
         if let Some(pc) = q.confidence {
             let f = success_fraction(env, &p.waypoints, r_min, &self.pool, q.episodes, q.seed);
             frac = Some(f);
-            ok &= f >= pc.get();
+            ok &= f >= tuned_for(q, pc.get()).0;
         }
         Attempt {
             delta,

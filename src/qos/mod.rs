@@ -12,10 +12,11 @@
 //!   (1/K)·Σ_k E[B·log2(1 + SNR*(q_k))] (the time average along the planned segments of the
 //!   per-point mean rate; exact LOS per point).
 //! - [`QosOptions::confidence`] = P: r_min met in at least a fraction P of episodes.
-//!   With the LOS-aware promise the plan carries a chance constraint and is verified on
-//!   independent draws (`chance`, `verify`); with the paper's promise, the fraction is
-//!   estimated by Monte Carlo over fresh per-slot fading along the planned segments (no
-//!   physics; the tracking error is ignored).
+//!   With the LOS-aware promise the plan carries a chance constraint (`chance`); with the
+//!   paper's promise the margin bisection tunes the plan on a Monte Carlo estimate over the
+//!   search's pool along the planned segments. Either plan is then verified on independent
+//!   draws along the path the robot drives (`verify`), and the QoS holds only when the
+//!   one-sided 95% Clopper–Pearson bound of the verification reaches P.
 //!
 //! Where no chance constraint is used, [`crate::plan::plan`] is wrapped without change: the
 //! planner's internal target is raised to r_min + δ, and the margin δ is found by bisection
@@ -141,8 +142,8 @@ pub struct QosPlan {
     pub mean_rate_bps: f64,
     /// Estimated fraction of episodes meeting r_min (Monte Carlo, when computed).
     pub success_estimate: Option<f64>,
-    /// The verification of a chance-constrained plan on fading draws independent of the
-    /// planner's pool (LOS-aware `--qos-confidence`; [`verify_chance`]).
+    /// The verification of a `--qos-confidence` plan on fading draws independent of the
+    /// planner's pool, along the path the robot drives ([`verify_chance`]; both rate models).
     pub verification: Option<ChanceVerification>,
     /// Plans computed.
     pub plans_computed: usize,
@@ -152,14 +153,15 @@ pub struct QosPlan {
 
 impl QosPlan {
     /// Whether the QoS holds for the returned plan: the plan is feasible (the margin search
-    /// marks its plan infeasible when no margin meets the QoS) and, for a chance-constrained
-    /// plan, its [`verification`](QosPlan::verification)'s Clopper–Pearson lower bound is at
-    /// least P.
+    /// marks its plan infeasible when no margin meets the QoS) and, where a confidence P was
+    /// asked, its [`verification`](QosPlan::verification)'s Clopper–Pearson lower bound is at
+    /// least P (a confidence's plan without a verification does not hold).
     pub fn qos_held(&self) -> bool {
         self.plan.feasible()
             && match (&self.verification, self.confidence) {
                 (Some(v), Some(p)) => v.lower_bound >= p.get(),
-                _ => true,
+                (None, Some(_)) => false,
+                (_, None) => true,
             }
     }
 }

@@ -153,3 +153,68 @@ fn an_infeasible_bracket_without_a_pass_gives_an_infeasible_plan() {
     let up = STEP_BPS * f64::from(1u32 << j);
     assert!(!plain(up).feasible(), "r_min + {up} bit/s");
 }
+
+/// The paper model's `--qos-confidence` judged like the LOS-aware plan (issue 19 §6): the
+/// margin is tuned until the search's own pool estimate reaches P′ = verified_confidence(P)
+/// (0.969 for 0.95 and 1000 trials), and the plan is then verified on 1000 draws independent
+/// of that pool along the blended reference the robot drives (the count is exactly that of
+/// `verify_chance` there, with its own seed); the QoS holds only when the Clopper–Pearson
+/// bound of that count reaches P. With 50 trials 0.95 cannot be certified (50 of 50 give
+/// 0.05^(1/50) = 0.9418): the plan is still made, but it does not hold and says why.
+#[test]
+fn the_paper_models_confidence_is_verified_on_independent_draws_along_the_driven_path() {
+    use irsbot::internals::plan::Promise;
+    use irsbot::internals::qos::{verified_confidence, verify_chance, VERIFY_SEED};
+    use irsbot::internals::stats::{clopper_pearson_lower_bound, Confidence};
+    let w = World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml"))
+        .unwrap()
+        .with_overrides(&Overrides {
+            irs_elements: Some(64),
+            rate_min_gbps: Some(1.5),
+            ..Default::default()
+        })
+        .unwrap();
+    let opts = PlanOptions::paper();
+    let radio = RadioStage::build_for(&w, RateModelKind::Paper, false);
+    let asked = |trials: usize| QosOptions {
+        confidence: Some(Confidence::new(0.95).unwrap()),
+        trials,
+        ..QosOptions::default()
+    };
+    let stage = PlanStage::build(&w, &radio, &opts, &asked(1000));
+    let q = &stage.qos_plan;
+    assert!(q.plan.feasible(), "{}", q.plan.message);
+    let v = q.verification.expect("verified");
+    let p_prime = verified_confidence(0.95, 1000).unwrap();
+    assert_eq!(v.planned_for, p_prime);
+    assert!(q.success_estimate.unwrap() >= p_prime);
+    let problem = &stage.problem;
+    assert!(problem.reference_blend.is_some());
+    let driven = Promise::los_aware_for(problem);
+    let again = verify_chance(
+        problem,
+        &driven,
+        &q.plan.waypoints,
+        1000,
+        VERIFY_SEED,
+        p_prime,
+    );
+    assert_eq!((v.trials, v.successes), (again.trials, again.successes));
+    assert_eq!(
+        v.lower_bound,
+        clopper_pearson_lower_bound(v.successes, 1000, 0.95)
+    );
+    assert_eq!(q.qos_held(), v.lower_bound >= 0.95);
+    assert!(q.qos_held(), "{v:?}");
+
+    let few = PlanStage::build(&w, &radio, &opts, &asked(50)).qos_plan;
+    let v = few.verification.expect("verified");
+    assert_eq!(v.trials, 50);
+    assert!(v.lower_bound <= 0.05f64.powf(1.0 / 50.0) && v.lower_bound < 0.95);
+    assert!(!few.qos_held());
+    assert!(
+        few.plan.message.contains("it needs at least 59 trials"),
+        "{}",
+        few.plan.message
+    );
+}
