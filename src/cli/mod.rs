@@ -237,7 +237,7 @@ pub struct ReplanArgs {
     #[arg(long, value_enum, default_value_t = ReplanArg::Off)]
     pub replan: ReplanArg,
     /// The probability the re-solves keep for the remaining slots (default: the plan's
-    /// --qos-confidence); with `--replan shortfall` and no --qos-confidence, a plan on the mean
+    /// --qos-confidence); with `--replan shortfall` and `--qos-confidence off`, a plan on the mean
     /// repaired with a margin only where it falls short.
     #[arg(long, allow_hyphen_values = true)]
     pub replan_confidence: Option<f64>,
@@ -250,7 +250,7 @@ impl ReplanArgs {
         planner: &PlannerArgs,
     ) -> Result<irsbot::pipeline::ReplanPolicy, CliError> {
         if let Some(x) = self.replan_confidence {
-            if planner.rate_model == RateModelArg::Paper {
+            if planner.rate_model() == RateModelArg::Paper {
                 return Err(usage(
                     "--replan-confidence",
                     "needs the LOS-aware rate model (the chance constraint); with \
@@ -308,17 +308,53 @@ pub struct PlannerArgs {
     /// mean-rate map).
     #[arg(long, value_enum, default_value_t = QosArg::Model)]
     pub qos: QosArg,
-    /// Also require that a fraction P of episodes meets r_min, certified by a one-sided 95%
-    /// Clopper–Pearson bound over --qos-trials independent verification episodes (docs/qos.md).
-    #[arg(long, allow_hyphen_values = true)]
-    pub qos_confidence: Option<f64>,
+    /// The fraction P of episodes that must meet r_min, certified by a one-sided 95%
+    /// Clopper–Pearson bound over --qos-trials independent verification episodes (docs/qos.md);
+    /// `off` plans on the mean alone (no probability is promised).
+    #[arg(long, allow_hyphen_values = true, default_value = DEFAULT_QOS_CONFIDENCE)]
+    pub qos_confidence: String,
+    /// The paper's planner as published: --rate-model paper --starts paper --energy-model paper
+    /// --qos-confidence off (its fitted model, its start rule, eq. en_mot, r_min on the mean).
+    #[arg(long, conflicts_with_all = ["rate_model", "starts", "energy_model", "qos_confidence"])]
+    pub paper: bool,
     /// Verification episodes of a --qos-confidence plan (default 1000); a P they cannot
     /// certify (P above 0.05^(1/N)) is refused with the number needed.
     #[arg(long, default_value_t = irsbot::internals::qos::VERIFY_TRIALS)]
     pub qos_trials: usize,
 }
 
+/// The QoS target of `plan`, `run`, `sweep` and `figures` when no `--qos-confidence` is given:
+/// a plan certified to meet r_min in at least 95% of episodes.
+pub const DEFAULT_QOS_CONFIDENCE: &str = "0.95";
+
 impl PlannerArgs {
+    /// The rate model in force (`--paper` sets the paper's).
+    pub fn rate_model(&self) -> RateModelArg {
+        if self.paper {
+            RateModelArg::Paper
+        } else {
+            self.rate_model
+        }
+    }
+
+    /// `--qos-confidence`: a probability strictly between 0 and 1, or `off` (also with
+    /// `--paper`) for a plan on the mean alone.
+    pub fn qos_confidence(&self) -> Result<Option<irsbot::internals::stats::Confidence>, CliError> {
+        let text = self.qos_confidence.trim();
+        if self.paper || text.eq_ignore_ascii_case("off") {
+            return Ok(None);
+        }
+        let p: f64 = text.parse().map_err(|_| {
+            usage(
+                "--qos-confidence",
+                format!("expected a probability strictly between 0 and 1, or `off`, got {text:?}"),
+            )
+        })?;
+        irsbot::internals::stats::Confidence::new(p)
+            .map(Some)
+            .map_err(|e| usage("--qos-confidence", e))
+    }
+
     /// The planner options.
     pub fn plan_options(&self) -> irsbot::internals::plan::PlanOptions {
         irsbot::internals::plan::PlanOptions {
@@ -326,15 +362,23 @@ impl PlannerArgs {
                 ObstaclesArg::Segments => irsbot::internals::plan::ObstacleMode::Segments,
                 ObstaclesArg::Waypoints => irsbot::internals::plan::ObstacleMode::Waypoints,
             },
-            rate_model: match self.rate_model {
+            rate_model: match self.rate_model() {
                 RateModelArg::Paper => irsbot::internals::rate_model::RateModelKind::Paper,
                 RateModelArg::LosAware => irsbot::internals::rate_model::RateModelKind::LosAware,
             },
-            starts: match self.starts {
+            starts: match if self.paper {
+                StartsArg::Paper
+            } else {
+                self.starts
+            } {
                 StartsArg::Multi => irsbot::internals::plan::Starts::Multi,
                 StartsArg::Paper => irsbot::internals::plan::Starts::Paper,
             },
-            energy_model: match self.energy_model {
+            energy_model: match if self.paper {
+                EnergyModelArg::Paper
+            } else {
+                self.energy_model
+            } {
                 EnergyModelArg::Drive => irsbot::internals::plan::EnergyModelKind::Drive,
                 EnergyModelArg::Paper => irsbot::internals::plan::EnergyModelKind::Paper,
             },
@@ -345,11 +389,7 @@ impl PlannerArgs {
     /// The QoS options; `--qos-confidence` must be a probability strictly between 0 and 1
     /// that `--qos-trials` (at least 1) verification episodes can certify.
     pub fn qos_options(&self) -> Result<irsbot::internals::qos::QosOptions, CliError> {
-        let confidence = self
-            .qos_confidence
-            .map(irsbot::internals::stats::Confidence::new)
-            .transpose()
-            .map_err(|e| usage("--qos-confidence", e))?;
+        let confidence = self.qos_confidence()?;
         if self.qos_trials == 0 {
             return Err(usage(
                 "--qos-trials",

@@ -291,6 +291,10 @@ impl PlanReport<'_> {
             p.status
         );
         println!("  why         {}", p.message);
+        println!(
+            "  promise     {}",
+            self.stage.qos_plan.promise(w.mission.rate_min_bps)
+        );
         if let (Some(first), Some(map_rate)) = (p.iterations.first(), initial_map_rate) {
             println!(
                 "  initial     energy {:.2} J, average rate {:.4} Gbit/s by the model, {:.4} Gbit/s on the exact map",

@@ -137,6 +137,7 @@ fn write_setup(s: &mut String, world: &World, run: &Run) {
         initial,
         p.message
     );
+    let _ = writeln!(s, "promise     {}", run.summary().plan.qos_promise);
 }
 
 /// No episode: the plan met r_min by no path.

@@ -112,6 +112,24 @@ pub struct PlanSummary {
     /// RMS error of the fitted model against the exact map (dB; `None` when the plan did not
     /// use a fitted model).
     pub fit_rms_db: Option<f64>,
+    /// What the plan promised and with what certainty, for a person
+    /// ([`QosPlan::promise`](crate::internals::qos::QosPlan::promise)).
+    #[serde(default)]
+    pub qos_promise: String,
+    /// True when the QoS asked holds for the plan: feasible and, with a confidence P, its
+    /// verification's Clopper–Pearson lower bound ≥ P
+    /// ([`QosPlan::qos_held`](crate::internals::qos::QosPlan::qos_held)).
+    #[serde(default)]
+    pub qos_held: bool,
+    /// Verification episodes of a confidence plan that met r_min (`None` without one).
+    #[serde(default)]
+    pub qos_verified_successes: Option<usize>,
+    /// Verification episodes run (`None` without a confidence).
+    #[serde(default)]
+    pub qos_verified_trials: Option<usize>,
+    /// Their one-sided 95% Clopper–Pearson lower bound of the success probability.
+    #[serde(default)]
+    pub qos_verified_lower_bound: Option<f64>,
 }
 
 /// The replans of the episode (`None` when it was skipped). A flattened part of [`EpisodeSummary`].
@@ -297,6 +315,11 @@ impl EpisodeSummary {
                     RateModelKind::Paper => radio.fit.as_ref().map(|f| f.rms_db),
                     RateModelKind::LosAware => None,
                 },
+                qos_promise: qp.promise(world.mission.rate_min_bps),
+                qos_held: qp.qos_held(),
+                qos_verified_successes: qp.verification.map(|v| v.successes),
+                qos_verified_trials: qp.verification.map(|v| v.trials),
+                qos_verified_lower_bound: qp.verification.map(|v| v.lower_bound),
             },
             episode_skipped: true,
             energy_planned_j: p.energy_j,

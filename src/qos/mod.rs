@@ -164,4 +164,39 @@ impl QosPlan {
                 (_, None) => true,
             }
     }
+
+    /// What the plan promises, and with what certainty, in one sentence: the probability
+    /// asked and what the verification proved of it, or that only the mean was planned on.
+    pub fn promise(&self, rate_min_bps: f64) -> String {
+        let r = rate_min_bps / 1e9;
+        if !self.plan.feasible() {
+            return format!(
+                "nothing: no plan meets r_min = {r:.3} Gbit/s ({})",
+                self.qos
+            );
+        }
+        match (self.confidence, &self.verification) {
+            (None, _) => format!(
+                "r_min = {r:.3} Gbit/s on the mean rate ({}); no probability is promised \
+                 (--qos-confidence P asks for one)",
+                self.qos
+            ),
+            (Some(p), None) => format!(
+                "r_min = {r:.3} Gbit/s in {:.1}% of episodes asked, NOT CERTIFIED: no verification ran",
+                100.0 * p.get()
+            ),
+            (Some(p), Some(v)) => format!(
+                "r_min = {r:.3} Gbit/s in ≥ {:.1}% of episodes: {} — {} of {} independent \
+                 verification episodes along the driven path met it, one-sided 95% \
+                 Clopper–Pearson lower bound {:.4} {} {}",
+                100.0 * p.get(),
+                if self.qos_held() { "certified" } else { "NOT CERTIFIED" },
+                v.successes,
+                v.trials,
+                v.lower_bound,
+                if v.lower_bound >= p.get() { "≥" } else { "<" },
+                p.get()
+            ),
+        }
+    }
 }

@@ -40,6 +40,14 @@ const BAD_FLAGS: &[&[&str]] = &[
     &["plan", "worlds/paper.toml", "--rmin-gbps", "-1"],
     &["plan", "worlds/paper.toml", "--obstacles", "corners"],
     &["plan", "worlds/paper.toml", "--qos-confidence", "0.998"],
+    &["plan", "worlds/paper.toml", "--qos-confidence", "often"],
+    &[
+        "plan",
+        "worlds/paper.toml",
+        "--paper",
+        "--rate-model",
+        "los-aware",
+    ],
     &[
         "plan",
         "worlds/paper.toml",

@@ -181,3 +181,56 @@ fn an_uncertifiable_confidence_is_refused_with_the_trials_it_needs() {
     let v: serde_json::Value = serde_json::from_str(&out).expect("json");
     assert_eq!(v["qos_trials"], 1497, "{v}");
 }
+
+/// The plan JSON without its wall-clock keys.
+fn plan_without_timings(args: &[&str]) -> serde_json::Value {
+    let (code, out, err) = irsbot(args);
+    assert_eq!(code, 0, "{err}");
+    let mut v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
+    v.as_object_mut()
+        .expect("an object")
+        .retain(|k, _| !k.ends_with("_ms"));
+    if let Some(its) = v["iterations"].as_array_mut() {
+        for it in its {
+            it.as_object_mut().expect("an object").remove("solve_ms");
+        }
+    }
+    v
+}
+
+#[test]
+fn the_default_promise_is_certified_and_the_mean_and_the_papers_planner_are_one_flag_away() {
+    // The default: a chance-constrained plan whose verification certifies 0.95.
+    let default = plan_without_timings(&["plan", "worlds/paper.toml", "--json"]);
+    assert_eq!(default["qos"], "model+p0.95");
+    assert_eq!(default["qos_held"], true);
+    assert!(default["qos_success_lower_bound"].as_f64().unwrap() >= 0.95);
+    // `--qos-confidence off`: the plan on the mean alone, which promises no probability.
+    let mean = plan_without_timings(&[
+        "plan",
+        "worlds/paper.toml",
+        "--json",
+        "--qos-confidence",
+        "off",
+    ]);
+    assert_eq!(mean["qos"], "model");
+    assert!(mean["qos_success_lower_bound"].is_null());
+    assert!(mean["energy_j"].as_f64() < default["energy_j"].as_f64());
+    // `--paper` is the paper's planner: the three model flags and the mean promise.
+    let paper = plan_without_timings(&["plan", "worlds/paper.toml", "--json", "--paper"]);
+    let spelled = plan_without_timings(&[
+        "plan",
+        "worlds/paper.toml",
+        "--json",
+        "--rate-model",
+        "paper",
+        "--starts",
+        "paper",
+        "--energy-model",
+        "paper",
+        "--qos-confidence",
+        "off",
+    ]);
+    assert_eq!(paper, spelled);
+    assert_eq!(paper["rate_model"], "paper");
+}

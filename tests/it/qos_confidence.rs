@@ -68,7 +68,7 @@ fn binom_cdf(n: usize, p: f64, k: usize) -> f64 {
 #[test]
 fn confidence_mode_meets_r_min_in_real_episodes_and_model_mode_does_not() {
     let d = dir("conf");
-    let (met_model, e_model) = sweep(&d.join("model.jsonl"), &[]);
+    let (met_model, e_model) = sweep(&d.join("model.jsonl"), &["--qos-confidence", "off"]);
     let (met_conf, e_conf) = sweep(&d.join("conf.jsonl"), &["--qos-confidence", "0.9"]);
     // The largest success count k that a true success probability of 0.9 reaches with
     // probability ≥ 99%: P(X ≤ k − 1) ≤ 1% (k = 8 of 12).

@@ -42,6 +42,12 @@ fn plan_json(args: &[&str]) -> Value {
             "paper",
         ])
         .args(args)
+        // The mean-only plan unless the case asks for a confidence (the CLI's default is 0.95).
+        .args(if args.contains(&"--qos-confidence") {
+            &[][..]
+        } else {
+            &["--qos-confidence", "off"][..]
+        })
         .output()
         .expect("runs irsbot");
     assert!(

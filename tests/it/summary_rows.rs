@@ -85,7 +85,7 @@ fn rows_of_an_older_version_read_back_with_the_newer_fields_defaulted() {
             let neutral = v.is_null()
                 || v.as_f64() == Some(0.0)
                 || v.as_bool() == Some(false)
-                || ["paper", "off"].contains(&v.as_str().unwrap_or("-"));
+                || ["paper", "off", ""].contains(&v.as_str().unwrap_or("-"));
             assert!(neutral, "{k} = {v} for a row that did not record it");
         }
     }
