@@ -346,6 +346,16 @@ pub fn simulate(
     } else {
         let scene = PhysicsScene::new(world, world.robot.start_m);
         rec.write_scene(world, scene.polygons());
+        // No episode: the robot stands at its start, facing the best path's first move, so
+        // its entity (in the frame `robot`) has a transform.
+        let start = world.robot.start_m;
+        let heading = p
+            .waypoints
+            .iter()
+            .map(|q| *q - start)
+            .find(|d| d.norm() > 1e-3)
+            .map_or(0.0, |d| d.y.atan2(d.x));
+        rec.write_robot_at_rest(start, heading);
         summary.recording = Some(path.display().to_string());
         None
     };

@@ -108,6 +108,9 @@ pub struct Recorder {
     events: Channel<Log>,
     telemetry: Arc<RawChannel>,
     slots: Arc<RawChannel>,
+    slots_table: Arc<RawChannel>,
+    /// The rows of `/slots_planned_vs_realised` so far.
+    slot_rows: Vec<topics::SlotRow>,
     env: Option<RadioEnv>,
     rate_min_bps: f64,
     messages: usize,
@@ -152,6 +155,12 @@ impl Recorder {
         .map_err(mcap_err)?;
         let slots = json_channel(topics::SLOTS, "irsbot.Slot", json_schema_of::<SlotSample>())
             .map_err(mcap_err)?;
+        let slots_table = json_channel(
+            topics::SLOTS_TABLE,
+            "irsbot.SlotTable",
+            json_schema_of::<topics::SlotTable>(),
+        )
+        .map_err(mcap_err)?;
         Ok(Recorder {
             scene: ctx.channel_builder(topics::SCENE).build(),
             radio_map: ctx.channel_builder(topics::RADIO_MAP).build(),
@@ -166,6 +175,8 @@ impl Recorder {
             events: ctx.channel_builder(topics::EVENTS).build(),
             telemetry,
             slots,
+            slots_table,
+            slot_rows: Vec::new(),
             _ctx: ctx,
             handle: Some(handle),
             tmp,
@@ -262,12 +273,14 @@ impl Recorder {
         Ok(self.target.clone())
     }
 
+    /// Logs `value` as JSON at `t_s` on `/telemetry` (`ch` 0), `/slots` (1) or
+    /// `/slots_planned_vs_realised` (2).
     fn json(&mut self, ch: usize, t_s: f64, value: &impl serde::Serialize) {
         if let Ok(bytes) = serde_json::to_vec(value) {
-            let c = if ch == 0 {
-                &self.telemetry
-            } else {
-                &self.slots
+            let c = match ch {
+                0 => &self.telemetry,
+                1 => &self.slots,
+                _ => &self.slots_table,
             };
             c.log_with_meta(
                 &bytes,

@@ -10,9 +10,11 @@ impl Recorder {
             return;
         }
         let mut e = entity("trajectory", t_s);
-        let z = self.env.as_ref().map_or(0.05, |env| 0.1 * env.z_r);
+        // Under the plan (drawn at 0.1·z_r, 0.07 m wide) and thinner, so the plan stays
+        // visible where the robot followed it; white, not the robot's cyan.
+        let z = self.env.as_ref().map_or(0.025, |env| 0.05 * env.z_r);
         e.lines
-            .push(polyline(&self.path, z, 0.05, rgba(0.1, 0.85, 1.0, 0.95)));
+            .push(polyline(&self.path, z, 0.035, rgba(1.0, 1.0, 1.0, 0.8)));
         self.trajectory.log_with_time(
             &SceneUpdate {
                 deletions: Vec::new(),
@@ -22,6 +24,42 @@ impl Recorder {
         );
         self.path_sent_s = t_s;
         self.messages += 1;
+    }
+}
+
+impl Recorder {
+    /// The robot standing at `at` with heading `heading_rad` at t = 0 (`/tf` world→robot and
+    /// `/robot/pose`), for a recording without an episode (an infeasible plan): the robot
+    /// entity of `/scene` lives in the frame `robot`, which then has its transform.
+    pub fn write_robot_at_rest(&mut self, at: Vec2, heading_rad: f64) {
+        self.write_robot_pose(0.0, at, heading_rad);
+    }
+
+    fn write_robot_pose(&mut self, t_s: f64, at: Vec2, heading_rad: f64) {
+        let ns = time_ns(t_s);
+        self.tf.log_with_time(
+            &FrameTransform {
+                timestamp: stamp(t_s),
+                parent_frame_id: "world".into(),
+                child_frame_id: "robot".into(),
+                translation: Some(Vector3 {
+                    x: at.x,
+                    y: at.y,
+                    z: 0.0,
+                }),
+                rotation: pose_xyz_yaw(0.0, 0.0, 0.0, heading_rad).and_then(|p| p.orientation),
+            },
+            ns,
+        );
+        self.pose.log_with_time(
+            &PoseInFrame {
+                timestamp: stamp(t_s),
+                frame_id: "world".into(),
+                pose: pose_xyz_yaw(at.x, at.y, 0.0, heading_rad),
+            },
+            ns,
+        );
+        self.messages += 2;
     }
 }
 
@@ -89,28 +127,7 @@ impl<R: ReplanEvent> EpisodeObserver<R> for Recorder {
 
     fn telemetry(&mut self, t: &Telemetry) {
         let ns = time_ns(t.t_s);
-        self.tf.log_with_time(
-            &FrameTransform {
-                timestamp: stamp(t.t_s),
-                parent_frame_id: "world".into(),
-                child_frame_id: "robot".into(),
-                translation: Some(Vector3 {
-                    x: t.x_m,
-                    y: t.y_m,
-                    z: 0.0,
-                }),
-                rotation: pose_xyz_yaw(0.0, 0.0, 0.0, t.heading_rad).and_then(|p| p.orientation),
-            },
-            ns,
-        );
-        self.pose.log_with_time(
-            &PoseInFrame {
-                timestamp: stamp(t.t_s),
-                frame_id: "world".into(),
-                pose: pose_xyz_yaw(t.x_m, t.y_m, 0.0, t.heading_rad),
-            },
-            ns,
-        );
+        self.write_robot_pose(t.t_s, Vec2::new(t.x_m, t.y_m), t.heading_rad);
         self.reference.log_with_time(
             &PoseInFrame {
                 timestamp: stamp(t.t_s),
@@ -155,12 +172,17 @@ impl<R: ReplanEvent> EpisodeObserver<R> for Recorder {
             );
             self.messages += 1;
         }
-        self.messages += 2;
         self.json(0, t.t_s, t);
     }
 
     fn slot(&mut self, s: &SlotSample) {
         self.json(1, s.t_s, s);
+        self.slot_rows
+            .push(topics::SlotRow::of(s, self.rate_min_bps));
+        let table = topics::SlotTable {
+            slots: self.slot_rows.clone(),
+        };
+        self.json(2, s.t_s, &table);
         if s.rate_bps < self.rate_min_bps {
             self.event(
                 s.t_s,

@@ -84,11 +84,12 @@ impl Recorder {
         );
         self.radio_map.log_with_time(&snr, 0u64);
         // LOS class as RGBA bytes in the figures' colours (Foxglove's "rgba-fields" mode) and
-        // the class number itself, UINT8 each.
+        // the class number itself, UINT8 each. Opaque: shown, it covers the radio map under it
+        // instead of mixing the two colour scales.
         let mut data = Vec::with_capacity(map.len() * 5);
         for &c in &map.class {
             let (r, g, b) = c.rgb();
-            data.extend_from_slice(&[r, g, b, 150, c as u8]);
+            data.extend_from_slice(&[r, g, b, 255, c as u8]);
         }
         let los = grid(
             topics::LOS_MAP_Z_M,

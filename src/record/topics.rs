@@ -18,6 +18,11 @@ pub const LINKS: &str = "/links";
 pub const TELEMETRY: &str = "/telemetry";
 /// Slot samples (JSON).
 pub const SLOTS: &str = "/slots";
+/// Every slot so far, one row each, rounded for reading (JSON [`SlotTable`]), re-sent at
+/// every slot instant: the Table panel shows the latest message, so this is the whole episode
+/// up to the time shown. The topic's name is the Table panel's title (its toolbar shows the
+/// message path, not a title).
+pub const SLOTS_TABLE: &str = "/slots_planned_vs_realised";
 /// Events (foxglove.Log).
 pub const EVENTS: &str = "/events";
 /// Every SCO iterate (foxglove.SceneUpdate; the last one is the plan), on a topic of its own.
@@ -45,6 +50,64 @@ pub const SHADOW_Z_M: f64 = 0.002;
 pub const RADIO_MAP_Z_M: f64 = 0.004;
 /// See [`RADIO_MAP_Z_M`].
 pub const LOS_MAP_Z_M: f64 = 0.008;
+
+/// One row of [`SLOTS_TABLE`]: a slot's figures rounded to what a person compares (1 Mbit/s,
+/// 10 mJ, 1 mm). Display only: the exact values are on [`SLOTS`].
+/// Its schema is inlined in [`SlotTable`]'s (Foxglove drops a `jsonschema` with `$ref`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
+#[schemars(inline)]
+pub struct SlotRow {
+    /// Slot instant k.
+    pub k: usize,
+    /// k·Δt (s).
+    pub t_s: f64,
+    /// Line of sight robot→AP at the slot instant.
+    pub los_ap: bool,
+    /// Line of sight robot→IRS at the slot instant.
+    pub los_irs: bool,
+    /// Realised rate (Gbit/s, 3 decimals).
+    pub rate_gbps: f64,
+    /// Rate of the exact mean map at the robot's position (Gbit/s, 3 decimals).
+    pub map_gbps: f64,
+    /// True when the realised rate is below r_min.
+    pub below_rmin: bool,
+    /// Realised energy of slot k−1→k (J, 2 decimals).
+    pub energy_j: f64,
+    /// Planned energy of slot k−1→k (J, 2 decimals).
+    pub planned_j: f64,
+    /// Distance from the robot to its waypoint q_k (m, 3 decimals).
+    pub off_wp_m: f64,
+}
+
+impl SlotRow {
+    /// The row of slot sample `s` against `rate_min_bps`.
+    pub fn of(s: &crate::sim::SlotSample, rate_min_bps: f64) -> SlotRow {
+        let round = |v: f64, digits: i32| {
+            let f = 10f64.powi(digits);
+            (v * f).round() / f
+        };
+        let off = (s.position[0] - s.waypoint[0]).hypot(s.position[1] - s.waypoint[1]);
+        SlotRow {
+            k: s.k,
+            t_s: round(s.t_s, 3),
+            los_ap: s.los_ap,
+            los_irs: s.los_irs,
+            rate_gbps: round(s.rate_bps / 1e9, 3),
+            map_gbps: round(s.map_rate_bps / 1e9, 3),
+            below_rmin: s.rate_bps < rate_min_bps,
+            energy_j: round(s.energy_j, 2),
+            planned_j: round(s.energy_planned_j, 2),
+            off_wp_m: round(off, 3),
+        }
+    }
+}
+
+/// The message of [`SLOTS_TABLE`]: every slot up to the time it is logged.
+#[derive(Debug, Clone, serde::Serialize, schemars::JsonSchema)]
+pub struct SlotTable {
+    /// One row per slot instant so far, in order of k.
+    pub slots: Vec<SlotRow>,
+}
 
 /// Sources of `/events` (the `name` of each `foxglove.Log`).
 pub mod sources {

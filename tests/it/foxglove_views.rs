@@ -118,7 +118,7 @@ fn json_channels_have_schemas_foxglove_parses_and_every_message_validates() {
     let (path, _) = record(&paper(), "schemas.mcap");
     let rec = read(&path);
     let mut checked = 0;
-    for topic in [topics::TELEMETRY, topics::SLOTS] {
+    for topic in [topics::TELEMETRY, topics::SLOTS, topics::SLOTS_TABLE] {
         let (_, encoding, data) = &rec.schemas[topic];
         assert_eq!(encoding, "jsonschema", "{topic}");
         let schema: Value = serde_json::from_slice(data).expect("schema json");
@@ -211,7 +211,7 @@ fn the_layout_names_recorded_fields_and_every_panel_is_titled_and_placed() {
             }
         }
         if id.starts_with("Table!") {
-            fields(cfg["topicPath"].as_str().expect("topicPath"));
+            check_path(cfg["topicPath"].as_str().expect("topicPath"));
         }
         if id.starts_with("RosOut!") {
             assert_eq!(cfg["topicToRender"], topics::EVENTS);
@@ -236,6 +236,85 @@ fn the_layout_names_recorded_fields_and_every_panel_is_titled_and_placed() {
         }
     }
     assert!(paths >= 15, "{paths} paths");
+}
+
+/// The panel boxes (x, y, w, h) of a layout tree in a `w`×`h` area, by their split percentages.
+fn boxes(n: &Value, (x, y, w, h): (f64, f64, f64, f64), out: &mut BTreeMap<String, [f64; 4]>) {
+    if let Value::String(id) = n {
+        out.insert(id.clone(), [x, y, w, h]);
+        return;
+    }
+    let f = n["splitPercentage"].as_f64().unwrap_or(50.0) / 100.0;
+    if n["direction"] == "row" {
+        boxes(&n["first"], (x, y, w * f, h), out);
+        boxes(&n["second"], (x + w * f, y, w * (1.0 - f), h), out);
+    } else {
+        boxes(&n["first"], (x, y, w, h * f), out);
+        boxes(&n["second"], (x, y + h * f, w, h * (1.0 - f)), out);
+    }
+}
+
+/// What makes the layout readable (docs/foxglove.md, *What "readable" means*): the room
+/// framed (the 3D panel aims at `targetOffset`), a view following the robot, transforms
+/// preloaded, legends beside the data without values, the slots table on its topic, and on
+/// a 1920×1080 window (panel area 1920×973 px, measured in the Lichtblick screenshots) every
+/// plot at least 230 px tall and 420 px wide.
+#[test]
+fn the_layout_frames_the_room_and_keeps_every_panel_readable() {
+    let layout: Value = serde_json::from_str(include_str!("../../foxglove/irsbot-layout.json"))
+        .expect("layout json");
+    let c = &layout["configById"];
+    let [w, h] = paper().room_m;
+    let room = &c["3D!irsbot"]["cameraState"];
+    for key in ["target", "targetOffset"] {
+        let v: Vec<f64> = room[key]
+            .as_array()
+            .expect(key)
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(v, [w / 2.0, h / 2.0, 0.0], "{key}");
+    }
+    assert_eq!(c["3D!irsbot"]["followMode"], "follow-none");
+    assert_eq!(c["3D!follow"]["followMode"], "follow-position");
+    assert_eq!(c["3D!follow"]["followTf"], "robot");
+    let mut area = BTreeMap::new();
+    boxes(&layout["layout"], (0.0, 0.0, 1920.0, 973.0), &mut area);
+    for (id, cfg) in c.as_object().expect("configs") {
+        let [_, _, bw, bh] = area[id];
+        if id.starts_with("3D!") {
+            assert_eq!(cfg["scene"]["transforms"]["enablePreloading"], true, "{id}");
+        }
+        if id.starts_with("Plot!") || id.starts_with("StateTransitions!") {
+            assert!(bw >= 420.0 && bh >= 230.0, "{id}: {bw:.0}×{bh:.0} px");
+        }
+        if id.starts_with("Plot!") {
+            // The legend beside the plot, not over it: Lichtblick's legend rows are 30 px high
+            // (PlotLegendRow's ROW_HEIGHT), one per series, and must fit beside the plot
+            // (panel toolbar 26 px); 170 px shows a 12-character label whole (140 px cut a
+            // 10-character one in the 1080p screenshots).
+            let n = cfg["paths"].as_array().unwrap().len() as f64;
+            assert_eq!(
+                cfg["legendDisplay"], "left",
+                "{id}: the legend floats over the data"
+            );
+            assert!(cfg["sidebarDimension"].as_f64().unwrap() >= 170.0, "{id}");
+            assert!(30.0 * n <= bh - 26.0, "{id}: {n} legend rows in {bh:.0} px");
+            assert_eq!(cfg["showLegend"], true, "{id}");
+            assert_eq!(cfg["showPlotValuesInLegend"], false, "{id}");
+            for p in cfg["paths"].as_array().unwrap() {
+                let label = p["label"].as_str().expect("label");
+                assert!(
+                    !label.is_empty() && label.chars().count() <= 12,
+                    "{id}: {label}"
+                );
+            }
+        }
+    }
+    assert_eq!(
+        c["Table!slots"]["topicPath"],
+        format!("{}.slots", topics::SLOTS_TABLE)
+    );
 }
 
 #[test]
@@ -264,7 +343,7 @@ fn grids_shadows_events_metadata_and_attachments() {
     assert_eq!(los.data.len(), 5 * cells);
     for (i, c) in map.class.iter().enumerate() {
         let (r, g, b) = c.rgb();
-        assert_eq!(los.data[5 * i..5 * i + 5], [r, g, b, 150, *c as u8]);
+        assert_eq!(los.data[5 * i..5 * i + 5], [r, g, b, 255, *c as u8]);
     }
     assert_shadows_inscribed(&rec, &world);
     // The map is inside the layout's colour range: no radio warning.
@@ -341,6 +420,115 @@ fn an_infeasible_plan_records_the_scene_maps_and_best_path() {
     }
     assert!(!rec.messages.contains_key(topics::TELEMETRY));
     assert_eq!(rec.metadata["irsbot.episode"]["feasible"], "false");
+    // The robot stands at its start: its entity's frame has a transform (no "missing
+    // transform" in the 3D panel).
+    assert_scene_frames_have_transforms(&rec);
+    let tf = transforms(&rec);
+    assert_eq!(tf.len(), 1);
+    let t = tf[0].translation.as_ref().expect("translation");
+    assert_eq!([t.x, t.y], [w.robot.start_m.x, w.robot.start_m.y]);
+}
+
+fn transforms(rec: &Recording) -> Vec<foxglove::messages::FrameTransform> {
+    use foxglove::Decode;
+    rec.messages
+        .get(topics::TF)
+        .map(|ms| {
+            ms.iter()
+                .map(|m| foxglove::messages::FrameTransform::decode(m.as_slice()).expect("tf"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Every entity of `/scene` not in `world` is in a frame that `/tf` gives (child of `world`)
+/// at or before the entity's timestamp.
+fn assert_scene_frames_have_transforms(rec: &Recording) {
+    use foxglove::Decode;
+    let ns = |t: &Option<foxglove::messages::Timestamp>| {
+        t.as_ref().map_or(0, |t| {
+            u64::from(t.sec()) * 1_000_000_000 + u64::from(t.nsec())
+        })
+    };
+    let tf = transforms(rec);
+    let mut foreign = 0;
+    for m in &rec.messages[topics::SCENE] {
+        let update = foxglove::messages::SceneUpdate::decode(m.as_slice()).expect("scene");
+        for e in update.entities.iter().filter(|e| e.frame_id != "world") {
+            foreign += 1;
+            assert!(
+                tf.iter().any(|t| t.child_frame_id == e.frame_id
+                    && t.parent_frame_id == "world"
+                    && ns(&t.timestamp) <= ns(&e.timestamp)),
+                "/scene entity {} in frame {} has no transform at its time",
+                e.id,
+                e.frame_id
+            );
+        }
+    }
+    assert!(
+        foreign > 0,
+        "no entity outside `world`: the check checked nothing"
+    );
+}
+
+/// `/slots_planned_vs_realised`: the n-th message holds the rows of the first n slots, each the
+/// rounded `/slots` sample, at that slot's time; the table a person sees at the end is the
+/// whole episode.
+#[test]
+fn the_slots_table_holds_every_slot_so_far() {
+    let (path, run) = record(&paper(), "table.mcap");
+    let rec = read(&path);
+    assert_scene_frames_have_transforms(&rec);
+    let slots: Vec<Value> = rec.messages[topics::SLOTS]
+        .iter()
+        .map(|m| serde_json::from_slice(m).expect("slot"))
+        .collect();
+    let tables: Vec<Value> = rec.messages[topics::SLOTS_TABLE]
+        .iter()
+        .map(|m| serde_json::from_slice(m).expect("table"))
+        .collect();
+    let k_slots = run.plan.plan().waypoints.len();
+    assert_eq!(slots.len(), k_slots);
+    assert_eq!(tables.len(), k_slots);
+    let r_min = paper().mission.rate_min_bps;
+    let close = |a: &Value, b: f64, step: f64| {
+        let a = a.as_f64().expect("number");
+        assert!(
+            (a - b).abs() <= 0.5 * step + 1e-12,
+            "{a} vs {b} (step {step})"
+        );
+    };
+    for (n, t) in tables.iter().enumerate() {
+        let rows = t["slots"].as_array().expect("slots");
+        assert_eq!(rows.len(), n + 1, "message {n}");
+        for (i, (row, s)) in rows.iter().zip(&slots).enumerate() {
+            assert_eq!(row["k"], i, "message {n}");
+            assert_eq!(row["los_ap"], s["los_ap"]);
+            assert_eq!(row["los_irs"], s["los_irs"]);
+            let rate = s["rate_bps"].as_f64().unwrap();
+            assert_eq!(row["below_rmin"], rate < r_min);
+            close(&row["rate_gbps"], rate / 1e9, 1e-3);
+            close(
+                &row["map_gbps"],
+                s["map_rate_bps"].as_f64().unwrap() / 1e9,
+                1e-3,
+            );
+            close(&row["energy_j"], s["energy_j"].as_f64().unwrap(), 1e-2);
+            close(
+                &row["planned_j"],
+                s["energy_planned_j"].as_f64().unwrap(),
+                1e-2,
+            );
+            close(&row["t_s"], s["t_s"].as_f64().unwrap(), 1e-3);
+        }
+    }
+    let last = tables.last().unwrap()["slots"].as_array().unwrap();
+    assert!(
+        last.iter().any(|r| r["below_rmin"] == true),
+        "the paper episode misses QoS"
+    );
+    assert!(last.iter().any(|r| r["off_wp_m"].as_f64().unwrap() > 0.0));
 }
 
 /// The shadows of /scene: one entity per site, triangle fans between the floor and the grids,
