@@ -3,7 +3,9 @@
 //!
 //! Topics (log time = simulation time, in nanoseconds from the start of the episode):
 //! - `/scene` `foxglove.SceneUpdate`: floor, obstacles as elliptic cylinders, AP and IRS with
-//!   labels, start and goal, and the robot (frame-locked to the `robot` frame).
+//!   labels, start and goal, and the robot (frame-locked to the `robot` frame, which `/tf`
+//!   gives from t = 0: the episode's poses, or the robot at rest at its start when the plan is
+//!   infeasible and no episode runs).
 //! - `/radio_map`, `/los_map` `foxglove.Grid`: mean SNR* (dB) and LOS class (0 = LOS,
 //!   1 = NLOS to the AP, 2 = NLOS to the IRS, 3 = NLOS to both) per cell.
 //! - `/plan` `foxglove.SceneUpdate`: the initial paths (ME, MR) and the plan;
@@ -14,6 +16,8 @@
 //! - `/links` `foxglove.SceneUpdate`: robot→AP and robot→IRS rays, green LOS, red NLOS.
 //! - `/telemetry` JSON (jsonschema): the fields of [`crate::sim::Telemetry`].
 //! - `/slots` JSON (jsonschema): the fields of [`crate::sim::SlotSample`], one per slot.
+//! - `/slots_planned_vs_realised` JSON (jsonschema): [`topics::SlotTable`], every slot so far,
+//!   rounded, at every slot instant (the Table panel shows the latest message).
 //! - `/events` `foxglove.Log`, named by source: planner status, collisions, QoS shortfalls,
 //!   the summary.
 //!

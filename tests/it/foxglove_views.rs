@@ -257,7 +257,7 @@ fn boxes(n: &Value, (x, y, w, h): (f64, f64, f64, f64), out: &mut BTreeMap<Strin
 /// What makes the layout readable (docs/foxglove.md, *What "readable" means*): the room
 /// framed (the 3D panel aims at `targetOffset`), a view following the robot, transforms
 /// preloaded, legends beside the data without values, the slots table on its topic, and on
-/// a 1920×1080 window (panel area 1920×973 px, measured in the Lichtblick screenshots) every
+/// a 1920×1080 window (panel area 1920×958 px: the panel boxes of render.sh's report.json) every
 /// plot at least 230 px tall and 420 px wide.
 #[test]
 fn the_layout_frames_the_room_and_keeps_every_panel_readable() {
@@ -279,7 +279,7 @@ fn the_layout_frames_the_room_and_keeps_every_panel_readable() {
     assert_eq!(c["3D!follow"]["followMode"], "follow-position");
     assert_eq!(c["3D!follow"]["followTf"], "robot");
     let mut area = BTreeMap::new();
-    boxes(&layout["layout"], (0.0, 0.0, 1920.0, 973.0), &mut area);
+    boxes(&layout["layout"], (0.0, 0.0, 1920.0, 958.0), &mut area);
     for (id, cfg) in c.as_object().expect("configs") {
         let [_, _, bw, bh] = area[id];
         if id.starts_with("3D!") {
