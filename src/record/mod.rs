@@ -3,7 +3,9 @@
 //!
 //! Topics (log time = simulation time, in nanoseconds from the start of the episode):
 //! - `/scene` `foxglove.SceneUpdate`: floor, obstacles as elliptic cylinders, AP and IRS with
-//!   labels, start and goal, and the robot (frame-locked to the `robot` frame).
+//!   labels, start and goal, and the robot (frame-locked to the `robot` frame, which `/tf`
+//!   gives from t = 0: the episode's poses, or the robot at rest at its start when the plan is
+//!   infeasible and no episode runs).
 //! - `/radio_map`, `/los_map` `foxglove.Grid`: mean SNR* (dB) and LOS class (0 = LOS,
 //!   1 = NLOS to the AP, 2 = NLOS to the IRS, 3 = NLOS to both) per cell.
 //! - `/plan` `foxglove.SceneUpdate`: the initial paths (ME, MR) and the plan;
@@ -14,6 +16,8 @@
 //! - `/links` `foxglove.SceneUpdate`: robot→AP and robot→IRS rays, green LOS, red NLOS.
 //! - `/telemetry` JSON (jsonschema): the fields of [`crate::sim::Telemetry`].
 //! - `/slots` JSON (jsonschema): the fields of [`crate::sim::SlotSample`], one per slot.
+//! - `/slots_planned_vs_realised` JSON (jsonschema): [`topics::SlotTable`], every slot so far,
+//!   rounded, at every slot instant (the Table panel shows the latest message).
 //! - `/events` `foxglove.Log`, named by source: planner status, collisions, QoS shortfalls,
 //!   the summary.
 //!
@@ -108,6 +112,9 @@ pub struct Recorder {
     events: Channel<Log>,
     telemetry: Arc<RawChannel>,
     slots: Arc<RawChannel>,
+    slots_table: Arc<RawChannel>,
+    /// The rows of `/slots_planned_vs_realised` so far.
+    slot_rows: Vec<topics::SlotRow>,
     env: Option<RadioEnv>,
     rate_min_bps: f64,
     messages: usize,
@@ -152,6 +159,12 @@ impl Recorder {
         .map_err(mcap_err)?;
         let slots = json_channel(topics::SLOTS, "irsbot.Slot", json_schema_of::<SlotSample>())
             .map_err(mcap_err)?;
+        let slots_table = json_channel(
+            topics::SLOTS_TABLE,
+            "irsbot.SlotTable",
+            json_schema_of::<topics::SlotTable>(),
+        )
+        .map_err(mcap_err)?;
         Ok(Recorder {
             scene: ctx.channel_builder(topics::SCENE).build(),
             radio_map: ctx.channel_builder(topics::RADIO_MAP).build(),
@@ -166,6 +179,8 @@ impl Recorder {
             events: ctx.channel_builder(topics::EVENTS).build(),
             telemetry,
             slots,
+            slots_table,
+            slot_rows: Vec::new(),
             _ctx: ctx,
             handle: Some(handle),
             tmp,
@@ -262,12 +277,14 @@ impl Recorder {
         Ok(self.target.clone())
     }
 
+    /// Logs `value` as JSON at `t_s` on `/telemetry` (`ch` 0), `/slots` (1) or
+    /// `/slots_planned_vs_realised` (2).
     fn json(&mut self, ch: usize, t_s: f64, value: &impl serde::Serialize) {
         if let Ok(bytes) = serde_json::to_vec(value) {
-            let c = if ch == 0 {
-                &self.telemetry
-            } else {
-                &self.slots
+            let c = match ch {
+                0 => &self.telemetry,
+                1 => &self.slots,
+                _ => &self.slots_table,
             };
             c.log_with_meta(
                 &bytes,
