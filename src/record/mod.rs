@@ -14,7 +14,8 @@
 //!   `foxglove.PoseInFrame` (the robot, the point the tracker follows); `/robot/trajectory`
 //!   `foxglove.SceneUpdate`, the realised path so far.
 //! - `/links` `foxglove.SceneUpdate`: robot→AP and robot→IRS rays, green LOS, red NLOS.
-//! - `/telemetry` JSON (jsonschema): the fields of [`crate::sim::Telemetry`].
+//! - `/telemetry` JSON (jsonschema): the fields of [`crate::sim::Telemetry`], with a Gbit/s
+//!   copy `X_gbps` of each `X_bps` for the plots ([`topics::with_gbps`]); `/slots` likewise.
 //! - `/slots` JSON (jsonschema): the fields of [`crate::sim::SlotSample`], one per slot.
 //! - `/slots_planned_vs_realised` JSON (jsonschema): [`topics::SlotTable`], every slot so far,
 //!   rounded, at every slot instant (the Table panel shows the latest message).
@@ -154,11 +155,15 @@ impl Recorder {
         let telemetry = json_channel(
             topics::TELEMETRY,
             "irsbot.Telemetry",
-            json_schema_of::<Telemetry>(),
+            topics::json_schema_with_gbps::<Telemetry>(),
         )
         .map_err(mcap_err)?;
-        let slots = json_channel(topics::SLOTS, "irsbot.Slot", json_schema_of::<SlotSample>())
-            .map_err(mcap_err)?;
+        let slots = json_channel(
+            topics::SLOTS,
+            "irsbot.Slot",
+            topics::json_schema_with_gbps::<SlotSample>(),
+        )
+        .map_err(mcap_err)?;
         let slots_table = json_channel(
             topics::SLOTS_TABLE,
             "irsbot.SlotTable",

@@ -172,11 +172,11 @@ impl<R: ReplanEvent> EpisodeObserver<R> for Recorder {
             );
             self.messages += 1;
         }
-        self.json(0, t.t_s, t);
+        self.json(0, t.t_s, &topics::with_gbps(t));
     }
 
     fn slot(&mut self, s: &SlotSample) {
-        self.json(1, s.t_s, s);
+        self.json(1, s.t_s, &topics::with_gbps(s));
         self.slot_rows
             .push(topics::SlotRow::of(s, self.rate_min_bps));
         let table = topics::SlotTable {

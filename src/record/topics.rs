@@ -127,3 +127,45 @@ pub mod sources {
 pub fn json_schema_of<T: schemars::JsonSchema>() -> Vec<u8> {
     serde_json::to_vec(&schemars::schema_for!(T)).expect("a schema serialises")
 }
+
+/// A recorded JSON message with a Gbit/s copy `X_gbps` of each `X_bps` number, so that the
+/// layout's rate plots read in Gbit/s (the code stays in bit/s; the plot panels cannot scale
+/// a series). Objects without `*_bps` fields come back unchanged.
+pub fn with_gbps(value: &impl serde::Serialize) -> serde_json::Value {
+    let mut v = serde_json::to_value(value).unwrap_or(serde_json::Value::Null);
+    if let Some(obj) = v.as_object_mut() {
+        let copies: Vec<(String, f64)> = obj
+            .iter()
+            .filter_map(|(k, x)| Some((k.strip_suffix("_bps")?.to_string(), x.as_f64()? / 1e9)))
+            .collect();
+        for (stem, gbps) in copies {
+            obj.insert(format!("{stem}_gbps"), serde_json::json!(gbps));
+        }
+    }
+    v
+}
+
+/// The JSON schema of `T` with the `X_gbps` properties that [`with_gbps`] adds.
+pub fn json_schema_with_gbps<T: schemars::JsonSchema>() -> Vec<u8> {
+    let mut schema = serde_json::to_value(schemars::schema_for!(T)).expect("a schema serialises");
+    if let Some(props) = schema
+        .get_mut("properties")
+        .and_then(serde_json::Value::as_object_mut)
+    {
+        let stems: Vec<String> = props
+            .keys()
+            .filter_map(|k| k.strip_suffix("_bps").map(str::to_string))
+            .collect();
+        for stem in stems {
+            props.insert(
+                format!("{stem}_gbps"),
+                serde_json::json!({
+                    "type": "number",
+                    "format": "double",
+                    "description": format!("{stem}_bps in Gbit/s (for the plots)"),
+                }),
+            );
+        }
+    }
+    serde_json::to_vec(&schema).expect("a schema serialises")
+}
