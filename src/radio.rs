@@ -118,6 +118,16 @@ pub struct FadingStats {
     pub hd_norm2: f64,
 }
 
+/// The fading block of time `t_s` (s from the start of the episode) with blocks of
+/// `coherence_s`: b = ⌊t/coherence_s⌋, a time within 1e-9 of a block of a boundary counted in
+/// the later block (so that a boundary computed with rounding opens it). The simulation draws
+/// one fading realisation per block (`sim/radio_meter.rs`); the planner's chance rows, its
+/// time-integral check and the verification of a chance-constrained plan assign their samples
+/// with the same rule (`plan::promise::FadingBlocks`).
+pub fn fading_block(t_s: f64, coherence_s: f64) -> usize {
+    (t_s / coherence_s + 1e-9).floor().max(0.0) as usize
+}
+
 /// A pool of `count` fading draws for M IRS elements and N antennas, from ChaCha8 seeded with
 /// `seed`.
 pub fn fading_pool(m: usize, n: usize, count: usize, seed: u64) -> Vec<FadingStats> {

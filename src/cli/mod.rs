@@ -178,6 +178,16 @@ pub enum ObstaclesArg {
     Waypoints,
 }
 
+/// `--chance-tail`: how a `--qos-confidence` plan's tail is judged on its time integral
+/// before it is verified (docs/planner.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ChanceTailArg {
+    /// The normal approximation: the z-score (E A − r_min)/σ_A against Φ⁻¹(P′).
+    Normal,
+    /// The empirical quantile over 20 000 pool episodes (distribution-free).
+    Empirical,
+}
+
 /// `--rate-model`: the rate model the planner promises on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RateModelArg {
@@ -311,6 +321,11 @@ pub struct PlannerArgs {
     /// Also require that a fraction P of Monte Carlo episodes meets r_min (docs/qos.md).
     #[arg(long, allow_hyphen_values = true)]
     pub qos_confidence: Option<f64>,
+    /// With --qos-confidence (LOS-aware): how the plan's tail is judged on its time integral,
+    /// the initial plan's and every re-solve's: empirical (default: the fraction of pool
+    /// episodes meeting r_min) or normal (the z-score of the normal approximation).
+    #[arg(long, value_enum, default_value_t = ChanceTailArg::Empirical)]
+    pub chance_tail: ChanceTailArg,
 }
 
 impl PlannerArgs {
@@ -332,6 +347,10 @@ impl PlannerArgs {
             energy_model: match self.energy_model {
                 EnergyModelArg::Drive => irsbot::internals::plan::EnergyModelKind::Drive,
                 EnergyModelArg::Paper => irsbot::internals::plan::EnergyModelKind::Paper,
+            },
+            chance_tail: match self.chance_tail {
+                ChanceTailArg::Normal => irsbot::internals::plan::chance::ChanceTail::Normal,
+                ChanceTailArg::Empirical => irsbot::internals::plan::chance::ChanceTail::Empirical,
             },
             ..Default::default()
         }

@@ -31,7 +31,9 @@ mod replan;
 mod summary;
 
 pub use planned_energy::PlannedAcceleration;
-pub use replan::{RecedingHorizon, ReplanMode, ReplanPolicy, ReplanRecord};
+pub use replan::{
+    RecedingHorizon, ReplanMode, ReplanPolicy, ReplanRecord, RESOLVE_ROUNDS, RESOLVE_VERIFY_TRIALS,
+};
 pub use summary::EpisodeSummary;
 
 /// Why an episode could not be run to its end. An infeasible plan, a collision or a missed
@@ -225,9 +227,10 @@ impl PlanStage {
 
     /// The replanner of an episode tracking this plan: the plan's promise and options, with
     /// the LOS-aware promise the chance constraint P′ =
-    /// [`P.for_resolves()`](crate::stats::Confidence::for_resolves) for P = `policy.confidence`, else the plan's own `--qos-confidence` (the same P′ either
-    /// way: the re-solves are not verified, so the verification's power and the initial plan's
-    /// time-integral raise are not theirs), and otherwise the paper's QoS margin.
+    /// [`P.for_resolves()`](crate::stats::Confidence::for_resolves) for P =
+    /// `policy.confidence`, else the plan's own `--qos-confidence` (the same P′ either way: a
+    /// re-solve's verification has 300 trials and is reported, not enforced, so the initial
+    /// plan's verification power is not asked of it), and otherwise the paper's QoS margin.
     pub fn receding(&self, policy: ReplanPolicy) -> RecedingHorizon {
         let qp = &self.qos_plan;
         let chance = match policy.confidence.or(self.qos_confidence) {

@@ -7,7 +7,9 @@
 //! average r_k = (K·Δt·r_min − B_k)/((K − k)·Δt); r_k ≤ 0 means the budget is met and the
 //! re-solve only minimises energy. The promise, obstacle mode and chance constraint are the
 //! initial plan's: with `--qos-confidence P` (LOS-aware) every re-solve keeps
-//! P(remaining average ≥ r_k) ≥ P′ over the fading still to come; with the paper's margin
+//! P(remaining average ≥ r_k) ≥ P′ over the fading still to come, in the simulation's fading
+//! blocks (the remaining slots' problem starts k·Δt into the episode,
+//! [`crate::plan::Problem::time_origin_s`]); with the paper's margin
 //! search, the margin δ found at t = 0 is added to r_k.
 //!
 //! **When.** [`ReplanMode::Slot`] re-solves at every boundary 1 ≤ k < K.
@@ -27,6 +29,7 @@ use crate::plan::chance::Chance;
 use crate::plan::{replan, PlanOptions, Problem, Promise};
 use crate::record::ReplanEvent;
 use crate::sim::{Replanned, Replanner, SlotState};
+use crate::stats::clopper_pearson_lower_bound;
 
 /// When an episode replans.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, Hash)]
@@ -102,7 +105,25 @@ pub struct ReplanRecord {
     pub message: String,
     /// Wall-clock time of the re-solve (ms; not deterministic, kept out of recordings).
     pub solve_ms: f64,
+    /// Under a chance constraint: the P′ the re-solve was last planned for (raised where its
+    /// time integral fell short, at most [`RESOLVE_ROUNDS`] times).
+    pub planned_for: Option<f64>,
+    /// Under a chance constraint: of [`RESOLVE_VERIFY_TRIALS`] independent fading draws of
+    /// the remaining slots, at the new plan's path, how many met the remaining budget.
+    pub verified_successes: Option<usize>,
+    /// Their one-sided 95% Clopper–Pearson lower bound of the probability that the remaining
+    /// slots meet the budget (at the planned path, the fading still to come).
+    pub verified_lower_bound: Option<f64>,
 }
+
+/// Independent fading draws a re-solve under the chance constraint is verified on: cheaper
+/// than the initial plan's 1000. With all of them met the one-sided 95% Clopper–Pearson bound
+/// is 0.05^(1/300) = 0.990; a bound ≥ 0.95 needs at least 291 of 300.
+pub const RESOLVE_VERIFY_TRIALS: usize = 300;
+
+/// Most re-solves at a raised P′ after a re-solve whose time integral fell short (the initial
+/// plan allows [`crate::qos::INTEGRAL_ROUNDS`]).
+pub const RESOLVE_ROUNDS: usize = 1;
 
 impl ReplanEvent for ReplanRecord {
     fn slot(&self) -> usize {
@@ -134,7 +155,13 @@ impl ReplanEvent for ReplanRecord {
                 " (best found, short of the budget)"
             },
             self.message
-        )
+        ) + &match (self.verified_successes, self.verified_lower_bound) {
+            (Some(s), Some(b)) => format!(
+                "; verified {s}/{RESOLVE_VERIFY_TRIALS} independent draws of the remaining \
+                 slots (95% lower bound {b:.4})"
+            ),
+            _ => String::new(),
+        }
     }
 }
 
@@ -187,6 +214,51 @@ impl RecedingHorizon {
     }
 }
 
+impl RecedingHorizon {
+    /// A re-solve `p` under the chance constraint `ch`, checked like the initial plan: its
+    /// time integral in the simulation's fading blocks judged by `--chance-tail` (re-solved at
+    /// a raised P′ at most [`RESOLVE_ROUNDS`] times), then verified on
+    /// [`RESOLVE_VERIFY_TRIALS`] fading draws independent of the planner's pool (seeded per
+    /// boundary `k`). Returns the plan, the P′ it was last planned for and the verification.
+    fn verify_resolve(
+        &self,
+        sub: &Problem,
+        promise: &Promise,
+        ch: &Chance,
+        p: crate::plan::Plan,
+        k: usize,
+    ) -> (
+        crate::plan::Plan,
+        Option<f64>,
+        Option<crate::qos::ChanceVerification>,
+    ) {
+        let Ok(target) = crate::stats::Confidence::new(ch.confidence) else {
+            return (p, None, None);
+        };
+        let (p, planned_for, _) = crate::qos::raise_for_time_integral(
+            sub,
+            promise,
+            &self.options,
+            target,
+            p,
+            RESOLVE_ROUNDS,
+        );
+        if p.waypoints.len() < 2 {
+            return (p, Some(planned_for.get()), None);
+        }
+        let seed = crate::qos::VERIFY_SEED ^ (k as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        let v = crate::qos::verify_chance(
+            sub,
+            promise,
+            &p.waypoints,
+            RESOLVE_VERIFY_TRIALS,
+            seed,
+            planned_for.get(),
+        );
+        (p, Some(planned_for.get()), Some(v))
+    }
+}
+
 impl Replanner for RecedingHorizon {
     type Record = ReplanRecord;
     fn replan(&mut self, st: &SlotState<'_>) -> Option<Replanned<ReplanRecord>> {
@@ -222,6 +294,10 @@ impl Replanner for RecedingHorizon {
             }
         };
         let p = replan(&sub, promise, &self.options, self.chance.as_ref(), &warm);
+        let (p, planned_for, verification) = match &self.chance {
+            Some(ch) => self.verify_resolve(&sub, &promise, ch, p, k),
+            None => (p, None, None),
+        };
         if p.waypoints.len() != k_left + 1 {
             // No path at all from here (the goal out of reach of the graph): keep the plan.
             return None;
@@ -239,6 +315,10 @@ impl Replanner for RecedingHorizon {
             feasible: p.feasible(),
             message: p.message.clone(),
             solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+            planned_for,
+            verified_successes: verification.map(|v| v.successes),
+            verified_lower_bound: verification
+                .map(|v| clopper_pearson_lower_bound(v.successes, v.trials, 0.95)),
         };
         Some(Replanned {
             waypoints: p.waypoints,

@@ -1,13 +1,14 @@
 //! The chance constraint of `--qos-confidence P`: P(episode average ≥ r_min) ≥ P.
 //!
-//! **Model.** Slot b's fading is one draw f_b of the statistics (‖h̃_r‖₁, |b̃ᵀh̃_d|, ‖h̃_d‖²),
-//! independent across slots (one coherence block per slot). A sample i of the promise at
+//! **Model.** Fading block b's fading is one draw f_b of the statistics (‖h̃_r‖₁, |b̃ᵀh̃_d|,
+//! ‖h̃_d‖²), independent across blocks: the blocks of `radio.coherence_s` the simulation draws
+//! ([`crate::plan::promise::FadingBlocks`]; one per slot by default). A sample i of the promise at
 //! distances (d_i, d_a) in block b has the rate R_i(f_b) = B·log2(1 + SNR_i(f_b)), where SNR_i
 //! is the promise's model with each of its three terms scaled by the draw's statistic over its
 //! mean (X²/E X², XY/E XY, Z/E Z): for the exact class models this *is* eq. snr_max for that
 //! draw. The episode average is A = (1/D)·Σ_b S_b with S_b = Σ_{i∈b} ω_i R_i(f_b), so
 //! E A = (1/D)·Σ_b E S_b and Var A = (1/D²)·Σ_b Var S_b (blocks independent). By the central
-//! limit theorem over the K blocks, P(A ≥ r_min) ≈ Φ((E A − r_min)/σ_A), so
+//! limit theorem over the blocks, P(A ≥ r_min) ≈ Φ((E A − r_min)/σ_A), so
 //!
 //!   G = Σ_b E S_b − z_P·√(Σ_b Var S_b) ≥ D·r_min,    z_P = Φ⁻¹(P),
 //!
@@ -41,6 +42,39 @@ pub struct Chance {
 }
 
 use crate::stats::normal_quantile;
+
+/// How the chance-constrained plan's tail P(A < r_min) is judged on the time integral before
+/// it is verified (`--chance-tail`): the planner's constraint in P4 is E A − z·σ_A either way;
+/// this decides whether the plan is re-solved at a raised z.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ChanceTail {
+    /// The normal approximation: the z-score (E A − r_min)/σ_A over the pool against
+    /// Φ⁻¹(P′). Weak where A is a sum of few left-skewed block terms (long coherence, the
+    /// last slots of an episode).
+    Normal,
+    /// The empirical quantile, distribution-free: the fraction of [`EMPIRICAL_EPISODES`]
+    /// episodes, each block's draw taken uniformly from the pool, whose time average meets
+    /// r_min, against P′ (as a z-score, Φ⁻¹ of the fraction).
+    #[default]
+    Empirical,
+}
+
+impl ChanceTail {
+    /// `normal` or `empirical`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ChanceTail::Normal => "normal",
+            ChanceTail::Empirical => "empirical",
+        }
+    }
+}
+
+/// Episodes of the empirical tail check ([`ChanceTail::Empirical`]): the fraction's standard
+/// error at P′ = 0.97 is 0.0012.
+pub const EMPIRICAL_EPISODES: usize = 20_000;
+
+/// Seed of the empirical check's block picks (independent of the verification draws).
+pub const EMPIRICAL_SEED: u64 = 0xe3b1_7a11;
 
 impl Chance {
     /// The constraint for probability `confidence` with `m` IRS elements and `n` antennas, on
@@ -231,5 +265,56 @@ impl Chance {
             .map(|(m, v)| [m[0] - self.z * dsig * v[0], m[1] - self.z * dsig * v[1]])
             .collect();
         (g, grad)
+    }
+
+    /// Per fading block of `samples` (block, weight ω, model, d_i, d_a, sorted by block), the
+    /// block sum S_b = Σ_{i∈b} ω_i R_i(f) for each draw f of the pool.
+    pub fn block_sums(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<Vec<f64>> {
+        use rayon::prelude::*;
+        let nd = self.factors.len();
+        let mut ranges = Vec::new();
+        let mut i = 0;
+        while i < samples.len() {
+            let mut j = i;
+            while j < samples.len() && samples[j].0 == samples[i].0 {
+                j += 1;
+            }
+            ranges.push((i, j));
+            i = j;
+        }
+        ranges
+            .par_iter()
+            .map(|&(i, j)| {
+                let mut sb = vec![0.0; nd];
+                for &(_, w, m, di, da) in &samples[i..j] {
+                    for (acc, r) in sb.iter_mut().zip(self.rate_values(m, di, da)) {
+                        *acc += w * r;
+                    }
+                }
+                sb
+            })
+            .collect()
+    }
+
+    /// The empirical tail ([`ChanceTail::Empirical`]): of `episodes` episodes, each block's
+    /// draw picked uniformly from the pool (ChaCha8 seeded with `seed`, in episode and block
+    /// order), how many have Σ_b S_b ≥ `threshold` (the samples' Σ ω·r_min).
+    pub fn empirical_successes(
+        &self,
+        samples: &[(usize, f64, &SnrModel, f64, f64)],
+        threshold: f64,
+        episodes: usize,
+        seed: u64,
+    ) -> usize {
+        use rand::{RngExt, SeedableRng};
+        let sums = self.block_sums(samples);
+        let nd = self.factors.len();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..episodes)
+            .filter(|_| {
+                let a: f64 = sums.iter().map(|sb| sb[rng.random_range(0..nd)]).sum();
+                a >= threshold
+            })
+            .count()
     }
 }

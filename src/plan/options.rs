@@ -64,6 +64,9 @@ pub struct PlanOptions {
     pub energy_model: EnergyModelKind,
     /// The chance constraint P(episode average ≥ r_min) ≥ P ([`super::chance`]), when set.
     pub chance_confidence: Option<crate::stats::Confidence>,
+    /// How the chance-constrained plan's tail is judged on the time integral before it is
+    /// verified (`--chance-tail`; [`super::chance::ChanceTail`]).
+    pub chance_tail: super::chance::ChanceTail,
     /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
     pub solver: SolverOverrides,
 }

@@ -50,6 +50,10 @@ pub struct Problem {
     /// The velocity blend of the reference the simulated robot tracks (`sim.blend_s` > 0),
     /// which a LOS-aware promise samples ([`super::promise::Blend`]).
     pub reference_blend: Option<super::promise::Blend>,
+    /// The episode time at which this problem's first slot starts (s): 0 for a whole episode,
+    /// k·Δt for the remaining slots after boundary k ([`Problem::remaining`]). It places the
+    /// samples in the simulation's fading blocks ([`Problem::fading_blocks`]).
+    pub time_origin_s: f64,
 }
 
 impl Problem {
@@ -85,6 +89,18 @@ impl Problem {
                 slot_s: w.mission.slot_s,
                 v0: Vec2::zeros(),
             }),
+            time_origin_s: 0.0,
+        }
+    }
+
+    /// The fading blocks the simulation draws over this problem's slots: blocks of
+    /// `radio.coherence_s` from the episode's start, this problem's slot 0 at
+    /// [`Problem::time_origin_s`].
+    pub fn fading_blocks(&self) -> super::promise::FadingBlocks {
+        super::promise::FadingBlocks {
+            origin_s: self.time_origin_s,
+            slot_s: self.mission.slot_s,
+            coherence_s: self.radio.coherence_s,
         }
     }
 
@@ -130,8 +146,9 @@ impl Problem {
     }
 
     /// The problem of the remaining slots of an episode (receding horizon): from `start` (the
-    /// robot's true position, moving at `velocity`) to the same goal in `slots` slots, averaging `rate_min_bps` over
-    /// them. Nothing else changes and nothing is validated again.
+    /// robot's true position, moving at `velocity`) to the same goal in `slots` slots, averaging
+    /// `rate_min_bps` over them, starting (K − `slots`)·Δt later in the episode (the fading
+    /// blocks, [`Problem::time_origin_s`]). Nothing else changes and nothing is validated again.
     pub fn remaining(
         &self,
         start: Vec2,
@@ -147,6 +164,8 @@ impl Problem {
             b.v0 = velocity;
         }
         p.robot.start_m = start;
+        p.time_origin_s = self.time_origin_s
+            + self.mission.timeslots.saturating_sub(slots) as f64 * self.mission.slot_s;
         p.mission.timeslots = slots;
         p.mission.rate_min_bps = rate_min_bps;
         p

@@ -279,6 +279,65 @@ pub fn sample_at(waypoints: &[Vec2], seg: usize, tau: f64, blend: Option<&Blend>
     }
 }
 
+/// The fading blocks of a problem's slots (DESIGN §10): blocks of `coherence_s` from the
+/// episode's start, the problem's slot 0 at `origin_s`, with the rule the simulation draws by
+/// ([`crate::radio::fading_block`]). A sub-interval of a path's samples lies in the block its
+/// start time is in (one that straddles a block boundary, when the coherence is not a whole
+/// number of sub-intervals, counts wholly in the earlier block).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FadingBlocks {
+    /// The episode time of slot 0's start (s).
+    pub origin_s: f64,
+    /// Δt (s).
+    pub slot_s: f64,
+    /// `radio.coherence_s` (s).
+    pub coherence_s: f64,
+}
+
+impl FadingBlocks {
+    /// One block per slot from t = 0: the blocks the simulation draws by default.
+    pub fn per_slot(slot_s: f64) -> FadingBlocks {
+        FadingBlocks {
+            origin_s: 0.0,
+            slot_s,
+            coherence_s: slot_s,
+        }
+    }
+
+    /// The block of the time at fraction `tau` of slot `seg`.
+    pub fn at(&self, seg: usize, tau: f64) -> usize {
+        crate::radio::fading_block(
+            self.origin_s + (seg as f64 + tau) * self.slot_s,
+            self.coherence_s,
+        )
+    }
+
+    /// The block of the sub-interval that starts at sample `s`.
+    pub fn of_interval_from(&self, s: &Sample) -> usize {
+        self.at(s.seg, s.tau)
+    }
+
+    /// Per sample of a path (in time order), the blocks of the sub-intervals on its left and
+    /// on its right (the first sample has none on its left and takes its right one's, the last
+    /// none on its right and takes its left one's): a sample whose two differ sits on a block
+    /// boundary, and half of its trapezoid weight belongs to each.
+    pub fn sides(&self, samples: &[Sample]) -> Vec<(usize, usize)> {
+        let n = samples.len();
+        let starts: Vec<usize> = samples.iter().map(|s| self.of_interval_from(s)).collect();
+        (0..n)
+            .map(|i| {
+                let right = if i + 1 < n {
+                    starts[i]
+                } else {
+                    starts[i.saturating_sub(1)]
+                };
+                let left = if i > 0 { starts[i - 1] } else { right };
+                (left, right)
+            })
+            .collect()
+    }
+}
+
 /// A node of [`integration_nodes`]: a point of the path, its LOS class, its fading block (the
 /// slot its time lies in) and its weight in the time average.
 #[derive(Debug, Clone, Copy)]
@@ -287,8 +346,8 @@ pub struct IntegrationNode {
     pub p: Vec2,
     /// The LOS class the rate is taken in (at a class change, each side's).
     pub los: LosState,
-    /// The fading block: the slot of the sub-interval its weight comes from (a point on a slot
-    /// boundary is two nodes, one per side).
+    /// The fading block of the sub-interval its weight comes from ([`FadingBlocks`]; a point
+    /// on a block boundary is two nodes, one per side).
     pub block: usize,
     /// Weight (in units of one sub-interval; the weights sum to K·s).
     pub weight: f64,
@@ -300,23 +359,26 @@ pub struct IntegrationNode {
 /// bisection (to 2⁻³⁰ of the sub-interval) and each side's trapezoid closed at it with that
 /// side's class. A plan optimised at a few samples per slot grazes shadows between them, which
 /// a plain trapezoid misses (docs/planner.md compares the two). Σ weight·r / (K·s) is the
-/// average. (Two class
-/// changes inside one sub-interval count as none, or as one.)
+/// average. Each node's block is that of the sub-interval its weight comes from, in the
+/// fading blocks `blocks` the simulation draws. (Two class changes inside one sub-interval
+/// count as none, or as one.)
 pub fn integration_nodes(
     env: &RadioEnv,
     waypoints: &[Vec2],
     s: usize,
     blend: Option<&Blend>,
+    blocks: FadingBlocks,
 ) -> Vec<IntegrationNode> {
     let s = s.max(1);
     let samples = sample_path(waypoints, s, blend);
     let classes: Vec<LosState> = samples.iter().map(|x| env.los(x.p)).collect();
     let n = samples.len();
     // Sub-interval (i, i + 1) lies in slot samples[i].seg (every sample but the last has
-    // τ < 1), and its fading block is that slot's: the weight a sample gets from the interval
-    // on its left and from the one on its right are kept apart, so that a sample on a slot
-    // boundary counts each half in its own slot's block (as the simulation integrates), and the
-    // path's last point in slot K − 1's.
+    // τ < 1), and its fading block is the block of its start time: the weight a sample gets
+    // from the interval on its left and from the one on its right are kept apart, so that a
+    // sample on a block boundary counts each half in its own side's block (as the simulation
+    // integrates), and the path's last point in the last sub-interval's.
+    let sides = blocks.sides(&samples);
     let mut left = vec![0.5; n];
     let mut right = vec![0.5; n];
     if n > 0 {
@@ -351,7 +413,7 @@ pub fn integration_nodes(
         let at = |los: LosState, w: f64| IntegrationNode {
             p: pc,
             los,
-            block: seg,
+            block: sides[i].1,
             weight: w,
         };
         changes.push((
@@ -368,7 +430,7 @@ pub fn integration_nodes(
             block,
             weight,
         };
-        let (lb, rb) = (if i > 0 { samples[i - 1].seg } else { x.seg }, x.seg);
+        let (lb, rb) = sides[i];
         if lb == rb {
             out.push(node(rb, left[i] + right[i]));
         } else {

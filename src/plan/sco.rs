@@ -20,8 +20,10 @@ pub fn link_distances(problem: &Problem, q: Vec2) -> (f64, f64) {
     )
 }
 
-/// The fading block of a sample: the slot it lies in (the last waypoint, at t = K·Δt, opens
-/// block K, as in the simulation).
+/// The fading block of a sample with one block per slot: the slot it lies in (the last
+/// waypoint, at t = K·Δt, opens block K). The paper model's Monte Carlo estimate
+/// (`qos::estimate`) still assigns its samples so; the chance rows use `chance_args`, which
+/// assigns them to the simulation's blocks.
 pub fn sample_block(s: &Sample) -> usize {
     if s.tau < 1.0 {
         s.seg
@@ -30,29 +32,40 @@ pub fn sample_block(s: &Sample) -> usize {
     }
 }
 
-/// The chance constraint's per-sample data (block, ω, model, d_i, d_a).
+/// One term of the chance constraint: (fading block, weight ω, model, d_i, d_a).
+pub type ChanceTerm<'a> = (usize, f64, &'a crate::rate_model::SnrModel, f64, f64);
+
+/// The chance constraint's per-sample data, in the fading blocks the simulation draws
+/// ([`Problem::fading_blocks`]): one term (block, ω, model, d_i, d_a) per sample, or two for a
+/// sample on a block boundary, its trapezoid weight halved between the blocks on its two
+/// sides (the path's last sample wholly in the last sub-interval's block), as
+/// [`super::promise::integration_nodes`] assigns its nodes. Returns the terms in time order
+/// (so sorted by block) and, per term, the index of its sample.
 pub(super) fn chance_args<'a>(
     problem: &Problem,
     promise: &'a Promise,
     samples: &[Sample],
     classes: &[crate::radio::LosState],
-) -> Vec<(usize, f64, &'a crate::rate_model::SnrModel, f64, f64)> {
+) -> (Vec<ChanceTerm<'a>>, Vec<usize>) {
     let n = samples.len();
-    samples
-        .iter()
-        .zip(classes)
-        .enumerate()
-        .map(|(i, (s, &los))| {
-            let (di, da) = link_distances(problem, s.p);
-            (
-                sample_block(s),
-                promise.average.raw_weight(i, n),
-                promise.model_for(los),
-                di,
-                da,
-            )
-        })
-        .collect()
+    let sides = problem.fading_blocks().sides(samples);
+    let mut terms = Vec::with_capacity(n + n / 2);
+    let mut owners = Vec::with_capacity(n + n / 2);
+    for (i, (s, &los)) in samples.iter().zip(classes).enumerate() {
+        let (di, da) = link_distances(problem, s.p);
+        let w = promise.average.raw_weight(i, n);
+        let model = promise.model_for(los);
+        let (lb, rb) = sides[i];
+        if lb == rb {
+            terms.push((rb, w, model, di, da));
+            owners.push(i);
+        } else {
+            terms.push((lb, 0.5 * w, model, di, da));
+            terms.push((rb, 0.5 * w, model, di, da));
+            owners.extend([i, i]);
+        }
+    }
+    (terms, owners)
 }
 
 /// The chance-constrained average of a path, (E A − z·σ_A) over the pool of `chance`
@@ -77,7 +90,7 @@ pub fn chance_rate_bps(
             }
         })
         .collect();
-    let args = chance_args(problem, promise, &samples, &classes);
+    let (args, _) = chance_args(problem, promise, &samples, &classes);
     let (mean, sigma) = chance.moments(&args);
     (mean - chance.z * sigma) / (samples.len().max(2) - 1) as f64
 }
@@ -92,14 +105,41 @@ pub fn chance_moments_nodes_bps(
     chance: &Chance,
     nodes: &[super::promise::IntegrationNode],
 ) -> (f64, f64) {
-    let args: Vec<(usize, f64, &crate::rate_model::SnrModel, f64, f64)> = nodes
+    let args = node_terms(problem, promise, nodes);
+    let d: f64 = nodes.iter().map(|n| n.weight).sum();
+    let (mean, sigma) = chance.moments(&args);
+    (mean / d, sigma / d)
+}
+
+/// The chance terms (block, ω, model, d_i, d_a) of the nodes of
+/// [`super::promise::integration_nodes`].
+fn node_terms<'a>(
+    problem: &Problem,
+    promise: &'a Promise,
+    nodes: &[super::promise::IntegrationNode],
+) -> Vec<ChanceTerm<'a>> {
+    nodes
         .iter()
         .map(|n| {
             let (di, da) = link_distances(problem, n.p);
             (n.block, n.weight, promise.model_for(n.los), di, da)
         })
-        .collect();
+        .collect()
+}
+
+/// The empirical tail of a path's time average on the nodes of
+/// [`super::promise::integration_nodes`] ([`super::chance::ChanceTail::Empirical`]): of
+/// `episodes` episodes, each fading block's draw picked uniformly from `chance`'s pool (seeded
+/// with `seed`), how many average at least r_min.
+pub fn chance_empirical_successes_nodes(
+    problem: &Problem,
+    promise: &Promise,
+    chance: &Chance,
+    nodes: &[super::promise::IntegrationNode],
+    episodes: usize,
+    seed: u64,
+) -> usize {
+    let args = node_terms(problem, promise, nodes);
     let d: f64 = nodes.iter().map(|n| n.weight).sum();
-    let (mean, sigma) = chance.moments(&args);
-    (mean / d, sigma / d)
+    chance.empirical_successes(&args, d * problem.mission.rate_min_bps, episodes, seed)
 }

@@ -5,7 +5,7 @@ use super::estimate::mean_rate_like_promise_bps;
 use super::verify::{verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS};
 use super::{QosOptions, QosPlan};
 use crate::geometry::Vec2;
-use crate::plan::chance::Chance;
+use crate::plan::chance::{Chance, ChanceTail, EMPIRICAL_EPISODES, EMPIRICAL_SEED};
 use crate::plan::{plan, Plan, PlanOptions, Problem, Promise};
 use crate::stats::{normal_cdf, normal_quantile, Confidence};
 
@@ -44,8 +44,10 @@ pub const INTEGRAL_ROUNDS: usize = 3;
 /// **The time integral.** P4 sees the rate at the promise's samples; a plan can dip into a
 /// shadow between two of them, and the episode's time average then falls below what the
 /// samples promise. So the plan's chance model is also evaluated on the time integral (the
-/// nodes of [`crate::plan::promise::integration_nodes`], the planner's own pool): while its
-/// z-score (E A − r_min)/σ_A falls short of z′ = Φ⁻¹(P′) by Δz, the plan is re-solved (warm
+/// nodes of [`crate::plan::promise::integration_nodes`], the planner's own pool, the
+/// simulation's fading blocks): while its z-score (by `--chance-tail`: Φ⁻¹ of the fraction of
+/// pool episodes meeting r_min, or (E A − r_min)/σ_A) falls short of z′ = Φ⁻¹(P′) by Δz, the
+/// plan is re-solved (warm
 /// SCO, [`crate::plan::replan`]) with the sampled constraint at Φ(z + Δz), at most
 /// [`INTEGRAL_ROUNDS`] times. The verification's draws take no part in this.
 ///
@@ -58,8 +60,9 @@ pub(super) fn plan_chance_constrained(
     p: Confidence,
 ) -> QosPlan {
     let target = p.verified();
+    let first = plan(problem, promise, &with_confidence(opts, target));
     let (mut plan_out, planned_for, rounds) =
-        raise_for_time_integral(problem, promise, opts, target);
+        raise_for_time_integral(problem, promise, opts, target, first, INTEGRAL_ROUNDS);
     let v = (!plan_out.waypoints.is_empty()).then(|| {
         verify_chance(
             problem,
@@ -73,10 +76,11 @@ pub(super) fn plan_chance_constrained(
     if let Some(v) = &v {
         plan_out.message = format!(
             "{} (QoS {}: chance constraint at P' = {planned_for:.4} after {rounds} re-solve(s) \
-             for the time integral; {} of {} independent episodes at the planned path, \
-             {VERIFY_SUBSAMPLES} points per slot, met r_min, 95% lower bound {:.4})",
+             for the time integral, {} tail; {} of {} independent episodes at the planned \
+             path, {VERIFY_SUBSAMPLES} points per slot, met r_min, 95% lower bound {:.4})",
             plan_out.message,
             q.name(),
+            opts.chance_tail.name(),
             v.successes,
             v.trials,
             v.lower_bound
@@ -96,27 +100,41 @@ pub(super) fn plan_chance_constrained(
     }
 }
 
-/// The chance-constrained plan at `target` = P′, re-solved at a raised P′ while the z-score of
-/// its time integral ([`integral_z_score`]) falls short of Φ⁻¹(P′) (at most
-/// [`INTEGRAL_ROUNDS`] times, the raised P′ at most 0.9995). Returns the plan, the P′ it was
-/// last planned for, and the re-solves made.
-fn raise_for_time_integral(
+/// `opts` with the chance constraint at `pc`.
+fn with_confidence(opts: &PlanOptions, pc: Confidence) -> PlanOptions {
+    PlanOptions {
+        chance_confidence: Some(pc),
+        ..opts.clone()
+    }
+}
+
+/// The chance-constrained plan `first`, made at `target` = P′, re-solved warm at a raised P′
+/// while its time integral falls short of P′ by the test of `opts.chance_tail`
+/// (`integral_z_score`: its z-score short of Φ⁻¹(P′)), at most `max_rounds` times, the
+/// raised P′ at most 0.9995. Returns the plan, the P′ it was last planned for, and the
+/// re-solves made. The initial plan of `--qos-confidence` ([`INTEGRAL_ROUNDS`]) and the
+/// replanner's re-solves (`pipeline::replan`) both pass through it.
+pub fn raise_for_time_integral(
     problem: &Problem,
     promise: &Promise,
     opts: &PlanOptions,
     target: Confidence,
+    first: Plan,
+    max_rounds: usize,
 ) -> (Plan, Confidence, usize) {
     let z_target = normal_quantile(target.get());
-    let with = |pc: Confidence| PlanOptions {
-        chance_confidence: Some(pc),
-        ..opts.clone()
-    };
     let mut planned_for = target;
-    let mut plan_out = plan(problem, promise, &with(planned_for));
+    let mut plan_out = first;
     let pool = Chance::for_problem(problem, target.get());
     let mut rounds = 0;
-    while plan_out.feasible() && rounds < INTEGRAL_ROUNDS {
-        let z_fine = integral_z_score(problem, promise, &pool, &plan_out.waypoints);
+    while plan_out.feasible() && rounds < max_rounds {
+        let z_fine = integral_z_score(
+            problem,
+            promise,
+            &pool,
+            &plan_out.waypoints,
+            opts.chance_tail,
+        );
         if z_fine >= z_target || !z_fine.is_finite() {
             break;
         }
@@ -135,7 +153,7 @@ fn raise_for_time_integral(
         let next = crate::plan::replan(
             problem,
             *promise,
-            &with(raised),
+            &with_confidence(opts, raised),
             Some(&chance),
             &plan_out.waypoints,
         );
@@ -155,14 +173,18 @@ fn raise_for_time_integral(
     (plan_out, planned_for, rounds)
 }
 
-/// The z-score (E A − r_min)/σ_A of the time average A of the rate along `waypoints` (the
-/// nodes of [`crate::plan::promise::integration_nodes`], [`VERIFY_SUBSAMPLES`] per slot) over
-/// the planner's pool; ±∞ where σ_A = 0.
+/// The z-score of the time average A of the rate along `waypoints` (the nodes of
+/// [`crate::plan::promise::integration_nodes`], [`VERIFY_SUBSAMPLES`] per slot, in the
+/// simulation's fading blocks) over the planner's pool, by `tail`:
+/// [`ChanceTail::Normal`] (E A − r_min)/σ_A, ±∞ where σ_A = 0; [`ChanceTail::Empirical`]
+/// Φ⁻¹ of the fraction of [`EMPIRICAL_EPISODES`] pool episodes meeting r_min (+∞ when all
+/// do, at least Φ⁻¹(½/episodes) when none does).
 fn integral_z_score(
     problem: &Problem,
     promise: &Promise,
     pool: &Chance,
     waypoints: &[Vec2],
+    tail: ChanceTail,
 ) -> f64 {
     let r_min = problem.mission.rate_min_bps;
     let nodes = crate::plan::promise::integration_nodes(
@@ -170,7 +192,24 @@ fn integral_z_score(
         waypoints,
         VERIFY_SUBSAMPLES,
         promise.blend.as_ref(),
+        problem.fading_blocks(),
     );
+    if tail == ChanceTail::Empirical {
+        let met = crate::plan::sco::chance_empirical_successes_nodes(
+            problem,
+            promise,
+            pool,
+            &nodes,
+            EMPIRICAL_EPISODES,
+            EMPIRICAL_SEED,
+        );
+        let e = EMPIRICAL_EPISODES as f64;
+        return if met >= EMPIRICAL_EPISODES {
+            f64::INFINITY
+        } else {
+            normal_quantile((met as f64 / e).max(0.5 / e))
+        };
+    }
     let (mean, sigma) = crate::plan::sco::chance_moments_nodes_bps(problem, promise, pool, &nodes);
     if sigma > 0.0 {
         (mean - r_min) / sigma

@@ -43,7 +43,7 @@ use serde::Serialize;
 use crate::plan::Plan;
 use crate::stats::Confidence;
 
-pub use chance::INTEGRAL_ROUNDS;
+pub use chance::{raise_for_time_integral, INTEGRAL_ROUNDS};
 pub use estimate::{mean_rate_like_promise_bps, success_fraction, ESTIMATE_SUBSAMPLES};
 pub use margin::plan_with_qos;
 pub use verify::{

@@ -83,7 +83,8 @@ impl Confidence {
         Confidence::new(verified_confidence(self.get())).expect("P′ lies in [P, 0.9995]")
     }
 
-    /// The P′ of the re-solves of an episode, which are not verified: [`planning_confidence`]
+    /// The P′ of the re-solves of an episode, whose verification (300 trials,
+    /// `pipeline::RESOLVE_VERIFY_TRIALS`) is reported, not enforced: [`planning_confidence`]
     /// of P (at least P, at most 0.9995).
     pub fn for_resolves(self) -> Confidence {
         Confidence::new(planning_confidence(self.get())).expect("P′ lies in [P, 0.9995]")
@@ -97,11 +98,12 @@ impl Confidence {
 /// unseen.
 pub const VERIFY_SUBSAMPLES: usize = 16;
 
-/// `trials` episodes at the planned path, each slot's fading a fresh draw (seeded with
-/// `seed`, independent of the planner's pool): the time average of the rate along the path
+/// `trials` episodes at the planned path, each fading block's fading a fresh draw (seeded
+/// with `seed`, independent of the planner's pool; the blocks of `radio.coherence_s` the
+/// simulation draws, [`Problem::fading_blocks`]): the time average of the rate along the path
 /// the promise samples (its reference), on the nodes of
 /// [`crate::plan::promise::integration_nodes`] with [`VERIFY_SUBSAMPLES`] sub-intervals per
-/// slot, all points of a slot sharing its draw, against r_min. The draws are made in trial order from
+/// slot, all points of a block sharing its draw, against r_min. The draws are made in trial order from
 /// one generator; the trials are then evaluated in parallel (deterministic).
 pub fn verify_chance(
     problem: &Problem,
@@ -117,12 +119,16 @@ pub fn verify_chance(
         waypoints,
         VERIFY_SUBSAMPLES,
         promise.blend.as_ref(),
+        problem.fading_blocks(),
     );
     let terms: Vec<(f64, f64, f64)> = nodes
         .iter()
         .map(|n| env.terms(&env.link_with(n.p, n.los)))
         .collect();
-    let blocks: Vec<usize> = nodes.iter().map(|n| n.block).collect();
+    // The simulation's fading blocks (`radio.coherence_s`), numbered from the first one the
+    // path meets (a re-solve's problem starts later in the episode).
+    let b0 = nodes.iter().map(|n| n.block).min().unwrap_or(0);
+    let blocks: Vec<usize> = nodes.iter().map(|n| n.block - b0).collect();
     let weights: Vec<f64> = nodes.iter().map(|n| n.weight).collect();
     let total: f64 = weights.iter().sum();
     let n_blocks = blocks.iter().max().map_or(0, |b| b + 1);

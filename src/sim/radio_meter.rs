@@ -54,7 +54,7 @@ impl RadioMeter {
 
     /// The fading block of time `t_s`, drawing it when it changes.
     pub fn enter_block(&mut self, t_s: f64) -> usize {
-        let block = (t_s / self.coherence_s + 1e-9).floor() as usize;
+        let block = crate::radio::fading_block(t_s, self.coherence_s);
         if block != self.block {
             self.fading = Self::draw(&self.env, self.seed, block);
             self.block = block;

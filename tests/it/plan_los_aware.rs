@@ -266,6 +266,7 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
         &qp.plan.waypoints,
         irsbot::internals::qos::VERIFY_SUBSAMPLES,
         promise.blend.as_ref(),
+        problem.fading_blocks(),
     );
     let pool = irsbot::internals::plan::chance::Chance::for_problem(&problem, target);
     let (mean, sigma) =
@@ -332,7 +333,13 @@ fn integration_nodes_see_the_class_changes_between_samples() {
         },
     )
     .bps(&p.waypoints);
-    let nodes = irsbot::internals::plan::promise::integration_nodes(env, &p.waypoints, 8, blend);
+    let nodes = irsbot::internals::plan::promise::integration_nodes(
+        env,
+        &p.waypoints,
+        8,
+        blend,
+        problem.fading_blocks(),
+    );
     let total: f64 = nodes.iter().map(|n| n.weight).sum();
     assert!((total - 240.0).abs() <= 1e-9, "{total}");
     assert!(nodes.len() > 241, "no class change found");

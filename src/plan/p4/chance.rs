@@ -31,14 +31,23 @@ impl ChanceRow {
             imposed: chance.is_some(),
         };
         if let Some(ch) = chance {
-            let args = chance_args(at.problem, at.promise, &at.samples, &at.classes);
+            let (args, owners) = chance_args(at.problem, at.promise, &at.samples, &at.classes);
             let (g0, grad) = ch.evaluate(&args);
             row.constant = g0 - at.denom() * at.problem.mission.rate_min_bps;
+            // A sample on a fading-block boundary has a term in each block: its gradient is
+            // the sum of the two.
+            let mut g = vec![[0.0; 2]; n_samples];
+            let mut dist = vec![(0.0, 0.0); n_samples];
+            for ((gr, a), &i) in grad.iter().zip(&args).zip(&owners) {
+                g[i][0] += gr[0];
+                g[i][1] += gr[1];
+                dist[i] = (a.3, a.4);
+            }
             for (i, smp) in at.samples.iter().enumerate() {
                 if at.sample_var(cols, smp) {
-                    let (di, da) = (args[i].3, args[i].4);
-                    row.c_i[i] = (-grad[i][0]).max(0.0);
-                    row.c_a[i] = (-grad[i][1]).max(0.0);
+                    let (di, da) = dist[i];
+                    row.c_i[i] = (-g[i][0]).max(0.0);
+                    row.c_a[i] = (-g[i][1]).max(0.0);
                     row.constant += row.c_i[i] * di + row.c_a[i] * da;
                 }
             }
