@@ -119,8 +119,8 @@ pub struct FadingStats {
 }
 
 /// The fading block of time `t_s` (s from the start of the episode) with blocks of
-/// `coherence_s`: b = ⌊t/coherence_s⌋, a time within 1e-9 of a block of a boundary counted in
-/// the later block (so that a boundary computed with rounding opens it). The simulation draws
+/// `coherence_s`: b = ⌊t/coherence_s + 10⁻⁹⌋, so that a time a rounding error short of a
+/// block boundary already opens the later block. The simulation draws
 /// one fading realisation per block (`sim/radio_meter.rs`); the planner's chance rows, its
 /// time-integral check and the verification of a chance-constrained plan assign their samples
 /// with the same rule (`plan::promise::FadingBlocks`).

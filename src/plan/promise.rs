@@ -295,15 +295,6 @@ pub struct FadingBlocks {
 }
 
 impl FadingBlocks {
-    /// One block per slot from t = 0: the blocks the simulation draws by default.
-    pub fn per_slot(slot_s: f64) -> FadingBlocks {
-        FadingBlocks {
-            origin_s: 0.0,
-            slot_s,
-            coherence_s: slot_s,
-        }
-    }
-
     /// The block of the time at fraction `tau` of slot `seg`.
     pub fn at(&self, seg: usize, tau: f64) -> usize {
         crate::radio::fading_block(
