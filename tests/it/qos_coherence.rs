@@ -202,3 +202,39 @@ fn resolves_under_the_chance_constraint_are_verified() {
         );
     }
 }
+
+/// `--chance-tail normal` keeps the normal approximation reachable: on the coherence-5 s
+/// world both tails give a plan whose verification holds at 0.95, each at a P′ of at least
+/// the verification's `verified_confidence(0.95)`, and each says which tail judged it; the
+/// empirical one is the default.
+#[test]
+fn both_tails_plan_and_verify() {
+    use irsbot::internals::plan::chance::ChanceTail;
+    let w = paper_with_coherence(5.0);
+    let problem = Problem::from_world(&w);
+    let promise = Promise::los_aware_for(&problem);
+    assert_eq!(PlanOptions::default().chance_tail, ChanceTail::Empirical);
+    let q = QosOptions {
+        confidence: Some(Confidence::new(0.95).unwrap()),
+        ..QosOptions::default()
+    };
+    let planned_for = |tail: ChanceTail| {
+        let opts = PlanOptions {
+            chance_tail: tail,
+            ..PlanOptions::default()
+        };
+        let qp = plan_with_qos(&problem, promise, &opts, &q);
+        assert!(qp.qos_held(), "{}", qp.plan.message);
+        assert!(
+            qp.plan.message.contains(&format!("{} tail", tail.name())),
+            "{}",
+            qp.plan.message
+        );
+        qp.verification.expect("verified").planned_for
+    };
+    let floor = irsbot::internals::qos::verified_confidence(0.95);
+    for tail in [ChanceTail::Normal, ChanceTail::Empirical] {
+        let p = planned_for(tail);
+        assert!(p >= floor, "{}: P′ {p} < {floor}", tail.name());
+    }
+}
