@@ -118,6 +118,16 @@ pub struct FadingStats {
     pub hd_norm2: f64,
 }
 
+/// The fading block of time `t_s` (s from the start of the episode) with blocks of
+/// `coherence_s`: b = ⌊t/coherence_s + 10⁻⁹⌋, so that a time a rounding error short of a
+/// block boundary already opens the later block. The simulation draws
+/// one fading realisation per block (`sim/radio_meter.rs`); the planner's chance rows, its
+/// time-integral check and the verification of a chance-constrained plan assign their samples
+/// with the same rule (`plan::promise::FadingBlocks`).
+pub fn fading_block(t_s: f64, coherence_s: f64) -> usize {
+    (t_s / coherence_s + 1e-9).floor().max(0.0) as usize
+}
+
 /// A pool of `count` fading draws for M IRS elements and N antennas, from ChaCha8 seeded with
 /// `seed`.
 pub fn fading_pool(m: usize, n: usize, count: usize, seed: u64) -> Vec<FadingStats> {

@@ -178,6 +178,16 @@ pub enum ObstaclesArg {
     Waypoints,
 }
 
+/// `--chance-tail`: how a `--qos-confidence` plan's tail is judged on its time integral
+/// before it is verified (docs/planner.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ChanceTailArg {
+    /// The normal approximation: the z-score (E A − r_min)/σ_A against Φ⁻¹(P′).
+    Normal,
+    /// The empirical quantile over 20 000 pool episodes (distribution-free).
+    Empirical,
+}
+
 /// `--rate-model`: the rate model the planner promises on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RateModelArg {
@@ -321,6 +331,11 @@ pub struct PlannerArgs {
     /// certify (P above 0.05^(1/N)) is refused with the number needed.
     #[arg(long, default_value_t = irsbot::internals::qos::VERIFY_TRIALS)]
     pub qos_trials: usize,
+    /// With --qos-confidence (LOS-aware): how the plan's tail is judged on its time integral,
+    /// the initial plan's and every re-solve's: empirical (default: the fraction of pool
+    /// episodes meeting r_min) or normal (the z-score of the normal approximation).
+    #[arg(long, value_enum, default_value_t = ChanceTailArg::Empirical)]
+    pub chance_tail: ChanceTailArg,
 }
 
 /// The QoS target of `plan`, `run`, `sweep` and `figures` when no `--qos-confidence` is given:
@@ -381,6 +396,10 @@ impl PlannerArgs {
             } {
                 EnergyModelArg::Drive => irsbot::internals::plan::EnergyModelKind::Drive,
                 EnergyModelArg::Paper => irsbot::internals::plan::EnergyModelKind::Paper,
+            },
+            chance_tail: match self.chance_tail {
+                ChanceTailArg::Normal => irsbot::internals::plan::chance::ChanceTail::Normal,
+                ChanceTailArg::Empirical => irsbot::internals::plan::chance::ChanceTail::Empirical,
             },
             ..Default::default()
         }
