@@ -235,5 +235,42 @@ fn issue11(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(planner, benches, issue10, issue11);
+/// Issue 19 item 1: the rate certificate (an upper bound on the promised average of every
+/// path) and phase one (P4 steps raising MR's score to r_min) on the paper world, M = 64, with
+/// the default LOS-aware promise on the blended reference; at 2 Gbit/s the certificate proves
+/// infeasibility, at 1.65 Gbit/s no graph start meets r_min and phase one reaches it from MR.
+fn issue19(c: &mut Criterion) {
+    use irsbot::internals::plan::phase_one::phase_one;
+    use irsbot::internals::plan::{rate_certificate, Promise};
+    let at = |r: f64| {
+        load("paper")
+            .with_overrides(&irsbot::internals::world::Overrides {
+                irs_elements: Some(64),
+                rate_min_gbps: Some(r),
+                seed: None,
+            })
+            .expect("world")
+    };
+    let mut g = c.benchmark_group("certificate_issue19");
+    g.sample_size(30);
+    let p20 = Problem::from_world(&at(2.0));
+    let promise = Promise::los_aware_for(&p20);
+    g.bench_function("certificate_paper_m64", |b| {
+        b.iter(|| black_box(rate_certificate(black_box(&p20), &promise)))
+    });
+    let p165 = Problem::from_world(&at(1.65));
+    let opts = PlanOptions::default();
+    let mr = plan(&p165, promise, &opts).mr_path.expect("MR");
+    g.sample_size(10);
+    g.bench_function("phase_one_paper_m64_r1.65_from_mr", |b| {
+        b.iter(|| {
+            let one = phase_one(black_box(&p165), &promise, &opts, black_box(&mr));
+            assert!(one.meets);
+            black_box(one)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(planner, benches, issue10, issue11, issue19);
 criterion_main!(planner);

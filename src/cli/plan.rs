@@ -84,7 +84,7 @@ fn draw_figure(
 ) -> anyhow::Result<()> {
     let p = &stage.qos_plan.plan;
     let initial_label = p.initial.map_or_else(
-        || "best initial path (infeasible)".to_string(),
+        || format!("best path found ({})", p.status.name()),
         |i| format!("initial ({})", i.name()),
     );
     let initial: &[irsbot::internals::geometry::Vec2] = p
@@ -281,11 +281,7 @@ impl PlanReport<'_> {
         let initial = p.initial.map_or("none", |i| i.name());
         println!(
             "  result      {} — initial {initial}, status {:?}",
-            if p.feasible() {
-                "feasible"
-            } else {
-                "INFEASIBLE"
-            },
+            p.verdict(),
             p.status
         );
         println!("  why         {}", p.message);

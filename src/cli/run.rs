@@ -129,11 +129,7 @@ fn write_setup(s: &mut String, world: &World, run: &Run) {
     let _ = writeln!(
         s,
         "plan        {}, initial path {}: {}",
-        if p.feasible() {
-            "feasible"
-        } else {
-            "INFEASIBLE"
-        },
+        p.verdict(),
         initial,
         p.message
     );

@@ -59,8 +59,14 @@ pub enum PlanStatus {
     Converged,
     /// The iteration limit was reached.
     MaxIterations,
-    /// No initial path meets r_min by the promise (and the chance value, when set).
+    /// Proven: no path meets r_min. The rate certificate ([`super::certificate`]), an upper
+    /// bound on the promised average of every path from the start to the goal in K slots at
+    /// v_max inside the room (obstacles ignored), is below r_min ([`Plan::rate_bound_bps`]).
     Infeasible,
+    /// No path meeting r_min was found, and none is proven impossible: no initial path met
+    /// r_min, phase one ([`super::phase_one`]; not run by the paper's rule) did not reach it,
+    /// and the certificate is at least r_min. The plan is the best-scoring path found.
+    NoFeasibleStart,
     /// A P4 solve did not succeed; the last feasible iterate is kept.
     SolverFailed,
     /// With the chance constraint: P4's solution broke the exact chance value at every trust
@@ -69,6 +75,24 @@ pub enum PlanStatus {
 }
 
 impl PlanStatus {
+    /// False for [`PlanStatus::Infeasible`] and [`PlanStatus::NoFeasibleStart`]: the plan's
+    /// path meets r_min by the promise for every other status.
+    pub fn feasible(&self) -> bool {
+        !matches!(self, PlanStatus::Infeasible | PlanStatus::NoFeasibleStart)
+    }
+
+    /// The serialised name: `converged`, `infeasible`, `no_feasible_start`, …
+    pub fn name(&self) -> &'static str {
+        match self {
+            PlanStatus::Converged => "converged",
+            PlanStatus::MaxIterations => "max_iterations",
+            PlanStatus::Infeasible => "infeasible",
+            PlanStatus::NoFeasibleStart => "no_feasible_start",
+            PlanStatus::SolverFailed => "solver_failed",
+            PlanStatus::Stalled => "stalled",
+        }
+    }
+
     /// True when multi-start polishes a winning run that ended so: converged, or stalled on
     /// the chance constraint's linearisation (the polish may still move from there).
     pub fn polishable(&self) -> bool {
@@ -130,28 +154,44 @@ pub struct Plan {
     pub promise: String,
     /// Every initial path tried, in the order ME, Lagrangian, MR.
     pub starts: Vec<StartReport>,
-    /// When infeasible: the best promised average of any graph walk found (bit/s), below r_min.
+    /// When no start met r_min: the rate certificate, an upper bound on the promised average
+    /// of every path (bit/s; [`super::certificate`]); below r_min exactly when the status is
+    /// [`PlanStatus::Infeasible`].
     pub rate_bound_bps: Option<f64>,
-    /// Time to build the graph and find the initial paths (ms).
+    /// Time to build the graph and find the initial paths, and the certificate when one was
+    /// computed (ms).
     pub graph_ms: f64,
-    /// Time of the SCO runs (ms, wall clock; parallel starts overlap).
+    /// Time of the SCO runs, phase one included (ms, wall clock; parallel starts overlap).
     pub sco_ms: f64,
 }
 
 impl Plan {
     /// True when a path meeting r_min by the promise was found: every status but
-    /// [`PlanStatus::Infeasible`].
+    /// [`PlanStatus::Infeasible`] and [`PlanStatus::NoFeasibleStart`].
     pub fn feasible(&self) -> bool {
-        self.status != PlanStatus::Infeasible
+        self.status.feasible()
     }
 
-    /// A plan on `promise` before a path is set: status [`PlanStatus::Infeasible`], no
+    /// The verdict for a person, saying only what is proven: `feasible`, `INFEASIBLE
+    /// (certified: …)` or `NO PATH MEETING r_min FOUND (not proven infeasible)`.
+    pub fn verdict(&self) -> &'static str {
+        match self.status {
+            PlanStatus::Infeasible => {
+                "INFEASIBLE (certified: the rate bound of every path is below r_min)"
+            }
+            PlanStatus::NoFeasibleStart => "NO PATH MEETING r_min FOUND (not proven infeasible)",
+            _ => "feasible",
+        }
+    }
+
+    /// A plan on `promise` before a path is set: status [`PlanStatus::NoFeasibleStart`] (nothing
+    /// proven yet), no
     /// message, no waypoints, no starts, zero figures and times. The planner starts every
     /// plan from it and fills in what it found.
     pub(super) fn without_path(promise: &Promise) -> Plan {
         Plan {
             initial: None,
-            status: PlanStatus::Infeasible,
+            status: PlanStatus::NoFeasibleStart,
             message: String::new(),
             iterations: Vec::new(),
             waypoints: Vec::new(),

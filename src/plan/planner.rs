@@ -96,8 +96,11 @@ impl Planner<'_> {
         }
     }
 
-    /// The plan when no start meets r_min: the path of largest promised rate (if any), with
-    /// the best rate found, or for Multi MR's bound, in the message.
+    /// The plan when no start meets r_min. The rate certificate decides what is proven:
+    /// below r_min the plan is [`PlanStatus::Infeasible`] with the best start; otherwise
+    /// multi-start runs phase one from the best start ([`super::phase_one`]) and, when it
+    /// reaches r_min, the energy SCO from there; else [`PlanStatus::NoFeasibleStart`] with the
+    /// best path found. The paper's rule runs no phase one.
     fn no_feasible_start(&self, mut result: Plan, paths: &InitialPaths, coarse_note: &str) -> Plan {
         let (problem, promise) = (self.problem, self.promise);
         let r_min = problem.mission.rate_min_bps;
@@ -109,34 +112,76 @@ impl Planner<'_> {
                 Some(j) if candidates[j].rate_bps >= c.rate_bps => Some(j),
                 _ => Some(i),
             });
-        let (rate, path) = best.map_or((0.0, Vec::new()), |i| {
+        let cert = super::rate_certificate(problem, promise);
+        result.graph_ms += cert.ms;
+        result.rate_bound_bps = Some(cert.bound_bps);
+        let gbps = |x: f64| x / 1e9;
+        let (rate, mut path) = best.map_or((0.0, Vec::new()), |i| {
             (candidates[i].rate_bps, candidates[i].path.clone())
         });
-        let bound = match self.opts.starts {
-            Starts::Multi => result
-                .starts
-                .iter()
-                .find(|s| s.initial == super::Initial::Mr)
-                .map(|s| s.initial_avg_rate_bps),
-            Starts::Paper => None,
-        };
-        result.rate_bound_bps = bound;
-        result.message = match bound {
-            Some(b) => format!(
-                "infeasible: r_min = {:.3} Gbit/s is above what any walk of the time-expanded \
-                 graph promises ({}): the largest summed node rate (MR) averages {:.3} Gbit/s",
-                r_min / 1e9,
-                promise.describe(),
-                b / 1e9
-            ),
-            None => format!(
-                "infeasible: no initial path meets r_min = {:.3} Gbit/s by the {} promise; \
-                 the best found averages {:.3} Gbit/s",
-                r_min / 1e9,
+        let best_name = best.map_or("none", |i| candidates[i].initial.name());
+        if cert.bound_bps < r_min {
+            result.status = PlanStatus::Infeasible;
+            result.message = format!(
+                "infeasible (certified): no path can meet r_min = {:.3} Gbit/s by the {} \
+                 promise: the promised average of every path from the start to the goal in K \
+                 slots at v_max inside the room is at most {:.4} Gbit/s (rate certificate); \
+                 the best start ({best_name}) promises {:.4} Gbit/s",
+                gbps(r_min),
                 promise.kind().name(),
-                rate / 1e9
-            ),
-        } + coarse_note;
+                gbps(cert.bound_bps),
+                gbps(rate)
+            ) + coarse_note;
+        } else if self.opts.starts == Starts::Paper || path.is_empty() {
+            result.status = PlanStatus::NoFeasibleStart;
+            result.message = format!(
+                "no feasible start: no initial path meets r_min = {:.3} Gbit/s by the {} \
+                 promise (the best, {best_name}, promises {:.4} Gbit/s); not proven \
+                 infeasible: the rate certificate allows up to {:.4} Gbit/s{}",
+                gbps(r_min),
+                promise.kind().name(),
+                gbps(rate),
+                gbps(cert.bound_bps),
+                if path.is_empty() {
+                    ""
+                } else {
+                    " (the paper's rule runs no phase one)"
+                }
+            ) + coarse_note;
+        } else {
+            let one = self.phase_one(&path);
+            result.sco_ms += one.ms;
+            let what = format!(
+                "phase one from {best_name} ({} P4 solve(s), {} accepted) raised the score from \
+                 {:.4} to {:.4} Gbit/s",
+                one.solves,
+                one.accepted,
+                gbps(rate),
+                gbps(one.score_bps)
+            );
+            if one.meets {
+                let t_sco = std::time::Instant::now();
+                let (iters, status, message) = self.sco_from(&one.path);
+                result.sco_ms += ms(t_sco);
+                result.initial = best.map(|i| candidates[i].initial);
+                result.status = status;
+                result.message = format!("{what} ≥ r_min; then: {message}") + coarse_note;
+                let last = iters.last().expect("the start is there").clone();
+                result.set_final(problem, promise, &last);
+                result.iterations = iters;
+                return result;
+            }
+            result.status = PlanStatus::NoFeasibleStart;
+            result.message = format!(
+                "no feasible start: no initial path meets r_min = {:.3} Gbit/s by the {} \
+                 promise, and {what}; not proven infeasible: the rate certificate allows up \
+                 to {:.4} Gbit/s",
+                gbps(r_min),
+                promise.kind().name(),
+                gbps(cert.bound_bps)
+            ) + coarse_note;
+            path = one.path;
+        }
         if !path.is_empty() {
             let it = Iterate::new(problem, promise, path, 0.0);
             result.set_final(problem, promise, &it);
@@ -235,13 +280,15 @@ fn start_reports(problem: &Problem, candidates: &[Candidate]) -> Vec<StartReport
 /// 1. Initial solutions on the time-expanded graph ([`super::graph::TimeGraph`]).
 ///    - [`Starts::Paper`]: ME (least energy, eq. en_mot) and, if ME misses r_min by the
 ///      promise, MR (largest summed exact mean map rate at the graph nodes). Neither meeting
-///      r_min gives [`PlanStatus::Infeasible`] with the best path and rate found.
+///      r_min gives [`PlanStatus::Infeasible`] when the rate certificate proves it
+///      ([`super::certificate`]), else [`PlanStatus::NoFeasibleStart`], with the best path.
 ///    - [`Starts::Multi`]: ME, the Lagrangian DP (least Σ energy − λ·Σ rate, λ the smallest
 ///      whose walk meets r_min) and MR, all on the node rates of the promise's own model.
 ///      SCO runs from every feasible one (in parallel) and the cheapest result is the plan.
-///      When none is feasible, MR — the walk of largest summed node rate by that model, the
-///      best any graph walk can promise at the waypoints — is below r_min: the plan is
-///      [`PlanStatus::Infeasible`] with that bound ([`Plan::rate_bound_bps`]).
+///      When none is feasible: [`PlanStatus::Infeasible`] if the rate certificate
+///      ([`Plan::rate_bound_bps`]) is below r_min; else phase one from the best start
+///      ([`super::phase_one`]), then SCO if it reaches r_min, or
+///      [`PlanStatus::NoFeasibleStart`] with the best path found.
 /// 2. SCO: P4 ([`sco::solve_p4`]) around the previous iterate until
 ///    |E_j − E_{j−1}|/E_{j−1} ≤ ε (DESIGN §3.6) or N_it iterations. Every new iterate is
 ///    checked against P3's constraints ([`violations`]); a failed solve or a rejected iterate
@@ -258,7 +305,23 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     let mut start = match graph_start(problem) {
         Ok(start) => start,
         Err(message) => {
-            result.message = message;
+            let cert = super::rate_certificate(problem, &promise);
+            let r_min = problem.mission.rate_min_bps;
+            result.rate_bound_bps = Some(cert.bound_bps);
+            result.status = if cert.bound_bps < r_min {
+                PlanStatus::Infeasible
+            } else {
+                PlanStatus::NoFeasibleStart
+            };
+            result.message = format!(
+                "{message} (rate certificate: at most {:.4} Gbit/s, {} r_min)",
+                cert.bound_bps / 1e9,
+                if cert.bound_bps < r_min {
+                    "below"
+                } else {
+                    "not below"
+                }
+            );
             result.graph_ms = ms(t_graph);
             return result;
         }

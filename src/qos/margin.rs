@@ -217,11 +217,12 @@ impl<'a> MarginSearch<'a> {
         self.report(passing)
     }
 
-    /// No margin meets the QoS: the closest plan, marked infeasible.
+    /// No margin meets the QoS: the closest plan, marked [`PlanStatus::NoFeasibleStart`] (not
+    /// proven infeasible).
     fn no_margin(self, mut closest: Attempt) -> QosPlan {
         let r_min = self.problem.mission.rate_min_bps;
         let p = &mut closest.plan;
-        p.status = PlanStatus::Infeasible;
+        p.status = PlanStatus::NoFeasibleStart;
         p.message = format!(
             "QoS {}: no margin meets it (largest feasible margin tried {:.3} Gbit/s: mean rate \
              {:.3} Gbit/s{}, r_min {:.3} Gbit/s); last plan: {}",

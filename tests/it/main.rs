@@ -16,6 +16,7 @@ mod foxglove_views;
 mod fuzz_world;
 mod geometry;
 mod pipeline_random_worlds;
+mod plan_certificate;
 mod plan_cli;
 mod plan_common;
 mod plan_corner_cut;

@@ -157,26 +157,32 @@ fn multi_start_is_never_worse_than_the_paper_starts() {
     }
 }
 
-/// "Infeasible" is certified: it is returned only when MR — the walk of largest summed node
-/// rate by the promise's own model, the best any graph walk can promise at the waypoints — is
-/// below r_min, and that bound is reported; just below the bound the plan is feasible.
+/// "Infeasible" is certified: it is returned exactly when the rate certificate (an upper
+/// bound on the promised average of every path, which does not depend on r_min) is below r_min:
+/// just above the bound the plan is `infeasible` with that bound, just below it it is not.
 #[test]
-fn infeasible_only_above_the_graph_bound() {
+fn infeasible_exactly_above_the_certificate() {
     let w = world("worlds/paper-calibrated.toml", 64, 4.0);
     let problem = Problem::from_world(&w);
     let promise = Promise {
         subsamples: 1,
         ..Promise::los_aware(&problem.env)
     };
-    let p = plan(&problem, promise, &PlanOptions::default());
-    assert!(!p.feasible());
-    assert_eq!(p.status, PlanStatus::Infeasible);
-    let bound = p.rate_bound_bps.expect("a bound");
-    assert!(bound < problem.mission.rate_min_bps, "{bound}");
-    assert!(p.message.contains("any walk"), "{}", p.message);
+    let bound = irsbot::internals::plan::rate_certificate(&problem, &promise).bound_bps;
+    let above = problem.with_rate_min_bps(bound * (1.0 + 1e-6));
+    let p = plan(&above, promise, &PlanOptions::default());
+    assert_eq!(p.status, PlanStatus::Infeasible, "{}", p.message);
+    assert_eq!(p.rate_bound_bps, Some(bound));
+    assert!(p.message.contains("certified"), "{}", p.message);
+    assert!(p.starts.iter().all(|s| s.initial_avg_rate_bps <= bound));
     let below = problem.with_rate_min_bps(bound * (1.0 - 1e-6));
     let q = plan(&below, promise, &PlanOptions::default());
-    assert!(q.feasible(), "at the bound: {}", q.message);
+    assert_ne!(
+        q.status,
+        PlanStatus::Infeasible,
+        "below the bound: {}",
+        q.message
+    );
 }
 
 /// The chance constraint's linearisation (plan::chance): the mean part is a tangent, the σ part

@@ -5,7 +5,9 @@
 use crate::plan_common;
 
 use irsbot::internals::plan::Problem;
-use irsbot::internals::plan::{plan, violations, ObstacleMode, PlanOptions, PlanStatus};
+use irsbot::internals::plan::{
+    plan, rate_certificate, violations, ObstacleMode, PlanOptions, PlanStatus, Promise,
+};
 use irsbot::internals::world::{ObstacleFile, World};
 use proptest::prelude::*;
 
@@ -66,6 +68,12 @@ proptest! {
         let w = w.unwrap();
         let model = plan_common::los_model(&w);
         let p = plan(&Problem::from_world(&w), model, &PlanOptions::paper());
+        // The certificate bounds the promise of every path the planner returns, feasible or not.
+        let problem = Problem::from_world(&w);
+        let bound = rate_certificate(&problem, &Promise::from(model)).bound_bps;
+        for it in &p.iterations {
+            prop_assert!(it.avg_rate_bps <= bound, "{} > {bound} ({})", it.avg_rate_bps, p.message);
+        }
         if p.feasible() {
             // The message says how Algorithm 1 ended.
             prop_assert!(
@@ -88,10 +96,18 @@ proptest! {
                 prop_assert!(x[1].energy_j <= x[0].energy_j * (1.0 + 1e-7));
             }
         } else {
-            prop_assert_eq!(p.status, PlanStatus::Infeasible);
+            // Infeasible only when certified; otherwise no feasible start (the paper's rule).
+            match p.status {
+                PlanStatus::Infeasible => prop_assert!(bound < w.mission.rate_min_bps),
+                PlanStatus::NoFeasibleStart => prop_assert!(bound >= w.mission.rate_min_bps),
+                _ => prop_assert!(false, "status {:?}", p.status),
+            }
+            prop_assert_eq!(p.rate_bound_bps, Some(bound));
             // The message says why: no initial path at all, or none meeting r_min.
             prop_assert!(
-                p.message.starts_with("no initial path") || p.message.starts_with("infeasible:"),
+                p.message.starts_with("no initial path")
+                    || p.message.starts_with("infeasible (certified)")
+                    || p.message.starts_with("no feasible start"),
                 "{}", p.message
             );
             prop_assert!(p.initial.is_none());
@@ -99,6 +115,31 @@ proptest! {
                 let v = violations(&Problem::from_world(&w), model, &p.waypoints, ObstacleMode::Segments);
                 prop_assert!(v.iter().all(|s| s.contains("r_min")), "{:?}", v);
             }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+    /// The default planner (LOS-aware promise on the blended reference, multi-start, phase
+    /// one): the rate certificate is at least the promise of every iterate it returns, and
+    /// `infeasible` comes with a bound below r_min, `no_feasible_start` with one at or above it.
+    #[test]
+    fn the_certificate_bounds_every_plan_of_the_default_planner((obs, u, rmin, m) in scenario()) {
+        let w = build(obs, u, rmin, m);
+        prop_assume!(w.is_some(), "invalid world");
+        let w = w.unwrap();
+        let problem = Problem::from_world(&w);
+        let promise = Promise::los_aware_for(&problem);
+        let p = plan(&problem, promise, &PlanOptions::default());
+        let bound = rate_certificate(&problem, &promise).bound_bps;
+        for it in &p.iterations {
+            prop_assert!(it.avg_rate_bps <= bound, "{} > {bound} ({})", it.avg_rate_bps, p.message);
+        }
+        match p.status {
+            PlanStatus::Infeasible => prop_assert!(bound < w.mission.rate_min_bps, "{}", p.message),
+            PlanStatus::NoFeasibleStart => prop_assert!(bound >= w.mission.rate_min_bps || p.waypoints.is_empty(), "{}", p.message),
+            _ => prop_assert!(p.avg_rate_bps_model >= w.mission.rate_min_bps),
         }
     }
 }

@@ -121,7 +121,8 @@ fn an_infeasible_bracket_without_a_pass_gives_an_infeasible_plan() {
     let stage = PlanStage::build(&w, &radio, &opts, &map);
     let q = &stage.qos_plan;
     assert!(!q.qos_held() && !q.plan.feasible());
-    assert_eq!(q.plan.status, PlanStatus::Infeasible);
+    // Not proven infeasible: no margin was found, which proves nothing about every path.
+    assert_eq!(q.plan.status, PlanStatus::NoFeasibleStart);
     assert!(
         q.plan.message.contains("no margin meets it"),
         "{}",

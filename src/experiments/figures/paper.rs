@@ -70,10 +70,23 @@ where
         .collect();
     let note = if infeasible.is_empty() {
         String::new()
-    } else if infeasible.len() == s.cases.len() {
-        " — INFEASIBLE for all M (dashed: best initial path)".into()
     } else {
-        format!(" — infeasible for M = {} (dashed)", infeasible.join(", "))
+        // "INFEASIBLE" only where the rate certificate proves it.
+        let certified = s.cases.iter().all(|c| {
+            c.plans.get(j).is_none_or(|p| {
+                p.1.plan.feasible() || p.1.plan.status == crate::plan::PlanStatus::Infeasible
+            })
+        });
+        let what = if certified {
+            "INFEASIBLE (certified)"
+        } else {
+            "no plan meets r_min"
+        };
+        if infeasible.len() == s.cases.len() {
+            format!(" — {what} for all M (dashed: best path found)")
+        } else {
+            format!(" — {what} for M = {} (dashed)", infeasible.join(", "))
+        }
     };
     let title = format!(
         "Final trajectories, r_min = {} Gbit/s, {}{}",
@@ -104,7 +117,7 @@ where
             path_width(i, s.cases.len()),
         )?;
         let init = p.initial.map_or_else(
-            || "infeasible".to_string(),
+            || p.status.name().replace('_', " "),
             |i| format!("from {}", i.name()),
         );
         legend.push((

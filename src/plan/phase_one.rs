@@ -1,0 +1,129 @@
+//! Phase one: when no initial path meets r_min and the certificate does not prove that none
+//! can ([`super::certificate`]), raise the QoS score of the best start by P4 steps under P3's
+//! other constraints, then (if it reaches r_min) hand the path to the normal energy SCO.
+//!
+//! ```text
+//! r = score(p), step = r_min − r
+//! repeat (at most PHASE_ONE_SOLVES P4 solves):
+//!     target = min(r + step, r_min·(1 + 10⁻⁵))
+//!     p′ = P4(p, T) with r_min replaced by target     (tangent rows: p′ promises ≥ target)
+//!     p′ solved, meets P3 at target and score(p′) > r  → p = p′, step = max(step, 2·gain)
+//!     else                                              → step /= 2
+//!     stop when p meets r_min, or step < 10⁻⁶·r_min
+//! ```
+//!
+//! The score is the planner's (the promise, and the chance value with `--qos-confidence`).
+//! Each accepted step keeps every constraint of P3 (it passed [`super::violations`]), so the
+//! path returned is always one the planner may drive.
+
+use clarabel::solver::SolverStatus;
+
+use super::chance::Chance;
+use super::planner::Planner;
+use super::{ms, sco, violations, PlanOptions, Problem, Promise};
+use crate::geometry::Vec2;
+
+/// P4 solves phase one spends at most.
+pub const PHASE_ONE_SOLVES: usize = 40;
+
+/// What phase one found.
+#[derive(Debug, Clone)]
+pub struct PhaseOne {
+    /// The best path (the start when no step was accepted).
+    pub path: Vec<Vec2>,
+    /// Its score (bit/s).
+    pub score_bps: f64,
+    /// True when it meets r_min by the promise and, when set, the chance value
+    /// ([`super::meets_rate_min`]).
+    pub meets: bool,
+    /// P4 solves made and steps accepted.
+    pub solves: usize,
+    /// Steps accepted.
+    pub accepted: usize,
+    /// Wall-clock time (ms).
+    pub ms: f64,
+}
+
+/// Phase one on `problem` from `start` (K + 1 waypoints meeting P3 but r_min) with the rate
+/// model, obstacle mode and chance constraint of `opts` (module docs). The planner runs it
+/// when no initial path meets r_min; public for benchmarks and tests.
+pub fn phase_one(
+    problem: &Problem,
+    promise: &Promise,
+    opts: &PlanOptions,
+    start: &[Vec2],
+) -> PhaseOne {
+    let problem = &*problem.with_energy_model(opts.energy_model);
+    let chance = opts
+        .chance_confidence
+        .map(|pc| Chance::for_problem(problem, pc.get()));
+    Planner {
+        problem,
+        promise,
+        opts,
+        chance: chance.as_ref(),
+    }
+    .phase_one(start)
+}
+
+impl Planner<'_> {
+    /// Phase one from `start` (module docs).
+    pub(super) fn phase_one(&self, start: &[Vec2]) -> PhaseOne {
+        let t = std::time::Instant::now();
+        let r_min = self.problem.mission.rate_min_bps;
+        let mut out = PhaseOne {
+            path: start.to_vec(),
+            score_bps: self.rate_of(start),
+            meets: self.meets(start),
+            solves: 0,
+            accepted: 0,
+            ms: 0.0,
+        };
+        if self.problem.mission.timeslots < 2 || start.len() != self.problem.mission.timeslots + 1 {
+            out.ms = ms(t);
+            return out;
+        }
+        let trust_m = self
+            .opts
+            .solver
+            .trust_region_m
+            .unwrap_or(self.problem.planner.trust_region_m);
+        let mut sub = self.problem.clone();
+        let mut step = r_min - out.score_bps;
+        while !out.meets && out.solves < PHASE_ONE_SOLVES && step >= 1e-6 * r_min {
+            let target = (out.score_bps + step).min(r_min * (1.0 + 1e-5));
+            sub.mission.rate_min_bps = target;
+            let sol = sco::solve_p4_with(
+                &sub,
+                self.promise,
+                &out.path,
+                self.opts.obstacles,
+                trust_m,
+                self.opts.solver.max_iter,
+                self.chance,
+            );
+            out.solves += 1;
+            let solved = matches!(
+                sol.status,
+                SolverStatus::Solved | SolverStatus::AlmostSolved
+            ) && !sol.waypoints.is_empty();
+            let better = solved
+                && violations(&sub, self.promise, &sol.waypoints, self.opts.obstacles)
+                    .iter()
+                    .all(|v| v.starts_with("promised average rate"))
+                && self.rate_of(&sol.waypoints) > out.score_bps;
+            if better {
+                let gain = self.rate_of(&sol.waypoints) - out.score_bps;
+                out.score_bps += gain;
+                out.path = sol.waypoints;
+                out.meets = self.meets(&out.path);
+                out.accepted += 1;
+                step = (2.0 * gain).max(step).min(r_min - out.score_bps);
+            } else {
+                step *= 0.5;
+            }
+        }
+        out.ms = ms(t);
+        out
+    }
+}
