@@ -106,6 +106,29 @@ impl EllipticCylinder {
         (t, self.quad_form(p0 + t * d))
     }
 
+    /// The point of the closed triangle `pts` where f is smallest, and f there: the centre
+    /// (f = 0) when the triangle holds it, else the best of its three edges (f is convex, so
+    /// off the centre its minimum over a convex polygon lies on the boundary). Exact.
+    pub fn triangle_min_quad_form(&self, pts: [Vec2; 3]) -> (Vec2, f64) {
+        let cross = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp(&(c - a));
+        let d = [
+            cross(pts[0], pts[1], self.center),
+            cross(pts[1], pts[2], self.center),
+            cross(pts[2], pts[0], self.center),
+        ];
+        if !(d.iter().any(|&x| x < 0.0) && d.iter().any(|&x| x > 0.0)) {
+            return (self.center, 0.0);
+        }
+        let mut best = (pts[0], f64::INFINITY);
+        for (a, b) in [(pts[0], pts[1]), (pts[1], pts[2]), (pts[2], pts[0])] {
+            let (t, f) = self.segment_min_quad_form(a, b);
+            if f < best.1 {
+                best = (a + t * (b - a), f);
+            }
+        }
+        best
+    }
+
     /// Maps a floor point into the ellipse's own frame (rotated, not scaled).
     fn local_coords(&self, q: Vec2) -> Vec2 {
         let (s, c) = self.yaw_rad.sin_cos();

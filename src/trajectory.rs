@@ -284,6 +284,15 @@ impl AffineInWaypoints {
         self.v0_coefficient
     }
 
+    /// The point Σ c_k·q_k + c_v·v₀ for `waypoints` q_0..q_K and start velocity `v0`.
+    pub fn eval(&self, waypoints: &[Vec2], v0: Vec2) -> Vec2 {
+        self.waypoint_terms()
+            .iter()
+            .fold(v0 * self.v0_coefficient, |acc, &(k, c)| {
+                acc + waypoints[k] * c
+            })
+    }
+
     /// The terms as a fixed array (the first [`AffineInWaypoints::waypoint_terms`]`.len()` used).
     pub fn terms_array(&self) -> [(usize, f64); 4] {
         self.terms
@@ -315,6 +324,22 @@ impl AffineInWaypoints {
 }
 
 impl Blend {
+    /// The control triangle of the blend at interior boundary `j` (1 ≤ j ≤ K − 1, K =
+    /// `k_slots` ≥ 2): the reference's points at t_j − τ and t_j + τ and the waypoint q_j.
+    /// Over [t_j − τ, t_j + τ] the velocity ramps linearly from u_{j−1} to u_j, so the
+    /// reference is the quadratic Bézier curve with these control points (the middle one is
+    /// (t_j − τ)'s point + τ·u_{j−1} = q_j) and lies inside the triangle. Outside the blend
+    /// windows (and in the start ramp from rest and the ramp to rest) it runs along the
+    /// straight segments. Needs τ ≤ Δt/4 (`sim.blend_s` ≤ `slot_s`/2, validated).
+    pub fn corner(&self, k_slots: usize, j: usize) -> [AffineInWaypoints; 3] {
+        let tj = j as f64 * self.slot_s;
+        [
+            self.point_at(k_slots, tj - self.tau_s),
+            AffineInWaypoints::waypoint(j),
+            self.point_at(k_slots, tj + self.tau_s),
+        ]
+    }
+
     /// The point of the blended reference through q_0..q_K (`k_slots` = K) at time `t`
     /// (0 ≤ t ≤ K·Δt), as an affine form: the knots of [`Reference::blended`], in closed form
     /// per knot interval.

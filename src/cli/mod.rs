@@ -172,6 +172,9 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
 /// `--obstacles`: the obstacle linearisation of P4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ObstaclesArg {
+    /// Segment-safe half-planes and the blended reference's corners: the path the robot
+    /// drives stays outside (docs/planner.md).
+    Reference,
     /// Segment-safe half-planes (DESIGN §3.2): every straight segment stays outside.
     Segments,
     /// The paper's waypoint-only form (with the corrected gradient).
@@ -300,9 +303,9 @@ pub struct PlannerArgs {
     /// velocity changes, what the simulated robot spends) or paper (eq. en_mot alone).
     #[arg(long, value_enum, default_value_t = EnergyModelArg::Drive)]
     pub energy_model: EnergyModelArg,
-    /// Obstacle linearisation in P4: segment-safe half-planes (default, DESIGN §3.2) or the
-    /// paper's waypoint-only form.
-    #[arg(long, value_enum, default_value_t = ObstaclesArg::Segments)]
+    /// Obstacle linearisation in P4: reference (default: segment-safe half-planes and the
+    /// blended reference's corners), segments (DESIGN §3.2) or the paper's waypoint-only form.
+    #[arg(long, value_enum, default_value_t = ObstaclesArg::Reference)]
     pub obstacles: ObstaclesArg,
     /// QoS promise of the plan: model (r_min by the rate model in force) or map (the exact
     /// mean-rate map).
@@ -318,6 +321,7 @@ impl PlannerArgs {
     pub fn plan_options(&self) -> irsbot::internals::plan::PlanOptions {
         irsbot::internals::plan::PlanOptions {
             obstacles: match self.obstacles {
+                ObstaclesArg::Reference => irsbot::internals::plan::ObstacleMode::Reference,
                 ObstaclesArg::Segments => irsbot::internals::plan::ObstacleMode::Segments,
                 ObstaclesArg::Waypoints => irsbot::internals::plan::ObstacleMode::Waypoints,
             },

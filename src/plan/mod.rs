@@ -28,7 +28,7 @@ pub use planner::{plan, replan};
 pub use problem::Problem;
 pub use promise::{Promise, RateModel};
 pub use starts::{node_map_rates, LAGRANGIAN_BISECTIONS};
-pub use violations::{meets_rate_min, violations, CHECK_REL_TOL};
+pub use violations::{meets_rate_min, reference_corners_cut, violations, CHECK_REL_TOL};
 
 impl From<&SnrModel> for Promise {
     fn from(m: &SnrModel) -> Promise {

@@ -9,8 +9,14 @@ use crate::rate_model::RateModelKind;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ObstacleMode {
-    /// Segment-safe half-planes (DESIGN §3.2): every straight segment stays outside.
+    /// [`ObstacleMode::Segments`] plus the blended reference the robot drives: each blend's
+    /// control triangle ([`crate::trajectory::Blend::corner`]) stays outside, so the driven
+    /// reference does (docs/planner.md, "The driven path"). Without a blend (`sim.blend_s` = 0)
+    /// the same as `Segments`.
     #[default]
+    Reference,
+    /// Segment-safe half-planes (DESIGN §3.2): every straight segment stays outside (the
+    /// blended reference may cut a corner into the inflated obstacle by up to |Δv|·blend_s/8).
     Segments,
     /// The paper's waypoint-only form (with the corrected gradient).
     Waypoints,

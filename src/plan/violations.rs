@@ -24,10 +24,40 @@ pub fn meets_rate_min(
                 .is_none_or(|ch| sco::chance_rate_bps(problem, promise, ch, waypoints) >= r_min)
 }
 
+/// The interior boundaries j whose blend control triangle ([`crate::trajectory::Blend::corner`],
+/// which holds the blended reference over [t_j − τ, t_j + τ]) reaches f < `f_tol` of `o`:
+/// none without a blend or for K < 2; the first boundary of a re-plan from a moving robot is
+/// not checked (its start ramp is not covered, as in P4).
+pub fn reference_corners_cut(
+    problem: &Problem,
+    o: &crate::geometry::EllipticCylinder,
+    waypoints: &[Vec2],
+    f_tol: f64,
+) -> Vec<usize> {
+    let Some(blend) = problem.reference_blend else {
+        return Vec::new();
+    };
+    let k = waypoints.len().saturating_sub(1);
+    if k < 2 {
+        return Vec::new();
+    }
+    (1..k)
+        .filter(|&j| {
+            let tri = blend.corner(k, j);
+            if blend.v0 != Vec2::zeros() && tri.iter().any(|v| v.v0_coefficient() != 0.0) {
+                return false;
+            }
+            let pts = tri.map(|v| v.eval(waypoints, blend.v0));
+            o.triangle_min_quad_form(pts).1 < f_tol
+        })
+        .collect()
+}
+
 /// Every way `waypoints` violates P3's constraints (empty when feasible), with the relative
 /// tolerance [`CHECK_REL_TOL`]: K+1 points, the fixed ends (Con_Traj), D_max (Con_Dist),
 /// r̄* ≥ r_min by the promise (con_Rate3), the room, and Con_Ob at every waypoint (and, in
-/// [`ObstacleMode::Segments`], along every segment, exactly).
+/// [`ObstacleMode::Segments`], along every segment, exactly; in [`ObstacleMode::Reference`]
+/// also over each blend's control triangle, [`reference_corners_cut`]).
 pub fn violations(
     problem: &Problem,
     promise: impl Into<Promise>,
@@ -87,7 +117,15 @@ pub fn violations(
                 ));
             }
         }
-        if mode == ObstacleMode::Segments {
+        if mode == ObstacleMode::Reference {
+            for j in reference_corners_cut(problem, o, waypoints, f_tol) {
+                out.push(format!(
+                    "the blended reference's corner at q_{j} cuts inflated obstacle {}",
+                    oi + 1
+                ));
+            }
+        }
+        if matches!(mode, ObstacleMode::Segments | ObstacleMode::Reference) {
             for (j, w) in waypoints.windows(2).enumerate() {
                 let (_, f) = o.segment_min_quad_form(w[0], w[1]);
                 if f < f_tol {

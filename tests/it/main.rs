@@ -21,6 +21,7 @@ mod plan_cli;
 mod plan_common;
 mod plan_corner_cut;
 mod plan_cpu_profile;
+mod plan_driven_path;
 mod plan_graph;
 mod plan_lagrangian;
 mod plan_los_aware;

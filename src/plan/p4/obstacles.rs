@@ -47,8 +47,11 @@ pub(super) fn append_obstacles(
         }
     };
     for o in &at.problem.planning_obstacles {
+        if mode == ObstacleMode::Reference {
+            append_corners(at, cols, o, reach, rows);
+        }
         match mode {
-            ObstacleMode::Segments => {
+            ObstacleMode::Segments | ObstacleMode::Reference => {
                 for k in 1..=k_slots {
                     let (p0, p1) = (prev[k - 1], prev[k]);
                     let (t, f) = o.segment_min_quad_form(p0, p1);
@@ -73,6 +76,53 @@ pub(super) fn append_obstacles(
                         half_plane(rows, k, gu, h);
                     }
                 }
+            }
+        }
+    }
+}
+
+/// The blended reference's corners ([`ObstacleMode::Reference`]): for each interior boundary
+/// j, the half-plane of `o` at the point of the previous iterate's control triangle
+/// ([`crate::trajectory::Blend::corner`]) where f is smallest, imposed on the triangle's three
+/// vertices (affine forms of the waypoints), so the new triangle, and the reference inside
+/// it, stays outside. None without a blend, for K < 2, or at the first boundary of a re-plan
+/// from a moving robot (its start ramp is not covered: docs/planner.md).
+fn append_corners(at: &Around, cols: &Columns, o: &EllipticCylinder, reach: f64, rows: &mut Rows) {
+    let (prev, ds, k_slots) = (at.prev, at.problem.planner.safety, cols.k_slots);
+    let Some(blend) = at.problem.reference_blend else {
+        return;
+    };
+    if k_slots < 2 {
+        return;
+    }
+    for j in 1..k_slots {
+        let tri = blend.corner(k_slots, j);
+        if tri.iter().any(|v| v.v0_coefficient() != 0.0) && blend.v0 != Vec2::zeros() {
+            continue;
+        }
+        let pts = tri.map(|v| v.eval(prev, blend.v0));
+        let (p_star, f) = o.triangle_min_quad_form(pts);
+        if reach_bound(f, ds, o.semi_axes) > reach {
+            continue;
+        }
+        let Some((g, h)) = obstacle_half_plane(o, p_star, ds) else {
+            continue;
+        };
+        for v in &tri {
+            // g·(Σ c_k q_k) ≥ h: the variable waypoints' terms on the left, the fixed ends'
+            // on the right.
+            let mut terms: Vec<(usize, f64)> = Vec::with_capacity(8);
+            let mut rhs = -h;
+            for &(k, c) in v.waypoint_terms() {
+                if cols.is_var(k) {
+                    terms.push((cols.q(k), -c * g.x));
+                    terms.push((cols.q(k) + 1, -c * g.y));
+                } else {
+                    rhs += c * g.dot(&prev[k]);
+                }
+            }
+            if !terms.is_empty() {
+                rows.row(&terms, rhs);
             }
         }
     }
