@@ -303,10 +303,12 @@ pub struct PlannerArgs {
     /// velocity changes, what the simulated robot spends) or paper (eq. en_mot alone).
     #[arg(long, value_enum, default_value_t = EnergyModelArg::Drive)]
     pub energy_model: EnergyModelArg,
-    /// Obstacle linearisation in P4: reference (default: segment-safe half-planes and the
-    /// blended reference's corners), segments (DESIGN §3.2) or the paper's waypoint-only form.
-    #[arg(long, value_enum, default_value_t = ObstaclesArg::Reference)]
-    pub obstacles: ObstaclesArg,
+    /// Obstacle linearisation in P4: reference (segment-safe half-planes and the blended
+    /// reference's corners: the path the robot drives stays outside), segments (DESIGN §3.2)
+    /// or the paper's waypoint-only form. Default: reference, or segments with `--energy-model
+    /// paper` (the paper's planner plans the straight segments).
+    #[arg(long, value_enum)]
+    pub obstacles: Option<ObstaclesArg>,
     /// QoS promise of the plan: model (r_min by the rate model in force) or map (the exact
     /// mean-rate map).
     #[arg(long, value_enum, default_value_t = QosArg::Model)]
@@ -321,9 +323,13 @@ impl PlannerArgs {
     pub fn plan_options(&self) -> irsbot::internals::plan::PlanOptions {
         irsbot::internals::plan::PlanOptions {
             obstacles: match self.obstacles {
-                ObstaclesArg::Reference => irsbot::internals::plan::ObstacleMode::Reference,
-                ObstaclesArg::Segments => irsbot::internals::plan::ObstacleMode::Segments,
-                ObstaclesArg::Waypoints => irsbot::internals::plan::ObstacleMode::Waypoints,
+                Some(ObstaclesArg::Reference) => irsbot::internals::plan::ObstacleMode::Reference,
+                Some(ObstaclesArg::Segments) => irsbot::internals::plan::ObstacleMode::Segments,
+                Some(ObstaclesArg::Waypoints) => irsbot::internals::plan::ObstacleMode::Waypoints,
+                None if self.energy_model == EnergyModelArg::Paper => {
+                    irsbot::internals::plan::ObstacleMode::Segments
+                }
+                None => irsbot::internals::plan::ObstacleMode::Reference,
             },
             rate_model: match self.rate_model {
                 RateModelArg::Paper => irsbot::internals::rate_model::RateModelKind::Paper,

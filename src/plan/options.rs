@@ -75,9 +75,12 @@ pub struct PlanOptions {
 }
 
 impl PlanOptions {
-    /// The paper's planner: its fitted rate model, its ME-else-MR starts and eq. en_mot.
+    /// The paper's planner: its fitted rate model, its ME-else-MR starts, eq. en_mot, and
+    /// the segment-safe obstacle rows on the straight segments it plans
+    /// ([`ObstacleMode::Segments`]).
     pub fn paper() -> PlanOptions {
         PlanOptions {
+            obstacles: ObstacleMode::Segments,
             rate_model: RateModelKind::Paper,
             starts: Starts::Paper,
             energy_model: EnergyModelKind::Paper,

@@ -135,8 +135,14 @@ mod corpus {
                 seed: None,
             })
             .expect("overrides");
+        let base_mode = match run.planner.as_deref() {
+            Some("paper") => PlanOptions::paper().obstacles,
+            _ => PlanOptions::default().obstacles,
+        };
         let mode = match run.obstacles.as_deref() {
-            None | Some("segments") => ObstacleMode::Segments,
+            None => base_mode,
+            Some("reference") => ObstacleMode::Reference,
+            Some("segments") => ObstacleMode::Segments,
             Some("waypoints") => ObstacleMode::Waypoints,
             Some(o) => panic!("{}: unknown obstacles mode {o}", file.display()),
         };
