@@ -172,6 +172,9 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
 /// `--obstacles`: the obstacle linearisation of P4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ObstaclesArg {
+    /// Segment-safe half-planes and the blended reference's corners: the path the robot
+    /// drives stays outside (docs/planner.md).
+    Reference,
     /// Segment-safe half-planes (DESIGN §3.2): every straight segment stays outside.
     Segments,
     /// The paper's waypoint-only form (with the corrected gradient).
@@ -310,10 +313,12 @@ pub struct PlannerArgs {
     /// velocity changes, what the simulated robot spends) or paper (eq. en_mot alone).
     #[arg(long, value_enum, default_value_t = EnergyModelArg::Drive)]
     pub energy_model: EnergyModelArg,
-    /// Obstacle linearisation in P4: segment-safe half-planes (default, DESIGN §3.2) or the
-    /// paper's waypoint-only form.
-    #[arg(long, value_enum, default_value_t = ObstaclesArg::Segments)]
-    pub obstacles: ObstaclesArg,
+    /// Obstacle linearisation in P4: reference (segment-safe half-planes and the blended
+    /// reference's corners: the path the robot drives stays outside), segments (DESIGN §3.2)
+    /// or the paper's waypoint-only form. Default: reference, or segments with `--energy-model
+    /// paper` (the paper's planner plans the straight segments).
+    #[arg(long, value_enum)]
+    pub obstacles: Option<ObstaclesArg>,
     /// QoS promise of the plan: model (r_min by the rate model in force) or map (the exact
     /// mean-rate map).
     #[arg(long, value_enum, default_value_t = QosArg::Model)]
@@ -352,6 +357,24 @@ impl PlannerArgs {
         }
     }
 
+    /// The initial paths in force (`--paper` sets the paper's rule).
+    pub fn starts(&self) -> StartsArg {
+        if self.paper {
+            StartsArg::Paper
+        } else {
+            self.starts
+        }
+    }
+
+    /// The energy model in force (`--paper` sets eq. en_mot alone).
+    pub fn energy_model(&self) -> EnergyModelArg {
+        if self.paper {
+            EnergyModelArg::Paper
+        } else {
+            self.energy_model
+        }
+    }
+
     /// `--qos-confidence`: a probability strictly between 0 and 1, or `off` (also with
     /// `--paper`) for a plan on the mean alone.
     pub fn qos_confidence(&self) -> Result<Option<irsbot::internals::stats::Confidence>, CliError> {
@@ -374,26 +397,23 @@ impl PlannerArgs {
     pub fn plan_options(&self) -> irsbot::internals::plan::PlanOptions {
         irsbot::internals::plan::PlanOptions {
             obstacles: match self.obstacles {
-                ObstaclesArg::Segments => irsbot::internals::plan::ObstacleMode::Segments,
-                ObstaclesArg::Waypoints => irsbot::internals::plan::ObstacleMode::Waypoints,
+                Some(ObstaclesArg::Reference) => irsbot::internals::plan::ObstacleMode::Reference,
+                Some(ObstaclesArg::Segments) => irsbot::internals::plan::ObstacleMode::Segments,
+                Some(ObstaclesArg::Waypoints) => irsbot::internals::plan::ObstacleMode::Waypoints,
+                None if self.energy_model() == EnergyModelArg::Paper => {
+                    irsbot::internals::plan::ObstacleMode::Segments
+                }
+                None => irsbot::internals::plan::ObstacleMode::Reference,
             },
             rate_model: match self.rate_model() {
                 RateModelArg::Paper => irsbot::internals::rate_model::RateModelKind::Paper,
                 RateModelArg::LosAware => irsbot::internals::rate_model::RateModelKind::LosAware,
             },
-            starts: match if self.paper {
-                StartsArg::Paper
-            } else {
-                self.starts
-            } {
+            starts: match self.starts() {
                 StartsArg::Multi => irsbot::internals::plan::Starts::Multi,
                 StartsArg::Paper => irsbot::internals::plan::Starts::Paper,
             },
-            energy_model: match if self.paper {
-                EnergyModelArg::Paper
-            } else {
-                self.energy_model
-            } {
+            energy_model: match self.energy_model() {
                 EnergyModelArg::Drive => irsbot::internals::plan::EnergyModelKind::Drive,
                 EnergyModelArg::Paper => irsbot::internals::plan::EnergyModelKind::Paper,
             },

@@ -6,11 +6,13 @@ use crate::rate_model::SnrModel;
 pub mod accel;
 mod algorithm1;
 pub mod average;
+pub mod certificate;
 pub mod chance;
 pub mod graph;
 mod options;
 mod outcome;
 mod p4;
+pub mod phase_one;
 mod planner;
 pub mod problem;
 pub mod promise;
@@ -19,13 +21,14 @@ mod starts;
 mod violations;
 
 pub use average::{PathAverage, PathRate, Sampling};
+pub use certificate::{rate_certificate, Certificate};
 pub use options::{EnergyModelKind, ObstacleMode, PlanOptions, SolverOverrides, Starts};
 pub use outcome::{Initial, Iterate, Plan, PlanStatus, StartReport};
 pub use planner::{plan, replan};
 pub use problem::Problem;
 pub use promise::{Promise, RateModel};
 pub use starts::{node_map_rates, LAGRANGIAN_BISECTIONS};
-pub use violations::{meets_rate_min, violations, CHECK_REL_TOL};
+pub use violations::{meets_rate_min, reference_corners_cut, violations, CHECK_REL_TOL};
 
 impl From<&SnrModel> for Promise {
     fn from(m: &SnrModel) -> Promise {
