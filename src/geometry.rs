@@ -116,7 +116,13 @@ impl EllipticCylinder {
             cross(pts[1], pts[2], self.center),
             cross(pts[2], pts[0], self.center),
         ];
-        if !(d.iter().any(|&x| x < 0.0) && d.iter().any(|&x| x > 0.0)) {
+        // Inside when every edge sees the centre on the side of the triangle's orientation. A
+        // degenerate triangle (a waiting robot's corner: equal or collinear points) has no
+        // inside, and its edges give the exact minimum.
+        let area = cross(pts[0], pts[1], pts[2]);
+        let inside = (area > 0.0 && d.iter().all(|&x| x >= 0.0))
+            || (area < 0.0 && d.iter().all(|&x| x <= 0.0));
+        if inside {
             return (self.center, 0.0);
         }
         let mut best = (pts[0], f64::INFINITY);

@@ -58,11 +58,23 @@ pub struct Certificate {
     pub ms: f64,
 }
 
+impl Certificate {
+    /// True when the bound proves that no path meets `rate_min_bps`: the bound is below it by
+    /// more than the tolerance an accepted plan is held to
+    /// ([`CHECK_REL_TOL`](super::violations::CHECK_REL_TOL): a path within it of r_min counts
+    /// as meeting r_min there), and is a number.
+    pub fn proves_below(&self, rate_min_bps: f64) -> bool {
+        self.bound_bps < rate_min_bps * (1.0 - super::violations::CHECK_REL_TOL)
+    }
+}
+
 /// The part of the floor a sample can reach: the room box ∩ two discs.
 #[derive(Debug, Clone, Copy)]
 struct Reach {
     lo: Vec2,
     hi: Vec2,
+    /// True when `lo`, `hi` are the room box (the sample is a convex combination of waypoints).
+    boxed: bool,
     s: Vec2,
     rho_s: f64,
     g: Vec2,
@@ -192,12 +204,24 @@ impl Envelope<'_> {
             };
             let (gi_min, gi_max) = range(i_lo, i_hi, m.nu);
             let (ga_min, ga_max) = range(a_lo, a_hi, m.mu);
-            let term = |c: f64, min: f64, max: f64| if c >= 0.0 { c * max } else { c * min };
+            // A zero coefficient is a zero term, even where the power factor is infinite (a
+            // cell holding a site's floor point at its height): 0·∞ would be NaN.
+            let term = |c: f64, min: f64, max: f64| {
+                if c == 0.0 {
+                    0.0
+                } else if c > 0.0 {
+                    c * max
+                } else {
+                    c * min
+                }
+            };
             let snr = m.snr_scale
                 * (term(m.a, gi_min, gi_max)
                     + term(m.b, (gi_min * ga_min).sqrt(), (gi_max * ga_max).sqrt())
                     + term(m.c, ga_min, ga_max));
-            best = best.max(crate::radio::rate_bps(m.bandwidth_hz, snr));
+            let rate = crate::radio::rate_bps(m.bandwidth_hz, snr);
+            // An undefined rate bounds nothing: count it as unbounded rather than drop it.
+            best = best.max(if rate.is_nan() { f64::INFINITY } else { rate });
         }
         best
     }
@@ -238,7 +262,9 @@ fn sup_over(
     global: Option<(Vec2, f64)>,
     hint: Option<Vec2>,
 ) -> (f64, Option<Vec2>) {
-    if let Some((q, ub)) = global {
+    // The room's bound covers only points in the room box: a sample whose set is not boxed
+    // (a start velocity term) may leave the room towards a site on a wall.
+    if let Some((q, ub)) = global.filter(|_| reach.boxed) {
         if reach.contains(q) {
             return (ub, Some(q));
         }
@@ -281,7 +307,13 @@ fn sup_over(
             (best_lb, best_q) = (v, q);
         }
     }
-    let gap = |lb: f64| lb + CERTIFICATE_REL_GAP * lb.abs().max(1.0);
+    let gap = |lb: f64| {
+        if lb.is_finite() {
+            lb + CERTIFICATE_REL_GAP * lb.abs().max(1.0)
+        } else {
+            lb
+        }
+    };
     let mut heap = BinaryHeap::new();
     heap.push(Cell {
         ub: env.bound(a, b, false),
@@ -292,7 +324,9 @@ fn sup_over(
     let mut examined = 0;
     while let Some(mut cell) = heap.pop() {
         if cell.ub <= gap(best_lb) || examined >= MAX_CELLS {
-            return (cell.ub.max(best_lb), Some(best_q));
+            // The heap's top bounds every cell still in it; a dropped cell was at most
+            // gap(best_lb) when dropped, and best_lb only grows.
+            return (cell.ub.max(gap(best_lb)), Some(best_q));
         }
         if !cell.refined {
             // The shadows only matter for a cell that could still hold the sup.
@@ -376,6 +410,7 @@ fn sample_reach(
     Reach {
         lo,
         hi,
+        boxed: convex,
         s: ends.0,
         rho_s: radius(true),
         g: ends.1,
@@ -431,6 +466,7 @@ pub fn rate_certificate(problem: &Problem, promise: &Promise) -> Certificate {
         let whole = Reach {
             lo: room.0,
             hi: room.1,
+            boxed: true,
             s,
             rho_s: far,
             g,

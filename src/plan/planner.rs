@@ -120,7 +120,7 @@ impl Planner<'_> {
             (candidates[i].rate_bps, candidates[i].path.clone())
         });
         let best_name = best.map_or("none", |i| candidates[i].initial.name());
-        if cert.bound_bps < r_min {
+        if cert.proves_below(r_min) {
             result.status = PlanStatus::Infeasible;
             result.message = format!(
                 "infeasible (certified): no path can meet r_min = {:.3} Gbit/s by the {} \
@@ -221,7 +221,26 @@ impl Planner<'_> {
         paths: &mut InitialPaths,
         runs: Vec<(usize, Run)>,
     ) -> (usize, Run) {
-        let mut win = 0;
+        // A run's last iterate passed `violations` in `sco_loop`, unless no iterate was
+        // accepted: then it is the graph start, whose edges were checked as straight
+        // segments only, so it is checked here (the blend corners of `--obstacles reference`).
+        let broken: Vec<Vec<String>> = runs
+            .iter()
+            .map(|(_, (iters, _, _))| {
+                if iters.len() > 1 {
+                    Vec::new()
+                } else {
+                    violations(
+                        self.problem,
+                        *self.promise,
+                        &iters[0].waypoints,
+                        self.opts.obstacles,
+                    )
+                }
+            })
+            .collect();
+        let admissible: Vec<bool> = broken.iter().map(Vec::is_empty).collect();
+        let mut win = admissible.iter().position(|&a| a).unwrap_or(0);
         for (j, (i, (iters, status, _))) in runs.iter().enumerate() {
             let last = iters.last().expect("the initial iterate is there");
             let s = &mut result.starts[*i];
@@ -229,12 +248,21 @@ impl Planner<'_> {
             s.iterations = iters.len() - 1;
             s.status = Some(status.clone());
             let best = runs[win].1 .0.last().expect("the initial iterate is there");
-            if last.energy_j < best.energy_j {
+            if admissible[j] && last.energy_j < best.energy_j {
                 win = j;
             }
         }
+        let any_admissible = admissible[win];
         let (i, (mut iters, mut status, mut message)) =
             runs.into_iter().nth(win).expect("one run at least");
+        if !any_admissible {
+            status = PlanStatus::NoFeasibleStart;
+            message = format!(
+                "{message}; no start is admissible: each start meeting r_min breaks P3's \
+                 constraints as driven and no iterate from it was accepted ({})",
+                broken[win].join("; ")
+            );
+        }
         if self.opts.starts == Starts::Multi && status.polishable() {
             let (polished, st, msg, polish_ms) = match paths.early_polish.take() {
                 Some((c, done)) if c == i => done,
@@ -308,7 +336,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
             let cert = super::rate_certificate(problem, &promise);
             let r_min = problem.mission.rate_min_bps;
             result.rate_bound_bps = Some(cert.bound_bps);
-            result.status = if cert.bound_bps < r_min {
+            result.status = if cert.proves_below(r_min) {
                 PlanStatus::Infeasible
             } else {
                 PlanStatus::NoFeasibleStart
@@ -316,7 +344,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
             result.message = format!(
                 "{message} (rate certificate: at most {:.4} Gbit/s, {} r_min)",
                 cert.bound_bps / 1e9,
-                if cert.bound_bps < r_min {
+                if cert.proves_below(r_min) {
                     "below"
                 } else {
                     "not below"

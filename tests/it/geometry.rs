@@ -253,3 +253,58 @@ proptest::proptest! {
         proptest::prop_assert_eq!(want.map(f64::to_bits), got.map(f64::to_bits));
     }
 }
+
+/// A triangle's three corners, with a chance of a degenerate one (a waiting robot's corner:
+/// equal points, or three collinear points).
+fn triangle() -> impl Strategy<Value = [Vec2; 3]> {
+    (point(), point(), point(), 0..3usize, 0.0..1.0f64).prop_map(|(a, b, c, kind, t)| match kind {
+        0 => [a, b, c],
+        1 => [a, a, a],
+        _ => [a, b, a + t * (b - a)],
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// The exact minimum of the quadratic form over a closed triangle: attained at the point
+    /// returned (which lies in the triangle), and no barycentric sample of the triangle is
+    /// lower. The sampling grid of step h is within h·diameter of every point, and f grows at
+    /// most ‖∇f‖ = 2‖P⁻¹(q − c)‖ per metre, so f at the returned point may exceed the
+    /// samples' minimum by nothing (it is the exact minimum), and the samples may exceed it by
+    /// up to the Lipschitz step.
+    #[test]
+    fn triangle_minimum_is_exact_and_degenerate_triangles_have_no_inside(
+        o in ellipse(),
+        pts in triangle(),
+    ) {
+        let (q, f) = o.triangle_min_quad_form(pts);
+        prop_assert!((o.quad_form(q) - f).abs() <= 1e-9 * (1.0 + f.abs()), "f {f} at q");
+        let n = 60;
+        let mut sampled = f64::INFINITY;
+        for i in 0..=n {
+            for j in 0..=(n - i) {
+                let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
+                let p = pts[0] + u * (pts[1] - pts[0]) + v * (pts[2] - pts[0]);
+                sampled = sampled.min(o.quad_form(p));
+            }
+        }
+        prop_assert!(f <= sampled + 1e-9 * (1.0 + sampled), "exact {f} above a sample {sampled}");
+        // The returned point is in the triangle: a convex combination of its corners, up to
+        // rounding (for a degenerate triangle, on its segment or its point).
+        let diam = (pts[0] - pts[1]).norm().max((pts[1] - pts[2]).norm()).max((pts[2] - pts[0]).norm());
+        let on_edges = [(pts[0], pts[1]), (pts[1], pts[2]), (pts[2], pts[0])].iter().any(|&(a, b)| {
+            let d = b - a;
+            let t = if d.norm_squared() > 0.0 { ((q - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
+            (a + t * d - q).norm() <= 1e-9 * (1.0 + diam)
+        });
+        prop_assert!(f == 0.0 || on_edges, "minimum off the edges at f = {f}");
+        if f == 0.0 {
+            prop_assert!(q == o.center);
+            // The centre is really in the triangle (not on the line of a flat one outside it).
+            let cross = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp(&(c - a));
+            let area = cross(pts[0], pts[1], pts[2]);
+            prop_assert!(area != 0.0, "a degenerate triangle reported the centre inside");
+        }
+    }
+}

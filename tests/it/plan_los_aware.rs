@@ -158,8 +158,9 @@ fn multi_start_is_never_worse_than_the_paper_starts() {
 }
 
 /// "Infeasible" is certified: it is returned exactly when the rate certificate (an upper
-/// bound on the promised average of every path, which does not depend on r_min) is below r_min:
-/// just above the bound the plan is `infeasible` with that bound, just below it it is not.
+/// bound on the promised average of every path, which does not depend on r_min) is below r_min
+/// by more than the acceptance tolerance: just above the bound the plan is `infeasible` with
+/// that bound, just below it it is not.
 #[test]
 fn infeasible_exactly_above_the_certificate() {
     let w = world("worlds/paper-calibrated.toml", 64, 4.0);
@@ -169,7 +170,9 @@ fn infeasible_exactly_above_the_certificate() {
         ..Promise::los_aware(&problem.env)
     };
     let bound = irsbot::internals::plan::rate_certificate(&problem, &promise).bound_bps;
-    let above = problem.with_rate_min_bps(bound * (1.0 + 1e-6));
+    // Certified only beyond the tolerance an accepted plan is held to (CHECK_REL_TOL = 1e-6:
+    // a path within it of r_min counts as meeting r_min), so 1e-5 above the bound.
+    let above = problem.with_rate_min_bps(bound * (1.0 + 1e-5));
     let p = plan(&above, promise, &PlanOptions::default());
     assert_eq!(p.status, PlanStatus::Infeasible, "{}", p.message);
     assert_eq!(p.rate_bound_bps, Some(bound));
