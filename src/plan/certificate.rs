@@ -82,6 +82,31 @@ struct Reach {
 }
 
 impl Reach {
+    /// The smallest axis-aligned box holding the set: the room box ∩ the discs' boxes.
+    fn bounding_box(&self) -> (Vec2, Vec2) {
+        let lo = Vec2::new(
+            self.lo
+                .x
+                .max(self.s.x - self.rho_s)
+                .max(self.g.x - self.rho_g),
+            self.lo
+                .y
+                .max(self.s.y - self.rho_s)
+                .max(self.g.y - self.rho_g),
+        );
+        let hi = Vec2::new(
+            self.hi
+                .x
+                .min(self.s.x + self.rho_s)
+                .min(self.g.x + self.rho_g),
+            self.hi
+                .y
+                .min(self.s.y + self.rho_s)
+                .min(self.g.y + self.rho_g),
+        );
+        (lo, hi)
+    }
+
     fn contains(&self, q: Vec2) -> bool {
         q.x >= self.lo.x
             && q.y >= self.lo.y
@@ -236,6 +261,25 @@ struct Cell {
     refined: bool,
 }
 
+impl Cell {
+    /// The two halves of the cell, split across its longer side.
+    fn halves(&self) -> [(Vec2, Vec2); 2] {
+        let c = (self.a + self.b) * 0.5;
+        let size = self.b - self.a;
+        if size.x >= size.y {
+            [
+                (self.a, Vec2::new(c.x, self.b.y)),
+                (Vec2::new(c.x, self.a.y), self.b),
+            ]
+        } else {
+            [
+                (self.a, Vec2::new(self.b.x, c.y)),
+                (Vec2::new(self.a.x, c.y), self.b),
+            ]
+        }
+    }
+}
+
 impl PartialEq for Cell {
     fn eq(&self, o: &Self) -> bool {
         self.ub.total_cmp(&o.ub) == Ordering::Equal
@@ -269,30 +313,7 @@ fn sup_over(
             return (ub, Some(q));
         }
     }
-    let a = Vec2::new(
-        reach
-            .lo
-            .x
-            .max(reach.s.x - reach.rho_s)
-            .max(reach.g.x - reach.rho_g),
-        reach
-            .lo
-            .y
-            .max(reach.s.y - reach.rho_s)
-            .max(reach.g.y - reach.rho_g),
-    );
-    let b = Vec2::new(
-        reach
-            .hi
-            .x
-            .min(reach.s.x + reach.rho_s)
-            .min(reach.g.x + reach.rho_g),
-        reach
-            .hi
-            .y
-            .min(reach.s.y + reach.rho_s)
-            .min(reach.g.y + reach.rho_g),
-    );
+    let (a, b) = reach.bounding_box();
     let Some(anchor) = reach.anchor() else {
         return (f64::NEG_INFINITY, None);
     };
@@ -342,19 +363,7 @@ fn sup_over(
         if v > best_lb {
             (best_lb, best_q) = (v, q);
         }
-        let size = cell.b - cell.a;
-        let halves = if size.x >= size.y {
-            [
-                (cell.a, Vec2::new(c.x, cell.b.y)),
-                (Vec2::new(c.x, cell.a.y), cell.b),
-            ]
-        } else {
-            [
-                (cell.a, Vec2::new(cell.b.x, c.y)),
-                (Vec2::new(cell.a.x, c.y), cell.b),
-            ]
-        };
-        for (ha, hb) in halves {
+        for (ha, hb) in cell.halves() {
             if !reach.may_meet(ha, hb) {
                 continue;
             }
