@@ -6,6 +6,7 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 use super::CliError;
+use irsbot::internals::plan::PlanStatus;
 use irsbot::internals::sim::Episode;
 use irsbot::internals::world::World;
 use irsbot::pipeline::{self, ReplanRecord, Run};
@@ -144,8 +145,13 @@ fn write_skipped(s: &mut String, world: &World, run: &Run) {
     let elapsed_ms = sm.timings.elapsed_ms;
     let _ = writeln!(
         s,
-        "episode     skipped: no path meets r_min by the promise in force ({}; best model rate \
-         {} Gbit/s, exact map {} Gbit/s, r_min {} Gbit/s)",
+        "episode     skipped: {} by the promise in force ({}; best model rate {} Gbit/s, \
+         exact map {} Gbit/s, r_min {} Gbit/s)",
+        if p.status == PlanStatus::Infeasible {
+            "no path can meet r_min (certified)"
+        } else {
+            "no path meeting r_min was found (not proven infeasible)"
+        },
         sm.setup.qos,
         gbps(p.avg_rate_bps_model),
         gbps(p.avg_rate_bps_map),

@@ -146,16 +146,7 @@ impl Chance {
         use rayon::prelude::*;
         let nd = self.factors.len();
         let inv_n = 1.0 / nd as f64;
-        let mut ranges = Vec::new();
-        let mut i = 0;
-        while i < samples.len() {
-            let mut j = i;
-            while j < samples.len() && samples[j].0 == samples[i].0 {
-                j += 1;
-            }
-            ranges.push((i, j));
-            i = j;
-        }
+        let ranges = block_ranges(samples);
         let per_block: Vec<(f64, f64)> = ranges
             .par_iter()
             .map(|&(i, j)| {
@@ -272,16 +263,7 @@ impl Chance {
     pub fn block_sums(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<Vec<f64>> {
         use rayon::prelude::*;
         let nd = self.factors.len();
-        let mut ranges = Vec::new();
-        let mut i = 0;
-        while i < samples.len() {
-            let mut j = i;
-            while j < samples.len() && samples[j].0 == samples[i].0 {
-                j += 1;
-            }
-            ranges.push((i, j));
-            i = j;
-        }
+        let ranges = block_ranges(samples);
         ranges
             .par_iter()
             .map(|&(i, j)| {
@@ -317,4 +299,19 @@ impl Chance {
             })
             .count()
     }
+}
+
+/// The index ranges [i, j) of `samples` (sorted by block) that share one fading block.
+fn block_ranges(samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<(usize, usize)> {
+    let mut ranges = Vec::new();
+    let mut i = 0;
+    while i < samples.len() {
+        let mut j = i;
+        while j < samples.len() && samples[j].0 == samples[i].0 {
+            j += 1;
+        }
+        ranges.push((i, j));
+        i = j;
+    }
+    ranges
 }

@@ -41,7 +41,7 @@ mod verify;
 
 use serde::Serialize;
 
-use crate::plan::Plan;
+use crate::plan::{Plan, PlanStatus};
 use crate::stats::Confidence;
 
 pub use chance::{raise_for_time_integral, INTEGRAL_ROUNDS};
@@ -170,10 +170,12 @@ impl QosPlan {
     pub fn promise(&self, rate_min_bps: f64) -> String {
         let r = rate_min_bps / 1e9;
         if !self.plan.feasible() {
-            return format!(
-                "nothing: no plan meets r_min = {r:.3} Gbit/s ({})",
-                self.qos
-            );
+            let why = if self.plan.status == PlanStatus::Infeasible {
+                "no path can meet it (certified by the rate bound)"
+            } else {
+                "no path meeting it was found (not proven infeasible)"
+            };
+            return format!("nothing: r_min = {r:.3} Gbit/s, {why} ({})", self.qos);
         }
         match (self.confidence, &self.verification) {
             (None, _) => format!(

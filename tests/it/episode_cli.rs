@@ -221,7 +221,8 @@ fn an_infeasible_plan_says_why_in_text() {
     let s = String::from_utf8_lossy(&o.stdout);
     assert!(s.contains("INFEASIBLE"), "{s}");
     assert!(
-        s.contains("episode     skipped: no path meets r_min"),
+        // 5 Gbit/s is above the rate certificate (1.76 Gbit/s on this world): proven.
+        s.contains("episode     skipped: no path can meet r_min (certified)"),
         "{s}"
     );
     let line = format!(

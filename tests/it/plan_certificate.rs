@@ -6,20 +6,8 @@ use irsbot::internals::plan::phase_one::phase_one;
 use irsbot::internals::plan::{
     plan, rate_certificate, PathAverage, PlanOptions, PlanStatus, Problem, Promise,
 };
-use irsbot::internals::world::{Overrides, World};
 
-use super::plan_common::edited;
-
-fn world(file: &str, m: i64, r_gbps: f64) -> World {
-    World::from_file(file)
-        .expect("world")
-        .with_overrides(&Overrides {
-            irs_elements: Some(m),
-            rate_min_gbps: Some(r_gbps),
-            seed: None,
-        })
-        .expect("overrides")
-}
+use super::plan_common::{edited, world_with as world};
 
 /// The literal world at 2 Gbit/s is certified infeasible for every M, with a bound below
 /// 2 Gbit/s and no lower than the best plan's rate: the plan the planner returns at r_min just

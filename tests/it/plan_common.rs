@@ -47,3 +47,16 @@ pub fn edited(w: &World, edit: impl FnOnce(&mut irsbot::internals::world::WorldF
     edit(&mut f);
     World::from_parts(f, String::new(), w.source.clone()).expect("edited world is valid")
 }
+
+/// `file` (relative to the working directory, the crate root under `cargo test`) with M and
+/// r_min overridden.
+pub fn world_with(file: &str, m: i64, r_gbps: f64) -> World {
+    World::from_file(file)
+        .expect("world")
+        .with_overrides(&irsbot::internals::world::Overrides {
+            irs_elements: Some(m),
+            rate_min_gbps: Some(r_gbps),
+            seed: None,
+        })
+        .expect("overrides")
+}

@@ -11,20 +11,10 @@ use irsbot::internals::radio::RadioEnv;
 use irsbot::internals::radiomap::build_exact;
 use irsbot::internals::rate_model::exact_class_models;
 use irsbot::internals::stats::Confidence;
-use irsbot::internals::world::{Overrides, World};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-fn world(file: &str, m: i64, r_gbps: f64) -> World {
-    World::from_file(file)
-        .expect("world")
-        .with_overrides(&Overrides {
-            irs_elements: Some(m),
-            rate_min_gbps: Some(r_gbps),
-            seed: None,
-        })
-        .expect("overrides")
-}
+use super::plan_common::world_with as world;
 
 /// Within each LOS class the paper's closed-form mean SNR is eq. snr_max_est with the exact
 /// coefficients of DESIGN §6.1: the class model at the point's own class is the exact-map rate
