@@ -223,6 +223,7 @@ fn issue11(c: &mut Criterion) {
             k,
             t_s: k as f64 * dt,
             position,
+            deviation_m: 0.0,
             velocity,
             bits_delivered: budget - promised * left,
             waypoints: &wps,

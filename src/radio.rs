@@ -240,6 +240,35 @@ impl RadioEnv {
         self.link_with(q, los)
     }
 
+    /// Link geometry at `q` with LOS decided against the obstacles and `blockers` (both hops,
+    /// the same exact 3D test), and which rays the blockers alone leave clear.
+    pub fn link_among(
+        &self,
+        q: Vec2,
+        blockers: &[crate::geometry::EllipticCylinder],
+    ) -> (Link, LosState) {
+        let fixed = self.los(q);
+        if blockers.is_empty() {
+            return (
+                self.link_with(q, fixed),
+                LosState {
+                    ap: true,
+                    irs: true,
+                },
+            );
+        }
+        let r = Vec3::new(q.x, q.y, self.z_r);
+        let clear = LosState {
+            ap: line_of_sight(blockers, r, self.ap),
+            irs: line_of_sight(blockers, r, self.irs),
+        };
+        let los = LosState {
+            ap: fixed.ap && clear.ap,
+            irs: fixed.irs && clear.irs,
+        };
+        (self.link_with(q, los), clear)
+    }
+
     /// Link geometry at `q` with a LOS state decided elsewhere.
     pub fn link_with(&self, q: Vec2, los: LosState) -> Link {
         let r = Vec3::new(q.x, q.y, self.z_r);

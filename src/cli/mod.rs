@@ -241,9 +241,25 @@ impl From<ReplanArg> for irsbot::pipeline::ReplanMode {
     }
 }
 
-/// The replanning flags shared by `run` and `sweep`.
+/// `--safety`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum SafetyArg {
+    /// The reactive layer slows and stops the robot for what its sensor and map show.
+    #[default]
+    On,
+    /// The plan is tracked whatever is in the way.
+    Off,
+}
+
+/// The closed-loop flags shared by `run`, `sweep` and `falsify`: replanning and the safety
+/// layer.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ReplanArgs {
+    /// The safety layer (DESIGN §11): on (default: slow and stop within the free distance the
+    /// range sensor and the map show, so that the robot never hits a blocker, an obstacle or a
+    /// wall) or off (track the plan whatever is in the way).
+    #[arg(long, value_enum, default_value_t = SafetyArg::On)]
+    pub safety: SafetyArg,
     /// Receding-horizon replanning: off (default), slot (re-solve the remaining slots at every
     /// slot boundary from the robot's true position with the bit budget left) or shortfall
     /// (only where the plan in force no longer meets that budget).
@@ -257,6 +273,14 @@ pub struct ReplanArgs {
 }
 
 impl ReplanArgs {
+    /// The safety layer's mode.
+    pub fn safety(&self) -> irsbot::internals::sim::SafetyMode {
+        match self.safety {
+            SafetyArg::On => irsbot::internals::sim::SafetyMode::On,
+            SafetyArg::Off => irsbot::internals::sim::SafetyMode::Off,
+        }
+    }
+
     /// The policy, or the flag that is wrong.
     pub fn policy(
         &self,

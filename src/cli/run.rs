@@ -55,6 +55,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         episode: pipeline::EpisodeConfig {
             recording: Some(path),
             replan: args.replanning.policy(&args.planner)?,
+            safety: args.replanning.safety(),
             cancel,
             ..Default::default()
         },
@@ -224,6 +225,45 @@ fn write_energy(s: &mut String, world: &World, run: &Run, ep: &Episode<ReplanRec
     );
 }
 
+/// The blockers, the safety layer and the disturbance, when the world has them.
+fn write_scenario(s: &mut String, world: &World, ep: &Episode<ReplanRecord>) {
+    if !world.blockers.is_empty() {
+        let clear = ep
+            .min_clearance_blockers_m
+            .map_or("-".into(), |c| format!("{c:.3} m"));
+        let _ = writeln!(
+            s,
+            "blockers    {} moving: {} collision(s) while the robot moved, {} passive contact(s) (a blocker walked into the stopped robot); min clearance {clear}; the AP link was blocked by them for {:.2} s",
+            world.blockers.len(),
+            ep.blocker_collisions,
+            ep.passive_contacts,
+            ep.blockage_s
+        );
+    }
+    if world.blockers.is_empty() && ep.safety_interventions == 0 && ep.disturbance.is_none() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "            safety layer: {} intervention(s), stopped {:.2} s, reference {:.2} s behind the plan at the end",
+        ep.safety_interventions, ep.stopped_s, ep.reference_delay_s
+    );
+    if let Some(d) = &ep.disturbance {
+        let _ = writeln!(
+            s,
+            "disturbance payload {:+.2} kg, friction ×{:.3}, k_t ×{:.3}, R ×{:.3}, R_int {:.3} Ω, slip {:.3}, initial error ({:+.3}, {:+.3}) m",
+            d.payload_kg,
+            d.rolling_friction_scale,
+            d.torque_constant_scale,
+            d.resistance_scale,
+            d.battery_resistance_ohm,
+            d.wheel_slip,
+            d.initial_error_m[0],
+            d.initial_error_m[1]
+        );
+    }
+}
+
 /// The rate, safety, tracking, simulation, recording and timings of the episode.
 fn write_outcome(
     s: &mut String,
@@ -255,14 +295,16 @@ fn write_outcome(
     let collisions = match ep.first_collision_s {
         None => "0 collisions".to_string(),
         Some(t) => format!(
-            "{} COLLISIONS ({} obstacle, {} wall; first at t = {t:.3} s, deepest {:.1} mm)",
+            "{} COLLISIONS ({} obstacle, {} wall, {} blocker; first at t = {t:.3} s, deepest {:.1} mm)",
             ep.collision_count(),
             ep.obstacle_collisions,
             ep.wall_collisions,
+            ep.blocker_collisions,
             ep.deepest_penetration_m * 1e3
         ),
     };
     let _ = writeln!(s, "safety      {collisions}; {clearance}");
+    write_scenario(s, world, ep);
     let _ = writeln!(
         s,
         "tracking    error RMS {:.3} m, max {:.3} m; at the slot times max {:.3} m; final {:.3} m",

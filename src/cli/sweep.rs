@@ -109,6 +109,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         qos: args.planner.qos_options()?,
         episode: irsbot::EpisodeConfig {
             replan: args.replanning.policy(&args.planner)?,
+            safety: args.replanning.safety(),
             ..Default::default()
         },
         record: args.record,

@@ -83,6 +83,8 @@ pub struct EpisodeConfig {
     pub gains: TrackerGains,
     /// Receding-horizon replanning during the episode.
     pub replan: ReplanPolicy,
+    /// The safety layer (`--safety`, on by default).
+    pub safety: crate::sim::SafetyMode,
     /// Raised to stop the run.
     pub cancel: CancelToken,
 }
@@ -289,6 +291,7 @@ pub fn simulate(
     let p = plan.plan();
     let mut summary = EpisodeSummary::new(world, seed, radio, plan);
     summary.setup.replan = o.replan.mode;
+    summary.scenario.safety = o.safety;
     summary.setup.replan_confidence = o.replan.confidence.map(crate::stats::Confidence::get);
     let mut receding = plan.receding(o.replan);
     let eo = EpisodeOptions {
@@ -302,6 +305,7 @@ pub fn simulate(
         seed,
         gains: o.gains,
         cancel: cancel.clone(),
+        safety: o.safety,
     };
     let interrupted = |e: SimError| match e {
         SimError::Interrupted { t_s } => PipelineError::Interrupted {

@@ -14,7 +14,10 @@
 //!
 //! **When.** [`ReplanMode::Slot`] re-solves at every boundary 1 ≤ k < K.
 //! [`ReplanMode::Shortfall`] re-solves only when the plan in force no longer meets r_k by its
-//! own promise (and chance value): when the realised bits fell behind what the plan assumed.
+//! own promise (and chance value): when the realised bits fell behind what the plan assumed,
+//! or when the robot is more than [`DEVIATION_TRIGGER_M`] from where the plan in force puts it
+//! now (the deviation trigger: the safety layer stopped it, a disturbance slowed it), so that
+//! the re-solve from where it is recovers the time lost.
 //!
 //! **What the re-solve does not know.** P4 is kinematic (eq. en_mot has no acceleration), so
 //! the robot's velocity enters only through the tracker, which starts from it; the new
@@ -115,6 +118,11 @@ pub struct ReplanRecord {
     /// slots meet the budget (at the planned path, the fading still to come).
     pub verified_lower_bound: Option<f64>,
 }
+
+/// The deviation trigger of [`ReplanMode::Shortfall`]: the robot's estimated position this
+/// far from the plan in force's (m). Tracking on the static worlds stays within millimetres,
+/// so it never fires there; the factory's payloads and stops exceed it.
+pub const DEVIATION_TRIGGER_M: f64 = 0.5;
 
 /// Independent fading draws a re-solve under the chance constraint is verified on: cheaper
 /// than the initial plan's 1000. With all of them met the one-sided 95% Clopper–Pearson bound
@@ -281,6 +289,10 @@ impl Replanner for RecedingHorizon {
         let reason = match self.mode {
             ReplanMode::Off => return None,
             ReplanMode::Slot => "slot".to_string(),
+            ReplanMode::Shortfall if st.deviation_m > DEVIATION_TRIGGER_M => format!(
+                "deviation: the robot is {:.2} m from the plan in force",
+                st.deviation_m
+            ),
             ReplanMode::Shortfall => {
                 if crate::plan::meets_rate_min(&sub, &promise, self.chance.as_ref(), &warm) {
                     return None;

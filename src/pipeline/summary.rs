@@ -48,6 +48,9 @@ pub struct EpisodeSummary {
     /// Contacts, clearance and tracking of the driven path (`None` when the episode was skipped).
     #[serde(flatten)]
     pub motion: MotionSummary,
+    /// The blockers, the safety layer and the disturbance (DESIGN §11).
+    #[serde(flatten)]
+    pub scenario: ScenarioSummary,
     /// The recording, if one was written.
     pub recording: Option<String>,
     /// Wall-clock timings (ms; the only fields that are not deterministic).
@@ -241,6 +244,47 @@ pub struct MotionSummary {
     pub sim_steps: Option<usize>,
 }
 
+/// What a row that does not say ran with: no safety layer (it did not exist).
+fn no_safety_layer() -> crate::sim::SafetyMode {
+    crate::sim::SafetyMode::Off
+}
+
+/// What the scenario did: the blockers, the safety layer and the robot's disturbance (`None`
+/// when the episode was skipped). A flattened part of [`EpisodeSummary`].
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ScenarioSummary {
+    /// The safety layer (`--safety`); a row written before it existed ran without one.
+    #[serde(default = "no_safety_layer")]
+    pub safety: crate::sim::SafetyMode,
+    /// Number of moving blockers in the world.
+    #[serde(default)]
+    pub blockers: usize,
+    /// Collisions with blockers while the robot moved.
+    #[serde(default)]
+    pub blocker_collisions: Option<usize>,
+    /// Blockers that touched the robot while it stood (not collisions).
+    #[serde(default)]
+    pub passive_contacts: Option<usize>,
+    /// Least clearance to a blocker (m; `None` without blockers).
+    #[serde(default)]
+    pub min_clearance_blockers_m: Option<f64>,
+    /// Time the robot→AP ray was blocked by a blocker (s).
+    #[serde(default)]
+    pub blockage_s: Option<f64>,
+    /// Time the safety layer held the robot stopped while the plan moved (s).
+    #[serde(default)]
+    pub stopped_s: Option<f64>,
+    /// Times the safety layer began to brake.
+    #[serde(default)]
+    pub safety_interventions: Option<usize>,
+    /// How far the reference was behind the plan at the end (s).
+    #[serde(default)]
+    pub reference_delay_s: Option<f64>,
+    /// This episode's robot, as drawn (`None` without a `[disturbance]`).
+    #[serde(default)]
+    pub disturbance: Option<crate::sim::disturbance::DrawnDisturbance>,
+}
+
 /// Wall-clock timings (ms; the only fields that are not deterministic). A flattened part of [`EpisodeSummary`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Timings {
@@ -367,6 +411,10 @@ impl EpisodeSummary {
                 max_waypoint_error_m: None,
                 sim_steps: None,
             },
+            scenario: ScenarioSummary {
+                blockers: world.blockers.len(),
+                ..ScenarioSummary::default()
+            },
             recording: None,
             timings: Timings {
                 map_ms: radio.map_ms,
@@ -422,6 +470,15 @@ impl EpisodeSummary {
         self.motion.max_tracking_error_m = Some(e.max_tracking_error_m);
         self.motion.max_waypoint_error_m = Some(e.max_waypoint_error_m);
         self.motion.sim_steps = Some(e.sim_steps);
+        let sc = &mut self.scenario;
+        sc.blocker_collisions = Some(e.blocker_collisions);
+        sc.passive_contacts = Some(e.passive_contacts);
+        sc.min_clearance_blockers_m = e.min_clearance_blockers_m;
+        sc.blockage_s = Some(e.blockage_s);
+        sc.stopped_s = Some(e.stopped_s);
+        sc.safety_interventions = Some(e.safety_interventions);
+        sc.reference_delay_s = Some(e.reference_delay_s);
+        sc.disturbance = e.disturbance;
         self.recording = recording.map(|p| p.display().to_string());
         self.timings.episode_ms = episode_ms;
         self.timings.elapsed_ms = episode_ms;

@@ -67,6 +67,7 @@ fn contact_name(c: Contact) -> String {
     match c {
         Contact::Obstacle(i) => format!("obstacle O{}", i + 1),
         Contact::Wall(i) => format!("wall {}", ["x = 0", "x = W", "y = 0", "y = H"][i.min(3)]),
+        Contact::Blocker(i) => format!("blocker B{}", i + 1),
     }
 }
 

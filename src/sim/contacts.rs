@@ -21,6 +21,18 @@ pub struct CollisionRecord {
     pub end_s: Option<f64>,
     /// Deepest penetration during the contact (m).
     pub max_depth_m: f64,
+    /// A blocker touched the robot while it stood (slower than
+    /// [`super::safety::STOPPED_SPEED_MPS`] at the step before): a passive contact, not a
+    /// collision of the robot's (DESIGN §11).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub passive: bool,
+}
+
+impl CollisionRecord {
+    /// True for a collision of the robot's (every contact but a passive one).
+    pub fn is_collision(&self) -> bool {
+        !self.passive
+    }
 }
 
 /// Every contact of an episode, in time order, and those still going on.
@@ -33,12 +45,13 @@ pub(super) struct ContactLog {
 }
 
 impl ContactLog {
-    /// Takes the contacts `touching` (with their depths) after the step ending at `t1_s`:
-    /// ends those no longer touching, deepens or begins the others, and tells `observer`.
+    /// Takes the contacts `touching` (with their depths) after the step ending at `t1_s`
+    /// of a robot that moved at `speed_mps` before it: ends those no longer touching, deepens
+    /// or begins the others, and tells `observer`.
     pub fn update<R>(
         &mut self,
         touching: Vec<(Contact, f64)>,
-        t1_s: f64,
+        (t1_s, speed_mps): (f64, f64),
         observer: &mut dyn EpisodeObserver<R>,
     ) {
         let (collisions, active) = (&mut self.collisions, &mut self.active);
@@ -66,6 +79,8 @@ impl ContactLog {
                         start_s: t1_s,
                         end_s: None,
                         max_depth_m: depth,
+                        passive: matches!(c, Contact::Blocker(_))
+                            && speed_mps < super::safety::STOPPED_SPEED_MPS,
                     });
                     active.push((c, collisions.len() - 1));
                     if let Some(r) = collisions.last() {

@@ -250,6 +250,8 @@ pub(super) struct DriveControl {
     pub last_out: DriveOutput,
     /// Steps in which the drive limits cut the force.
     pub saturated_steps: usize,
+    /// Share of the traction force lost to wheel slip.
+    slip: f64,
 }
 
 /// What the drive does in one step.
@@ -264,8 +266,9 @@ pub(super) struct DriveStep {
 }
 
 impl DriveControl {
-    /// `drive` on a robot of `mass_kg`, at rest.
-    pub fn new(drive: DcDrive, mass_kg: f64) -> DriveControl {
+    /// `drive` on a robot of `mass_kg` whose wheels lose the share `slip` of the traction
+    /// force, at rest.
+    pub fn new(drive: DcDrive, mass_kg: f64, slip: f64) -> DriveControl {
         DriveControl {
             last_out: DriveOutput {
                 power_w: drive.electronics_power_w,
@@ -274,6 +277,7 @@ impl DriveControl {
             drive,
             mass_kg,
             saturated_steps: 0,
+            slip,
         }
     }
 
@@ -296,7 +300,11 @@ impl DriveControl {
         if out.saturated {
             self.saturated_steps += 1;
         }
-        let f_drive = dir * out.force_n;
+        let f_drive = if self.slip > 0.0 {
+            dir * (out.force_n * (1.0 - self.slip))
+        } else {
+            dir * out.force_n
+        };
         // Friction (Coulomb + viscous) opposes the motion; discretised so that it can stop the
         // robot but never push it backwards (stiction at rest, exact at constant speed).
         let v_pred = v + f_drive * (dt / mass);

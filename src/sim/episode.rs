@@ -24,6 +24,34 @@ pub const WAITING_SLOT_M: f64 = 1e-3;
 /// Below this speed the robot counts as at rest for the drive's stiction deadband (m/s).
 pub const STICTION_SPEED_MPS: f64 = 1e-3;
 
+/// Whether the safety layer acts (`--safety`).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, Hash,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum SafetyMode {
+    /// The reactive layer slows and stops the robot for the bodies it senses (the default).
+    #[default]
+    On,
+    /// The plan is tracked whatever is in the way.
+    Off,
+}
+
+impl SafetyMode {
+    /// True for [`SafetyMode::On`].
+    pub fn is_on(self) -> bool {
+        self == SafetyMode::On
+    }
+
+    /// `on` or `off`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SafetyMode::On => "on",
+            SafetyMode::Off => "off",
+        }
+    }
+}
+
 /// Options of an episode beyond the world file.
 #[derive(Debug, Clone, Default)]
 pub struct EpisodeOptions {
@@ -41,6 +69,8 @@ pub struct EpisodeOptions {
     /// charges for them: the planned energy is then eq. en_mot plus these ramp energies of the
     /// waypoints as executed, each spread over its ramp window.
     pub ramp_cost: Option<Arc<dyn RampCost>>,
+    /// The safety layer.
+    pub safety: SafetyMode,
 }
 
 /// Why an episode could not run.
@@ -119,6 +149,24 @@ pub struct Episode<R = ()> {
     pub obstacle_collisions: usize,
     /// Contacts with walls.
     pub wall_collisions: usize,
+    /// Collisions with blockers (the robot moving; DESIGN §11).
+    pub blocker_collisions: usize,
+    /// Blockers that touched the robot while it stood (not collisions).
+    pub passive_contacts: usize,
+    /// The least clearance to a blocker, signed distance minus the radius (m); None without
+    /// blockers.
+    pub min_clearance_blockers_m: Option<f64>,
+    /// Time the robot→AP ray was blocked by a blocker (s).
+    pub blockage_s: f64,
+    /// Time the safety layer held the robot stopped while the plan moved (s).
+    pub stopped_s: f64,
+    /// Times the safety layer began to brake.
+    pub safety_interventions: usize,
+    /// How far the reference was behind the plan's clock at the end (s).
+    pub reference_delay_s: f64,
+    /// This episode's robot (present when the world has a `[disturbance]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub disturbance: Option<super::disturbance::DrawnDisturbance>,
     /// Time of the first contact (s).
     pub first_collision_s: Option<f64>,
     /// Deepest penetration over the episode (m; 0 without contact).
@@ -146,9 +194,9 @@ pub struct Episode<R = ()> {
 }
 
 impl<R> Episode<R> {
-    /// Total number of contacts.
+    /// Number of collisions (every contact but the passive ones).
     pub fn collision_count(&self) -> usize {
-        self.collisions.len()
+        self.collisions.iter().filter(|c| c.is_collision()).count()
     }
 
     /// Realised minus planned energy (J).

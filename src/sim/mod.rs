@@ -13,7 +13,9 @@
 //!
 //! The determinism contract is in [`physics`].
 
+pub mod blockers;
 pub mod contacts;
+pub mod disturbance;
 pub mod energy;
 pub mod episode;
 pub mod motor;
@@ -22,16 +24,18 @@ pub mod physics;
 mod radio_meter;
 pub mod replanning;
 mod runner;
+pub mod safety;
+mod scenario;
 pub mod tracker;
 
 pub use contacts::CollisionRecord;
 pub use energy::{EnergyBreakdown, RampCost};
 pub use episode::{
-    run_episode, run_episode_replanning, Episode, EpisodeOptions, SimError, STICTION_SPEED_MPS,
-    WAITING_SLOT_M,
+    run_episode, run_episode_replanning, Episode, EpisodeOptions, SafetyMode, SimError,
+    STICTION_SPEED_MPS, WAITING_SLOT_M,
 };
 pub use motor::{DcDrive, DriveError, DriveOutput};
-pub use observer::{slot_los, EpisodeObserver, EpisodeStart, SlotSample, Telemetry};
+pub use observer::{slot_los, BlockerSample, EpisodeObserver, EpisodeStart, SlotSample, Telemetry};
 pub use physics::{Contact, PhysicsScene};
 pub use replanning::{Replanned, Replanner, SlotState};
 pub use tracker::{Tracker, TrackerGains};

@@ -85,6 +85,9 @@ pub struct DcDrive {
     pub voltage_max_v: f64,
     /// Current limit |i| ≤ i_max (A).
     pub current_max_a: f64,
+    /// Battery internal resistance R_int (Ω): the supply sags to V_max − R_int·|i| and the
+    /// battery loses R_int·i² (0 for the nominal drive).
+    pub battery_resistance_ohm: f64,
 }
 
 /// What the drive does in one step for a commanded force.
@@ -127,6 +130,7 @@ impl DcDrive {
             electronics_power_w: p0,
             voltage_max_v: d.voltage_max_v,
             current_max_a: d.current_max_a,
+            battery_resistance_ohm: 0.0,
         })
     }
 
@@ -162,15 +166,27 @@ impl DcDrive {
         let wanted_i = force_n / kf;
         let mut i = wanted_i.clamp(-self.current_max_a, self.current_max_a);
         let mut v = i * self.resistance_ohm + emf;
-        if v.abs() > self.voltage_max_v {
+        let r_int = self.battery_resistance_ohm;
+        if r_int > 0.0 {
+            // The supply V_max − R_int·|i| with the motor's own i·R + emf: where it binds,
+            // i = (±V_max − emf)/(R + R_int).
+            let supply = self.voltage_max_v - r_int * i.abs();
+            if v.abs() > supply {
+                let sign = v.signum();
+                i = ((sign * self.voltage_max_v - emf) / (self.resistance_ohm + r_int))
+                    .clamp(-self.current_max_a, self.current_max_a);
+                v = i * self.resistance_ohm + emf;
+            }
+        } else if v.abs() > self.voltage_max_v {
             v = v.clamp(-self.voltage_max_v, self.voltage_max_v);
             i = ((v - emf) / self.resistance_ohm).clamp(-self.current_max_a, self.current_max_a);
         }
+        let battery_loss_w = if r_int > 0.0 { r_int * i * i } else { 0.0 };
         DriveOutput {
             voltage_v: v,
             current_a: i,
             force_n: kf * i,
-            power_w: v * i + self.electronics_power_w,
+            power_w: v * i + battery_loss_w + self.electronics_power_w,
             saturated: (i - wanted_i).abs() > 1e-9 * (1.0 + wanted_i.abs()),
         }
     }

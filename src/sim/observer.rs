@@ -86,6 +86,39 @@ pub struct Telemetry {
     pub tracking_error_m: f64,
     /// True when the drive limits cut the commanded force.
     pub saturated: bool,
+    /// The robot's estimate of its position, x (m; the true one without localisation noise).
+    pub est_x_m: f64,
+    /// … and y (m).
+    pub est_y_m: f64,
+    /// The rate s of the reference clock the safety layer sets (1: the plan's pace, 0: stopped).
+    pub speed_scale: f64,
+    /// True while the safety layer brakes.
+    pub braking: bool,
+    /// True when a moving blocker blocks the robot→AP ray.
+    pub ap_blocked_by_blocker: bool,
+    /// True when a moving blocker blocks the robot→IRS ray.
+    pub irs_blocked_by_blocker: bool,
+}
+
+/// A moving blocker at a telemetry sample (worlds with `[[blocker]]` only).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct BlockerSample<'a> {
+    /// Index in the world's blockers.
+    pub index: usize,
+    /// `person`, `forklift` or the world's label.
+    pub kind: &'a str,
+    /// Centre (m).
+    pub center: [f64; 2],
+    /// Heading of the first semi-axis (rad).
+    pub heading_rad: f64,
+    /// Velocity (m/s).
+    pub velocity: [f64; 2],
+    /// Semi-axes (m).
+    pub semi_axes_m: [f64; 2],
+    /// Height (m).
+    pub height_m: f64,
+    /// In the sensor's last scan.
+    pub sensed: bool,
 }
 
 /// The realised radio at a slot time k·slot_s.
@@ -139,6 +172,11 @@ pub trait EpisodeObserver<R = ()> {
     fn collision(&mut self, _c: &CollisionRecord, _t_s: f64) {}
     /// The remaining plan was replaced: `waypoints` is q_0..q_K now in force.
     fn replan(&mut self, _r: &R, _waypoints: &[Vec2]) {}
+    /// The blockers at a telemetry sample (after its [`EpisodeObserver::telemetry`]; worlds
+    /// with blockers only).
+    fn blockers(&mut self, _t_s: f64, _blockers: &[BlockerSample<'_>]) {}
+    /// The safety layer began to brake at `t_s` for `threat`.
+    fn intervention(&mut self, _t_s: f64, _threat: &super::safety::Threat) {}
     /// After the last step.
     fn finish(&mut self, _e: &Episode<R>) {}
 }

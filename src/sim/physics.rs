@@ -60,6 +60,8 @@ pub enum Contact {
     Obstacle(usize),
     /// A room wall: 0 = x = 0, 1 = x = W, 2 = y = 0, 3 = y = H.
     Wall(usize),
+    /// Blocker `i` of the world (file order).
+    Blocker(usize),
 }
 
 /// The simulated world of one episode.
@@ -77,6 +79,8 @@ pub struct PhysicsScene {
     _tear_rx: std::sync::mpsc::Receiver<SoftBodyTearEvent>,
     /// Obstacle polygons (for the recording and tests).
     polygons: Vec<Vec<Vec2>>,
+    /// The blockers' kinematic bodies, in world order.
+    blockers: Vec<RigidBodyHandle>,
 }
 
 fn gv(v: Vec2) -> Vector {
@@ -137,6 +141,26 @@ impl PhysicsScene {
             .active_events(ActiveEvents::COLLISION_EVENTS);
         let (robot, robot_collider) = pw.insert(body, collider);
 
+        // Blockers: kinematic bodies moved to their poses each step (they push the robot and
+        // pass through the static colliders, which their motion avoids). Inserted after the
+        // robot so that a world without blockers builds exactly as before.
+        let mut blockers = Vec::with_capacity(world.blockers.len());
+        for (i, b) in world.blockers.iter().enumerate() {
+            let shape = EllipticCylinder::new(Vec2::zeros(), b.semi_axes_m, 0.0, b.height_m);
+            let a_max = b.semi_axes_m[0].max(b.semi_axes_m[1]);
+            let poly = circumscribed_polygon(&shape, polygon_sides(a_max, POLYGON_TOLERANCE_M));
+            let pts: Vec<Vector> = poly.iter().map(|p| gv(*p)).collect();
+            let builder = ColliderBuilder::convex_hull(&pts)
+                .unwrap_or_else(|| ColliderBuilder::ball(a_max))
+                .friction(0.5)
+                .restitution(0.0);
+            let body =
+                pw.insert_body(RigidBodyBuilder::kinematic_position_based().can_sleep(false));
+            let h = pw.insert_collider(builder, Some(body));
+            statics.push((h, Contact::Blocker(i)));
+            blockers.push(body);
+        }
+
         let (ctx, collision_rx) = std::sync::mpsc::channel();
         let (ftx, force_rx) = std::sync::mpsc::channel();
         let (ttx, tear_rx) = std::sync::mpsc::channel();
@@ -151,6 +175,21 @@ impl PhysicsScene {
             _force_rx: force_rx,
             _tear_rx: tear_rx,
             polygons,
+            blockers,
+        }
+    }
+
+    /// Puts blocker `i` at `center` with `heading_rad` now (before the first step).
+    pub fn place_blocker(&mut self, i: usize, center: Vec2, heading_rad: f64) {
+        if let Some(&h) = self.blockers.get(i) {
+            self.world.bodies[h].set_position(Pose::new(gv(center), heading_rad), true);
+        }
+    }
+
+    /// Moves blocker `i` to `center` with `heading_rad` over the next step.
+    pub fn move_blocker(&mut self, i: usize, center: Vec2, heading_rad: f64) {
+        if let Some(&h) = self.blockers.get(i) {
+            self.world.bodies[h].set_next_kinematic_position(Pose::new(gv(center), heading_rad));
         }
     }
 
@@ -169,6 +208,14 @@ impl PhysicsScene {
     pub fn velocity(&self) -> Vec2 {
         let v = self.world.bodies[self.robot].linvel();
         Vec2::new(v.x, v.y)
+    }
+
+    /// Adds `kg` to the robot's mass (a payload; nothing when 0).
+    pub fn add_payload(&mut self, kg: f64) {
+        if kg != 0.0 {
+            let m = self.world.colliders[self.robot_collider].mass();
+            self.world.colliders[self.robot_collider].set_mass(m + kg);
+        }
     }
 
     /// The robot's mass as rapier sees it (kg).

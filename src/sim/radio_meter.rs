@@ -5,7 +5,6 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::geometry::Vec2;
 use crate::radio::{FadingStats, Link, RadioEnv};
 
 /// The radio measured along the robot's true path.
@@ -60,11 +59,6 @@ impl RadioMeter {
             self.block = block;
         }
         block
-    }
-
-    /// The links at `q`.
-    pub fn link(&self, q: Vec2) -> Link {
-        self.env.link(q)
     }
 
     /// (SNR*, rate (bit/s)) of `link` with the draw in force.

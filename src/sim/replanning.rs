@@ -12,8 +12,11 @@ pub struct SlotState<'a> {
     pub k: usize,
     /// k·Δt (s).
     pub t_s: f64,
-    /// True position (m).
+    /// The robot's estimate of its position (m; the true one without localisation noise).
     pub position: Vec2,
+    /// Distance from that estimate to where the plan in force puts the robot now (m): what
+    /// the safety layer's stops and the disturbances cost (the deviation trigger).
+    pub deviation_m: f64,
     /// True velocity (m/s).
     pub velocity: Vec2,
     /// Bits delivered so far, ∫₀^t r dt of the realised rate (bit).

@@ -10,6 +10,7 @@ use super::observer::{EpisodeObserver, EpisodeStart, SlotSample, Telemetry};
 use super::physics::{Contact, PhysicsScene};
 use super::radio_meter::RadioMeter;
 use super::replanning::{PlanInForce, Replanner, SlotState};
+use super::scenario::ScenarioState;
 use super::tracker::Tracker;
 use crate::geometry::Vec2;
 use crate::radio::{paper_average_rate_bps, Link, RadioEnv};
@@ -100,6 +101,14 @@ struct Measured {
     clearance: Option<f64>,
     block: usize,
     link: Link,
+    /// The robot's estimate of its position.
+    q_est: Vec2,
+    /// The reference time τ (t without the safety layer).
+    tau: f64,
+    /// Which rays the blockers leave clear.
+    blocker_clear: crate::radio::LosState,
+    /// The reference clock's rate (the safety layer's s).
+    scale: f64,
 }
 
 /// A closed-loop episode in progress (module docs).
@@ -119,6 +128,7 @@ pub(super) struct EpisodeRunner<'w, R> {
     tracking: TrackingError,
     sampler: SlotSampler,
     replans: Vec<R>,
+    scenario: ScenarioState,
 }
 
 impl<'w, R> EpisodeRunner<'w, R> {
@@ -140,7 +150,9 @@ impl<'w, R> EpisodeRunner<'w, R> {
             steps: (plan.reference.duration_s() / dt).round() as usize,
             tel_every: ((1.0 / (world.sim.telemetry_hz * dt)).round() as usize).max(1),
         };
-        let scene = PhysicsScene::new(world, waypoints[0]);
+        let scenario = ScenarioState::new(world, opts.seed, opts.safety.is_on());
+        let mut scene = PhysicsScene::new(world, waypoints[0] + scenario.drawn.initial_error());
+        scenario.place(&mut scene);
         // Headings are held while the robot (or its reference) is at rest: it starts facing
         // its first move, and a stop does not snap it to 0.
         let first_move = waypoints
@@ -148,13 +160,17 @@ impl<'w, R> EpisodeRunner<'w, R> {
             .map(|w| w[1] - w[0])
             .find(|d| d.norm() > WAITING_SLOT_M);
         let heading_rad = first_move.map_or(0.0, |d| d.y.atan2(d.x));
-        let mass = scene.mass_kg();
+        // The tracker is built on the model (nominal mass and friction); the body and the
+        // drive are this episode's robot.
         let tracker = Tracker::new(
             opts.gains,
-            mass,
+            scene.mass_kg(),
             drive.coulomb_friction_n,
             drive.viscous_friction_nspm,
         );
+        scene.add_payload(scenario.drawn.payload_kg);
+        let mass = scene.mass_kg();
+        let drive = scenario.drawn.apply(&drive);
         let energy_model = world.robot.energy;
         let ramp_cost = opts.ramp_cost.clone();
         Ok(EpisodeRunner {
@@ -170,7 +186,7 @@ impl<'w, R> EpisodeRunner<'w, R> {
                 k_slots,
             ),
             energy: EnergyMeter::new(drive.alpha(), world.robot.drive.regen_efficiency),
-            drive: DriveControl::new(drive, mass),
+            drive: DriveControl::new(drive, mass, scenario.drawn.wheel_slip),
             contacts: ContactLog::default(),
             clearance: ClearanceMeter::new(world.robot.radius_m),
             tracking: TrackingError::default(),
@@ -183,6 +199,7 @@ impl<'w, R> EpisodeRunner<'w, R> {
             replans: Vec::new(),
             scene,
             plan,
+            scenario,
         })
     }
 
@@ -225,15 +242,32 @@ impl<'w, R> EpisodeRunner<'w, R> {
         let clock = self.clock;
         let t = clock.time(n);
         let (q, v) = (self.scene.position(), self.scene.velocity());
-        let (q_ref, v_ref) = self.plan.reference.at(t);
+        let q_est = self.scenario.estimator.observe(t, q);
+        let (tau, scale) = self.scenario.safety.update(
+            t,
+            (q_est, v),
+            &self.plan.reference,
+            &self.scenario.blockers,
+            clock.dt,
+        );
+        if let Some(threat) = self.scenario.safety.take_intervention() {
+            observer.intervention(t, &threat);
+        }
+        let (q_ref, v_ref) = self.plan.reference.at(tau);
+        let v_ref = if scale == 1.0 { v_ref } else { v_ref * scale };
         let err = self.tracking.measure(q, q_ref);
         let is_slot = self.sampler.is_slot_step(&clock, n);
         let sampled = is_slot || n.is_multiple_of(clock.tel_every) || n == clock.steps;
         let clearance = self.clearance.measure(&self.world.obstacles, q, t, sampled);
         let block = self.radio.enter_block(t);
         // The links at the state after n steps: for the throughput integral (every step but
-        // the last) and the samples.
-        let link = self.radio.link(q);
+        // the last) and the samples; the blockers block rays like the obstacles.
+        let (link, blocker_clear) = self
+            .radio
+            .env
+            .link_among(q, self.scenario.blockers.cylinders());
+        self.scenario
+            .measure_clearance(q, self.world.robot.radius_m, t);
         let mut m = Measured {
             t,
             q,
@@ -244,6 +278,10 @@ impl<'w, R> EpisodeRunner<'w, R> {
             clearance,
             block,
             link,
+            q_est,
+            tau,
+            blocker_clear,
+            scale,
         };
         if sampled {
             self.sample(&m, is_slot, observer);
@@ -264,6 +302,9 @@ impl<'w, R> EpisodeRunner<'w, R> {
         // of the coherence block containing t_n (rectangle rule; the position moves < 2 cm per
         // 5 ms step at 3 m/s).
         self.radio.integrate(&link, clock.dt);
+        if !blocker_clear.ap {
+            self.scenario.blockage_s += clock.dt;
+        }
         if self.opts.cancel.is_cancelled() {
             return Err(SimError::Interrupted { t_s: t });
         }
@@ -312,8 +353,15 @@ impl<'w, R> EpisodeRunner<'w, R> {
                 .unwrap_or((room[0].powi(2) + room[1].powi(2)).sqrt()),
             tracking_error_m: m.err,
             saturated: out.saturated,
+            est_x_m: m.q_est.x,
+            est_y_m: m.q_est.y,
+            speed_scale: m.scale,
+            braking: self.scenario.safety.braking(),
+            ap_blocked_by_blocker: !m.blocker_clear.ap,
+            irs_blocked_by_blocker: !m.blocker_clear.irs,
         };
         observer.telemetry(&tel);
+        self.scenario.report(m.t, observer);
         if is_slot {
             if let Some(s) = self.sampler.slots.last() {
                 observer.slot(s);
@@ -363,10 +411,12 @@ impl<'w, R> EpisodeRunner<'w, R> {
     where
         P: Replanner<Record = R> + ?Sized,
     {
+        let (q_plan, _) = self.plan.reference.at(m.t);
         let state = SlotState {
             k,
             t_s: m.t,
-            position: m.q,
+            deviation_m: (m.q_est - q_plan).norm(),
+            position: m.q_est,
             velocity: m.v,
             bits_delivered: self.radio.bits,
             waypoints: &self.plan.waypoints,
@@ -378,29 +428,39 @@ impl<'w, R> EpisodeRunner<'w, R> {
         self.planned.replan(k, &self.plan.waypoints[k..], m.t, m.v);
         observer.replan(&new.record, &self.plan.waypoints);
         self.replans.push(new.record);
+        self.scenario.safety.restart();
         Ok(Some(self.plan.reference.at(m.t)))
     }
 
     /// Control over [t_n, t_n+1): the tracker's force through the drive, the energy it draws,
     /// the physics step and the contacts after it.
     fn move_robot(&mut self, n: usize, m: &Measured, observer: &mut dyn EpisodeObserver<R>) {
-        let (t, q, v, dt) = (m.t, m.q, m.v, self.clock.dt);
+        let (t, q, v, dt) = (m.t, m.q_est, m.v, self.clock.dt);
         let f_cmd = if self.plan.is_blended() {
-            let a_ref = self.plan.reference.acceleration(t);
+            let a_ref = self.plan.reference.acceleration(m.tau);
+            let a_ref = if m.scale == 1.0 {
+                a_ref
+            } else {
+                a_ref * (m.scale * m.scale)
+            };
             self.tracker
                 .force_with_acceleration(m.q_ref, m.v_ref, a_ref, q, v)
         } else {
             self.tracker.force(m.q_ref, m.v_ref, q, v)
         };
-        let step = self.drive.command(f_cmd, v, dt);
+        let step = self
+            .drive
+            .command(self.scenario.estimator.rotate(f_cmd), v, dt);
         let (cur, p_plan) = self.planned.step_slot(t);
         let waiting = self.plan.is_waiting(cur);
         self.energy
             .add_step(&self.drive.drive, &step, v, dt, (p_plan, waiting));
         self.drive.last_out = step.out;
-        let touching: Vec<(Contact, f64)> = self.scene.step(step.force);
         let t1 = (n + 1) as f64 * dt;
-        self.contacts.update(touching, t1, observer);
+        self.scenario
+            .advance(&mut self.scene, t1, dt, self.world.robot.radius_m);
+        let touching: Vec<(Contact, f64)> = self.scene.step(step.force);
+        self.contacts.update(touching, (t1, v.norm()), observer);
     }
 
     /// What happened, after the last step.
@@ -447,7 +507,21 @@ impl<'w, R> EpisodeRunner<'w, R> {
                 .iter()
                 .filter(|c| matches!(c.contact, Contact::Wall(_)))
                 .count(),
-            first_collision_s: contacts.first().map(|c| c.start_s),
+            blocker_collisions: contacts
+                .iter()
+                .filter(|c| matches!(c.contact, Contact::Blocker(_)) && c.is_collision())
+                .count(),
+            passive_contacts: contacts.iter().filter(|c| !c.is_collision()).count(),
+            min_clearance_blockers_m: self.scenario.min_clearance_blockers.map(|(c, _)| c),
+            blockage_s: self.scenario.blockage_s,
+            stopped_s: self.scenario.safety.stopped_s,
+            safety_interventions: self.scenario.safety.interventions,
+            reference_delay_s: self.scenario.safety.delay_s,
+            disturbance: (!self.world.disturbance.is_nominal()).then_some(self.scenario.drawn),
+            first_collision_s: contacts
+                .iter()
+                .find(|c| c.is_collision())
+                .map(|c| c.start_s),
             deepest_penetration_m: contacts.iter().map(|c| c.max_depth_m).fold(0.0, f64::max),
             collisions: self.contacts.collisions,
             min_clearance_m: min_clear.map(|(c, _)| c),

@@ -30,6 +30,13 @@ pub struct WorldFile {
     /// Elliptic-cylinder obstacles (one `[[obstacle]]` table each; none is allowed).
     #[serde(default, rename = "obstacle")]
     pub obstacles: Vec<ObstacleFile>,
+    /// Moving blockers: people and vehicles the planner does not know (one `[[blocker]]` table
+    /// each; none by default).
+    #[serde(default, rename = "blocker", skip_serializing_if = "Vec::is_empty")]
+    pub blockers: Vec<BlockerFile>,
+    /// How the simulated robot differs from its model, drawn per episode (absent: not at all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance: Option<DisturbanceFile>,
 }
 
 /// `[room]`
@@ -61,6 +68,13 @@ pub struct RobotFile {
     /// DC-motor drive (optional; derived from c1..c3 by default).
     #[serde(default)]
     pub drive: DriveFile,
+    /// The range sensor the safety layer uses (optional; defaults in `worlds/README.md`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<SensorFile>,
+    /// The safety layer's reaction time, margin and braking (optional; defaults in
+    /// `worlds/README.md`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub safety: Option<SafetyFile>,
 }
 
 /// `[robot.energy]`
@@ -245,4 +259,152 @@ pub struct ObstacleFile {
     pub yaw_deg: f64,
     /// Height (m).
     pub height_m: f64,
+}
+
+/// `[robot.sensor]`: a planar range sensor (a lidar) centred on the robot.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorFile {
+    /// Range (m).
+    pub range_m: f64,
+    /// Field of view, centred on the direction of motion (degrees, at most 360).
+    pub fov_deg: f64,
+    /// True: a blocker is seen only where the static obstacles do not hide it (a line from the
+    /// robot to its centre or to one of the ends of its widest chord clears every obstacle).
+    pub occlusion: bool,
+}
+
+impl Default for SensorFile {
+    fn default() -> Self {
+        SensorFile {
+            range_m: 8.0,
+            fov_deg: 270.0,
+            occlusion: true,
+        }
+    }
+}
+
+/// `[robot.safety]`: the reactive layer's stopping rule v·t_r + v²/(2·a) + margin ≤ gap.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SafetyFile {
+    /// Reaction time t_r: the tracker's lag and the sensor's latency (s).
+    pub reaction_s: f64,
+    /// Clearance kept from every body when stopped (m).
+    pub margin_m: f64,
+    /// Braking deceleration a the layer counts on (m/s²).
+    pub decel_mps2: f64,
+}
+
+impl Default for SafetyFile {
+    fn default() -> Self {
+        SafetyFile {
+            reaction_s: 0.3,
+            margin_m: 0.15,
+            decel_mps2: 2.0,
+        }
+    }
+}
+
+/// `[[blocker]]`: an elliptic cylinder that moves (a person, a forklift), with either a `path`
+/// or a `walk`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlockerFile {
+    /// What it is: `person`, `forklift` or any label (recordings and metrics group by it).
+    pub kind: String,
+    /// Semi-axes (a, b) (m); a lies along the direction of motion.
+    pub semi_axes_m: [f64; 2],
+    /// Height (m).
+    pub height_m: f64,
+    /// A scripted path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<BlockerPathFile>,
+    /// A seeded random walk.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walk: Option<BlockerWalkFile>,
+}
+
+/// `[blocker.path]`: waypoints followed at a constant speed.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlockerPathFile {
+    /// Waypoints of the centre (m), at least two.
+    pub waypoints_m: Vec<[f64; 2]>,
+    /// Speed along the path (m/s).
+    pub speed_mps: f64,
+    /// True: back to the first waypoint and round again; false: stop at the last.
+    #[serde(default, rename = "loop")]
+    pub looped: bool,
+    /// Time it waits at the first waypoint before it sets off (s).
+    #[serde(default)]
+    pub start_s: f64,
+}
+
+/// `[blocker.walk]`: a random walk inside a rectangle, seeded per episode.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlockerWalkFile {
+    /// Opposite corners of the region the centre stays in (m).
+    pub region_m: [[f64; 2]; 2],
+    /// Where the centre starts (m).
+    pub start_m: [f64; 2],
+    /// Speed range (m/s): a new speed is drawn from it at every turn.
+    pub speed_mps: [f64; 2],
+    /// Largest heading change per second (degrees/s).
+    pub turn_rate_dps: f64,
+    /// Stream of this walk's draws (combined with the episode seed).
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// `[disturbance]`: ranges the simulated robot's parameters are drawn from, uniformly and once
+/// per episode (a range `[x, x]` pins a value). Every field defaults to no disturbance.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DisturbanceFile {
+    /// Payload added to `robot.mass_kg` (kg).
+    pub payload_kg: [f64; 2],
+    /// Factor on the rolling (Coulomb) friction.
+    pub rolling_friction_scale: [f64; 2],
+    /// Factor on the motor torque constant k_t (= back-EMF constant).
+    pub torque_constant_scale: [f64; 2],
+    /// Factor on the winding resistance R.
+    pub resistance_scale: [f64; 2],
+    /// Battery internal resistance R_int (Ω): the supply sags to V_max − R_int·i.
+    pub battery_resistance_ohm: [f64; 2],
+    /// Share of the traction force lost to wheel slip, in [0, 1).
+    pub wheel_slip: [f64; 2],
+    /// Standard deviation of the initial position error (m, each axis).
+    pub initial_position_sigma_m: f64,
+    /// Noisy localisation: the tracker acts on a filtered estimate (absent: the true pose).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub localisation: Option<LocalisationFile>,
+}
+
+impl Default for DisturbanceFile {
+    fn default() -> Self {
+        DisturbanceFile {
+            payload_kg: [0.0, 0.0],
+            rolling_friction_scale: [1.0, 1.0],
+            torque_constant_scale: [1.0, 1.0],
+            resistance_scale: [1.0, 1.0],
+            battery_resistance_ohm: [0.0, 0.0],
+            wheel_slip: [0.0, 0.0],
+            initial_position_sigma_m: 0.0,
+            localisation: None,
+        }
+    }
+}
+
+/// `[disturbance.localisation]`: position fixes with Gaussian noise at a fixed rate.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LocalisationFile {
+    /// Standard deviation of a fix's position, each axis (m).
+    pub position_sigma_m: f64,
+    /// Standard deviation of a fix's heading (degrees).
+    pub heading_sigma_deg: f64,
+    /// Fixes per second (Hz).
+    pub rate_hz: f64,
 }

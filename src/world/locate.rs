@@ -12,8 +12,37 @@ pub(super) fn line_col(text: &str, at: usize) -> (usize, usize) {
     (line, col)
 }
 
+/// The table a `[name]` header opens: `name`, or `arr[i].rest` when `name` is `arr.rest` and
+/// `arr` is an array of tables whose last element is `i` (a `[blocker.path]` under the
+/// `[[blocker]]` it belongs to).
+fn header_table(name: &str, counts: &std::collections::HashMap<String, usize>) -> String {
+    if let Some((arr, rest)) = name.split_once('.') {
+        if let Some(&n) = counts.get(arr) {
+            return format!("{arr}[{}].{rest}", n.saturating_sub(1));
+        }
+    }
+    name.to_string()
+}
+
+/// The column (0-based, in characters) of key `sub` inside an inline table `{ … }` on `line`.
+fn inline_key(line: &str, sub: &str) -> Option<usize> {
+    let open = line.find('{')?;
+    let mut at = open;
+    while let Some(i) = line[at..].find(sub) {
+        let start = at + i;
+        let before = line[..start].trim_end().chars().last();
+        let after = line[start + sub.len()..].trim_start().chars().next();
+        if matches!(before, Some('{') | Some(',')) && after == Some('=') {
+            return Some(line[..start].chars().count());
+        }
+        at = start + sub.len();
+    }
+    None
+}
+
 /// Finds the line and column of a field given by its dotted path (`robot.start_m`,
-/// `obstacle[2].height_m`) in world text written with ordinary tables and `[[obstacle]]` arrays.
+/// `obstacle[2].height_m`, `blocker[0].path.speed_mps`) in world text written with ordinary
+/// tables, `[[obstacle]]` arrays and inline tables (`path = { speed_mps = 1.2 }`).
 /// Returns `None` where the field is not written in the file (a default) or cannot be found.
 pub fn locate_field(text: &str, path: &str) -> Option<(usize, usize)> {
     let mut table = String::new();
@@ -32,7 +61,7 @@ pub fn locate_field(text: &str, path: &str) -> Option<(usize, usize)> {
             continue;
         }
         if let Some(rest) = line.strip_prefix('[') {
-            table = rest.split(']').next()?.trim().to_string();
+            table = header_table(rest.split(']').next()?.trim(), &counts);
             if table == path {
                 return Some((n + 1, indent + 1));
             }
@@ -50,6 +79,13 @@ pub fn locate_field(text: &str, path: &str) -> Option<(usize, usize)> {
             };
             if full == path {
                 return Some((n + 1, indent + 1));
+            }
+            if let Some(sub) = path
+                .strip_prefix(full.as_str())
+                .and_then(|r| r.strip_prefix('.'))
+            {
+                let col = inline_key(raw, sub).map_or(indent, |c| c);
+                return Some((n + 1, col + 1));
             }
         }
     }
@@ -100,6 +136,20 @@ mod tests {
         assert_eq!(locate_field(text, "robot.start_m"), Some((3, 3)));
         assert_eq!(locate_field(text, "obstacle[1].height_m"), Some((7, 2)));
         assert_eq!(locate_field(text, "obstacle[2].height_m"), None);
+    }
+
+    #[test]
+    fn locate_finds_inline_and_sub_tables_of_array_elements() {
+        let text = "[[blocker]]\nkind = \"a\"\npath = { waypoints_m = [[1, 2]], speed_mps = 3 }\n[[blocker]]\n[blocker.walk]\nseed = 4\n";
+        assert_eq!(
+            locate_field(text, "blocker[0].path.speed_mps"),
+            Some((3, 34))
+        );
+        assert_eq!(
+            locate_field(text, "blocker[0].path.waypoints_m"),
+            Some((3, 10))
+        );
+        assert_eq!(locate_field(text, "blocker[1].walk.seed"), Some((6, 1)));
     }
 
     #[test]

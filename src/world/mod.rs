@@ -22,6 +22,7 @@ use crate::geometry::{EllipticCylinder, Vec2};
 pub mod file;
 pub mod inflate;
 pub mod locate;
+mod scenario;
 pub mod types;
 pub mod units;
 pub mod validate;
@@ -170,6 +171,10 @@ pub struct WorldParts {
     pub sim: SimSettings,
     /// Obstacles.
     pub obstacles: Vec<EllipticCylinder>,
+    /// Moving blockers (the planner does not see them).
+    pub blockers: Vec<Blocker>,
+    /// How the simulated robot differs from its model.
+    pub disturbance: Disturbance,
 }
 
 impl World {
@@ -257,25 +262,7 @@ impl World {
             name: f.name.clone(),
             source: source.clone(),
             room_m: f.room.size_m,
-            robot: Robot {
-                start_m: v2(f.robot.start_m),
-                goal_m: v2(f.robot.goal_m),
-                antenna_height_m: f.robot.antenna_height_m,
-                radius_m: f.robot.radius_m,
-                mass_kg: f.robot.mass_kg,
-                v_max_mps: f.robot.v_max_mps,
-                energy: EnergyModel {
-                    c1: f.robot.energy.c1,
-                    c2: f.robot.energy.c2,
-                    c3: f.robot.energy.c3,
-                },
-                drive: DriveSettings {
-                    viscous_friction_nspm: f.robot.drive.viscous_friction_nspm,
-                    voltage_max_v: f.robot.drive.voltage_max_v,
-                    current_max_a: f.robot.drive.current_max_a,
-                    regen_efficiency: f.robot.drive.regen_efficiency,
-                },
-            },
+            robot: robot(&f.robot),
             access_point: AccessPoint {
                 site: Site {
                     position_m: v2(f.access_point.position_m),
@@ -326,6 +313,12 @@ impl World {
                 blend_s: f.sim.blend_s.unwrap_or(0.5 * f.mission.slot_s),
             },
             obstacles,
+            blockers: f.blockers.iter().map(scenario::blocker).collect(),
+            disturbance: f
+                .disturbance
+                .as_ref()
+                .map(scenario::disturbance)
+                .unwrap_or_default(),
         };
         Ok(World { parts, file, text })
     }
@@ -419,6 +412,31 @@ pub struct Overrides {
     pub rate_min_gbps: Option<f64>,
     /// `--seed S`.
     pub seed: Option<u64>,
+}
+
+/// `[robot]` in SI units.
+fn robot(r: &RobotFile) -> Robot {
+    Robot {
+        start_m: v2(r.start_m),
+        goal_m: v2(r.goal_m),
+        antenna_height_m: r.antenna_height_m,
+        radius_m: r.radius_m,
+        mass_kg: r.mass_kg,
+        v_max_mps: r.v_max_mps,
+        energy: EnergyModel {
+            c1: r.energy.c1,
+            c2: r.energy.c2,
+            c3: r.energy.c3,
+        },
+        drive: DriveSettings {
+            viscous_friction_nspm: r.drive.viscous_friction_nspm,
+            voltage_max_v: r.drive.voltage_max_v,
+            current_max_a: r.drive.current_max_a,
+            regen_efficiency: r.drive.regen_efficiency,
+        },
+        sensor: scenario::sensor(r.sensor.clone().unwrap_or_default()),
+        safety: scenario::safety(r.safety.clone().unwrap_or_default()),
+    }
 }
 
 fn v2(a: [f64; 2]) -> Vec2 {

@@ -22,6 +22,32 @@ pub struct Robot {
     pub energy: EnergyModel,
     /// Drive settings.
     pub drive: DriveSettings,
+    /// The range sensor of the safety layer.
+    pub sensor: Sensor,
+    /// The safety layer's stopping rule.
+    pub safety: SafetySettings,
+}
+
+/// A planar range sensor centred on the robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensor {
+    /// Range (m).
+    pub range_m: f64,
+    /// Field of view centred on the direction of motion (rad, ≤ 2π).
+    pub fov_rad: f64,
+    /// True: the static obstacles hide the blockers behind them.
+    pub occlusion: bool,
+}
+
+/// The safety layer's stopping rule v·t_r + v²/(2·a) + margin ≤ gap (DESIGN §11).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetySettings {
+    /// Reaction time t_r (s).
+    pub reaction_s: f64,
+    /// Clearance kept when stopped (m).
+    pub margin_m: f64,
+    /// Braking deceleration a (m/s²).
+    pub decel_mps2: f64,
 }
 
 /// Motion power model P(v) = c1 v² + c2 v + c3 (W), eq. (en_mot).
@@ -197,4 +223,130 @@ pub struct SimSettings {
     pub seed: u64,
     /// Velocity blend of the reference at each slot boundary (s; 0: the linear reference).
     pub blend_s: f64,
+}
+
+/// A moving blocker: an elliptic cylinder with a motion (DESIGN §11).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Blocker {
+    /// `person`, `forklift` or a label.
+    pub kind: String,
+    /// Semi-axes (a, b) (m); a along the direction of motion.
+    pub semi_axes_m: [f64; 2],
+    /// Height (m).
+    pub height_m: f64,
+    /// How it moves.
+    pub motion: BlockerMotion,
+}
+
+/// How a blocker moves.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BlockerMotion {
+    /// Waypoints at a constant speed.
+    Path {
+        /// The centre's waypoints (m).
+        waypoints: Vec<Vec2>,
+        /// Speed (m/s).
+        speed_mps: f64,
+        /// Round and round (else it stops at the last waypoint).
+        looped: bool,
+        /// Wait at the first waypoint before setting off (s).
+        start_s: f64,
+    },
+    /// A seeded random walk inside a rectangle.
+    Walk {
+        /// Lower-left and upper-right corners (m).
+        region: [Vec2; 2],
+        /// Start of the centre (m).
+        start: Vec2,
+        /// Speed range (m/s).
+        speed_mps: [f64; 2],
+        /// Largest heading change per second (rad/s).
+        turn_rate_rad_s: f64,
+        /// Stream of the walk's draws.
+        seed: u64,
+    },
+}
+
+/// A closed range [lo, hi] a parameter is drawn from uniformly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    /// Least value.
+    pub lo: f64,
+    /// Largest value.
+    pub hi: f64,
+}
+
+impl Range {
+    /// The range [x, x].
+    pub const fn pinned(x: f64) -> Range {
+        Range { lo: x, hi: x }
+    }
+
+    /// True when the range holds one value.
+    pub fn is_pinned(&self) -> bool {
+        self.lo == self.hi
+    }
+
+    /// The value at `u` ∈ [0, 1] (lo + u·(hi − lo); exactly lo when pinned).
+    pub fn at(&self, u: f64) -> f64 {
+        if self.is_pinned() {
+            self.lo
+        } else {
+            self.lo + u * (self.hi - self.lo)
+        }
+    }
+}
+
+/// How the simulated robot differs from its model (drawn per episode; all nominal by default).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disturbance {
+    /// Payload (kg).
+    pub payload_kg: Range,
+    /// Factor on the Coulomb friction.
+    pub rolling_friction_scale: Range,
+    /// Factor on k_t.
+    pub torque_constant_scale: Range,
+    /// Factor on R.
+    pub resistance_scale: Range,
+    /// Battery internal resistance (Ω).
+    pub battery_resistance_ohm: Range,
+    /// Share of the traction force lost to slip.
+    pub wheel_slip: Range,
+    /// σ of the initial position error, each axis (m).
+    pub initial_position_sigma_m: f64,
+    /// Noisy localisation (None: the tracker sees the true pose).
+    pub localisation: Option<Localisation>,
+}
+
+impl Default for Disturbance {
+    fn default() -> Self {
+        Disturbance {
+            payload_kg: Range::pinned(0.0),
+            rolling_friction_scale: Range::pinned(1.0),
+            torque_constant_scale: Range::pinned(1.0),
+            resistance_scale: Range::pinned(1.0),
+            battery_resistance_ohm: Range::pinned(0.0),
+            wheel_slip: Range::pinned(0.0),
+            initial_position_sigma_m: 0.0,
+            localisation: None,
+        }
+    }
+}
+
+impl Disturbance {
+    /// True when nothing is disturbed (every range pinned at its nominal value, no noise).
+    pub fn is_nominal(&self) -> bool {
+        *self == Disturbance::default()
+    }
+}
+
+/// Position fixes with Gaussian noise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Localisation {
+    /// σ of a fix, each axis (m).
+    pub position_sigma_m: f64,
+    /// σ of a fix's heading (rad).
+    pub heading_sigma_rad: f64,
+    /// Fix rate (Hz).
+    pub rate_hz: f64,
 }

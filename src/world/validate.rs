@@ -11,6 +11,8 @@ use super::locate::locate_field;
 use super::*;
 use crate::geometry::{EllipticCylinder, Vec2};
 
+mod scenario;
+
 pub(super) struct Validator<'a> {
     pub(super) file: &'a Path,
     pub(super) text: &'a str,
@@ -84,7 +86,8 @@ impl Validator<'_> {
         let ds = self.check_planner(f, room, &robot, mission)?;
         self.check_sim(f, mission)?;
         let built = self.check_obstacles(f, room, &sites)?;
-        self.check_clearances(&built, &robot, &sites, ds)
+        self.check_clearances(&built, &robot, &sites, ds)?;
+        self.check_scenario(f, room, &robot, &sites, &built)
     }
 
     /// `name`: not empty, and usable in a file name.

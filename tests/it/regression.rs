@@ -17,7 +17,7 @@ mod corpus {
 
     use irsbot::internals::geometry::Vec2;
     use irsbot::internals::plan::{ObstacleMode, PlanOptions};
-    use irsbot::internals::sim::{run_episode, Episode, EpisodeOptions};
+    use irsbot::internals::sim::{run_episode, Episode, EpisodeOptions, SafetyMode};
     use irsbot::internals::world::{Overrides, World};
     use irsbot::pipeline;
     use serde::Deserialize;
@@ -46,6 +46,12 @@ mod corpus {
         /// "straight": the start-goal line at constant speed, fed directly to the tracker.
         #[serde(default)]
         waypoints: Option<String>,
+        /// "on" (default, as `irsbot run`) or "off": the safety layer (`--safety`).
+        #[serde(default)]
+        safety: Option<String>,
+        /// The episode seed (`--seed`; default the world's `sim.seed`).
+        #[serde(default)]
+        seed: Option<u64>,
         expect: Expect,
     }
 
@@ -132,7 +138,7 @@ mod corpus {
             .with_overrides(&Overrides {
                 irs_elements: run.irs_elements,
                 rate_min_gbps: run.rate_min_gbps,
-                seed: None,
+                seed: run.seed,
             })
             .expect("overrides");
         let base_mode = match run.planner.as_deref() {
@@ -146,11 +152,19 @@ mod corpus {
             Some("waypoints") => ObstacleMode::Waypoints,
             Some(o) => panic!("{}: unknown obstacles mode {o}", file.display()),
         };
+        let safety = match run.safety.as_deref() {
+            None | Some("on") => SafetyMode::On,
+            Some("off") => SafetyMode::Off,
+            Some(s) => panic!("{}: unknown safety {s}", file.display()),
+        };
         match run.waypoints.as_deref() {
             Some("straight") => {
                 let wps = straight(&world);
-                let ep = run_episode(&world, &wps, &EpisodeOptions::default(), &mut ())
-                    .expect("episode");
+                let opts = EpisodeOptions {
+                    safety,
+                    ..Default::default()
+                };
+                let ep = run_episode(&world, &wps, &opts, &mut ()).expect("episode");
                 Outcome {
                     feasible: true,
                     episode_fails: Some(episode_fails(&run.expect, &ep, None)),
@@ -168,6 +182,10 @@ mod corpus {
                     plan: PlanOptions {
                         obstacles: mode,
                         ..base
+                    },
+                    episode: pipeline::EpisodeConfig {
+                        safety,
+                        ..Default::default()
                     },
                     ..Default::default()
                 };

@@ -2,7 +2,7 @@
 //! determinism of `sim::run_episode`.
 
 use irsbot::internals::geometry::Vec2;
-use irsbot::internals::sim::{run_episode, Contact, Episode, EpisodeOptions};
+use irsbot::internals::sim::{run_episode, Contact, Episode, EpisodeOptions, SafetyMode};
 use irsbot::internals::world::World;
 
 fn paper() -> World {
@@ -114,7 +114,11 @@ fn a_straight_line_through_an_obstacle_collides() {
     // t ≈ (22 − 0.25 − 20)/1 = 1.75 s.
     let wps = line(Vec2::new(20.0, 19.0), Vec2::new(30.0, 19.0), 10);
     let world = paper_for(&wps);
-    let ep = run(&world, &wps);
+    let off = EpisodeOptions {
+        safety: SafetyMode::Off,
+        ..Default::default()
+    };
+    let ep = run_episode(&world, &wps, &off, &mut ()).expect("episode");
     assert!(ep.obstacle_collisions >= 1);
     assert_eq!(ep.collisions[0].contact, Contact::Obstacle(0));
     let t0 = ep.first_collision_s.expect("collision");
@@ -123,6 +127,22 @@ fn a_straight_line_through_an_obstacle_collides() {
     // The polygon is within 5 mm of the ellipse: the robot stopped at it.
     let c = ep.min_clearance_m.expect("obstacles");
     assert!(c < 0.01 && c > -0.02, "min clearance {c}");
+}
+
+#[test]
+fn the_safety_layer_stops_a_straight_line_short_of_an_obstacle() {
+    // The line of the test above: at 1 m/s the stopping distance is v·t_r + v²/(2a) =
+    // 0.3 + 0.25 = 0.55 m (robot.safety defaults), so the layer brakes about 0.55 m before the
+    // disc meets O1 and holds the robot there; the tracker's overshoot is far below that.
+    let wps = line(Vec2::new(20.0, 19.0), Vec2::new(30.0, 19.0), 10);
+    let world = paper_for(&wps);
+    let ep = run(&world, &wps);
+    assert_eq!(ep.collision_count(), 0, "{:?}", ep.collisions);
+    assert!(ep.safety_interventions >= 1);
+    let c = ep.min_clearance_m.expect("obstacles");
+    assert!(c > 0.0 && c < 0.6, "min clearance {c}");
+    // It never gets past: the rest of the slots it is held stopped.
+    assert!(ep.stopped_s > 5.0, "stopped {} s", ep.stopped_s);
 }
 
 #[test]
