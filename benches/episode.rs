@@ -1,6 +1,6 @@
 //! Closed-loop episodes on the paper world: the whole `irsbot run` pipeline (exact map, fit,
 //! plan, simulation, recording), the episode alone (with and without recording), and one
-//! physics step of the rapier2d scene.
+//! physics step of the rapier2d scene; and one episode of the factory world (issue 20).
 
 use std::hint::black_box;
 use std::path::Path;
@@ -101,5 +101,40 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// Issue 20: one factory episode (30 s, 11 blockers, the disturbed robot with noisy
+/// localisation, the safety layer on), open loop, without recording; the plan is made once.
+/// The seed changes per iteration (cycling over 64), so the physics and blockers vary as in a
+/// sweep.
+fn factory(c: &mut Criterion) {
+    let world = World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/factory.toml"))
+        .expect("factory");
+    let radio = pipeline::RadioStage::build_for(
+        &world,
+        irsbot::internals::rate_model::RateModelKind::LosAware,
+        false,
+    );
+    let stage = pipeline::PlanStage::build(
+        &world,
+        &radio,
+        &PlanOptions::default(),
+        &irsbot::QosOptions::default(),
+    );
+    assert!(stage.plan().feasible());
+    let mut g = c.benchmark_group("scenarios_issue20");
+    g.sample_size(20);
+    let mut seed = 0u64;
+    g.bench_function("factory_episode_safety_on", |b| {
+        b.iter(|| {
+            seed = (seed + 1) % 64;
+            let cfg = pipeline::EpisodeConfig {
+                seed: Some(seed),
+                ..Default::default()
+            };
+            black_box(pipeline::simulate(&world, &radio, &stage, &cfg).expect("episode"))
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, factory);
 criterion_main!(benches);

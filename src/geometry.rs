@@ -169,6 +169,14 @@ impl EllipticCylinder {
         (p, d)
     }
 
+    /// True when the disc of radius `r` at `q` certainly clears the ellipse (signed distance
+    /// ≥ r), by one quadratic form: `q` outside the ellipse scaled by 1 + r/b, which contains
+    /// the ellipse grown by r (world::inflate's argument). False says nothing.
+    pub fn clears_disc(&self, q: Vec2, r: f64) -> bool {
+        let s = 1.0 + r / self.semi_axes[0].min(self.semi_axes[1]);
+        self.quad_form(q) >= s * s
+    }
+
     /// Signed Euclidean distance from `q` to the ellipse boundary: positive outside,
     /// negative inside (m).
     pub fn signed_distance(&self, q: Vec2) -> f64 {

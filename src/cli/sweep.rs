@@ -162,7 +162,51 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64(),
         args.out.display()
     );
+    print!(
+        "{}",
+        cell_table(&irsbot::experiments::stats::read_rows(&args.out)?)
+    );
     Ok(())
+}
+
+/// Per (M, r_min) of a results file: the success fractions with their exact bounds and the
+/// distributions of energy and throughput.
+fn cell_table(rows: &[irsbot::EpisodeSummary]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    for c in irsbot::experiments::stats::cell_stats(rows) {
+        let _ = writeln!(
+            s,
+            "M = {}, r_min = {} Gbit/s: {} episode(s) of {} seed(s); QoS met {}/{} (95% \
+             Clopper–Pearson lower bound {:.4}); collision-free {}/{} (bound {:.4}), {} with a \
+             blocker collision; stopped by the safety layer {:.2} s on average",
+            c.irs_elements,
+            c.rate_min_gbps,
+            c.episodes,
+            c.seeds,
+            c.met,
+            c.seeds,
+            c.met_lower_bound,
+            c.collision_free,
+            c.episodes,
+            c.collision_free_lower_bound,
+            c.blocker_collision_episodes,
+            c.stopped_mean_s.unwrap_or(0.0)
+        );
+        for (name, unit, d) in [
+            ("energy", "J", c.energy_realised_dist_j),
+            ("throughput", "Gbit/s", c.rate_realised_dist_gbps),
+        ] {
+            if let Some(d) = d {
+                let _ = writeln!(
+                    s,
+                    "  {name:<10} mean {:.4} {unit}, p5 {:.4}, p50 {:.4}, p95 {:.4} (min {:.4}, max {:.4})",
+                    d.mean, d.p5, d.p50, d.p95, d.min, d.max
+                );
+            }
+        }
+    }
+    s
 }
 
 /// The shard to run: `--shard`, else the cluster's environment, else the whole grid.

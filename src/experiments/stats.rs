@@ -49,6 +49,52 @@ pub struct FrontierPoint {
     pub met_max_gbps: Option<f64>,
 }
 
+/// The distribution of a quantity over a cell's episodes: mean and the 5th, 50th and 95th
+/// percentiles (linear interpolation between order statistics, R's type 7), min and max.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Distribution {
+    /// Episodes.
+    pub n: usize,
+    /// Mean.
+    pub mean: f64,
+    /// 5th percentile.
+    pub p5: f64,
+    /// Median.
+    pub p50: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// Smallest.
+    pub min: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl Distribution {
+    /// The distribution of `values` (`None` when empty; NaNs are not expected: summaries are
+    /// finite by construction).
+    pub fn of(values: &[f64]) -> Option<Distribution> {
+        if values.is_empty() {
+            return None;
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let q = |p: f64| {
+            let h = p * (v.len() - 1) as f64;
+            let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+            v[lo] + (h - lo as f64) * (v[hi] - v[lo])
+        };
+        Some(Distribution {
+            n: v.len(),
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+            p5: q(0.05),
+            p50: q(0.5),
+            p95: q(0.95),
+            min: v[0],
+            max: v[v.len() - 1],
+        })
+    }
+}
+
 /// Per (M, r_min): seeds, episodes run, seeds meeting r_min, mean model/map/realised rate.
 #[derive(Debug, Clone, Serialize)]
 pub struct CellStats {
@@ -80,6 +126,22 @@ pub struct CellStats {
     pub energy_planned_j: f64,
     /// Mean realised energy (J).
     pub energy_realised_j: Option<f64>,
+    /// The realised energy over the episodes (J).
+    pub energy_realised_dist_j: Option<Distribution>,
+    /// The realised throughput over the episodes (Gbit/s).
+    pub rate_realised_dist_gbps: Option<Distribution>,
+    /// Episodes simulated (an infeasible plan simulates nothing).
+    pub episodes: usize,
+    /// Episodes without a collision of the robot's (obstacle, wall or blocker; passive contacts
+    /// excluded).
+    pub collision_free: usize,
+    /// The one-sided 95% Clopper–Pearson lower bound of the collision-free probability, from
+    /// `collision_free` of `episodes`.
+    pub collision_free_lower_bound: f64,
+    /// Episodes with a collision with a blocker.
+    pub blocker_collision_episodes: usize,
+    /// Mean time stopped by the safety layer (s).
+    pub stopped_mean_s: Option<f64>,
 }
 
 /// Groups sweep rows by (M, r_min), in order of first appearance.
@@ -116,6 +178,13 @@ pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
                 .iter()
                 .map(|r| r.planned_rates.avg_rate_bps_model)
                 .collect();
+            let episodes = g.iter().filter(|r| !r.episode_skipped).count();
+            let collision_free = g
+                .iter()
+                .filter(|r| !r.episode_skipped && r.motion.collisions == Some(0))
+                .count();
+            let stopped: Vec<f64> = g.iter().filter_map(|r| r.scenario.stopped_s).collect();
+            let real_gbps: Vec<f64> = real.iter().map(|x| x / 1e9).collect();
             CellStats {
                 irs_elements: m,
                 rate_min_gbps: f64::from_bits(rb),
@@ -130,6 +199,20 @@ pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
                 rate_realised_min_gbps: real.iter().copied().reduce(f64::min).map(|x| x / 1e9),
                 energy_planned_j: mean(&ep).unwrap_or(0.0),
                 energy_realised_j: mean(&er),
+                energy_realised_dist_j: Distribution::of(&er),
+                rate_realised_dist_gbps: Distribution::of(&real_gbps),
+                episodes,
+                collision_free,
+                collision_free_lower_bound: clopper_pearson_lower_bound(
+                    collision_free,
+                    episodes,
+                    0.95,
+                ),
+                blocker_collision_episodes: g
+                    .iter()
+                    .filter(|r| r.scenario.blocker_collisions.is_some_and(|c| c > 0))
+                    .count(),
+                stopped_mean_s: mean(&stopped),
             }
         })
         .collect()

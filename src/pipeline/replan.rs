@@ -121,8 +121,10 @@ pub struct ReplanRecord {
 
 /// The deviation trigger of [`ReplanMode::Shortfall`]: the robot's estimated position this
 /// far from the plan in force's (m). Tracking on the static worlds stays within millimetres,
-/// so it never fires there; the factory's payloads and stops exceed it.
-pub const DEVIATION_TRIGGER_M: f64 = 0.5;
+/// so it never fires there; a stop of the safety layer of about a third of a second at full
+/// speed exceeds it (0.5 m fired at nearly every slot of the factory world, 23–25 re-solves an
+/// episode).
+pub const DEVIATION_TRIGGER_M: f64 = 1.0;
 
 /// Independent fading draws a re-solve under the chance constraint is verified on: cheaper
 /// than the initial plan's 1000. With all of them met the one-sided 95% Clopper–Pearson bound

@@ -226,7 +226,7 @@ impl Blockers {
         let clear = self
             .obstacles
             .iter()
-            .all(|o| o.signed_distance(next) > reach);
+            .all(|o| o.clears_disc(next, reach) || o.signed_distance(next) > reach);
         if inside && clear {
             BlockerPose {
                 center: next,

@@ -11,16 +11,15 @@
 //! (s falls at the rate that decelerates the reference by `decel_mps2`) whenever the stopping
 //! manoeuvre from the current speed u — u·t_r at speed, then braking at a along the plan's
 //! path, shifted by the current tracking offset — would bring it within `margin_m` of a
-//! sensed blocker predicted at constant velocity (one that comes closer), or within 0 m of an
-//! obstacle or a wall; it speeds up again at the same rate while the faster manoeuvre is safe.
+//! sensed blocker that may walk anywhere at its current speed (one that comes closer), or
+//! within 0 m of an obstacle or a wall; it speeds up again at the same rate while the faster
+//! manoeuvre is safe.
 //! A blocker that walks into the stopped robot is a passive contact, which slowing cannot
 //! prevent. The layer does not steer: a body that stays in the path stops the robot until a
 //! replan (`--replan`, the deviation trigger) finds a way round.
 
 use super::blockers::Blockers;
-use crate::geometry::{
-    nearest_signed_distance, signed_distance_lower_bound, EllipticCylinder, Vec2,
-};
+use crate::geometry::{EllipticCylinder, Vec2};
 use crate::trajectory::Reference;
 use crate::world::{SafetySettings, Sensor, World};
 
@@ -245,12 +244,15 @@ impl SafetyLayer {
             if p.x < r || p.y < r || p.x > self.room_m[0] - r || p.y > self.room_m[1] - r {
                 return Some(Threat::Wall);
             }
-            if signed_distance_lower_bound(&self.obstacles, p).is_some_and(|lb| lb < r)
-                && nearest_signed_distance(&self.obstacles, p).is_some_and(|d| d < r)
+            if self
+                .obstacles
+                .iter()
+                .any(|o| !o.clears_disc(p, r) && o.signed_distance(p) < r)
             {
                 return Some(Threat::Obstacle);
             }
         }
+        let q_now = self.path_point(0.0) + offset;
         let t_stop = tr + u / a;
         let poses = blockers.poses();
         let cyl = blockers.cylinders();
@@ -258,6 +260,13 @@ impl SafetyLayer {
             let b = &cyl[i];
             let (c, vb) = (poses[i].center, poses[i].velocity);
             let reach = b.semi_axes[0].max(b.semi_axes[1]) + r;
+            // Far: by the bounding disc, the manoeuvre cannot come within the margin.
+            if (q_now - c).norm() - reach > stop_m + vb.norm() * t_stop + margin_m {
+                continue;
+            }
+            // The exact clearance of the robot's disc to the blocker, less how far the blocker
+            // can walk in any direction at its current speed: it may turn.
+            let sb = vb.norm();
             let gap = |tb: f64| {
                 let x = if tb <= tr {
                     u * tb
@@ -266,12 +275,15 @@ impl SafetyLayer {
                     u * tr + u * tb2 - 0.5 * a * tb2 * tb2
                 };
                 let p = self.path_point(x) + offset;
-                (p - (c + vb * tb)).norm() - reach
+                let walked = sb * tb;
+                // Certainly beyond the margin by the quadratic form, else exactly.
+                if b.clears_disc(p, r + margin_m + walked) {
+                    f64::INFINITY
+                } else {
+                    b.signed_distance(p) - r - walked
+                }
             };
             let now = gap(0.0);
-            if now > stop_m + vb.norm() * t_stop + margin_m + 1.0 {
-                continue;
-            }
             for j in 1..=BRAKE_SAMPLES {
                 let g = gap(t_stop * j as f64 / BRAKE_SAMPLES as f64);
                 if g < margin_m && g <= now + 1e-9 {

@@ -53,6 +53,13 @@ impl SweepOptions {
             .replan
             .confidence
             .map_or(String::new(), |p| format!(",replan_confidence={p}"))
+            // The safety layer only when off: on a static world it never acts, so results of
+            // the default and of files written before it existed are the same.
+            + if self.episode.safety.is_on() {
+                ""
+            } else {
+                ",safety=off"
+            }
     }
 }
 

@@ -128,11 +128,13 @@ fn append_corners(at: &Around, cols: &Columns, o: &EllipticCylinder, reach: f64,
     }
 }
 
-/// Appends the walls within `reach` (m) of a previous waypoint: the waypoint stays the robot
-/// radius inside the room.
+/// Appends the walls within `reach` (m) of a previous waypoint: the waypoint stays the robot's
+/// planning radius (its radius plus the tracking margin, as for the obstacles) inside the room.
+/// With the bare radius a re-solve chasing the AP's rate put waypoints exactly 0.25 m from the
+/// wall under it, and the tracked robot touched the wall (factory world, `--replan shortfall`).
 pub(super) fn append_room(at: &Around, cols: &Columns, reach: f64, rows: &mut Rows) {
     let problem = at.problem;
-    let r = problem.robot.radius_m;
+    let r = crate::world::planning_radius_m(problem.robot.radius_m);
     let (w, d) = (problem.room_m[0], problem.room_m[1]);
     for k in 1..cols.k_slots {
         let p = at.prev[k];
