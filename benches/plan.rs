@@ -24,7 +24,8 @@ fn with_k(w: &World, k: i64) -> World {
     let deadline = f.mission.timeslots as f64 * f.mission.slot_s;
     f.mission.timeslots = k;
     f.mission.slot_s = deadline / k as f64;
-    // The world validator wants the graph grid no coarser than D_max (0.3 m at K = 300).
+    // The grid no coarser than D_max (0.3 m at K = 300), as these benches were first measured
+    // (the validator no longer asks for it: the graph coarsens in time).
     f.planner.graph_resolution_m = f
         .planner
         .graph_resolution_m
@@ -272,5 +273,36 @@ fn issue19(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(planner, benches, issue10, issue11, issue19);
+/// Issue 21: what `irsbot plan benches/worlds/paper-k<K>.toml --json` waits for (the plan
+/// stage as the command runs it: LOS-aware promise, multi-start, `--qos-confidence 0.95`),
+/// on the paper world over the same 30 s with K = 100 (0.3 s slots, 0.5 m grid), 300 (0.1 s,
+/// 0.25 m) and 3 000 (0.01 s, 0.25 m; the graph coarsened in time, m = 24). The peak memory
+/// of the K = 3 000 plan: `/usr/bin/time -v target/release/irsbot plan
+/// benches/worlds/paper-k3000.toml --json` (BENCHMARKS.md).
+fn issue21(c: &mut Criterion) {
+    use irsbot::internals::qos::QosOptions;
+    use irsbot::pipeline::{PlanStage, RadioStage};
+    let mut g = c.benchmark_group("long_horizon_issue21");
+    g.sample_size(10);
+    for k in [100, 300, 3000] {
+        let w = World::from_file(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("benches/worlds/paper-k{k}.toml")),
+        )
+        .expect("world");
+        let opts = PlanOptions::default();
+        let qos = QosOptions {
+            confidence: Some(irsbot::internals::stats::Confidence::new(0.95).expect("0.95")),
+            ..Default::default()
+        };
+        g.bench_function(format!("plan_k{k}"), |b| {
+            b.iter(|| {
+                let radio = RadioStage::build_for(black_box(&w), opts.rate_model, false);
+                black_box(PlanStage::build(&w, &radio, &opts, &qos))
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(planner, benches, issue10, issue11, issue19, issue21);
 criterion_main!(planner);

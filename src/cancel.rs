@@ -1,6 +1,7 @@
 //! Cooperative cancellation: a token the library checks between stages and every physics
 //! step. The binary raises it from its SIGINT/SIGTERM handler; a library user raises it from
-//! wherever it likes (another thread, a timeout).
+//! wherever it likes (another thread, a timeout). A [`Watch`] adds progress reports to it: the
+//! planner tells it each stage and SCO iteration, and checks its token between them.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -42,6 +43,76 @@ impl CancelToken {
     }
 }
 
+/// One progress report of a long computation (the planner's stages and SCO iterations).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// What runs: `graph`, `initial paths`, `SCO`, `phase one`, `polish`.
+    pub stage: &'static str,
+    /// The SCO iteration just accepted (0 before the first).
+    pub iteration: usize,
+    /// The energy of the last accepted iterate (J), when there is one.
+    pub energy_j: Option<f64>,
+    /// Its QoS score: the promised average rate (bit/s), when there is one.
+    pub score_bps: Option<f64>,
+}
+
+impl Progress {
+    /// A report of `stage` alone (no iterate yet).
+    pub const fn stage(stage: &'static str) -> Progress {
+        Progress {
+            stage,
+            iteration: 0,
+            energy_j: None,
+            score_bps: None,
+        }
+    }
+}
+
+/// Where progress reports go; called from whichever thread makes progress.
+pub type ProgressSink = std::sync::Arc<dyn Fn(&Progress) + Send + Sync>;
+
+/// A cancellation token and, optionally, where progress reports go. The default watches
+/// nothing: never cancelled, reports dropped.
+#[derive(Clone)]
+pub struct Watch {
+    /// Raised to stop the computation at its next check.
+    pub cancel: CancelToken,
+    /// Receives the reports, when set.
+    pub sink: Option<ProgressSink>,
+}
+
+impl Default for Watch {
+    fn default() -> Self {
+        Watch {
+            cancel: CancelToken::never(),
+            sink: None,
+        }
+    }
+}
+
+impl std::fmt::Debug for Watch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Watch")
+            .field("cancel", &self.cancel)
+            .field("sink", &self.sink.as_ref().map(|_| "Fn(&Progress)"))
+            .finish()
+    }
+}
+
+impl Watch {
+    /// True once the token was raised.
+    pub fn cancelled(&self) -> bool {
+        self.cancel.is_cancelled()
+    }
+
+    /// Hands `p` to the sink, if any.
+    pub fn report(&self, p: Progress) {
+        if let Some(sink) = &self.sink {
+            sink(&p);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -56,5 +127,25 @@ mod tests {
         let n = CancelToken::never();
         n.cancel();
         assert!(!n.is_cancelled());
+    }
+
+    #[test]
+    fn a_watch_reports_to_its_sink_and_shares_its_token() {
+        let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let s2 = seen.clone();
+        let token = CancelToken::new();
+        let w = Watch {
+            cancel: token.clone(),
+            sink: Some(std::sync::Arc::new(move |p: &Progress| {
+                s2.lock().expect("not poisoned").push(p.stage);
+            })),
+        };
+        w.report(Progress::stage("graph"));
+        assert!(!w.cancelled());
+        token.cancel();
+        assert!(w.cancelled());
+        assert_eq!(*seen.lock().expect("not poisoned"), vec!["graph"]);
+        Watch::default().report(Progress::stage("dropped"));
+        assert!(!Watch::default().cancelled());
     }
 }

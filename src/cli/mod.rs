@@ -16,6 +16,7 @@ pub mod check;
 pub mod figures;
 pub mod plan;
 pub mod probe;
+pub mod progress;
 pub mod radiomap;
 pub mod run;
 pub mod sweep;

@@ -27,6 +27,10 @@ pub struct PlanArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Progress of a plan over one second, on stderr: `auto` (a spinner when stderr is a
+    /// terminal), `lines` (one line per stage or SCO iteration) or `off`.
+    #[arg(long, value_enum, default_value_t = super::progress::ProgressArg::Auto)]
+    pub progress: super::progress::ProgressArg,
 }
 
 fn xy(points: &[irsbot::internals::geometry::Vec2]) -> Vec<[f64; 2]> {
@@ -36,12 +40,25 @@ fn xy(points: &[irsbot::internals::geometry::Vec2]) -> Vec<[f64; 2]> {
 /// Runs `irsbot plan`.
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let t_all = Instant::now();
+    let cancel = super::cancel_on_signals();
     let w = args.world.load()?;
     let qos_opts = args.planner.qos_options()?;
-    let opts = args.planner.plan_options();
+    let mut opts = args.planner.plan_options();
+    let display = super::progress::Display::new(args.progress, cancel.clone());
+    opts.watch = display.watch.clone();
     // The map only where something needs it: the paper's fit, or the figure.
     let mut radio = RadioStage::build_for(&w, opts.rate_model, false);
     let stage = PlanStage::build(&w, &radio, &opts, &qos_opts);
+    display.finish();
+    // Interrupted: nothing is printed or written (the figure included).
+    if cancel.is_cancelled() {
+        return Err(super::CliError::Interrupted(format!(
+            "the plan of {} was stopped by a signal after {:.1} s; nothing was written",
+            w.source.display(),
+            t_all.elapsed().as_secs_f64()
+        ))
+        .into());
+    }
     // The stage timings, before the figure's map (if any) is built.
     let timings = Timings {
         map_ms: radio.map_ms,

@@ -29,6 +29,10 @@ pub struct RunArgs {
     /// Replanning.
     #[command(flatten)]
     pub replanning: super::ReplanArgs,
+    /// Progress of a plan or replan over one second, on stderr: `auto` (a spinner when stderr
+    /// is a terminal), `lines` (one line per stage or SCO iteration) or `off`.
+    #[arg(long, value_enum, default_value_t = super::progress::ProgressArg::Auto)]
+    pub progress: super::progress::ProgressArg,
 }
 
 /// Runs `irsbot run`: [`pipeline::run`], then the summary on stdout.
@@ -49,8 +53,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             })?;
         }
     }
+    let display = super::progress::Display::new(args.progress, cancel.clone());
     let opts = pipeline::Options {
-        plan: args.planner.plan_options(),
+        plan: irsbot::internals::plan::PlanOptions {
+            watch: display.watch.clone(),
+            ..args.planner.plan_options()
+        },
         qos: args.planner.qos_options()?,
         episode: pipeline::EpisodeConfig {
             recording: Some(path),
@@ -59,7 +67,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             ..Default::default()
         },
     };
-    let run = pipeline::run(&world, &opts)?;
+    let run = pipeline::run(&world, &opts);
+    display.finish();
+    let run = run?;
     if args.json {
         println!("{}", run.summary().to_json_line()?);
     } else {

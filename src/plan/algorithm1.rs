@@ -78,7 +78,27 @@ impl<'a> Sco<'a> {
             );
         }
         for j in self.iterates.len()..=max_it {
-            if let Some(end) = self.iteration(j) {
+            if self.opts.watch.cancelled() {
+                return (
+                    PlanStatus::Cancelled,
+                    format!(
+                        "cancelled before iteration {j}; kept iterate {}",
+                        self.iterates.len() - 1
+                    ),
+                );
+            }
+            let before = self.iterates.len();
+            let end = self.iteration(j);
+            if self.iterates.len() > before {
+                let last = self.last();
+                self.opts.watch.report(crate::cancel::Progress {
+                    stage: "SCO",
+                    iteration: j,
+                    energy_j: Some(last.energy_j),
+                    score_bps: Some(last.avg_rate_bps),
+                });
+            }
+            if let Some(end) = end {
                 return end;
             }
         }

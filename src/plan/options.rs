@@ -75,6 +75,9 @@ pub struct PlanOptions {
     pub chance_tail: super::chance::ChanceTail,
     /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
     pub solver: SolverOverrides,
+    /// Progress reports and cancellation (default: none, never cancelled). A raised token
+    /// ends the plan at its next check with [`super::PlanStatus::Cancelled`].
+    pub watch: crate::cancel::Watch,
 }
 
 impl PlanOptions {

@@ -72,13 +72,20 @@ pub enum PlanStatus {
     /// With the chance constraint: P4's solution broke the exact chance value at every trust
     /// region tried (its linearisation overshot); the last feasible iterate is kept.
     Stalled,
+    /// The plan's [`crate::cancel::Watch`] was raised: it stopped at its next check; the path
+    /// is the last feasible iterate, if any. Not a result to drive on.
+    Cancelled,
 }
 
 impl PlanStatus {
-    /// False for [`PlanStatus::Infeasible`] and [`PlanStatus::NoFeasibleStart`]: the plan's
-    /// path meets r_min by the promise for every other status.
+    /// False for [`PlanStatus::Infeasible`], [`PlanStatus::NoFeasibleStart`] and
+    /// [`PlanStatus::Cancelled`]: the plan's path meets r_min by the promise for every other
+    /// status.
     pub fn feasible(&self) -> bool {
-        !matches!(self, PlanStatus::Infeasible | PlanStatus::NoFeasibleStart)
+        !matches!(
+            self,
+            PlanStatus::Infeasible | PlanStatus::NoFeasibleStart | PlanStatus::Cancelled
+        )
     }
 
     /// The serialised name: `converged`, `infeasible`, `no_feasible_start`, …
@@ -90,6 +97,7 @@ impl PlanStatus {
             PlanStatus::NoFeasibleStart => "no_feasible_start",
             PlanStatus::SolverFailed => "solver_failed",
             PlanStatus::Stalled => "stalled",
+            PlanStatus::Cancelled => "cancelled",
         }
     }
 

@@ -90,7 +90,17 @@ impl Planner<'_> {
             .unwrap_or(self.problem.planner.trust_region_m);
         let mut sub = self.problem.clone();
         let mut step = r_min - out.score_bps;
-        while !out.meets && out.solves < PHASE_ONE_SOLVES && step >= 1e-6 * r_min {
+        while !out.meets
+            && out.solves < PHASE_ONE_SOLVES
+            && step >= 1e-6 * r_min
+            && !self.opts.watch.cancelled()
+        {
+            self.opts.watch.report(crate::cancel::Progress {
+                stage: "phase one",
+                iteration: out.solves,
+                energy_j: None,
+                score_bps: Some(out.score_bps),
+            });
             let target = (out.score_bps + step).min(r_min * (1.0 + 1e-5));
             sub.mission.rate_min_bps = target;
             let sol = sco::solve_p4_with(

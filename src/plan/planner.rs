@@ -63,6 +63,9 @@ impl Planner<'_> {
     /// a hair dearer: the polish never keeps a dearer iterate, and returns `iters` unchanged
     /// then.
     pub(super) fn polish(&self, iters: &[Iterate]) -> Polished {
+        self.opts
+            .watch
+            .report(crate::cancel::Progress::stage("polish"));
         let t = std::time::Instant::now();
         let mut out = iters.to_vec();
         let before = out.len();
@@ -330,8 +333,14 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     let promise = promise.into();
     let t_graph = std::time::Instant::now();
     let mut result = Plan::without_path(&promise);
-    let mut start = match graph_start(problem) {
+    let mut start = match graph_start(problem, &opts.watch) {
         Ok(start) => start,
+        Err(message) if opts.watch.cancelled() => {
+            result.status = PlanStatus::Cancelled;
+            result.message = message;
+            result.graph_ms = ms(t_graph);
+            return result;
+        }
         Err(message) => {
             let cert = super::rate_certificate(problem, &promise);
             let r_min = problem.mission.rate_min_bps;
@@ -370,6 +379,11 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
     // With the overlapped stages, the graph's share is up to the Lagrangian search's end.
     result.graph_ms = ms(t_graph) - paths.early_sco_ms + paths.lagrangian_ms;
     result.starts = start_reports(problem, &paths.candidates);
+    if opts.watch.cancelled() {
+        result.status = PlanStatus::Cancelled;
+        result.message = super::starts::CANCELLED.into();
+        return result;
+    }
     let chosen = planner.chosen(&paths.candidates);
     if chosen.is_empty() {
         return planner.no_feasible_start(result, &paths, &start.coarse_note);

@@ -27,6 +27,9 @@ pub fn node_map_rates(problem: &Problem, nodes: &[Vec2]) -> Vec<f64> {
         .collect()
 }
 
+/// The message of a plan cancelled before it had a path.
+pub(super) const CANCELLED: &str = "cancelled while building the initial paths";
+
 /// One initial path: which it is, its waypoints and its promised rate (bit/s; with the chance
 /// constraint the smaller of the promise and the chance value).
 pub(super) struct Candidate {
@@ -47,8 +50,13 @@ pub(super) struct GraphStart {
 
 /// Builds the time-expanded graph of `problem` and finds ME on it; `Err` says, for the plan's
 /// message, why there is no initial path.
-pub(super) fn graph_start(problem: &Problem) -> Result<GraphStart, String> {
+pub(super) fn graph_start(
+    problem: &Problem,
+    watch: &crate::cancel::Watch,
+) -> Result<GraphStart, String> {
+    watch.report(crate::cancel::Progress::stage("graph"));
     let mut g = TimeGraph::build(problem).map_err(|e| format!("no initial path: {e}"))?;
+    g.set_cancel(watch.cancel.clone());
     let coarse_note = if g.resolution_m > problem.planner.graph_resolution_m * (1.0 + 1e-12) {
         format!(
             " (graph grid coarsened from {} m to {:.3} m to keep the neighbour lists under {:.0e} entries)",
@@ -59,7 +67,11 @@ pub(super) fn graph_start(problem: &Problem) -> Result<GraphStart, String> {
     } else {
         String::new()
     };
-    let Some(me) = g.min_energy(problem) else {
+    let me = g.min_energy(problem);
+    if watch.cancelled() {
+        return Err(CANCELLED.into());
+    }
+    let Some(me) = me else {
         return Err(
             "no initial path: the goal cannot be reached from the start within \
                     K slots on the time-expanded graph"
@@ -100,6 +112,9 @@ impl InitialPaths {
 impl Planner<'_> {
     /// The initial paths from ME on `g` by the rule of `opts.starts`.
     pub(super) fn initial_paths(&self, g: &mut TimeGraph, me: Vec<Vec2>) -> InitialPaths {
+        self.opts
+            .watch
+            .report(crate::cancel::Progress::stage("initial paths"));
         let r_min = self.problem.mission.rate_min_bps;
         let me_rate = self.rate_of(&me);
         let mut paths = InitialPaths {

@@ -11,6 +11,7 @@
 //!
 //! - [`file`](mod@file): the file format (serde), in the file's units;
 //! - [`validate`]: the ranges and the geometry checks;
+//! - [`capacity`]: what the planner's graph allocates (the rule it is built and checked by);
 //! - [`types`]: the validated parts in SI units;
 //! - [`units`]: dB/dBm/linear conversions;
 //! - [`locate`]: where a field sits in the text, for messages.
@@ -19,6 +20,7 @@ use std::path::{Path, PathBuf};
 
 use crate::geometry::{EllipticCylinder, Vec2};
 
+pub mod capacity;
 pub mod file;
 pub mod inflate;
 pub mod locate;

@@ -81,7 +81,7 @@ impl Validator<'_> {
         self.check_radio(f)?;
         self.check_radio_map(f, room)?;
         let mission = self.check_mission(f, &robot)?;
-        let ds = self.check_planner(f, room, &robot, mission)?;
+        let ds = self.check_planner(f, room)?;
         self.check_sim(f, mission)?;
         let built = self.check_obstacles(f, room, &sites)?;
         self.check_clearances(&built, &robot, &sites, ds)
@@ -340,18 +340,10 @@ impl Validator<'_> {
         Ok(CheckedMission { k, slot })
     }
 
-    /// `planner`: the safety factor d_s (returned), the SCO settings and a graph the room and
-    /// D_max can hold.
-    fn check_planner(
-        &self,
-        f: &WorldFile,
-        room: CheckedRoom,
-        robot: &CheckedRobot,
-        mission: CheckedMission,
-    ) -> Result<f64, WorldError> {
+    /// `planner`: the safety factor d_s (returned), the SCO settings and a graph grid the
+    /// planner can hold (any D_max: the graph is coarsened in time, `world::capacity`).
+    fn check_planner(&self, f: &WorldFile, room: CheckedRoom) -> Result<f64, WorldError> {
         let CheckedRoom { w, h } = room;
-        let v_max = robot.v_max;
-        let slot = mission.slot;
         let p = &f.planner;
         let ds = self.finite("planner.safety", p.safety)?;
         if ds < 1.0 {
@@ -364,21 +356,17 @@ impl Validator<'_> {
         self.int_range("planner.max_iterations", p.max_iterations, 1, 1_000_000)?;
         self.positive("planner.tolerance", p.tolerance)?;
         let g = self.positive("planner.graph_resolution_m", p.graph_resolution_m)?;
-        let nodes = (w / g + 1.0) * (h / g + 1.0);
+        // The grid the planner lays at this spacing (docs/planner.md, "Long horizons"): a
+        // resolution coarser than D_max is coarsened in time, one finer than its memory caps
+        // is coarsened in space, so only the positions asked for can be too many.
+        let nodes = (w / g).floor() * (h / g).floor() + 2.0;
         if !nodes.is_finite() || nodes > MAX_GRAPH_NODES {
             return Err(self.err(
                 "planner.graph_resolution_m",
                 format!(
-                    "{g} m over a {w} × {h} m room needs {nodes:.3e} graph positions; at most {MAX_GRAPH_NODES:.0e} are allowed"
-                ),
-            ));
-        }
-        if g > v_max * slot {
-            return Err(self.err(
-                "planner.graph_resolution_m",
-                format!(
-                    "{g} m is larger than D_max = v_max_mps × slot_s = {} m: no graph edge could leave a node",
-                    v_max * slot
+                    "{g} m over a {w} × {h} m room needs {nodes:.3e} graph positions; at most \
+                     {MAX_GRAPH_NODES:.0e} are allowed (a resolution of {} m or coarser fits)",
+                    super::capacity::finest_resolution_m(w, h, MAX_GRAPH_NODES)
                 ),
             ));
         }

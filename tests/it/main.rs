@@ -15,6 +15,7 @@ mod fit_per_class;
 mod foxglove_views;
 mod fuzz_world;
 mod geometry;
+mod long_horizon;
 mod pipeline_random_worlds;
 mod plan_certificate;
 mod plan_cli;

@@ -12,12 +12,14 @@
 //!
 //! **Time coarsening.** When D_max is small against the grid (long horizons: K = 300 with the
 //! paper's deadline gives D_max = 0.3 m on a 0.5 m grid, and the graph would have no edges),
-//! one graph step spans `m` slots, m the smallest integer with m·D_max ≥ 2√2·resolution.
+//! one graph step spans `m` slots, m the smallest integer with m·D_max ≥ 2√2·resolution (or
+//! more when the DPs' layers would exceed their memory cap: [`crate::world::capacity`], the
+//! rule the validator checks worlds by).
 //! The K slots are shared out over K' = ⌊K/m⌋ graph steps as evenly as possible: step j spans
 //! n_j ∈ {⌊K/K'⌋, ⌈K/K'⌉} slots (the first K mod K' steps the longer ones), Σ n_j = K, and
 //! n_j ≥ m since K'·m ≤ K. Every graph edge (length ≤ m·D_max) is cut into n_j equal
 //! sub-segments, one per slot, so each slot still moves at most D_max along a clear segment
-//! and a walk expands to exactly K+1 waypoints. (A step of n_j > m slots could reach farther
+//! and a walk expands to exactly K+1 waypoints ([`refine`]). (A step of n_j > m slots could reach farther
 //! than m·D_max; the graph keeps the reach of m slots for all steps.) ME then charges each edge the exact energy
 //! of its n sub-slots, n·e(L/n); MR counts the rate of a graph node once per slot spent
 //! reaching it (the rate along the sub-segments is not evaluated). With m = 1 (the paper's
@@ -38,8 +40,7 @@ mod walks;
 /// entries.
 type ChunkEdges = (Vec<u32>, Vec<(u32, f32)>);
 
-/// Largest number of neighbour entries the graph may hold (8 bytes each: 160 MB).
-pub const MAX_EDGE_ENTRIES: f64 = 2.0e7;
+pub use crate::world::capacity::MAX_EDGE_ENTRIES;
 
 /// A node index that means "none".
 const NONE: u32 = u32::MAX;
@@ -82,6 +83,8 @@ pub struct TimeGraph {
     me_walk: Option<Vec<usize>>,
     /// MR's walk and a fingerprint of the node rates it was computed for.
     mr_cache: Option<(u64, Vec<usize>)>,
+    /// Raised to stop the DPs at their next layer (they then find no walk).
+    cancel: crate::cancel::CancelToken,
 }
 
 /// A fingerprint of a node-rate vector (FNV-1a over the bits): MR is cached per vector.
@@ -111,38 +114,38 @@ pub fn segment_clear(problem: &Problem, p0: Vec2, p1: Vec2) -> bool {
 }
 
 /// The graph steps and their reach for K = `k_slots` slots of at most `d_max` (m) on a grid
-/// of spacing `h` in a room `room` = (w, d) (module docs, time coarsening), and a memory cap:
-/// the neighbour lists hold about cells·π(reach/h)² entries; beyond [`MAX_EDGE_ENTRIES`] the
-/// grid is coarsened. Returns (slots per step, reach (m), the grid spacing used (m)).
+/// of spacing `h` in a room `room` = (w, d): [`crate::world::capacity::graph_size`], the rule
+/// the validator checks worlds by. Returns (slots per step, reach (m), the grid spacing used
+/// (m)).
 fn graph_steps(k_slots: usize, d_max: f64, h: f64, room: (f64, f64)) -> (Vec<usize>, f64, f64) {
-    let (w, d) = room;
-    let mut h = h;
-    let (step_slots, reach) = loop {
-        let want = 2.0 * std::f64::consts::SQRT_2 * h;
-        let m = if d_max >= want {
-            1
-        } else {
-            (want / d_max).ceil() as usize
+    let g = crate::world::capacity::graph_size(k_slots, d_max, h, room);
+    (g.step_slots, g.reach_m, g.resolution_m)
+}
+
+/// Refines a coarse walk, `points` p_0..p_K' (one per graph step), into the K + 1 waypoints of
+/// its `step_slots` (n_j slots for step j, Σ n_j = K): step j's segment cut into n_j equal
+/// sub-segments, one per slot, the nodes themselves kept exactly. Each slot of a step of length
+/// L moves L/n_j; on the graph L ≤ m·D_max and n_j ≥ m, so at most D_max, along the step's own
+/// (clear) segment.
+pub fn refine(points: &[Vec2], step_slots: &[usize]) -> Vec<Vec2> {
+    debug_assert_eq!(
+        points.len(),
+        step_slots.len() + 1,
+        "one point per graph step and the start"
+    );
+    let mut out = Vec::with_capacity(step_slots.iter().sum::<usize>() + 1);
+    out.push(points[0]);
+    for (j, &n) in step_slots.iter().enumerate() {
+        let (p, q) = (points[j], points[j + 1]);
+        for s in 1..=n {
+            if s == n {
+                out.push(q);
+            } else {
+                out.push(p + (q - p) * (s as f64 / n as f64));
+            }
         }
-        .clamp(1, k_slots.max(1));
-        // K' = ⌊K/m⌋ ≥ 1 graph steps share all K slots as evenly as possible: the first
-        // K mod K' span ⌈K/K'⌉ slots, the others ⌊K/K'⌋ ≥ m (K'·m ≤ K), so every
-        // sub-slot of an edge of length ≤ m·D_max moves at most D_max. With m = 1 every
-        // step spans one slot: the paper's graph.
-        let k_graph = (k_slots / m).max(1);
-        let (base, extra) = (k_slots / k_graph, k_slots % k_graph);
-        let reach = m as f64 * d_max;
-        let entries = (w / h) * (d / h) * std::f64::consts::PI * (reach / h + 1.0).powi(2);
-        if entries > MAX_EDGE_ENTRIES {
-            h *= (entries / MAX_EDGE_ENTRIES).powf(0.25).max(1.05);
-            continue;
-        }
-        let slots: Vec<usize> = (0..k_graph)
-            .map(|j| base + usize::from(j < extra))
-            .collect();
-        break (slots, reach);
-    };
-    (step_slots, reach, h)
+    }
+    out
 }
 
 impl TimeGraph {
@@ -229,6 +232,7 @@ impl TimeGraph {
             resolution_m: h,
             me_walk: None,
             mr_cache: None,
+            cancel: crate::cancel::CancelToken::never(),
             cell,
             nx,
             ny,
@@ -331,6 +335,16 @@ impl TimeGraph {
     /// Builds every node's neighbour list (MR and the exhaustive ME need them all).
     pub fn build_all_edges(&mut self) {
         self.ensure_rows(|_| true);
+    }
+
+    /// Stops the DPs at their next layer once `cancel` is raised: they then find no walk.
+    pub fn set_cancel(&mut self, cancel: crate::cancel::CancelToken) {
+        self.cancel = cancel;
+    }
+
+    /// True once the token of [`TimeGraph::set_cancel`] was raised.
+    pub fn cancelled(&self) -> bool {
+        self.cancel.is_cancelled()
     }
 
     /// Number of graph steps K' (= K unless coarsened).

@@ -41,6 +41,9 @@ impl TimeGraph {
         first[self.start] = 0.0;
         vals.push(first);
         for j in 1..=kg {
+            if self.cancelled() {
+                return None;
+            }
             let (jf, rest) = (j as f64, (kg - j) as f64);
             let nj = self.step_slots[j - 1] as f64;
             let aj = a / nj;
@@ -89,22 +92,10 @@ impl TimeGraph {
         Some((walk, total))
     }
 
-    /// Expands a walk of graph nodes into the K+1 waypoints q_0..q_K (equal sub-segments per
-    /// graph step; one per slot).
+    /// Expands a walk of graph nodes into the K+1 waypoints q_0..q_K ([`super::refine`]).
     pub fn waypoints(&self, walk: &[usize]) -> Vec<Vec2> {
-        let mut out = Vec::with_capacity(self.step_slots.iter().sum::<usize>() + 1);
-        out.push(self.nodes[walk[0]]);
-        for (j, &n) in self.step_slots.iter().enumerate() {
-            let (p, q) = (self.nodes[walk[j]], self.nodes[walk[j + 1]]);
-            for s in 1..=n {
-                if s == n {
-                    out.push(q);
-                } else {
-                    out.push(p + (q - p) * (s as f64 / n as f64));
-                }
-            }
-        }
-        out
+        let points: Vec<Vec2> = walk.iter().map(|&v| self.nodes[v]).collect();
+        super::refine(&points, &self.step_slots)
     }
 
     /// ME: the walk of least motion energy, eq. en_mot (each graph edge charged the energy of
