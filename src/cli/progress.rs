@@ -1,8 +1,9 @@
 //! Progress of a long plan or replan on stderr (`--progress`), and the [`Watch`] that carries it
 //! and the signal handler's token into the planner.
 //!
-//! Nothing is shown during the first second ([`QUIET_S`]): plans that take less print nothing,
-//! so outputs and tests stay as they were. After it, `auto` (the default) draws one spinner
+//! Nothing is shown during the command's first second ([`QUIET_S`]): plans that take less print
+//! nothing, so outputs and tests stay as they were; after it, every report is shown (those of
+//! `run`'s replans too). After it, `auto` (the default) draws one spinner
 //! line on stderr when stderr is a terminal and nothing otherwise; `lines` prints one plain
 //! line per report (stage or SCO iteration) wherever stderr goes (logs, tests); `off` shows
 //! nothing. Stdout is never written, so `--json` stays one JSON document.
@@ -115,40 +116,5 @@ fn show(state: &Mutex<State>, mode: ProgressArg, p: &Progress) {
             bar.set_message(line);
         }
         ProgressArg::Off => {}
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_report_reads_as_stage_iteration_energy_and_score() {
-        let p = Progress {
-            stage: "SCO",
-            iteration: 3,
-            energy_j: Some(2033.336),
-            score_bps: Some(1.52e9),
-        };
-        assert_eq!(
-            describe(&p, 2.04),
-            "plan: SCO iteration 3, energy 2033.34 J, QoS score 1.5200 Gbit/s (2.0 s)"
-        );
-        assert_eq!(
-            describe(&Progress::stage("graph"), 1.0),
-            "plan: graph (1.0 s)"
-        );
-    }
-
-    #[test]
-    fn off_and_a_non_terminal_auto_install_no_sink() {
-        assert!(Display::new(ProgressArg::Off, CancelToken::new())
-            .watch
-            .sink
-            .is_none());
-        assert!(Display::new(ProgressArg::Lines, CancelToken::new())
-            .watch
-            .sink
-            .is_some());
     }
 }

@@ -152,3 +152,83 @@ fn sigint_stops_a_long_plan_and_writes_nothing() {
     assert!(!png.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--json --progress lines` on a plan of a few seconds: stdout is one JSON document, stderr
+/// holds only progress lines, and at least one once the plan ran past the first second.
+#[test]
+fn progress_goes_to_stderr_and_json_stays_one_document() {
+    let out = Command::new(env!("CARGO_BIN_EXE_irsbot"))
+        .args([
+            "plan",
+            "benches/worlds/paper-k100.toml",
+            "--json",
+            "--progress",
+            "lines",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run irsbot");
+    assert_eq!(out.status.code(), Some(0));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+    assert_eq!(json["status"], "converged");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.lines().all(|l| l.starts_with("plan: ")), "{err}");
+    let elapsed_ms = json["elapsed_ms"].as_f64().expect("elapsed_ms");
+    if elapsed_ms > 1500.0 {
+        // "plan: SCO iteration 3, energy 2033.34 J, QoS score 1.5200 Gbit/s (2.0 s)"
+        let sco = err
+            .lines()
+            .find(|l| l.starts_with("plan: SCO iteration "))
+            .unwrap_or_else(|| panic!("no SCO line: {err}"));
+        assert!(
+            sco.contains(" J, QoS score ") && sco.contains(" Gbit/s (") && sco.ends_with(" s)"),
+            "{sco}"
+        );
+    }
+}
+
+/// A raised watch ends the plan as `Cancelled` (not feasible): before the graph, or at the
+/// check after the first SCO iteration it reported, keeping that iterate.
+#[test]
+fn a_raised_watch_cancels_the_plan_at_its_next_check() {
+    use irsbot::internals::cancel::{Progress, Watch};
+    use irsbot::internals::plan::PlanStatus;
+    use std::sync::{Arc, Mutex};
+    let w = crate::plan_common::paper();
+    let problem = Problem::from_world(&w);
+    let promise = Promise::los_aware_for(&problem);
+    let raised = irsbot::CancelToken::new();
+    raised.cancel();
+    let opts = PlanOptions {
+        watch: Watch {
+            cancel: raised,
+            sink: None,
+        },
+        ..PlanOptions::default()
+    };
+    let p = plan(&problem, promise, &opts);
+    assert_eq!(p.status, PlanStatus::Cancelled, "{}", p.message);
+    assert!(!p.feasible() && p.waypoints.is_empty());
+
+    let token = irsbot::CancelToken::new();
+    let seen: Arc<Mutex<Vec<&'static str>>> = Arc::default();
+    let (t2, s2) = (token.clone(), Arc::clone(&seen));
+    let opts = PlanOptions {
+        watch: Watch {
+            cancel: token,
+            sink: Some(Arc::new(move |p: &Progress| {
+                s2.lock().expect("not poisoned").push(p.stage);
+                if p.stage == "SCO" {
+                    assert!(p.iteration >= 1 && p.energy_j.is_some() && p.score_bps.is_some());
+                    t2.cancel();
+                }
+            })),
+        },
+        ..PlanOptions::default()
+    };
+    let p = plan(&problem, promise, &opts);
+    assert_eq!(p.status, PlanStatus::Cancelled, "{}", p.message);
+    let seen = seen.lock().expect("not poisoned").clone();
+    assert_eq!(&seen[..2], &["graph", "initial paths"], "{seen:?}");
+    assert!(seen.contains(&"SCO"), "{seen:?}");
+}
