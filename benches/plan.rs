@@ -167,8 +167,6 @@ fn issue10(c: &mut Criterion) {
 /// constraint of `--qos-confidence 0.95`.
 fn issue11(c: &mut Criterion) {
     use irsbot::internals::qos::QosOptions;
-    use irsbot::internals::sim::{Replanner, SlotState};
-    use irsbot::pipeline::{PlanStage, RadioStage, ReplanMode, ReplanPolicy};
     let w = load("paper")
         .with_overrides(&irsbot::internals::world::Overrides {
             irs_elements: Some(64),
@@ -176,8 +174,6 @@ fn issue11(c: &mut Criterion) {
             seed: None,
         })
         .expect("world");
-    let opts = PlanOptions::default();
-    let radio = RadioStage::build_for(&w, opts.rate_model, false);
     let mut g = c.benchmark_group("replan_issue11");
     g.sample_size(30);
     for (name, conf) in [
@@ -188,50 +184,94 @@ fn issue11(c: &mut Criterion) {
             confidence: conf.map(|p| irsbot::internals::stats::Confidence::new(p).unwrap()),
             ..QosOptions::default()
         };
-        let stage = PlanStage::build(&w, &radio, &opts, &qos);
-        let wps = stage.plan().waypoints.clone();
-        let k = 15;
-        let dt = w.mission.slot_s;
-        // The robot on its reference at t_15 (position and velocity of the blended reference),
-        // and exactly on budget: the bits the plan's own promise expects by then.
-        let (position, velocity) = irsbot::internals::trajectory::Reference::blended(
-            &wps,
-            0,
-            irsbot::internals::geometry::Vec2::zeros(),
-            dt,
-            w.sim.blend_s,
-        )
-        .at(k as f64 * dt);
-        let left = (w.mission.timeslots - k) as f64 * dt;
-        let sub = stage
-            .problem
-            .remaining(position, velocity, w.mission.timeslots - k, 0.0);
-        let mut tail = wps[k..].to_vec();
-        tail[0] = position;
-        let promise = stage.promise.with_start_velocity(velocity);
-        // On budget by the plan's own test: the promise, or with the chance constraint its
-        // chance value E A − z·σ_A.
-        let promised = match &stage.qos_plan.verification {
-            Some(v) => {
-                let ch = irsbot::internals::plan::chance::Chance::for_problem(&sub, v.planned_for);
-                irsbot::internals::plan::sco::chance_rate_bps(&sub, &promise, &ch, &tail)
-            }
-            None => irsbot::internals::plan::PathAverage::promised(&sub, &promise).bps(&tail),
-        };
-        let budget = w.mission.rate_min_bps * w.mission.timeslots as f64 * dt;
-        let state = SlotState {
-            k,
-            t_s: k as f64 * dt,
-            position,
-            velocity,
-            bits_delivered: budget - promised * left,
-            waypoints: &wps,
-        };
-        let mut receding = stage.receding(ReplanPolicy::mode(ReplanMode::Slot));
-        g.bench_function(name, |b| {
-            b.iter(|| black_box(receding.replan(black_box(&state))))
+        bench_resolve(&mut g, name, &w, &qos, 15);
+    }
+    g.finish();
+}
+
+/// Benchmarks `--replan slot`'s re-solve of `w` at slot `k` (half-way for issue 11 and 21):
+/// the robot on its reference at t_k (the blended reference's position and velocity) and
+/// exactly on budget (the bits the plan's own promise, or chance value, expects by then); the
+/// warm-started SCO on the slots left.
+fn bench_resolve(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    w: &World,
+    qos: &irsbot::internals::qos::QosOptions,
+    k: usize,
+) {
+    use irsbot::internals::sim::{Replanner, SlotState};
+    use irsbot::pipeline::{PlanStage, RadioStage, ReplanMode, ReplanPolicy};
+    let opts = PlanOptions::default();
+    let radio = RadioStage::build_for(w, opts.rate_model, false);
+    let stage = PlanStage::build(w, &radio, &opts, qos);
+    let wps = stage.plan().waypoints.clone();
+    let dt = w.mission.slot_s;
+    let (position, velocity) = irsbot::internals::trajectory::Reference::blended(
+        &wps,
+        0,
+        irsbot::internals::geometry::Vec2::zeros(),
+        dt,
+        w.sim.blend_s,
+    )
+    .at(k as f64 * dt);
+    let left = (w.mission.timeslots - k) as f64 * dt;
+    let sub = stage
+        .problem
+        .remaining(position, velocity, w.mission.timeslots - k, 0.0);
+    let mut tail = wps[k..].to_vec();
+    tail[0] = position;
+    let promise = stage.promise.with_start_velocity(velocity);
+    // On budget by the plan's own test: the promise, or with the chance constraint its
+    // chance value E A − z·σ_A.
+    let promised = match &stage.qos_plan.verification {
+        Some(v) => {
+            let ch = irsbot::internals::plan::chance::Chance::for_problem(&sub, v.planned_for);
+            irsbot::internals::plan::sco::chance_rate_bps(&sub, &promise, &ch, &tail)
+        }
+        None => irsbot::internals::plan::PathAverage::promised(&sub, &promise).bps(&tail),
+    };
+    let budget = w.mission.rate_min_bps * w.mission.timeslots as f64 * dt;
+    let state = SlotState {
+        k,
+        t_s: k as f64 * dt,
+        position,
+        velocity,
+        bits_delivered: budget - promised * left,
+        waypoints: &wps,
+    };
+    let mut receding = stage.receding(ReplanPolicy::mode(ReplanMode::Slot));
+    g.bench_function(name, |b| {
+        b.iter(|| black_box(receding.replan(black_box(&state))))
+    });
+}
+
+/// Issue 21: the paper world over its 30 s in K = 300 slots of 0.1 s (graph 0.25 m), the
+/// README's default options (`--qos-confidence 0.95`): the whole plan, and `--replan slot`'s
+/// re-solve of the 150 slots left half-way ([`bench_resolve`]).
+fn issue21(c: &mut Criterion) {
+    use irsbot::internals::qos::QosOptions;
+    let w = {
+        let mut f = with_k(&load("paper"), 300).file().clone();
+        f.planner.graph_resolution_m = 0.25;
+        World::from_parts(f, String::new(), load("paper").source.clone()).expect("K = 300 world")
+    };
+    let mut g = c.benchmark_group("long_horizon_issue21");
+    g.sample_size(10);
+    // The CLI's default `--qos-confidence 0.95`.
+    let qos = QosOptions {
+        confidence: Some(irsbot::internals::stats::Confidence::new(0.95).unwrap()),
+        ..QosOptions::default()
+    };
+    {
+        use irsbot::pipeline::{PlanStage, RadioStage};
+        let opts = PlanOptions::default();
+        let radio = RadioStage::build_for(&w, opts.rate_model, false);
+        g.bench_function("plan_k300_default", |b| {
+            b.iter(|| black_box(PlanStage::build(&w, &radio, &opts, &qos)))
         });
     }
+    bench_resolve(&mut g, "resolve_k300", &w, &qos, 150);
     g.finish();
 }
 
@@ -272,5 +312,5 @@ fn issue19(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(planner, benches, issue10, issue11, issue19);
+criterion_group!(planner, benches, issue10, issue11, issue19, issue21);
 criterion_main!(planner);

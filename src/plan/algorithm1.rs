@@ -12,7 +12,7 @@
 
 use clarabel::solver::SolverStatus;
 
-use super::chance::Chance;
+use super::chance::{Chance, ChanceAt};
 use super::sco::{self, P4Solution};
 use super::{violations, Iterate, PlanOptions, PlanStatus, Problem, Promise, CHECK_REL_TOL};
 
@@ -36,6 +36,9 @@ pub(super) struct Sco<'a> {
     trust_m: f64,
     /// The accepted iterates, the start first.
     iterates: Vec<Iterate>,
+    /// The chance value and its gradient at the last P4 solution that passed the chance
+    /// check: the next P4 linearises around it when that solution was accepted.
+    chance_at: Option<ChanceAt>,
 }
 
 impl<'a> Sco<'a> {
@@ -60,6 +63,7 @@ impl<'a> Sco<'a> {
                 .trust_region_m
                 .unwrap_or(problem.planner.trust_region_m),
             iterates,
+            chance_at: None,
         }
     }
 
@@ -123,28 +127,34 @@ impl<'a> Sco<'a> {
     /// P4 around the last iterate. With the chance constraint, a solution whose exact chance
     /// value slips below r_min is retried with half the trust region (at most
     /// [`CHANCE_HALVINGS`] times); `Err` when every retry overshot, the last iterate kept.
-    fn solve_p4(&self, j: usize) -> Result<P4Solution, Ending> {
+    fn solve_p4(&mut self, j: usize) -> Result<P4Solution, Ending> {
         let r_min = self.problem.mission.rate_min_bps;
-        let prev = self.last();
         let mut t_j = self.trust_m;
         let mut halvings = 0;
         loop {
-            let sol = sco::solve_p4_with(
+            let prev = &self.iterates[self.iterates.len() - 1];
+            let sol = sco::solve_p4_step(
                 self.problem,
                 self.promise,
                 &prev.waypoints,
-                self.opts.obstacles,
-                t_j,
-                self.opts.solver.max_iter,
-                self.chance,
+                &sco::Step {
+                    mode: self.opts.obstacles,
+                    trust_m: t_j,
+                    max_iter: self.opts.solver.max_iter,
+                    chance: self.chance,
+                    known: self.chance_at.as_ref(),
+                },
             );
             let Some(ch) = self.chance else {
                 return Ok(sol);
             };
-            if sol.waypoints.is_empty()
-                || sco::chance_rate_bps(self.problem, self.promise, ch, &sol.waypoints)
-                    >= r_min * (1.0 - CHECK_REL_TOL)
-            {
+            if sol.waypoints.is_empty() {
+                return Ok(sol);
+            }
+            // The chance value of the solution with its gradient, kept for the next P4.
+            let at = sco::chance_at(self.problem, self.promise, ch, &sol.waypoints);
+            if at.rate_bps >= r_min * (1.0 - CHECK_REL_TOL) {
+                self.chance_at = Some(at);
                 return Ok(sol);
             }
             if halvings == CHANCE_HALVINGS {

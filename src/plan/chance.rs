@@ -192,60 +192,25 @@ impl Chance {
     }
 
     /// G = Σ_b E S_b − z·√(Σ_b Var S_b) and its gradient in each sample's (d_i, d_a), for
-    /// samples (block, weight ω, model, d_i, d_a) sorted by block.
+    /// samples (block, weight ω, model, d_i, d_a) sorted by block. Blocks are independent and
+    /// run in parallel ([`Chance::block_terms`]); their moments are summed in block order, so
+    /// the result does not depend on the thread count.
     pub fn evaluate(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> (f64, Vec<[f64; 2]>) {
-        let nd = self.factors.len();
-        let inv_n = 1.0 / nd as f64;
+        use rayon::prelude::*;
+        let per_block: Vec<BlockTerms> = block_ranges(samples)
+            .par_iter()
+            .map(|&(i, j)| self.block_terms(&samples[i..j]))
+            .collect();
         let mut sum_mean = 0.0;
         let mut sum_var = 0.0;
-        // ∂(Σ E S)/∂d and ∂(Σ Var S)/∂d per sample.
-        let mut g_mean = vec![[0.0; 2]; samples.len()];
-        let mut g_var = vec![[0.0; 2]; samples.len()];
-        let mut per: Vec<Vec<[f64; 3]>> = Vec::new();
-        let mut i = 0;
-        while i < samples.len() {
-            let b = samples[i].0;
-            let mut j = i;
-            while j < samples.len() && samples[j].0 == b {
-                j += 1;
-            }
-            per.clear();
-            for &(_, _, m, di, da) in &samples[i..j] {
-                let mut v = Vec::with_capacity(nd);
-                self.rates(m, di, da, &mut v);
-                per.push(v);
-            }
-            // S_b per draw.
-            let sb: Vec<f64> = (0..nd)
-                .map(|d| {
-                    samples[i..j]
-                        .iter()
-                        .zip(&per)
-                        .map(|(s, v)| s.1 * v[d][0])
-                        .sum()
-                })
-                .collect();
-            let mean = sb.iter().sum::<f64>() * inv_n;
-            let var = sb.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() * inv_n;
-            sum_mean += mean;
-            sum_var += var;
-            for (o, (s, v)) in samples[i..j].iter().zip(&per).enumerate() {
-                let w = s.1;
-                let mut gm = [0.0; 2];
-                let mut gv = [0.0; 2];
-                for d in 0..nd {
-                    let c = sb[d] - mean;
-                    for t in 0..2 {
-                        gm[t] += w * v[d][1 + t];
-                        gv[t] += 2.0 * c * w * v[d][1 + t];
-                    }
-                }
-                for t in 0..2 {
-                    g_mean[i + o][t] = gm[t] * inv_n;
-                    g_var[i + o][t] = gv[t] * inv_n;
-                }
-            }
-            i = j;
+        // ∂(Σ E S)/∂d and ∂(Σ Var S)/∂d per sample, in sample order.
+        let mut g_mean = Vec::with_capacity(samples.len());
+        let mut g_var = Vec::with_capacity(samples.len());
+        for b in per_block {
+            sum_mean += b.mean;
+            sum_var += b.var;
+            g_mean.extend(b.g_mean);
+            g_var.extend(b.g_var);
         }
         let sigma = sum_var.sqrt();
         let g = sum_mean - self.z * sigma;
@@ -253,9 +218,54 @@ impl Chance {
         let grad = g_mean
             .iter()
             .zip(&g_var)
-            .map(|(m, v)| [m[0] - self.z * dsig * v[0], m[1] - self.z * dsig * v[1]])
+            .map(|(m, v): (&[f64; 2], &[f64; 2])| {
+                [m[0] - self.z * dsig * v[0], m[1] - self.z * dsig * v[1]]
+            })
             .collect();
         (g, grad)
+    }
+
+    /// One fading block's share of [`Chance::evaluate`]: E S_b, Var S_b and, per sample of
+    /// the block, ∂E S_b/∂(d_i, d_a) and ∂Var S_b/∂(d_i, d_a).
+    fn block_terms(&self, block: &[(usize, f64, &SnrModel, f64, f64)]) -> BlockTerms {
+        let nd = self.factors.len();
+        let inv_n = 1.0 / nd as f64;
+        let per: Vec<Vec<[f64; 3]>> = block
+            .iter()
+            .map(|&(_, _, m, di, da)| {
+                let mut v = Vec::with_capacity(nd);
+                self.rates(m, di, da, &mut v);
+                v
+            })
+            .collect();
+        // S_b per draw.
+        let sb: Vec<f64> = (0..nd)
+            .map(|d| block.iter().zip(&per).map(|(s, v)| s.1 * v[d][0]).sum())
+            .collect();
+        let mean = sb.iter().sum::<f64>() * inv_n;
+        let var = sb.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() * inv_n;
+        let mut g_mean = Vec::with_capacity(block.len());
+        let mut g_var = Vec::with_capacity(block.len());
+        for (s, v) in block.iter().zip(&per) {
+            let w = s.1;
+            let mut gm = [0.0; 2];
+            let mut gv = [0.0; 2];
+            for d in 0..nd {
+                let c = sb[d] - mean;
+                for t in 0..2 {
+                    gm[t] += w * v[d][1 + t];
+                    gv[t] += 2.0 * c * w * v[d][1 + t];
+                }
+            }
+            g_mean.push([gm[0] * inv_n, gm[1] * inv_n]);
+            g_var.push([gv[0] * inv_n, gv[1] * inv_n]);
+        }
+        BlockTerms {
+            mean,
+            var,
+            g_mean,
+            g_var,
+        }
     }
 
     /// Per fading block of `samples` (block, weight ω, model, d_i, d_a, sorted by block), the
@@ -299,6 +309,30 @@ impl Chance {
             })
             .count()
     }
+}
+
+/// One fading block's moments and their gradients ([`Chance::block_terms`]).
+struct BlockTerms {
+    mean: f64,
+    var: f64,
+    g_mean: Vec<[f64; 2]>,
+    g_var: Vec<[f64; 2]>,
+}
+
+/// The chance value G of one path and its gradient per chance term ([`Chance::evaluate`] on
+/// the terms of `plan::sco::chance_args`), kept with the path it was evaluated at: the SCO
+/// checks each new iterate by G and linearises the next P4 around the same path, so one
+/// evaluation serves both.
+#[derive(Debug, Clone)]
+pub struct ChanceAt {
+    /// The path q_0..q_K.
+    pub waypoints: Vec<crate::geometry::Vec2>,
+    /// G (bit/s, summed over the samples' weights).
+    pub g: f64,
+    /// ∂G/∂(d_i, d_a) per chance term.
+    pub grad: Vec<[f64; 2]>,
+    /// G over the average's denominator: [`crate::plan::sco::chance_rate_bps`] bit for bit.
+    pub rate_bps: f64,
 }
 
 /// The index ranges [i, j) of `samples` (sorted by block) that share one fading block.

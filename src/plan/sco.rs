@@ -2,7 +2,7 @@
 //! sample and the chance value E A − z·σ_A of [`crate::plan::chance`]. P4 itself is built and
 //! solved in `plan/p4/` (its entry points re-exported here: [`solve_p4`], [`solve_p4_with`]).
 
-use super::chance::Chance;
+use super::chance::{Chance, ChanceAt};
 use super::promise::{Promise, Sample};
 use super::Problem;
 use crate::geometry::Vec2;
@@ -10,6 +10,7 @@ use crate::geometry::Vec2;
 pub use super::p4::{
     obstacle_half_plane, solve_p4, solve_p4_with, P4Solution, SHADOW_MARGIN_CONE, SHADOW_MARGIN_M,
 };
+pub(super) use super::p4::{solve_p4_step, Step};
 
 /// Distances (d_i, d_a) of a robot antenna at `q` to the IRS and the AP (3D, m).
 pub fn link_distances(problem: &Problem, q: Vec2) -> (f64, f64) {
@@ -68,16 +69,15 @@ pub(super) fn chance_args<'a>(
     (terms, owners)
 }
 
-/// The chance-constrained average of a path, (E A − z·σ_A) over the pool of `chance`
-/// ([`crate::plan::chance`]; bit/s): the path meets `--qos-confidence` when it is ≥ r_min.
-pub fn chance_rate_bps(
+/// The samples of `waypoints` by `promise` and each sample's LOS class (both sites clear for
+/// a LOS-blind promise): what the chance terms of [`chance_args`] are built on.
+fn classified_samples(
     problem: &Problem,
     promise: &Promise,
-    chance: &Chance,
     waypoints: &[Vec2],
-) -> f64 {
+) -> (Vec<Sample>, Vec<crate::radio::LosState>) {
     let samples = promise.samples(waypoints);
-    let classes: Vec<crate::radio::LosState> = samples
+    let classes = samples
         .iter()
         .map(|s| {
             if promise.is_los_aware() {
@@ -90,9 +90,41 @@ pub fn chance_rate_bps(
             }
         })
         .collect();
+    (samples, classes)
+}
+
+/// The chance-constrained average of a path, (E A − z·σ_A) over the pool of `chance`
+/// ([`crate::plan::chance`]; bit/s): the path meets `--qos-confidence` when it is ≥ r_min.
+pub fn chance_rate_bps(
+    problem: &Problem,
+    promise: &Promise,
+    chance: &Chance,
+    waypoints: &[Vec2],
+) -> f64 {
+    let (samples, classes) = classified_samples(problem, promise, waypoints);
     let (args, _) = chance_args(problem, promise, &samples, &classes);
     let (mean, sigma) = chance.moments(&args);
     (mean - chance.z * sigma) / (samples.len().max(2) - 1) as f64
+}
+
+/// [`chance_rate_bps`] with the gradient P4 linearises on ([`ChanceAt`]): the same value bit
+/// for bit ([`Chance::moments`] and [`Chance::evaluate`] share their arithmetic), at the cost
+/// of one evaluation with derivatives.
+pub(super) fn chance_at(
+    problem: &Problem,
+    promise: &Promise,
+    chance: &Chance,
+    waypoints: &[Vec2],
+) -> ChanceAt {
+    let (samples, classes) = classified_samples(problem, promise, waypoints);
+    let (args, _) = chance_args(problem, promise, &samples, &classes);
+    let (g, grad) = chance.evaluate(&args);
+    ChanceAt {
+        waypoints: waypoints.to_vec(),
+        g,
+        grad,
+        rate_bps: g / (samples.len().max(2) - 1) as f64,
+    }
 }
 
 /// The mean and the standard deviation over fading of a path's episode average A by the

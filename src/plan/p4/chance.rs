@@ -5,7 +5,7 @@
 
 use super::layout::{Around, Columns, Rows};
 use super::rate::DistanceEpigraphs;
-use crate::plan::chance::Chance;
+use crate::plan::chance::{Chance, ChanceAt};
 use crate::plan::sco::chance_args;
 
 /// The chance row's weights and constant (all zero without the chance constraint).
@@ -21,8 +21,14 @@ pub(super) struct ChanceRow {
 }
 
 impl ChanceRow {
-    /// Linearises G around `at` when `chance` is set.
-    pub fn linearise(at: &Around, cols: &Columns, chance: Option<&Chance>) -> ChanceRow {
+    /// Linearises G around `at` when `chance` is set, reusing `known` (G and its gradient
+    /// evaluated by `plan::sco::chance_at`) when it was taken at `at`'s path.
+    pub fn linearise(
+        at: &Around,
+        cols: &Columns,
+        chance: Option<&Chance>,
+        known: Option<&ChanceAt>,
+    ) -> ChanceRow {
         let n_samples = at.samples.len();
         let mut row = ChanceRow {
             c_a: vec![0.0; n_samples],
@@ -32,7 +38,12 @@ impl ChanceRow {
         };
         if let Some(ch) = chance {
             let (args, owners) = chance_args(at.problem, at.promise, &at.samples, &at.classes);
-            let (g0, grad) = ch.evaluate(&args);
+            let (g0, grad) = match known {
+                Some(k) if k.waypoints == at.prev && k.grad.len() == args.len() => {
+                    (k.g, k.grad.clone())
+                }
+                _ => ch.evaluate(&args),
+            };
             row.constant = g0 - at.denom() * at.problem.mission.rate_min_bps;
             // A sample on a fading-block boundary has a term in each block: its gradient is
             // the sum of the two.

@@ -31,7 +31,7 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus};
 
-use super::chance::Chance;
+use super::chance::{Chance, ChanceAt};
 use super::{ObstacleMode, Problem, Promise};
 use crate::geometry::Vec2;
 
@@ -85,11 +85,48 @@ pub fn solve_p4_with(
     max_iter: Option<u32>,
     chance: Option<&Chance>,
 ) -> P4Solution {
+    let step = Step {
+        mode,
+        trust_m,
+        max_iter,
+        chance,
+        known: None,
+    };
+    solve_p4_step(problem, promise, prev, &step)
+}
+
+/// How one P4 step is set up beside the problem, promise and linearisation point: the
+/// obstacle mode, trust region (m), clarabel's iteration limit, the chance constraint, and
+/// G with its gradient when already evaluated at the point (the SCO's check of the previous
+/// step, [`crate::plan::sco::chance_at`]).
+pub(crate) struct Step<'a> {
+    pub mode: ObstacleMode,
+    pub trust_m: f64,
+    pub max_iter: Option<u32>,
+    pub chance: Option<&'a Chance>,
+    pub known: Option<&'a ChanceAt>,
+}
+
+/// [`solve_p4_with`] for a [`Step`]: the same P4, the chance row's evaluation reused from
+/// `step.known` when it was taken at `prev`.
+pub(crate) fn solve_p4_step(
+    problem: &Problem,
+    promise: &Promise,
+    prev: &[Vec2],
+    step: &Step,
+) -> P4Solution {
+    let Step {
+        mode,
+        trust_m,
+        max_iter,
+        chance,
+        known,
+    } = *step;
     let t0 = std::time::Instant::now();
     let mut cols = Columns::new(prev.len() - 1);
     let at = Around::new(problem, promise, prev);
     let rate = rate::RateRow::linearise(&at, &cols);
-    let chance_row = chance::ChanceRow::linearise(&at, &cols, chance);
+    let chance_row = chance::ChanceRow::linearise(&at, &cols, chance, known);
     let epigraphs = rate::DistanceEpigraphs::allocate(&rate, &chance_row, &mut cols);
     let shadows = shadows::ShadowRows::collect(&at, &mut cols, trust_m);
     let objective = objective::Objective::build(&at, &cols);
