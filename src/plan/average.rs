@@ -101,11 +101,16 @@ impl<'a> PathAverage<'a> {
                 paper_average_rate_bps(&r)
             }
             Sampling::LikePromise(promise) => {
-                let r: Vec<f64> = promise
-                    .samples(waypoints)
-                    .iter()
-                    .map(|s| rate(s.p))
-                    .collect();
+                let samples = promise.samples(waypoints);
+                let r: Vec<f64> = if let PathRate::MeanOverPool { .. } = self.rate {
+                    // A mean over the pool per sample is dear (one SNR and one log per
+                    // draw): the samples run in parallel, collected in order, so the
+                    // average is the same bit for bit.
+                    use rayon::prelude::*;
+                    samples.par_iter().map(|s| rate(s.p)).collect()
+                } else {
+                    samples.iter().map(|s| rate(s.p)).collect()
+                };
                 promise.average.average(&r)
             }
             Sampling::TimeIntegral { along, subsamples } => {

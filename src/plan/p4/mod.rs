@@ -129,7 +129,6 @@ pub(crate) fn solve_p4_step(
     let chance_row = chance::ChanceRow::linearise(&at, &cols, chance, known);
     let epigraphs = rate::DistanceEpigraphs::allocate(&rate, &chance_row, &mut cols);
     let shadows = shadows::ShadowRows::collect(&at, &mut cols, trust_m);
-    let objective = objective::Objective::build(&at, &cols);
     let reach = 1.05 * trust_m + 1e-3;
     let mut rows = Rows::default();
     // ---- non-negative rows ----
@@ -146,6 +145,8 @@ pub(crate) fn solve_p4_step(
     motion::append_trust_region(&at, &cols, trust_m, &mut rows);
     epigraphs.append_cones(&at, &cols, &mut rows);
     shadows.append_cones(&at, &cols, &mut rows);
+    rows.split_long_rows(&mut cols);
+    let objective = objective::Objective::build(&at, &cols);
     solve(promise, prev, &cols, objective, rows, max_iter, t0)
 }
 
