@@ -193,7 +193,7 @@ impl Chance {
 
     /// G = Σ_b E S_b − z·√(Σ_b Var S_b) and its gradient in each sample's (d_i, d_a), for
     /// samples (block, weight ω, model, d_i, d_a) sorted by block. Blocks are independent and
-    /// run in parallel ([`Chance::block_terms`]); their moments are summed in block order, so
+    /// run in parallel (`Chance::block_terms`); their moments are summed in block order, so
     /// the result does not depend on the thread count.
     pub fn evaluate(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> (f64, Vec<[f64; 2]>) {
         use rayon::prelude::*;
