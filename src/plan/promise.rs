@@ -12,7 +12,9 @@
 //!   of the time average.
 //!
 //! The paper is `Promise::paper(fitted)`: fitted model, paper average, S = 1. The LOS-aware
-//! default is `Promise::los_aware(env)`: exact class models, trapezoid, S = 8.
+//! default is `Promise::los_aware(env)`: exact class models, trapezoid, S = 8; a problem's
+//! (`Promise::los_aware_for`) has S = 8 per second of slot, rounded up, at most 8
+//! ([`los_aware_subsamples`]).
 //!
 //! **The path sampled.** With a [`Blend`] ([`Promise::on_reference`]) the samples lie on the
 //! path the simulated robot is told to drive, the velocity-blended reference of
@@ -112,9 +114,14 @@ impl Promise {
     }
 
     /// The LOS-aware promise of `problem`, its samples on the reference the robot tracks
-    /// (the blended one unless `sim.blend_s` is 0).
+    /// (the blended one unless `sim.blend_s` is 0), [`los_aware_subsamples`] of its slot
+    /// length per segment.
     pub fn los_aware_for(problem: &Problem) -> Promise {
-        Promise::los_aware(&problem.env).on_reference(problem.reference_blend)
+        Promise {
+            subsamples: los_aware_subsamples(problem.mission.slot_s),
+            ..Promise::los_aware(&problem.env)
+        }
+        .on_reference(problem.reference_blend)
     }
 
     /// The same promise with its samples on the blended reference of `blend` (module docs);
@@ -434,4 +441,24 @@ pub fn integration_nodes(
     }
     out.retain(|nd| nd.weight != 0.0);
     out
+}
+
+/// Sub-intervals per slot of the LOS-aware promise for slots of `slot_s` seconds:
+/// [`LOS_AWARE_SUBSAMPLES`] per second of slot, rounded up, between 1 and
+/// [`LOS_AWARE_SUBSAMPLES`]: 8 for the 1 s slots of the shipped worlds, 3 at 0.3 s, 1 at 0.1 s.
+pub fn los_aware_subsamples(slot_s: f64) -> usize {
+    let per_second = LOS_AWARE_SUBSAMPLES as f64;
+    ((per_second * slot_s).ceil() as usize).clamp(1, LOS_AWARE_SUBSAMPLES)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::los_aware_subsamples;
+
+    #[test]
+    fn sub_samples_are_eight_per_second_of_slot_rounded_up_between_one_and_eight() {
+        for (slot_s, s) in [(1.0, 8), (2.0, 8), (0.5, 4), (0.3, 3), (0.1, 1), (0.01, 1)] {
+            assert_eq!(los_aware_subsamples(slot_s), s, "slot {slot_s} s");
+        }
+    }
 }
