@@ -29,6 +29,11 @@ pub const SCAN_HZ: f64 = 20.0;
 /// Below this the robot counts as stopped (m/s).
 pub const STOPPED_SPEED_MPS: f64 = 0.05;
 
+/// What the layer keeps between the robot's disc and a wall (m): a plan may park the robot at
+/// exactly its radius from a wall (a graph walk under the AP when a re-solve is short of its
+/// budget), where a disturbed robot's overshoot touches it.
+pub const WALL_CLEARANCE_M: f64 = 0.05;
+
 /// Step of the samples of the plan's path ahead (s of reference time).
 const PATH_SAMPLE_S: f64 = 0.1;
 
@@ -241,7 +246,8 @@ impl SafetyLayer {
         // Statics: the plan's path ahead up to the stopping distance (the tracker converges to
         // it; the obstacles and walls are known exactly).
         for &(_, p) in &self.path {
-            if p.x < r || p.y < r || p.x > self.room_m[0] - r || p.y > self.room_m[1] - r {
+            let rw = r + WALL_CLEARANCE_M;
+            if p.x < rw || p.y < rw || p.x > self.room_m[0] - rw || p.y > self.room_m[1] - rw {
                 return Some(Threat::Wall);
             }
             if self

@@ -128,13 +128,19 @@ fn append_corners(at: &Around, cols: &Columns, o: &EllipticCylinder, reach: f64,
     }
 }
 
+/// What P4 keeps between the robot's planning radius and a wall (m), beyond the obstacles'
+/// tracking margin: room for a disturbed robot's overshoot where a re-solve parks it against a
+/// wall. With the bare radius, a re-solve short of its bit budget put waypoints exactly 0.25 m
+/// from the wall under the AP and the tracked robot touched it in 22 of 40 factory episodes
+/// (`--replan shortfall`); no shipped world's plan comes near a wall.
+pub const WALL_MARGIN_M: f64 = 0.1;
+
 /// Appends the walls within `reach` (m) of a previous waypoint: the waypoint stays the robot's
-/// planning radius (its radius plus the tracking margin, as for the obstacles) inside the room.
-/// With the bare radius a re-solve chasing the AP's rate put waypoints exactly 0.25 m from the
-/// wall under it, and the tracked robot touched the wall (factory world, `--replan shortfall`).
+/// planning radius (its radius plus the tracking margin, as for the obstacles) plus
+/// [`WALL_MARGIN_M`] inside the room.
 pub(super) fn append_room(at: &Around, cols: &Columns, reach: f64, rows: &mut Rows) {
     let problem = at.problem;
-    let r = crate::world::planning_radius_m(problem.robot.radius_m);
+    let r = crate::world::planning_radius_m(problem.robot.radius_m) + WALL_MARGIN_M;
     let (w, d) = (problem.room_m[0], problem.room_m[1]);
     for k in 1..cols.k_slots {
         let p = at.prev[k];
