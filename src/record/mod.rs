@@ -20,7 +20,12 @@
 //! - `/slots_planned_vs_realised` JSON (jsonschema): [`topics::SlotTable`], every slot so far,
 //!   rounded, at every slot instant (the Table panel shows the latest message).
 //! - `/events` `foxglove.Log`, named by source: planner status, collisions, QoS shortfalls,
-//!   the summary.
+//!   safety interventions, the summary.
+//! - `/blockers` `foxglove.SceneUpdate` and `/blockers/state` JSON ([`topics::BlockerState`]):
+//!   the moving blockers at every telemetry sample, the sensed set, the least clearance (worlds
+//!   with blockers only).
+//! - `/robot/estimate` `foxglove.PoseInFrame` and `/tf` world→`robot_estimate`: the pose
+//!   estimate (worlds with localisation noise or an initial position error only).
 //!
 //! Also a Metadata record `irsbot.episode` and two attachments (the world file, the summary):
 //! see `docs/foxglove.md`.
@@ -33,7 +38,8 @@
 //! - [`topics`]: topic names and the JSON channels' schemas;
 //! - `messages`: builders of Foxglove messages;
 //! - `scene`: the static content (scene, maps, plan);
-//! - `observer`: what each physics step adds (pose, links, telemetry, slots, events).
+//! - `observer`: what each physics step adds (pose, links, telemetry, slots, events);
+//! - `scenario`: the blockers, the safety layer's interventions and the pose estimate.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -58,6 +64,7 @@ use crate::world::World;
 
 mod messages;
 mod observer;
+mod scenario;
 mod scene;
 pub mod topics;
 
@@ -114,6 +121,13 @@ pub struct Recorder {
     telemetry: Arc<RawChannel>,
     slots: Arc<RawChannel>,
     slots_table: Arc<RawChannel>,
+    /// `/blockers`, `/blockers/state`, `/robot/estimate`: written only when the world has
+    /// blockers or a noisy estimate (a channel without messages is not in the file).
+    blockers: Channel<SceneUpdate>,
+    blocker_state: Arc<RawChannel>,
+    estimate: Channel<PoseInFrame>,
+    /// What the scenario topics need of the world (set by the episode's start).
+    scenario: scenario::ScenarioInfo,
     /// The rows of `/slots_planned_vs_realised` so far.
     slot_rows: Vec<topics::SlotRow>,
     env: Option<RadioEnv>,
@@ -155,7 +169,7 @@ impl Recorder {
         let telemetry = json_channel(
             topics::TELEMETRY,
             "irsbot.Telemetry",
-            topics::json_schema_with_gbps::<Telemetry>(),
+            topics::telemetry_schema(),
         )
         .map_err(mcap_err)?;
         let slots = json_channel(
@@ -168,6 +182,12 @@ impl Recorder {
             topics::SLOTS_TABLE,
             "irsbot.SlotTable",
             json_schema_of::<topics::SlotTable>(),
+        )
+        .map_err(mcap_err)?;
+        let blocker_state = json_channel(
+            topics::BLOCKER_STATE,
+            "irsbot.BlockerState",
+            json_schema_of::<topics::BlockerState>(),
         )
         .map_err(mcap_err)?;
         Ok(Recorder {
@@ -185,6 +205,10 @@ impl Recorder {
             telemetry,
             slots,
             slots_table,
+            blockers: ctx.channel_builder(topics::BLOCKERS).build(),
+            blocker_state,
+            estimate: ctx.channel_builder(topics::ROBOT_ESTIMATE).build(),
+            scenario: scenario::ScenarioInfo::default(),
             slot_rows: Vec::new(),
             _ctx: ctx,
             handle: Some(handle),
@@ -282,14 +306,15 @@ impl Recorder {
         Ok(self.target.clone())
     }
 
-    /// Logs `value` as JSON at `t_s` on `/telemetry` (`ch` 0), `/slots` (1) or
-    /// `/slots_planned_vs_realised` (2).
+    /// Logs `value` as JSON at `t_s` on `/telemetry` (`ch` 0), `/slots` (1),
+    /// `/slots_planned_vs_realised` (2) or `/blockers/state` (3).
     fn json(&mut self, ch: usize, t_s: f64, value: &impl serde::Serialize) {
         if let Ok(bytes) = serde_json::to_vec(value) {
             let c = match ch {
                 0 => &self.telemetry,
                 1 => &self.slots,
-                _ => &self.slots_table,
+                2 => &self.slots_table,
+                _ => &self.blocker_state,
             };
             c.log_with_meta(
                 &bytes,

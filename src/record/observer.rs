@@ -2,6 +2,8 @@
 //! collisions and the closing summary, step by step.
 use super::messages::*;
 use super::*;
+use crate::sim::safety::Threat;
+use crate::sim::BlockerSample;
 
 impl Recorder {
     /// Sends the realised path so far on `/robot/trajectory` (`last`: the final one).
@@ -63,6 +65,18 @@ impl Recorder {
     }
 }
 
+/// A link ray's colour: green LOS, orange blocked by a moving blocker (whether or not an
+/// obstacle blocks it too), red NLOS by the obstacles alone.
+fn link_colour(los: bool, blocked_by_blocker: bool) -> Option<foxglove::messages::Color> {
+    if los {
+        rgba(0.2, 1.0, 0.3, 0.9)
+    } else if blocked_by_blocker {
+        rgba(1.0, 0.55, 0.0, 0.95)
+    } else {
+        rgba(1.0, 0.2, 0.2, 0.9)
+    }
+}
+
 fn contact_name(c: Contact) -> String {
     match c {
         Contact::Obstacle(i) => format!("obstacle O{}", i + 1),
@@ -105,6 +119,7 @@ impl ReplanEvent for () {
 impl<R: ReplanEvent> EpisodeObserver<R> for Recorder {
     fn start(&mut self, s: &EpisodeStart<'_>) {
         self.env = Some(RadioEnv::new(s.world));
+        self.scenario = scenario::ScenarioInfo::of(s.world);
         self.rate_min_bps = s.world.mission.rate_min_bps;
         self.write_scene(s.world, s.polygons);
         self.event(
@@ -146,24 +161,22 @@ impl<R: ReplanEvent> EpisodeObserver<R> for Recorder {
         }
         if let Some(env) = &self.env {
             let z = env.z_r;
-            let ray = |to: crate::geometry::Vec3, clear: bool| LinePrimitive {
+            let ray = |to: crate::geometry::Vec3, clear: (bool, bool)| LinePrimitive {
                 r#type: line_primitive::Type::LineList as i32,
                 pose: pose_xyz_yaw(0.0, 0.0, 0.0, 0.0),
                 thickness: 0.04,
                 scale_invariant: false,
                 points: vec![p3(t.x_m, t.y_m, z), p3(to.x, to.y, to.z)],
-                color: if clear {
-                    rgba(0.2, 1.0, 0.3, 0.9)
-                } else {
-                    rgba(1.0, 0.2, 0.2, 0.9)
-                },
+                color: link_colour(clear.0, clear.1),
                 colors: Vec::new(),
                 indices: Vec::new(),
             };
             let mut ap = entity("link-ap", t.t_s);
-            ap.lines.push(ray(env.ap, t.los_ap));
+            ap.lines
+                .push(ray(env.ap, (t.los_ap, t.ap_blocked_by_blocker)));
             let mut irs = entity("link-irs", t.t_s);
-            irs.lines.push(ray(env.irs, t.los_irs));
+            irs.lines
+                .push(ray(env.irs, (t.los_irs, t.irs_blocked_by_blocker)));
             self.links.log_with_time(
                 &SceneUpdate {
                     deletions: Vec::new(),
@@ -173,7 +186,8 @@ impl<R: ReplanEvent> EpisodeObserver<R> for Recorder {
             );
             self.messages += 1;
         }
-        self.json(0, t.t_s, &topics::with_gbps(t));
+        self.write_estimate(t);
+        self.json(0, t.t_s, &topics::telemetry_value(t));
     }
 
     fn slot(&mut self, s: &SlotSample) {
@@ -257,6 +271,14 @@ impl<R: ReplanEvent> EpisodeObserver<R> for Recorder {
             sources::PLANNER,
             &r.message(waypoints.len() - 1 - k),
         );
+    }
+
+    fn blockers(&mut self, t_s: f64, blockers: &[BlockerSample<'_>]) {
+        self.write_blockers(t_s, blockers);
+    }
+
+    fn intervention(&mut self, t_s: f64, threat: &Threat) {
+        self.write_intervention(t_s, threat);
     }
 
     fn finish(&mut self, e: &Episode<R>) {

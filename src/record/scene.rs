@@ -37,6 +37,7 @@ impl Recorder {
             rgba(1.0, 0.85, 0.1, 0.8),
         ));
         entities.push(robot_entity(world));
+        entities.extend(self.estimate_entity());
         self.scene.log_with_time(
             &SceneUpdate {
                 deletions: Vec::new(),

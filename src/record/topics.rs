@@ -33,6 +33,23 @@ pub const TRAJECTORY: &str = "/robot/trajectory";
 /// (foxglove.PoseInFrame).
 pub const REFERENCE: &str = "/reference";
 
+/// The moving blockers (foxglove.SceneUpdate at every telemetry sample; worlds with
+/// `[[blocker]]` only): one entity `blocker-I` per blocker (an elliptic cylinder coloured by its
+/// kind, opaque and ringed in red while sensed, labelled `BI kind`) and `sensed`, the lines from
+/// the robot to the sensed blockers.
+pub const BLOCKERS: &str = "/blockers";
+/// The robot against the blockers (JSON [`BlockerState`] at every telemetry sample; worlds with
+/// blockers only): the least clearance, the nearest blocker, the sensed set.
+pub const BLOCKER_STATE: &str = "/blockers/state";
+/// The robot's estimate of its pose (foxglove.PoseInFrame at every telemetry sample, and `/tf`
+/// world→`robot_estimate`; worlds with localisation noise or an initial position error only).
+pub const ROBOT_ESTIMATE: &str = "/robot/estimate";
+/// The frame of the pose estimate.
+pub const ESTIMATE_FRAME: &str = "robot_estimate";
+/// The topics recorded only in worlds with blockers ([`BLOCKERS`], [`BLOCKER_STATE`]) or with a
+/// noisy pose estimate ([`ROBOT_ESTIMATE`]).
+pub const SCENARIO_TOPICS: [&str; 3] = [BLOCKERS, BLOCKER_STATE, ROBOT_ESTIMATE];
+
 /// Colour range of `/radio_map` in the shipped layout (dB; Foxglove's 3D panel takes the
 /// range from the layer, not the data). It is the link budget of the shipped radio settings
 /// with about 5 dB to spare: the mean SNR* peaks under the AP, p_t/σ² + 10·log10(ρN) −
@@ -109,6 +126,114 @@ pub struct SlotTable {
     pub slots: Vec<SlotRow>,
 }
 
+/// The message of [`BLOCKER_STATE`]: the robot against the blockers at a telemetry sample.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
+pub struct BlockerState {
+    /// Simulation time (s).
+    pub t_s: f64,
+    /// Least clearance from the robot's disc to a blocker's ellipse (m; the signed distance
+    /// minus the robot radius, negative in contact).
+    pub clearance_m: f64,
+    /// The nearest blocker, `BI kind` (I from 1, in the world's order).
+    pub nearest: String,
+    /// Blockers in the sensor's last scan.
+    pub sensed_count: usize,
+    /// Their labels, `BI kind`.
+    pub sensed: Vec<String>,
+}
+
+/// The label of blocker `index` (from 0) of `kind`: `B1 person`.
+pub fn blocker_label(index: usize, kind: &str) -> String {
+    format!("B{} {kind}", index + 1)
+}
+
+/// A link's state for the state-transition panel: `LOS`, `blocker` (a moving blocker hides
+/// the site, whether or not an obstacle does too) or `obstacle`.
+pub fn link_state(los: bool, blocked_by_blocker: bool) -> &'static str {
+    match (los, blocked_by_blocker) {
+        (true, _) => "LOS",
+        (false, true) => "blocker",
+        (false, false) => "obstacle",
+    }
+}
+
+/// The drive's state for the state-transition panel: `free`, `saturated` (the drive limits
+/// cut the force), `braking` (the safety layer slows the reference) or `saturated, braking`.
+pub fn drive_state(saturated: bool, braking: bool) -> &'static str {
+    match (saturated, braking) {
+        (false, false) => "free",
+        (true, false) => "saturated",
+        (false, true) => "braking",
+        (true, true) => "saturated, braking",
+    }
+}
+
+/// The fields [`telemetry_value`] adds to a [`crate::sim::Telemetry`], with their schemas.
+fn telemetry_extras() -> [(&'static str, serde_json::Value); 4] {
+    let string = |d: &str| serde_json::json!({"type": "string", "description": d});
+    [
+        (
+            "est_error_m",
+            serde_json::json!({
+                "type": "number",
+                "format": "double",
+                "description": "Distance from the pose estimate (est_x_m, est_y_m) to the \
+                                true position (m)",
+            }),
+        ),
+        ("ap_link", string("Robot→AP ray: LOS, blocker or obstacle")),
+        (
+            "irs_link",
+            string("Robot→IRS ray: LOS, blocker or obstacle"),
+        ),
+        (
+            "drive",
+            string("free, saturated, braking (the safety layer) or saturated, braking"),
+        ),
+    ]
+}
+
+/// The `/telemetry` message of `t`: its fields, a Gbit/s copy of each `X_bps`
+/// ([`with_gbps`]), `est_error_m` (the distance from the pose estimate to the true pose) and
+/// the states `ap_link`, `irs_link` ([`link_state`]) and `drive` ([`drive_state`]) for the
+/// state-transition panel (a row per state, three rows in the layout's panel).
+pub fn telemetry_value(t: &crate::sim::Telemetry) -> serde_json::Value {
+    let mut v = with_gbps(t);
+    if let Some(obj) = v.as_object_mut() {
+        let e = (t.est_x_m - t.x_m).hypot(t.est_y_m - t.y_m);
+        obj.insert("est_error_m".into(), serde_json::json!(e));
+        let ap = link_state(t.los_ap, t.ap_blocked_by_blocker);
+        obj.insert("ap_link".into(), serde_json::json!(ap));
+        let irs = link_state(t.los_irs, t.irs_blocked_by_blocker);
+        obj.insert("irs_link".into(), serde_json::json!(irs));
+        let drive = drive_state(t.saturated, t.braking);
+        obj.insert("drive".into(), serde_json::json!(drive));
+    }
+    v
+}
+
+/// The JSON schema of [`telemetry_value`]'s messages.
+pub fn telemetry_schema() -> Vec<u8> {
+    let mut schema: serde_json::Value =
+        serde_json::from_slice(&json_schema_with_gbps::<crate::sim::Telemetry>())
+            .expect("a schema parses");
+    for (name, prop) in telemetry_extras() {
+        if let Some(props) = schema
+            .get_mut("properties")
+            .and_then(serde_json::Value::as_object_mut)
+        {
+            props.insert(name.into(), prop);
+        }
+        if let Some(req) = schema
+            .get_mut("required")
+            .and_then(serde_json::Value::as_array_mut)
+        {
+            req.push(serde_json::json!(name));
+        }
+    }
+    serde_json::to_vec(&schema).expect("a schema serialises")
+}
+
 /// Sources of `/events` (the `name` of each `foxglove.Log`).
 pub mod sources {
     /// The planner's status and the QoS margin search.
@@ -119,6 +244,8 @@ pub mod sources {
     pub const QOS: &str = "qos";
     /// The radio map (its colour range).
     pub const RADIO: &str = "radio";
+    /// The safety layer: each time it begins to brake, for what, and the gap.
+    pub const SAFETY: &str = "safety";
 }
 
 /// The JSON Schema of `T`, derived from the type itself (schemars, draft 2020-12): every

@@ -23,7 +23,7 @@ fn paper() -> World {
     World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).expect("paper")
 }
 
-fn record(world: &World, name: &str) -> (PathBuf, irsbot::pipeline::Run) {
+pub(crate) fn record(world: &World, name: &str) -> (PathBuf, irsbot::pipeline::Run) {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("foxglove");
     std::fs::create_dir_all(&dir).expect("dir");
     let path = dir.join(name);
@@ -45,7 +45,7 @@ fn record(world: &World, name: &str) -> (PathBuf, irsbot::pipeline::Run) {
 /// property one `type` string among boolean, string, number, integer, object (recursively)
 /// and array, an array with an `items` object whose `type` is one of those but array.
 /// Anything else (a type list such as `["number", "null"]`, `$ref`, `anyOf`) drops the channel.
-fn foxglove_accepts(schema: &Value, at: &str) -> Result<(), String> {
+pub(crate) fn foxglove_accepts(schema: &Value, at: &str) -> Result<(), String> {
     if schema["type"] != "object" {
         return Err(format!("{at}: not `type: object`"));
     }
@@ -68,16 +68,16 @@ fn foxglove_accepts(schema: &Value, at: &str) -> Result<(), String> {
     Ok(())
 }
 
-struct Recording {
+pub(crate) struct Recording {
     /// Topic → (schema name, schema encoding, schema bytes).
-    schemas: BTreeMap<String, (String, String, Vec<u8>)>,
+    pub(crate) schemas: BTreeMap<String, (String, String, Vec<u8>)>,
     /// Topic → messages (raw bytes), in log-time order.
-    messages: BTreeMap<String, Vec<Vec<u8>>>,
+    pub(crate) messages: BTreeMap<String, Vec<Vec<u8>>>,
     metadata: BTreeMap<String, BTreeMap<String, String>>,
     attachments: BTreeMap<String, (String, Vec<u8>)>,
 }
 
-fn read(path: &Path) -> Recording {
+pub(crate) fn read(path: &Path) -> Recording {
     let bytes = std::fs::read(path).expect("recording");
     let mut r = Recording {
         schemas: BTreeMap::new(),
@@ -171,8 +171,14 @@ fn the_layout_names_recorded_fields_and_every_panel_is_titled_and_placed() {
             .cloned()
             .collect()
     };
+    // The topics of blockers and of the estimate are not in the paper world's recording:
+    // `foxglove_scenarios` checks them on a factory one.
+    let scenario = |topic: &str| topics::SCENARIO_TOPICS.contains(&topic);
     let check_path = |path: &str| {
         let (topic, field) = path.split_once('.').expect("topic.field");
+        if scenario(topic) {
+            return;
+        }
         assert!(
             fields(topic).contains(field),
             "layout path {path}: {topic} has no field {field}"
@@ -218,7 +224,7 @@ fn the_layout_names_recorded_fields_and_every_panel_is_titled_and_placed() {
         }
         if id.starts_with("3D!") {
             let t = cfg["topics"].as_object().expect("topics");
-            for topic in t.keys() {
+            for topic in t.keys().filter(|t| !scenario(t)) {
                 assert!(
                     rec.messages.contains_key(topic),
                     "3D shows unrecorded {topic}"

@@ -12,6 +12,7 @@ mod determinism;
 mod episode_cli;
 mod faults;
 mod fit_per_class;
+mod foxglove_scenarios;
 mod foxglove_views;
 mod fuzz_world;
 mod geometry;
