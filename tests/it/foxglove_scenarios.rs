@@ -77,40 +77,66 @@ fn f(v: &Value, k: &str) -> f64 {
     v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"))
 }
 
+/// A factory episode's recording and what the tests compare it with (recorded once).
+struct Fixture {
+    world: World,
+    rec: Recording,
+    tel: Vec<Value>,
+    /// The robot (world→robot) and the estimate (world→robot_estimate) at each sample.
+    robot: Vec<(u64, Vec2)>,
+    estimate: Vec<(u64, Vec2)>,
+    min_clearance_blockers_m: f64,
+    safety_interventions: usize,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: std::sync::OnceLock<Fixture> = std::sync::OnceLock::new();
+    F.get_or_init(|| {
+        let world = factory();
+        let (path, run) = record(&world, "factory-1.mcap", 1);
+        let rec = read(&path);
+        let s = run.summary();
+        let tel = json(&rec, topics::TELEMETRY);
+        let tf: Vec<FrameTransform> = decode(&rec, topics::TF);
+        let pose_at = |frame: &str| -> Vec<(u64, Vec2)> {
+            tf.iter()
+                .filter(|t| t.child_frame_id == frame)
+                .map(|t| {
+                    let p = t.translation.as_ref().expect("translation");
+                    (ns(&t.timestamp), Vec2::new(p.x, p.y))
+                })
+                .collect()
+        };
+        let (robot, estimate) = (pose_at("robot"), pose_at(topics::ESTIMATE_FRAME));
+        Fixture {
+            min_clearance_blockers_m: s.scenario.min_clearance_blockers_m.expect("blockers"),
+            safety_interventions: s.scenario.safety_interventions.expect("interventions"),
+            world,
+            rec,
+            tel,
+            robot,
+            estimate,
+        }
+    })
+}
+
 #[test]
-fn a_factory_recording_shows_blockers_sensed_set_interventions_and_estimate() {
-    let world = factory();
-    let (path, run) = record(&world, "factory-1.mcap", 1);
-    let rec = read(&path);
-    let s = run.summary();
-    let tel = json(&rec, topics::TELEMETRY);
-    let n = world.blockers.len();
-    assert!(
-        n >= 10 && tel.len() > 500,
-        "{n} blockers, {} samples",
-        tel.len()
-    );
-    // Robot poses by time, from /tf (world→robot), one per telemetry sample.
-    let tf: Vec<FrameTransform> = decode(&rec, topics::TF);
-    let pose_at = |frame: &str| -> Vec<(u64, Vec2)> {
-        tf.iter()
-            .filter(|t| t.child_frame_id == frame)
-            .map(|t| {
-                let p = t.translation.as_ref().expect("translation");
-                (ns(&t.timestamp), Vec2::new(p.x, p.y))
-            })
-            .collect()
-    };
-    let robot = pose_at("robot");
-    let estimate = pose_at(topics::ESTIMATE_FRAME);
+fn the_estimate_is_the_telemetrys() {
+    let Fixture {
+        rec,
+        tel,
+        robot,
+        estimate,
+        ..
+    } = fixture();
+    assert!(tel.len() > 500, "{} samples", tel.len());
     assert_eq!(robot.len(), tel.len());
     assert_eq!(estimate.len(), tel.len());
-
     // The estimate: /tf, /robot/estimate and est_error_m are the telemetry's.
-    let est_poses: Vec<PoseInFrame> = decode(&rec, topics::ROBOT_ESTIMATE);
+    let est_poses: Vec<PoseInFrame> = decode(rec, topics::ROBOT_ESTIMATE);
     assert_eq!(est_poses.len(), tel.len());
     let mut max_err: f64 = 0.0;
-    for (((t, (_, q)), (_, e)), p) in tel.iter().zip(&robot).zip(&estimate).zip(&est_poses) {
+    for (((t, (_, q)), (_, e)), p) in tel.iter().zip(robot).zip(estimate).zip(&est_poses) {
         assert_eq!([q.x, q.y], [f(t, "x_m"), f(t, "y_m")]);
         assert_eq!([e.x, e.y], [f(t, "est_x_m"), f(t, "est_y_m")]);
         let pp = p.pose.as_ref().unwrap().position.as_ref().unwrap();
@@ -124,9 +150,22 @@ fn a_factory_recording_shows_blockers_sensed_set_interventions_and_estimate() {
         max_err > 1e-3 && max_err < 0.3,
         "estimate error up to {max_err} m"
     );
+}
 
+/// `/blockers` decoded, and centres[k][i]: blocker i at sample k (checking one entity per
+/// blocker per sample, at the sample's time, its size and label).
+fn blocker_centres(fx: &Fixture) -> (Vec<SceneUpdate>, Vec<Vec<Vec2>>) {
+    let Fixture {
+        world,
+        rec,
+        tel,
+        robot,
+        ..
+    } = fx;
+    let n = world.blockers.len();
+    assert!(n >= 10, "{n} blockers");
     // /blockers: every blocker once per sample, at the telemetry's times.
-    let updates: Vec<SceneUpdate> = decode(&rec, topics::BLOCKERS);
+    let updates: Vec<SceneUpdate> = decode(rec, topics::BLOCKERS);
     assert_eq!(updates.len(), tel.len());
     let ids: BTreeSet<String> = (0..n)
         .map(|i| format!("blocker-{i}"))
@@ -162,13 +201,21 @@ fn a_factory_recording_shows_blockers_sensed_set_interventions_and_estimate() {
     }
     assert!(sensed_lines > 0, "no sensed blocker in the episode");
 
+    (updates, centres)
+}
+
+#[test]
+fn every_blocker_is_recorded_at_every_sample_at_its_true_pose() {
+    let fx = fixture();
+    let (world, robot) = (&fx.world, &fx.robot);
+    let (_, centres) = blocker_centres(fx);
     // True positions: a path blocker that never came within 0.5 m of the robot never
     // yielded (it yields within 2 cm), so it is where its path formula puts it.
     let mut checked = 0;
     for (i, b) in world.blockers.iter().enumerate() {
         let far = centres
             .iter()
-            .zip(&robot)
+            .zip(robot.iter())
             .all(|(c, (_, q))| (c[i] - q).norm() - b.semi_axes_m[0] - world.robot.radius_m > 0.5);
         if !far || !matches!(b.motion, BlockerMotion::Path { .. }) {
             continue;
@@ -178,7 +225,7 @@ fn a_factory_recording_shows_blockers_sensed_set_interventions_and_estimate() {
             heading_rad: 0.0,
             velocity: Vec2::zeros(),
         };
-        for (c, (t_ns, _)) in centres.iter().zip(&robot) {
+        for (c, (t_ns, _)) in centres.iter().zip(robot.iter()) {
             let p = path_pose(&b.motion, *t_ns as f64 * 1e-9, prev);
             assert!(
                 (p.center - c[i]).norm() <= 1e-6,
@@ -192,13 +239,19 @@ fn a_factory_recording_shows_blockers_sensed_set_interventions_and_estimate() {
         checked += 1;
     }
     assert!(checked >= 5, "only {checked} path blockers checked");
+}
 
+#[test]
+fn the_blocker_state_is_the_least_clearance_of_the_recorded_poses() {
+    let fx = fixture();
+    let (world, rec, tel, robot) = (&fx.world, &fx.rec, &fx.tel, &fx.robot);
+    let (updates, centres) = blocker_centres(fx);
     // /blockers/state: its schema, and the least clearance recomputed from the poses.
     let (_, _, schema) = &rec.schemas[topics::BLOCKER_STATE];
     let schema: Value = serde_json::from_slice(schema).unwrap();
     foxglove_accepts(&schema, topics::BLOCKER_STATE).unwrap();
     let validator = jsonschema::validator_for(&schema).unwrap();
-    let states = json(&rec, topics::BLOCKER_STATE);
+    let states = json(rec, topics::BLOCKER_STATE);
     assert_eq!(states.len(), tel.len());
     let mut least = f64::INFINITY;
     for (k, st) in states.iter().enumerate() {
@@ -233,16 +286,21 @@ fn a_factory_recording_shows_blockers_sensed_set_interventions_and_estimate() {
         );
         least = least.min(best);
     }
-    let min_summary = s.scenario.min_clearance_blockers_m.expect("blockers");
+    let min_summary = fx.min_clearance_blockers_m;
     assert!(
         least >= min_summary - 1e-9 && least < min_summary + 0.05,
         "{least} vs {min_summary}"
     );
+}
 
+#[test]
+fn interventions_are_safety_events_and_blocked_links_are_orange() {
+    let fx = fixture();
+    let (world, rec, tel) = (&fx.world, &fx.rec, &fx.tel);
     // One `safety` event per intervention.
-    let events: Vec<Log> = decode(&rec, topics::EVENTS);
+    let events: Vec<Log> = decode(rec, topics::EVENTS);
     let safety: Vec<&Log> = events.iter().filter(|e| e.name == "safety").collect();
-    let count = s.scenario.safety_interventions.expect("interventions");
+    let count = fx.safety_interventions;
     assert!(count > 0);
     assert_eq!(safety.len(), count);
     for e in &safety {
@@ -273,7 +331,7 @@ fn a_factory_recording_shows_blockers_sensed_set_interventions_and_estimate() {
     assert!(for_blockers > 0, "no intervention for a blocker");
 
     // The links: orange while a blocker alone (or with an obstacle) hides the site.
-    let links: Vec<SceneUpdate> = decode(&rec, topics::LINKS);
+    let links: Vec<SceneUpdate> = decode(rec, topics::LINKS);
     let mut orange = 0;
     for (t, u) in tel.iter().zip(&links) {
         for (id, los, blk, state) in [
@@ -300,7 +358,7 @@ fn a_factory_recording_shows_blockers_sensed_set_interventions_and_estimate() {
     }
     assert!(orange > 0, "no link blocked by a blocker");
     assert!(tel.iter().any(|t| t["drive"] == "braking"));
-    assert_layout_on(&rec);
+    assert_layout_on(rec);
 }
 
 /// Every message path and 3D topic of the layout is in the factory recording.
