@@ -217,15 +217,25 @@ impl<R: ReplanEvent> EpisodeObserver<R> for Recorder {
     }
 
     fn collision(&mut self, c: &CollisionRecord, t_s: f64) {
+        // A blocker by its label (`blocker B3 person`); a blocker that walked into the robot
+        // standing still is a passive contact, not a collision.
+        let mut name = match c.contact {
+            Contact::Blocker(i) => self
+                .scenario
+                .label(i)
+                .map_or_else(|| contact_name(c.contact), |l| format!("blocker {l}")),
+            other => contact_name(other),
+        };
+        if c.passive {
+            name.push_str(" (passive: it walked into the stopped robot)");
+        }
         let msg = match c.end_s {
             None => format!(
-                "collision: the robot touches {} (penetration {:.2} mm)",
-                contact_name(c.contact),
+                "collision: the robot touches {name} (penetration {:.2} mm)",
                 c.max_depth_m * 1e3
             ),
             Some(_) => format!(
-                "collision ended: {} (deepest {:.2} mm, from t = {:.3} s)",
-                contact_name(c.contact),
+                "collision ended: {name} (deepest {:.2} mm, from t = {:.3} s)",
                 c.max_depth_m * 1e3,
                 c.start_s
             ),

@@ -25,6 +25,11 @@ pub(super) struct ScenarioInfo {
 }
 
 impl ScenarioInfo {
+    /// The label `BI kind` of blocker `index` (from 0), if the world has it.
+    pub(super) fn label(&self, index: usize) -> Option<&str> {
+        self.labels.get(index).map(String::as_str)
+    }
+
     pub(super) fn of(world: &World) -> ScenarioInfo {
         let d = &world.disturbance;
         ScenarioInfo {
