@@ -228,7 +228,7 @@ impl Recorder {
     }
 
     /// Logs a `foxglove.Log` event on `/events` at simulation time `t_s`, named by its
-    /// `source` ([`sources`]: `planner`, `physics`, `qos`, `radio`), which the Log panel
+    /// `source` ([`sources`]: `planner`, `physics`, `qos`, `safety`, `radio`), which the Log panel
     /// can filter on.
     pub fn event(&mut self, t_s: f64, level: log::Level, source: &str, message: &str) {
         let msg = Log {
