@@ -269,6 +269,31 @@ impl RecedingHorizon {
     }
 }
 
+impl RecedingHorizon {
+    /// Moves the inner waypoints of a re-solve at least [`WALL_DISTANCE_M`] plus the robot's
+    /// planning radius inside the room. A re-solve short of its budget can fall back on a graph
+    /// walk (whose grid keeps only the bare radius from the walls) that parks the robot against
+    /// the wall under the AP; the disturbed robot then touched it. The box is convex, so the
+    /// projection never lengthens a step (D_max holds); it leaves P4's own solutions, which keep
+    /// the same distance, unchanged.
+    fn keep_off_walls(&self, wps: &mut [Vec2]) {
+        let r = crate::world::planning_radius_m(self.problem.robot.radius_m) + WALL_DISTANCE_M;
+        let [w, d] = self.problem.room_m;
+        let n = wps.len();
+        if n < 3 || w <= 2.0 * r || d <= 2.0 * r {
+            return;
+        }
+        for q in &mut wps[1..n - 1] {
+            q.x = q.x.clamp(r, w - r);
+            q.y = q.y.clamp(r, d - r);
+        }
+    }
+}
+
+/// The distance beyond the planning radius a re-solve's waypoints keep from the walls (m):
+/// P4's own wall margin.
+pub const WALL_DISTANCE_M: f64 = crate::plan::WALL_MARGIN_M;
+
 impl Replanner for RecedingHorizon {
     type Record = ReplanRecord;
     fn replan(&mut self, st: &SlotState<'_>) -> Option<Replanned<ReplanRecord>> {
@@ -316,6 +341,8 @@ impl Replanner for RecedingHorizon {
             // No path at all from here (the goal out of reach of the graph): keep the plan.
             return None;
         }
+        let mut p = p;
+        self.keep_off_walls(&mut p.waypoints);
         let record = ReplanRecord {
             k,
             t_s: st.t_s,

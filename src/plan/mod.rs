@@ -24,6 +24,7 @@ pub use average::{PathAverage, PathRate, Sampling};
 pub use certificate::{rate_certificate, Certificate};
 pub use options::{EnergyModelKind, ObstacleMode, PlanOptions, SolverOverrides, Starts};
 pub use outcome::{Initial, Iterate, Plan, PlanStatus, StartReport};
+pub use p4::WALL_MARGIN_M;
 pub use planner::{plan, replan};
 pub use problem::Problem;
 pub use promise::{Promise, RateModel};

@@ -44,7 +44,7 @@ mod rate;
 mod shadows;
 
 use layout::{Around, Columns, Rows};
-pub use obstacles::obstacle_half_plane;
+pub use obstacles::{obstacle_half_plane, WALL_MARGIN_M};
 pub use shadows::{SHADOW_MARGIN_CONE, SHADOW_MARGIN_M};
 
 /// The result of one P4 solve.
