@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 use irsbot::internals::world::{Overrides, World, WorldError};
 
 pub mod check;
+pub mod falsify;
 pub mod figures;
 pub mod plan;
 pub mod probe;
@@ -81,6 +82,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Run every combination of M × r_min × seed as an episode (parallel, resumable, shardable).
     Sweep(sweep::SweepArgs),
+    /// Search the scenario space for a failing episode, shrink it, write it as a regression case.
+    Falsify(falsify::FalsifyArgs),
     /// Concatenate sweep shards and check that every combination is there exactly once.
     Merge(sweep::MergeArgs),
     /// Draw the paper's figures and the study's (from a sweep's results), PNG and SVG.
@@ -103,6 +106,7 @@ pub fn main() -> ExitCode {
         Command::Plan(a) => plan::run(a),
         Command::Run(a) => run::run(a),
         Command::Sweep(a) => sweep::run(a),
+        Command::Falsify(a) => falsify::run(a),
         Command::Merge(a) => sweep::merge(a),
         Command::Figures(a) => figures::run(a),
     };

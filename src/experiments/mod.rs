@@ -5,6 +5,7 @@
 
 use std::path::PathBuf;
 
+pub mod falsify;
 pub mod figures;
 pub mod paper;
 pub mod stats;

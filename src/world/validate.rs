@@ -13,6 +13,8 @@ use crate::geometry::{EllipticCylinder, Vec2};
 
 mod scenario;
 
+pub use scenario::MAX_BLOCKER_SPEED_MPS;
+
 pub(super) struct Validator<'a> {
     pub(super) file: &'a Path,
     pub(super) text: &'a str,

@@ -10,6 +10,7 @@ mod bad_worlds;
 mod blend;
 mod determinism;
 mod episode_cli;
+mod falsify;
 mod faults;
 mod fit_per_class;
 mod foxglove_views;

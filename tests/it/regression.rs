@@ -19,13 +19,21 @@ mod corpus {
     use irsbot::internals::plan::{ObstacleMode, PlanOptions};
     use irsbot::internals::sim::{run_episode, Episode, EpisodeOptions, SafetyMode};
     use irsbot::internals::world::{Overrides, World};
-    use irsbot::pipeline;
+    use irsbot::pipeline::{self, ReplanMode, ReplanPolicy};
+    use irsbot::{Confidence, QosOptions};
     use serde::Deserialize;
 
     #[derive(Debug, Deserialize)]
     #[serde(deny_unknown_fields)]
     pub(super) struct ExpectFile {
         pub(super) world: String,
+        /// "pass" (default): every expectation must hold. "known_failure": the expectations
+        /// describe a failure that must keep happening as documented (`reason` says what it is).
+        #[serde(default)]
+        status: Option<String>,
+        /// Why a known failure fails (required with `status = "known_failure"`).
+        #[serde(default)]
+        reason: Option<String>,
         run: Vec<Run>,
     }
 
@@ -52,6 +60,12 @@ mod corpus {
         /// The episode seed (`--seed`; default the world's `sim.seed`).
         #[serde(default)]
         seed: Option<u64>,
+        /// "off" (default), "slot" or "shortfall": replanning (`--replan`).
+        #[serde(default)]
+        replan: Option<String>,
+        /// The plan's `--qos-confidence` P (default: none, the mean promise with its margin).
+        #[serde(default)]
+        qos_confidence: Option<f64>,
         expect: Expect,
     }
 
@@ -75,6 +89,14 @@ mod corpus {
         /// |realised − planned| / planned below this (%): the planned energy predicts the realised.
         #[serde(default)]
         energy_gap_within_pct: Option<f64>,
+        /// The realised throughput met r_min (true) or missed it (false).
+        qos_met: Option<bool>,
+        /// Collisions with blockers, exactly.
+        blocker_collisions: Option<usize>,
+        /// Collisions with blockers, at least.
+        blocker_collisions_at_least: Option<usize>,
+        /// (realised − the initial plan's energy)/the initial plan's energy above this (%).
+        energy_overrun_above_pct: Option<f64>,
     }
 
     /// `worlds/regression/`.
@@ -90,10 +112,22 @@ mod corpus {
         toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
     }
 
-    /// Runs every run of `worlds/regression/<file>` and fails with every expectation missed.
+    /// Runs every run of `worlds/regression/<file>` and fails with every expectation missed;
+    /// a known failure fails when it no longer fails as its expectations document.
     pub(super) fn run_case(file: &str) {
         let ex = read(file);
         assert!(!ex.run.is_empty(), "{file} has no [[run]]");
+        let known_failure = match ex.status.as_deref() {
+            None | Some("pass") => false,
+            Some("known_failure") => true,
+            Some(s) => panic!("{file}: status {s:?} is neither \"pass\" nor \"known_failure\""),
+        };
+        if known_failure {
+            assert!(
+                ex.reason.as_deref().is_some_and(|r| !r.trim().is_empty()),
+                "{file}: a known failure needs a reason = \"...\" saying how it fails"
+            );
+        }
         let path = dir().join(file);
         let failures: Vec<String> = ex
             .run
@@ -104,7 +138,29 @@ mod corpus {
                     .map(move |fail| format!("{file} / {}: {fail}", run.name))
             })
             .collect();
-        assert!(failures.is_empty(), "{}", failures.join("\n"));
+        if known_failure {
+            assert!(
+                failures.is_empty(),
+                "{file} is a known failure ({}) that no longer fails as documented:\n{}\n\
+                 If it is fixed: set status = \"pass\" in worlds/regression/{file}, drop its \
+                 reason and write the expectations of the passing run (e.g. collisions = 0 \
+                 instead of collisions_at_least = 1). If it now fails another way, update the \
+                 expectations to the new failure.",
+                ex.reason.as_deref().unwrap_or_default(),
+                failures.join("\n")
+            );
+        } else {
+            assert!(failures.is_empty(), "{}", failures.join("\n"));
+        }
+    }
+
+    fn replan_mode(file: &Path, run: &Run) -> ReplanMode {
+        match run.replan.as_deref() {
+            None | Some("off") => ReplanMode::Off,
+            Some("slot") => ReplanMode::Slot,
+            Some("shortfall") => ReplanMode::Shortfall,
+            Some(r) => panic!("{}: unknown replan {r}", file.display()),
+        }
     }
 
     fn straight(world: &World) -> Vec<Vec2> {
@@ -183,11 +239,20 @@ mod corpus {
                         obstacles: mode,
                         ..base
                     },
-                    episode: pipeline::EpisodeConfig {
-                        safety,
+                    qos: QosOptions {
+                        confidence: run
+                            .qos_confidence
+                            .map(|p| Confidence::new(p).expect("qos_confidence")),
                         ..Default::default()
                     },
-                    ..Default::default()
+                    episode: pipeline::EpisodeConfig {
+                        safety,
+                        replan: ReplanPolicy {
+                            mode: replan_mode(file, run),
+                            confidence: None,
+                        },
+                        ..Default::default()
+                    },
                 };
                 let out = pipeline::run(&world, &opts).expect("pipeline");
                 let plan_integral = Some(out.plan.plan().avg_rate_bps_map_integral);
@@ -214,7 +279,11 @@ mod corpus {
             }
         }
         let Some(episode_fails) = out.episode_fails else {
-            if e.collisions.is_some() || e.collisions_at_least.is_some() {
+            if e.collisions.is_some()
+                || e.collisions_at_least.is_some()
+                || e.blocker_collisions_at_least.is_some()
+                || e.qos_met.is_some()
+            {
                 fails.push("no episode ran".into());
             }
             return fails;
@@ -235,6 +304,22 @@ mod corpus {
         if let Some(c) = e.collisions_at_least {
             if n < c {
                 fails.push(format!("{n} collisions, expected at least {c}"));
+            }
+        }
+        if let Some(c) = e.blocker_collisions {
+            if ep.blocker_collisions != c {
+                fails.push(format!(
+                    "{} blocker collisions, expected {c}",
+                    ep.blocker_collisions
+                ));
+            }
+        }
+        if let Some(c) = e.blocker_collisions_at_least {
+            if ep.blocker_collisions < c {
+                fails.push(format!(
+                    "{} blocker collisions, expected at least {c}",
+                    ep.blocker_collisions
+                ));
             }
         }
         if let Some([lo, hi]) = e.first_collision_s {
@@ -291,6 +376,25 @@ mod corpus {
                 fails.push(format!(
                     "realised throughput {:.4} Gbit/s, expected ≥ {g}",
                     ep.avg_rate_bps_realised / 1e9
+                ));
+            }
+        }
+        if let Some(q) = e.qos_met {
+            if ep.qos_met != q {
+                fails.push(format!(
+                    "QoS met {}, expected {q} (realised {:.4} Gbit/s, r_min {:.4})",
+                    ep.qos_met,
+                    ep.avg_rate_bps_realised / 1e9,
+                    ep.rate_min_bps / 1e9
+                ));
+            }
+        }
+        if let Some(g) = e.energy_overrun_above_pct {
+            let over = 100.0 * (ep.energy_realised_j / ep.energy_planned_initial_j - 1.0);
+            if over <= g {
+                fails.push(format!(
+                    "energy {over:+.2}% over the initial plan's {:.1} J, expected above {g}%",
+                    ep.energy_planned_initial_j
                 ));
             }
         }
