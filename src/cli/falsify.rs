@@ -155,6 +155,15 @@ pub fn run(args: &FalsifyArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// ρ to 4 decimals, or 3 significant digits when smaller.
+fn rho(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 {
+        format!("{x:.2e}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
 /// What the search tried and found, for a person.
 fn summary(r: &FalsifyReport, opts: &FalsifyOptions) -> String {
     let mut s = String::new();
@@ -178,34 +187,48 @@ fn summary(r: &FalsifyReport, opts: &FalsifyOptions) -> String {
         },
         sr.cem_generations
     );
+    if opts.added_person {
+        let with = sr
+            .evaluations
+            .iter()
+            .filter(|e| e.outcome.added_person)
+            .count();
+        let _ = writeln!(
+            s,
+            "           the added person was in {with} of them (the others: refused by the \
+             validator, left out)"
+        );
+    }
     if let Some(b) = sr.best() {
         let _ = writeln!(
             s,
-            "best       ρ = {:.4} at evaluation {} (episode seed {})",
-            b.outcome.rho, b.index, b.outcome.seed
+            "best       ρ = {} at evaluation {} (episode seed {})",
+            rho(b.outcome.rho),
+            b.index,
+            b.outcome.seed
         );
     }
     match (sr.failure(), &r.shrink, &r.files) {
         (Some(f), Some(sh), Some((w, e))) => {
             let _ = writeln!(
                 s,
-                "failure    evaluation {}: {} collision(s), first at {}, QoS {}, ρ = {:.4}",
+                "failure    evaluation {}: {} collision(s), first at {}, QoS {}, ρ = {}",
                 f.index,
                 f.outcome.collisions,
                 f.outcome
                     .first_collision_s
                     .map_or("-".into(), |t| format!("t = {t:.3} s")),
                 if f.outcome.qos_met { "met" } else { "missed" },
-                f.outcome.rho
+                rho(f.outcome.rho)
             );
             let _ = writeln!(
                 s,
-                "shrunk     {} step(s) kept of {} evaluation(s): {} → {} blocker(s), ρ = {:.4}",
+                "shrunk     {} step(s) kept of {} evaluation(s): {} → {} blocker(s), ρ = {}",
                 sh.steps.len(),
                 sh.tried,
                 sh.blockers.0,
                 sh.blockers.1,
-                sh.outcome.rho
+                rho(sh.outcome.rho)
             );
             for step in &sh.steps {
                 let _ = writeln!(s, "           - {step}");

@@ -84,6 +84,14 @@ fn finds_shrinks_and_writes_a_reproducible_collision_deterministically() {
     assert!(found.outcome.rho < 0.0 && found.outcome.collisions >= 1);
     // The search stops at the generation of the first failure.
     assert!(a.search.evaluations.len() <= found.index + falsify::search::GENERATION);
+    // The added person is in the scenarios (where the validator accepts its crossing).
+    let with = a
+        .search
+        .evaluations
+        .iter()
+        .filter(|e| e.outcome.added_person)
+        .count();
+    assert!(with > 0, "no evaluation had the added person");
     let (sa, sb) = (
         a.shrink.as_ref().expect("shrunk"),
         b.shrink.as_ref().expect("shrunk"),

@@ -32,6 +32,8 @@ pub struct Outcome {
     pub energy_realised_j: f64,
     /// The initial plan's energy (J).
     pub energy_planned_j: f64,
+    /// The scenario had the added person (`--added-person`, when the validator accepted it).
+    pub added_person: bool,
 }
 
 /// What every evaluation shares: the base world, its stages and how episodes run.
@@ -82,7 +84,10 @@ impl Evaluator<'_> {
             path: self.world.source.clone(),
             problem: "the plan is infeasible: no episode to falsify".into(),
         })?;
-        Ok(self.outcome(&w, &ep, sc.seed()))
+        Ok(Outcome {
+            added_person: sc.added_person.is_some(),
+            ..self.outcome(&w, &ep, sc.seed())
+        })
     }
 
     fn outcome(&self, w: &World, ep: &Episode<ReplanRecord>, seed: u64) -> Outcome {
@@ -122,6 +127,7 @@ impl Evaluator<'_> {
             qos_shortfall,
             energy_realised_j: ep.energy_realised_j,
             energy_planned_j: planned,
+            added_person: false,
         }
     }
 }

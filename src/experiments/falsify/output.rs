@@ -77,7 +77,7 @@ pub fn expect_text(
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "# Found by `{command}`: evaluation {} (ρ = {:.4}), shrunk in {} evaluation(s) to {} of {} \
+        "# Found by `{command}`: evaluation {} (ρ = {:.3e}), shrunk in {} evaluation(s) to {} of {} \
          blocker(s):",
         found.index, found.outcome.rho, s.tried, s.blockers.1, s.blockers.0
     );

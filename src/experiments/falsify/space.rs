@@ -12,7 +12,8 @@
 //! - with an added person: where along the planned path it crosses (u: the fraction of the
 //!   plan's duration) and when (the plan reaches that point at t_p; the person is there at
 //!   t_p + (u − 0.5)·[`CROSS_WINDOW_S`]), walking at [`CROSS_SPEED_MPS`] across the path from
-//!   [`CROSS_HALF_LENGTH_M`] on one side to as far on the other.
+//!   4 m on one side to as far on the other (2 m or 1 m where the longer crossing would cross
+//!   an obstacle or start in one: [`CROSS_HALF_LENGTHS_M`]).
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::Vec2;
@@ -21,8 +22,9 @@ use crate::world::validate::MAX_BLOCKER_SPEED_MPS;
 
 /// Speed of the added person (m/s).
 pub const CROSS_SPEED_MPS: f64 = 1.3;
-/// How far from the path the added person starts and ends (m).
-pub const CROSS_HALF_LENGTH_M: f64 = 4.0;
+/// How far from the path the added person starts and ends (m): the first of these whose
+/// crossing the validator accepts (the longer ones may cross an obstacle beside the path).
+pub const CROSS_HALF_LENGTHS_M: [f64; 3] = [4.0, 2.0, 1.0];
 /// Width of the window of crossing times around the robot's planned passage (s).
 pub const CROSS_WINDOW_S: f64 = 6.0;
 /// Speed factors of the path blockers: 1 ± this.
@@ -215,11 +217,15 @@ impl Space {
             }
         }
         let added_person = match cross {
-            [Some(at), Some(when)] => [false, true].into_iter().find_map(|flip| {
-                let mut g = f.clone();
-                g.blockers.push(self.crossing_person(&g, at, when, flip));
-                valid(&g).then_some(g)
-            }),
+            [Some(at), Some(when)] => CROSS_HALF_LENGTHS_M
+                .iter()
+                .flat_map(|&l| [(l, false), (l, true)])
+                .find_map(|(half, flip)| {
+                    let mut g = f.clone();
+                    g.blockers
+                        .push(self.crossing_person(&g, at, when, half, flip));
+                    valid(&g).then_some(g)
+                }),
             _ => None,
         };
         let added_person = added_person.map(|g| {
@@ -233,8 +239,16 @@ impl Space {
     }
 
     /// A person crossing the plan at the fraction `at` of its duration, `when` placing the
-    /// crossing in the window around the robot's passage; `flip` walks the other way.
-    pub fn crossing_person(&self, f: &WorldFile, at: f64, when: f64, flip: bool) -> BlockerFile {
+    /// crossing in the window around the robot's passage, from `half` metres on one side to
+    /// as far on the other; `flip` walks the other way.
+    pub fn crossing_person(
+        &self,
+        f: &WorldFile,
+        at: f64,
+        when: f64,
+        half: f64,
+        flip: bool,
+    ) -> BlockerFile {
         let k = self.plan.len() - 1;
         let s = at * k as f64;
         let i = (s.floor() as usize).min(k - 1);
@@ -254,10 +268,7 @@ impl Space {
         let [w, h] = f.room.size_m;
         let margin = 0.4;
         let clamp = |q: Vec2| [q.x.clamp(margin, w - margin), q.y.clamp(margin, h - margin)];
-        let (from, to) = (
-            clamp(p - n * CROSS_HALF_LENGTH_M),
-            clamp(p + n * CROSS_HALF_LENGTH_M),
-        );
+        let (from, to) = (clamp(p - n * half), clamp(p + n * half));
         let reach = path_length(&[from, [p.x, p.y]], false) / CROSS_SPEED_MPS;
         let t_pass = s * self.slot_s;
         let t_cross = t_pass + (when - 0.5) * CROSS_WINDOW_S;
