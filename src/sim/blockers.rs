@@ -119,6 +119,14 @@ impl Blockers {
         &self.specs
     }
 
+    /// The top speed of blocker `i` (m/s): its path's speed or its walk's largest.
+    pub fn top_speed_mps(&self, i: usize) -> f64 {
+        match &self.specs[i].motion {
+            BlockerMotion::Path { speed_mps, .. } => *speed_mps,
+            BlockerMotion::Walk { speed_mps, .. } => speed_mps[1],
+        }
+    }
+
     /// The poses now.
     pub fn poses(&self) -> &[BlockerPose] {
         &self.poses

@@ -11,7 +11,7 @@
 //! (s falls at the rate that decelerates the reference by `decel_mps2`) whenever the stopping
 //! manoeuvre from the current speed u — u·t_r at speed, then braking at a along the plan's
 //! path, shifted by the current tracking offset — would bring it within `margin_m` of a
-//! sensed blocker that may walk anywhere at its current speed (one that comes closer), or
+//! sensed blocker that may move anywhere at up to its top speed (one that comes closer), or
 //! within 0 m of an obstacle or a wall; it speeds up again at the same rate while the faster
 //! manoeuvre is safe.
 //! A blocker that walks into the stopped robot is a passive contact, which slowing cannot
@@ -267,12 +267,13 @@ impl SafetyLayer {
             let (c, vb) = (poses[i].center, poses[i].velocity);
             let reach = b.semi_axes[0].max(b.semi_axes[1]) + r;
             // Far: by the bounding disc, the manoeuvre cannot come within the margin.
-            if (q_now - c).norm() - reach > stop_m + vb.norm() * t_stop + margin_m {
+            let top = vb.norm().max(blockers.top_speed_mps(i));
+            if (q_now - c).norm() - reach > stop_m + top * t_stop + margin_m {
                 continue;
             }
             // The exact clearance of the robot's disc to the blocker, less how far the blocker
-            // can walk in any direction at its current speed: it may turn.
-            let sb = vb.norm();
+            // can walk in any direction at its top speed: it may turn, and start or speed up.
+            let sb = vb.norm().max(blockers.top_speed_mps(i));
             let gap = |tb: f64| {
                 let x = if tb <= tr {
                     u * tb
