@@ -179,7 +179,8 @@ fn cell_table(rows: &[irsbot::EpisodeSummary]) -> String {
             s,
             "M = {}, r_min = {} Gbit/s: {} episode(s) of {} seed(s); QoS met {}/{} (95% \
              Clopper–Pearson lower bound {:.4}); collision-free {}/{} (bound {:.4}), {} with a \
-             blocker collision; stopped by the safety layer {:.2} s on average",
+             blocker collision; stopped by the safety layer {:.2} s on average; {}/{} at the goal \
+             (within 0.1 m) by the deadline",
             c.irs_elements,
             c.rate_min_gbps,
             c.episodes,
@@ -191,7 +192,9 @@ fn cell_table(rows: &[irsbot::EpisodeSummary]) -> String {
             c.episodes,
             c.collision_free_lower_bound,
             c.blocker_collision_episodes,
-            c.stopped_mean_s.unwrap_or(0.0)
+            c.stopped_mean_s.unwrap_or(0.0),
+            c.goal_reached,
+            c.episodes
         );
         for (name, unit, d) in [
             ("energy", "J", c.energy_realised_dist_j),

@@ -142,7 +142,15 @@ pub struct CellStats {
     pub blocker_collision_episodes: usize,
     /// Mean time stopped by the safety layer (s).
     pub stopped_mean_s: Option<f64>,
+    /// Episodes whose robot ended within [`GOAL_REACHED_M`] of the goal at the deadline
+    /// (rows that do not record it count as arrived: they predate the safety layer, which is
+    /// the only thing that holds a robot up).
+    pub goal_reached: usize,
 }
+
+/// An episode "reached the goal" when it ends this close to it (m): the tracker's settled
+/// error is millimetres, a held-up robot is metres away.
+pub const GOAL_REACHED_M: f64 = 0.1;
 
 /// Groups sweep rows by (M, r_min), in order of first appearance.
 pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
@@ -213,6 +221,13 @@ pub fn cell_stats(rows: &[EpisodeSummary]) -> Vec<CellStats> {
                     .filter(|r| r.scenario.blocker_collisions.is_some_and(|c| c > 0))
                     .count(),
                 stopped_mean_s: mean(&stopped),
+                goal_reached: g
+                    .iter()
+                    .filter(|r| {
+                        !r.episode_skipped
+                            && r.scenario.final_error_m.is_none_or(|e| e <= GOAL_REACHED_M)
+                    })
+                    .count(),
             }
         })
         .collect()

@@ -280,6 +280,10 @@ pub struct ScenarioSummary {
     /// How far the reference was behind the plan at the end (s).
     #[serde(default)]
     pub reference_delay_s: Option<f64>,
+    /// Distance from the robot's final position to the goal at the deadline K·Δt (m): a
+    /// robot the safety layer held up may not have arrived.
+    #[serde(default)]
+    pub final_error_m: Option<f64>,
     /// This episode's robot, as drawn (`None` without a `[disturbance]`).
     #[serde(default)]
     pub disturbance: Option<crate::sim::disturbance::DrawnDisturbance>,
@@ -478,6 +482,7 @@ impl EpisodeSummary {
         sc.stopped_s = Some(e.stopped_s);
         sc.safety_interventions = Some(e.safety_interventions);
         sc.reference_delay_s = Some(e.reference_delay_s);
+        sc.final_error_m = Some(e.final_error_m);
         sc.disturbance = e.disturbance;
         self.recording = recording.map(|p| p.display().to_string());
         self.timings.episode_ms = episode_ms;

@@ -436,7 +436,12 @@ impl<'w, R> EpisodeRunner<'w, R> {
     /// the physics step and the contacts after it.
     fn move_robot(&mut self, n: usize, m: &Measured, observer: &mut dyn EpisodeObserver<R>) {
         let (t, q, v, dt) = (m.t, m.q_est, m.v, self.clock.dt);
-        let f_cmd = if self.plan.is_blended() {
+        let f_cmd = if self.scenario.safety.holding() {
+            // Stopped by the safety layer: hold where the robot is, rather than let the
+            // position loop creep it onto the frozen reference point (which may be the unsafe
+            // one).
+            self.tracker.force(q, Vec2::zeros(), q, v)
+        } else if self.plan.is_blended() {
             let a_ref = self.plan.reference.acceleration(m.tau);
             let a_ref = if m.scale == 1.0 {
                 a_ref

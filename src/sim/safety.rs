@@ -118,6 +118,12 @@ impl SafetyLayer {
         self.enabled
     }
 
+    /// True while the layer holds the robot: braking with the reference's clock stopped. The
+    /// tracker then holds the robot where it is.
+    pub fn holding(&self) -> bool {
+        self.braking && self.scale == 0.0
+    }
+
     /// The threat of an intervention that began at the last update (once).
     pub fn take_intervention(&mut self) -> Option<Threat> {
         self.began.take()
