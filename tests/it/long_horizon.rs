@@ -107,7 +107,8 @@ proptest! {
     }
 }
 
-/// SIGINT during a long plan (`--json --png`, K = 300, several seconds): once its progress
+/// SIGINT during a long plan (`--json --png`, K = 1000: several seconds even in release, where
+/// K = 300 now plans in under one and would finish before its progress shows): once its progress
 /// shows (after one second), the signal stops it with exit code 130 and the message, nothing
 /// on stdout and no figure.
 #[cfg(unix)]
@@ -119,7 +120,7 @@ fn sigint_stops_a_long_plan_and_writes_nothing() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_irsbot"))
         .args([
             "plan",
-            "benches/worlds/paper-k300.toml",
+            "benches/worlds/paper-k1000.toml",
             "--json",
             "--progress",
             "lines",
