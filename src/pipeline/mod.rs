@@ -489,10 +489,9 @@ pub fn run(world: &World, opts: &Options) -> Result<Run, PipelineError> {
     })
 }
 
-/// The default recording path of an episode, `recordings/<world>-M<M>-r<rmin>-s<seed>.mcap`,
-/// with the world's name reduced to `[A-Za-z0-9_-]`.
-pub fn default_recording_path(world: &World, seed: u64) -> PathBuf {
-    let name: String = world
+/// The world's name reduced to `[A-Za-z0-9_-]`: what its output files are named after.
+pub fn file_stem(world: &World) -> String {
+    world
         .name
         .chars()
         .map(|c| {
@@ -502,10 +501,15 @@ pub fn default_recording_path(world: &World, seed: u64) -> PathBuf {
                 '_'
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The default recording path of an episode, `recordings/<world>-M<M>-r<rmin>-s<seed>.mcap`,
+/// with the world's name reduced to `[A-Za-z0-9_-]`.
+pub fn default_recording_path(world: &World, seed: u64) -> PathBuf {
     PathBuf::from("recordings").join(format!(
         "{}-M{}-r{}-s{}.mcap",
-        name,
+        file_stem(world),
         world.irs.elements,
         world.mission.rate_min_gbps(),
         seed

@@ -212,16 +212,4 @@ pub fn falsify(
 }
 
 /// The world's name reduced to `[A-Za-z0-9_-]` (as recordings are named).
-pub fn file_stem(world: &World) -> String {
-    world
-        .name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
+pub use crate::pipeline::file_stem;
