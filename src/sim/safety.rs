@@ -34,6 +34,10 @@ pub const STOPPED_SPEED_MPS: f64 = 0.05;
 /// budget), where a disturbed robot's overshoot touches it.
 pub const WALL_CLEARANCE_M: f64 = 0.05;
 
+/// How much deeper than the path's first point a later point must reach into the wall band or
+/// an obstacle to count as going deeper (m): round-off along a path parallel to a wall.
+const STATIC_DEPTH_TOL_M: f64 = 1e-9;
+
 /// Step of the samples of the plan's path ahead (s of reference time).
 const PATH_SAMPLE_S: f64 = 0.1;
 
@@ -248,22 +252,10 @@ impl SafetyLayer {
         } = self.settings;
         let stop_m = u * tr + u * u / (2.0 * a);
         self.sample_path(tau, stop_m, reference);
-        let r = self.radius_m;
-        // Statics: the plan's path ahead up to the stopping distance (the tracker converges to
-        // it; the obstacles and walls are known exactly).
-        for &(_, p) in &self.path {
-            let rw = r + WALL_CLEARANCE_M;
-            if p.x < rw || p.y < rw || p.x > self.room_m[0] - rw || p.y > self.room_m[1] - rw {
-                return Some(Threat::Wall);
-            }
-            if self
-                .obstacles
-                .iter()
-                .any(|o| !o.clears_disc(p, r) && o.signed_distance(p) < r)
-            {
-                return Some(Threat::Obstacle);
-            }
+        if let Some(t) = self.static_threat() {
+            return Some(t);
         }
+        let r = self.radius_m;
         let q_now = self.path_point(0.0) + offset;
         let t_stop = tr + u / a;
         let poses = blockers.poses();
@@ -305,6 +297,46 @@ impl SafetyLayer {
                         gap_m: now,
                     });
                 }
+            }
+        }
+        None
+    }
+
+    /// The statics on the sampled path ahead (the tracker converges to it; the obstacles and
+    /// walls are known exactly): a point where the disc comes within [`WALL_CLEARANCE_M`] of a
+    /// wall, or overlaps an obstacle, *deeper than the path's first point*. A reference that
+    /// starts inside that band (a re-solve starts where the disturbed robot is, and it may
+    /// have overshot toward the wall) may leave it or run along it, but not go deeper: with
+    /// the first point clear this is the plain test, and without the exception the layer held
+    /// such a robot for good (a deadlock in 15 of 100 replanned factory episodes, stopped
+    /// under the AP, 21.9 m from the goal).
+    fn static_threat(&self) -> Option<Threat> {
+        let r = self.radius_m;
+        let rw = r + WALL_CLEARANCE_M;
+        let [w, d] = self.room_m;
+        let wall_depth = |p: Vec2| {
+            (rw - p.x)
+                .max(rw - p.y)
+                .max(p.x - (w - rw))
+                .max(p.y - (d - rw))
+        };
+        let overlap = |p: Vec2| {
+            self.obstacles
+                .iter()
+                .filter(|o| !o.clears_disc(p, r))
+                .map(|o| r - o.signed_distance(p))
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let first = self.path.first()?.1;
+        // Depths at the first point, 0 when clear: deeper than that is a threat.
+        let (wall0, obst0) = (wall_depth(first).max(0.0), overlap(first).max(0.0));
+        let deeper = |x: f64, x0: f64| x > 0.0 && (x0 == 0.0 || x > x0 + STATIC_DEPTH_TOL_M);
+        for &(_, p) in &self.path {
+            if deeper(wall_depth(p), wall0) {
+                return Some(Threat::Wall);
+            }
+            if deeper(overlap(p), obst0) {
+                return Some(Threat::Obstacle);
             }
         }
         None

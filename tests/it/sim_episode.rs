@@ -145,6 +145,48 @@ fn the_safety_layer_stops_a_straight_line_short_of_an_obstacle() {
     assert!(ep.stopped_s > 5.0, "stopped {} s", ep.stopped_s);
 }
 
+/// The layer's wall band is r + `WALL_CLEARANCE_M` = 0.25 + 0.05 = 0.30 m from a wall
+/// (`sim::safety`). A reference that starts inside it (a re-solve starts where the disturbed
+/// robot is) may leave the band or run along it, but not go deeper: before this rule the
+/// layer held such a robot for the rest of the episode.
+#[test]
+fn the_safety_layer_lets_a_robot_leave_the_wall_band_but_not_go_deeper() {
+    // Away from the wall at about 1 m/s: 0.02 m into the band at the start, clear after 2 cm.
+    let away = line(Vec2::new(5.0, 0.28), Vec2::new(5.0, 6.3), 6);
+    let ep = run(&paper_for(&away), &away);
+    assert_eq!(ep.collision_count(), 0, "{:?}", ep.collisions);
+    assert_eq!(ep.stopped_s, 0.0);
+    assert!(
+        ep.final_error_m < 0.05,
+        "final error {} m",
+        ep.final_error_m
+    );
+    // Along the wall at the same depth: not deeper, so it runs.
+    let along = line(Vec2::new(5.0, 0.28), Vec2::new(11.0, 0.28), 6);
+    let ep = run(&paper_for(&along), &along);
+    assert_eq!(ep.collision_count(), 0, "{:?}", ep.collisions);
+    assert_eq!(ep.stopped_s, 0.0);
+    assert!(
+        ep.final_error_m < 0.05,
+        "final error {} m",
+        ep.final_error_m
+    );
+    // Toward the wall, from 0.29 m to 0.26 m: every point ahead is deeper, so the layer holds
+    // the robot where it starts, and it never touches the wall.
+    let deeper = line(Vec2::new(5.0, 0.29), Vec2::new(11.0, 0.26), 6);
+    let ep = run(&paper_for(&deeper), &deeper);
+    assert_eq!(ep.wall_collisions, 0, "{:?}", ep.collisions);
+    // It is held at the start (the reference there is at rest, so `stopped_s`, which counts
+    // a stopped reference that should move, stays 0): the whole episode is delay.
+    assert!(ep.safety_interventions >= 1);
+    assert!(
+        ep.reference_delay_s > 5.9,
+        "delay {} s",
+        ep.reference_delay_s
+    );
+    assert!(ep.final_error_m > 5.9, "final error {} m", ep.final_error_m);
+}
+
 #[test]
 fn same_seed_same_episode_bit_for_bit() {
     let wps = line(Vec2::new(20.0, 14.0), Vec2::new(30.0, 16.0), 10);
