@@ -291,6 +291,12 @@ impl Chance {
     /// The empirical tail ([`ChanceTail::Empirical`]): of `episodes` episodes, each block's
     /// draw picked uniformly from the pool (ChaCha8 seeded with `seed`, in episode and block
     /// order), how many have Σ_b S_b ≥ `threshold` (the samples' Σ ω·r_min).
+    ///
+    /// With a pool of 2^j draws (the planner's 1 024) every pick takes exactly one 32-bit word
+    /// of the stream (rand's `random_range` over a power-of-two range never rejects), so
+    /// episode e's picks are words e·B .. (e + 1)·B of it (B blocks): chunks of episodes then
+    /// run in parallel, each from its word position, with the same picks and sums as the
+    /// serial loop ([`empirical_successes_serial`], which other pool sizes take).
     pub fn empirical_successes(
         &self,
         samples: &[(usize, f64, &SnrModel, f64, f64)],
@@ -298,17 +304,56 @@ impl Chance {
         episodes: usize,
         seed: u64,
     ) -> usize {
-        use rand::{RngExt, SeedableRng};
+        use rayon::prelude::*;
         let sums = self.block_sums(samples);
         let nd = self.factors.len();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        (0..episodes)
-            .filter(|_| {
-                let a: f64 = sums.iter().map(|sb| sb[rng.random_range(0..nd)]).sum();
-                a >= threshold
+        if !nd.is_power_of_two() || u32::try_from(nd).is_err() || sums.is_empty() {
+            return empirical_successes_serial(&sums, threshold, episodes, seed);
+        }
+        let words_per_episode = sums.len() as u128;
+        let chunks: Vec<(usize, usize)> = (0..episodes)
+            .step_by(EMPIRICAL_CHUNK)
+            .map(|e0| (e0, (e0 + EMPIRICAL_CHUNK).min(episodes)))
+            .collect();
+        chunks
+            .par_iter()
+            .map(|&(e0, e1)| {
+                use rand::{RngExt, SeedableRng};
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                rng.set_word_pos(e0 as u128 * words_per_episode);
+                (e0..e1)
+                    .filter(|_| {
+                        let a: f64 = sums.iter().map(|sb| sb[rng.random_range(0..nd)]).sum();
+                        a >= threshold
+                    })
+                    .count()
             })
-            .count()
+            .sum()
     }
+}
+
+/// Episodes of one parallel chunk of [`Chance::empirical_successes`].
+const EMPIRICAL_CHUNK: usize = 2_000;
+
+/// [`Chance::empirical_successes`] on the block sums `sums`, one episode after the other from
+/// one generator: the definition, for any pool size.
+pub fn empirical_successes_serial(
+    sums: &[Vec<f64>],
+    threshold: f64,
+    episodes: usize,
+    seed: u64,
+) -> usize {
+    use rand::{RngExt, SeedableRng};
+    let Some(nd) = sums.first().map(Vec::len) else {
+        return if 0.0 >= threshold { episodes } else { 0 };
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..episodes)
+        .filter(|_| {
+            let a: f64 = sums.iter().map(|sb| sb[rng.random_range(0..nd)]).sum();
+            a >= threshold
+        })
+        .count()
 }
 
 /// One fading block's moments and their gradients ([`Chance::block_terms`]).

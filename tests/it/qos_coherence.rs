@@ -240,3 +240,48 @@ fn both_tails_plan_and_verify() {
         assert!(p >= floor, "{}: P′ {p} < {floor}", tail.name());
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(12))]
+    /// The empirical tail's count in parallel chunks, each from its word position of the
+    /// ChaCha8 stream (pools of 2^j draws), is the serial loop's count exactly, for any number
+    /// of episodes and blocks, and for thresholds across the distribution; other pool sizes
+    /// take the serial loop itself.
+    #[test]
+    fn the_parallel_empirical_tail_is_the_serial_one(
+        log2_draws in 1u32..11,
+        odd_pool in proptest::bool::ANY,
+        blocks in 1usize..40,
+        episodes in 0usize..6_500,
+        quantile in 0.01f64..0.99,
+        seed in 0u64..1_000,
+    ) {
+        use irsbot::internals::plan::chance::{empirical_successes_serial, Chance};
+        use irsbot::internals::plan::sco::link_distances;
+        let w = paper_with_coherence(1.0);
+        let problem = Problem::from_world(&w);
+        let promise = Promise::los_aware_for(&problem);
+        let draws = (1usize << log2_draws) + usize::from(odd_pool);
+        let ch = Chance::new(0.95, problem.env.m, problem.env.n, draws, seed);
+        // Two samples per block along the start–goal line.
+        let (a, b) = (w.robot.start_m, w.robot.goal_m);
+        let pts: Vec<_> = (0..2 * blocks)
+            .map(|i| a + (b - a) * (i as f64 / (2 * blocks) as f64))
+            .collect();
+        let terms: Vec<_> = pts
+            .iter()
+            .enumerate()
+            .map(|(i, &q)| {
+                let (di, da) = link_distances(&problem, q);
+                (i / 2, 0.5, promise.model_at(&problem, q), di, da)
+            })
+            .collect();
+        let sums = ch.block_sums(&terms);
+        // A threshold at the `quantile` of the sum of the blocks' means ± spread.
+        let (mean, sigma) = ch.moments(&terms);
+        let threshold = mean + (quantile - 0.5) * 6.0 * sigma;
+        let par = ch.empirical_successes(&terms, threshold, episodes, seed ^ 0x5eed);
+        let ser = empirical_successes_serial(&sums, threshold, episodes, seed ^ 0x5eed);
+        proptest::prop_assert_eq!(par, ser);
+    }
+}
