@@ -2,7 +2,7 @@
 //! constraint in P4, re-solved while its time integral falls short, then verified.
 
 use super::estimate::mean_rate_like_promise_bps;
-use super::verify::{verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES};
+use super::verify::{verify_chance, verify_subsamples, VERIFY_SEED};
 use super::{QosOptions, QosPlan};
 use crate::geometry::Vec2;
 use crate::plan::chance::{Chance, ChanceTail, EMPIRICAL_EPISODES, EMPIRICAL_SEED};
@@ -82,13 +82,14 @@ pub(super) fn plan_chance_constrained(
         plan_out.message = format!(
             "{} (QoS {}: chance constraint at P' = {planned_for:.4} after {rounds} re-solve(s) \
              for the time integral ({stop}), {} tail; {} of {} independent episodes at the \
-             planned path, {VERIFY_SUBSAMPLES} points per slot, met r_min, 95% \
+             planned path, {} points per slot, met r_min, 95% \
              Clopper-Pearson lower bound {:.4}{refused})",
             plan_out.message,
             q.name(),
             opts.chance_tail.name(),
             v.successes,
             v.trials,
+            verify_subsamples(problem.mission.slot_s),
             v.lower_bound
         );
     }
@@ -197,7 +198,7 @@ pub fn raise_for_time_integral(
 }
 
 /// The z-score of the time average A of the rate along `waypoints` (the nodes of
-/// [`crate::plan::promise::integration_nodes`], [`VERIFY_SUBSAMPLES`] per slot, in the
+/// [`crate::plan::promise::integration_nodes`], [`verify_subsamples`] per slot, in the
 /// simulation's fading blocks) over the planner's pool, by `tail`:
 /// [`ChanceTail::Normal`] (E A − r_min)/σ_A, ±∞ where σ_A = 0; [`ChanceTail::Empirical`]
 /// Φ⁻¹ of the fraction of [`EMPIRICAL_EPISODES`] pool episodes meeting r_min (+∞ when all
@@ -213,7 +214,7 @@ fn integral_z_score(
     let nodes = crate::plan::promise::integration_nodes(
         &problem.env,
         waypoints,
-        VERIFY_SUBSAMPLES,
+        verify_subsamples(problem.mission.slot_s),
         promise.blend.as_ref(),
         problem.fading_blocks(),
     );

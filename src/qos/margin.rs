@@ -10,7 +10,7 @@
 
 use super::chance::plan_chance_constrained;
 use super::estimate::{mean_rate_integral_with_pool, success_fraction};
-use super::verify::{verified_confidence, verify_chance, VERIFY_SEED, VERIFY_SUBSAMPLES};
+use super::verify::{verified_confidence, verify_chance, verify_subsamples, VERIFY_SEED};
 use super::{QosMode, QosOptions, QosPlan};
 use crate::plan::{plan, Plan, PlanOptions, PlanStatus, Problem, Promise};
 use crate::radio::{fading_pool, FadingStats};
@@ -78,11 +78,12 @@ fn verify_margin_plan(
     );
     qp.plan.message = format!(
         "{} (verified: {} of {} independent episodes along the driven path, \
-         {VERIFY_SUBSAMPLES} points per slot, met r_min, 95% Clopper-Pearson lower bound {:.4} \
+         {} points per slot, met r_min, 95% Clopper-Pearson lower bound {:.4} \
          {} P = {p}; margin tuned to a pool estimate ≥ {planned_for:.4}{})",
         qp.plan.message,
         v.successes,
         v.trials,
+        verify_subsamples(problem.mission.slot_s),
         v.lower_bound,
         if v.lower_bound >= p { "≥" } else { "<" },
         refused.map(|e| format!("; {e}")).unwrap_or_default()

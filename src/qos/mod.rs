@@ -48,8 +48,9 @@ pub use chance::{raise_for_time_integral, INTEGRAL_ROUNDS};
 pub use estimate::{mean_rate_like_promise_bps, success_fraction, ESTIMATE_SUBSAMPLES};
 pub use margin::plan_with_qos;
 pub use verify::{
-    check_certifiable, planning_confidence, verified_confidence, verify_chance, ChanceVerification,
-    Uncertifiable, BOUND_LEVEL, VERIFY_POWER, VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS,
+    check_certifiable, planning_confidence, verified_confidence, verify_chance, verify_subsamples,
+    ChanceVerification, Uncertifiable, BOUND_LEVEL, VERIFY_POWER, VERIFY_SEED, VERIFY_SUBSAMPLES,
+    VERIFY_TRIALS,
 };
 
 /// Which promise the final plan must keep.

@@ -190,18 +190,30 @@ impl Confidence {
     }
 }
 
-/// Sub-intervals per slot at which [`verify_chance`] integrates the rate along the planned
-/// path (the promise's reference), every LOS class change located
+/// Sub-intervals per *second* of slot at which [`verify_chance`] integrates the rate along
+/// the planned path (the promise's reference), every LOS class change located
 /// ([`crate::plan::promise::integration_nodes`]): the time average the simulation measures
 /// (DESIGN §7), not the promise's own samples, between which a plan can dip into a shadow
-/// unseen.
+/// unseen. Per slot it is [`verify_subsamples`]: 16 for the shipped worlds' 1 s slots.
 pub const VERIFY_SUBSAMPLES: usize = 16;
+
+/// Sub-intervals per slot of [`verify_chance`] and of the time-integral check for slots of
+/// `slot_s` seconds: [`VERIFY_SUBSAMPLES`] per second of slot, rounded up, between 1 and
+/// [`VERIFY_SUBSAMPLES`] (16 at 1 s and longer, 5 at 0.3 s, 2 at 0.1 s, 1 at 0.01 s). The
+/// nodes keep at least the spacing in time (so along the path) of the 1 s slots, as the
+/// promise's own sub-samples do ([`crate::plan::promise::los_aware_subsamples`]); 16 per
+/// slot whatever its length put 160 nodes in each second of a K = 300 plan, 8 in every
+/// 3 cm of a K = 3 000 one.
+pub fn verify_subsamples(slot_s: f64) -> usize {
+    let per_second = VERIFY_SUBSAMPLES as f64;
+    ((per_second * slot_s).ceil() as usize).clamp(1, VERIFY_SUBSAMPLES)
+}
 
 /// `trials` episodes at the planned path, each fading block's fading a fresh draw (seeded
 /// with `seed`, independent of the planner's pool; the blocks of `radio.coherence_s` the
 /// simulation draws, [`Problem::fading_blocks`]): the time average of the rate along the path
 /// the promise samples (its reference), on the nodes of
-/// [`crate::plan::promise::integration_nodes`] with [`VERIFY_SUBSAMPLES`] sub-intervals per
+/// [`crate::plan::promise::integration_nodes`] with [`verify_subsamples`] sub-intervals per
 /// slot, all points of a block sharing its draw, against r_min. The draws are made in trial order from
 /// one generator; the trials are then evaluated in parallel (deterministic).
 pub fn verify_chance(
@@ -216,7 +228,7 @@ pub fn verify_chance(
     let nodes = crate::plan::promise::integration_nodes(
         env,
         waypoints,
-        VERIFY_SUBSAMPLES,
+        verify_subsamples(problem.mission.slot_s),
         promise.blend.as_ref(),
         problem.fading_blocks(),
     );
@@ -269,5 +281,17 @@ pub fn verify_chance(
         lower_bound: clopper_pearson_lower_bound(successes, trials, BOUND_LEVEL),
         lower_bound_wilson: wilson_lower_bound(successes, trials, BOUND_LEVEL),
         planned_for,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::verify_subsamples;
+
+    #[test]
+    fn verification_nodes_are_sixteen_per_second_of_slot_rounded_up_between_one_and_sixteen() {
+        for (slot_s, s) in [(1.0, 16), (2.0, 16), (0.5, 8), (0.3, 5), (0.1, 2), (0.01, 1)] {
+            assert_eq!(verify_subsamples(slot_s), s, "slot {slot_s} s");
+        }
     }
 }
