@@ -114,28 +114,61 @@ impl Chance {
         )
     }
 
-    /// Per draw, the rate of `model` at distances (d_i, d_a) and its partial derivatives
-    /// (∂R/∂d_i, ∂R/∂d_a), appended to `out`.
-    fn rates(&self, model: &SnrModel, d_i: f64, d_a: f64, out: &mut Vec<[f64; 3]>) {
+    /// The three terms of `model`'s SNR at distances (d_i, d_a) before the fading factors:
+    /// (a·d_i^−ν, b·√(d_i^−ν·d_a^−μ), c·d_a^−μ).
+    fn terms(model: &SnrModel, d_i: f64, d_a: f64) -> (f64, f64, f64) {
         let gi = d_i.powf(-model.nu);
         let ga = d_a.powf(-model.mu);
         let cross = (gi * ga).sqrt();
-        let (ta, tb, tc) = (model.a * gi, model.b * cross, model.c * ga);
+        (model.a * gi, model.b * cross, model.c * ga)
+    }
+
+    /// Per draw d of the pool, in order, `f(d, R_d)` with R_d the rate of `model` at distances
+    /// (d_i, d_a) under draw d: B/ln 2 · ln(1 + s·(f₀·t_a + f₁·t_b + f₂·t_c)).
+    fn for_each_rate(&self, model: &SnrModel, d_i: f64, d_a: f64, mut f: impl FnMut(usize, f64)) {
+        let (ta, tb, tc) = Self::terms(model, d_i, d_a);
+        let k = model.bandwidth_hz / std::f64::consts::LN_2;
+        let s = model.snr_scale;
+        for (d, x) in self.factors.iter().enumerate() {
+            f(d, k * (s * (x[0] * ta + x[1] * tb + x[2] * tc)).ln_1p());
+        }
+    }
+
+    /// Per draw d of the pool, in order, `f(d, ∂R_d/∂d_i, ∂R_d/∂d_a)` at distances (d_i, d_a):
+    /// the derivatives of [`Chance::for_each_rate`]'s rates, without the logarithm.
+    fn for_each_rate_gradient(
+        &self,
+        model: &SnrModel,
+        d_i: f64,
+        d_a: f64,
+        mut f: impl FnMut(usize, f64, f64),
+    ) {
+        let (ta, tb, tc) = Self::terms(model, d_i, d_a);
         // ∂/∂d_i of each term: −ν·a·gi/d_i, −½ν·b·cross/d_i, 0; ∂/∂d_a: 0, −½μ·b·cross/d_a,
         // −μ·c·ga/d_a.
         let (dai, dbi) = (-model.nu * ta / d_i, -0.5 * model.nu * tb / d_i);
         let (dba, dca) = (-0.5 * model.mu * tb / d_a, -model.mu * tc / d_a);
         let k = model.bandwidth_hz / std::f64::consts::LN_2;
         let s = model.snr_scale;
-        for f in &self.factors {
-            let snr = s * (f[0] * ta + f[1] * tb + f[2] * tc);
+        for (d, x) in self.factors.iter().enumerate() {
+            let snr = s * (x[0] * ta + x[1] * tb + x[2] * tc);
             let inv = k * s / (1.0 + snr);
-            out.push([
-                k * snr.ln_1p(),
-                inv * (f[0] * dai + f[1] * dbi),
-                inv * (f[1] * dba + f[2] * dca),
-            ]);
+            f(
+                d,
+                inv * (x[0] * dai + x[1] * dbi),
+                inv * (x[1] * dba + x[2] * dca),
+            );
         }
+    }
+
+    /// Per draw, the block sum S_b = Σ_{i∈b} ω_i R_i(f) of the samples `block`, each draw's
+    /// terms added in sample order (from −0.0, as `Iterator::sum` does).
+    fn draw_sums(&self, block: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<f64> {
+        let mut sb = vec![-0.0; self.factors.len()];
+        for &(_, w, m, di, da) in block {
+            self.for_each_rate(m, di, da, |d, r| sb[d] += w * r);
+        }
+        sb
     }
 
     /// (Σ_b E S_b, √(Σ_b Var S_b)) of samples (block, weight ω, model, d_i, d_a) sorted by
@@ -144,25 +177,11 @@ impl Chance {
     /// gradient. Blocks are independent and run in parallel; their sums are taken in order.
     pub fn moments(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> (f64, f64) {
         use rayon::prelude::*;
-        let nd = self.factors.len();
-        let inv_n = 1.0 / nd as f64;
-        let ranges = block_ranges(samples);
-        let per_block: Vec<(f64, f64)> = ranges
+        let inv_n = 1.0 / self.factors.len() as f64;
+        let per_block: Vec<(f64, f64)> = block_ranges(samples)
             .par_iter()
             .map(|&(i, j)| {
-                let per: Vec<Vec<f64>> = samples[i..j]
-                    .iter()
-                    .map(|&(_, _, m, di, da)| self.rate_values(m, di, da))
-                    .collect();
-                let sb: Vec<f64> = (0..nd)
-                    .map(|d| {
-                        samples[i..j]
-                            .iter()
-                            .zip(&per)
-                            .map(|(s, v)| s.1 * v[d])
-                            .sum()
-                    })
-                    .collect();
+                let sb = self.draw_sums(&samples[i..j]);
                 let mean = sb.iter().sum::<f64>() * inv_n;
                 let var = sb.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() * inv_n;
                 (mean, var)
@@ -174,21 +193,6 @@ impl Chance {
             sum_var += v;
         }
         (sum_mean, sum_var.sqrt())
-    }
-
-    /// Per draw, the rate of `model` at distances (d_i, d_a): the first entry of
-    /// [`Chance::rates`], the same arithmetic, without the derivatives.
-    fn rate_values(&self, model: &SnrModel, d_i: f64, d_a: f64) -> Vec<f64> {
-        let gi = d_i.powf(-model.nu);
-        let ga = d_a.powf(-model.mu);
-        let cross = (gi * ga).sqrt();
-        let (ta, tb, tc) = (model.a * gi, model.b * cross, model.c * ga);
-        let k = model.bandwidth_hz / std::f64::consts::LN_2;
-        let s = model.snr_scale;
-        self.factors
-            .iter()
-            .map(|f| k * (s * (f[0] * ta + f[1] * tb + f[2] * tc)).ln_1p())
-            .collect()
     }
 
     /// G = Σ_b E S_b − z·√(Σ_b Var S_b) and its gradient in each sample's (d_i, d_a), for
@@ -228,35 +232,24 @@ impl Chance {
     /// One fading block's share of [`Chance::evaluate`]: E S_b, Var S_b and, per sample of
     /// the block, ∂E S_b/∂(d_i, d_a) and ∂Var S_b/∂(d_i, d_a).
     fn block_terms(&self, block: &[(usize, f64, &SnrModel, f64, f64)]) -> BlockTerms {
-        let nd = self.factors.len();
-        let inv_n = 1.0 / nd as f64;
-        let per: Vec<Vec<[f64; 3]>> = block
-            .iter()
-            .map(|&(_, _, m, di, da)| {
-                let mut v = Vec::with_capacity(nd);
-                self.rates(m, di, da, &mut v);
-                v
-            })
-            .collect();
-        // S_b per draw.
-        let sb: Vec<f64> = (0..nd)
-            .map(|d| block.iter().zip(&per).map(|(s, v)| s.1 * v[d][0]).sum())
-            .collect();
+        let inv_n = 1.0 / self.factors.len() as f64;
+        // S_b per draw; then, per sample, the derivatives (two passes: no per-sample table of
+        // the pool's rates, 24 bytes a draw and a sample).
+        let sb = self.draw_sums(block);
         let mean = sb.iter().sum::<f64>() * inv_n;
         let var = sb.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() * inv_n;
         let mut g_mean = Vec::with_capacity(block.len());
         let mut g_var = Vec::with_capacity(block.len());
-        for (s, v) in block.iter().zip(&per) {
-            let w = s.1;
+        for &(_, w, m, di, da) in block {
             let mut gm = [0.0; 2];
             let mut gv = [0.0; 2];
-            for d in 0..nd {
+            self.for_each_rate_gradient(m, di, da, |d, r_i, r_a| {
                 let c = sb[d] - mean;
-                for t in 0..2 {
-                    gm[t] += w * v[d][1 + t];
-                    gv[t] += 2.0 * c * w * v[d][1 + t];
+                for (t, r) in [r_i, r_a].into_iter().enumerate() {
+                    gm[t] += w * r;
+                    gv[t] += 2.0 * c * w * r;
                 }
-            }
+            });
             g_mean.push([gm[0] * inv_n, gm[1] * inv_n]);
             g_var.push([gv[0] * inv_n, gv[1] * inv_n]);
         }
@@ -279,9 +272,7 @@ impl Chance {
             .map(|&(i, j)| {
                 let mut sb = vec![0.0; nd];
                 for &(_, w, m, di, da) in &samples[i..j] {
-                    for (acc, r) in sb.iter_mut().zip(self.rate_values(m, di, da)) {
-                        *acc += w * r;
-                    }
+                    self.for_each_rate(m, di, da, |d, r| sb[d] += w * r);
                 }
                 sb
             })

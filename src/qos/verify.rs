@@ -290,7 +290,14 @@ mod tests {
 
     #[test]
     fn verification_nodes_are_sixteen_per_second_of_slot_rounded_up_between_one_and_sixteen() {
-        for (slot_s, s) in [(1.0, 16), (2.0, 16), (0.5, 8), (0.3, 5), (0.1, 2), (0.01, 1)] {
+        for (slot_s, s) in [
+            (1.0, 16),
+            (2.0, 16),
+            (0.5, 8),
+            (0.3, 5),
+            (0.1, 2),
+            (0.01, 1),
+        ] {
             assert_eq!(verify_subsamples(slot_s), s, "slot {slot_s} s");
         }
     }
