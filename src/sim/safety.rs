@@ -331,7 +331,8 @@ impl SafetyLayer {
         // Depths at the first point, 0 when clear: deeper than that is a threat.
         let (wall0, obst0) = (wall_depth(first).max(0.0), overlap(first).max(0.0));
         let deeper = |x: f64, x0: f64| x > 0.0 && (x0 == 0.0 || x > x0 + STATIC_DEPTH_TOL_M);
-        for &(_, p) in &self.path {
+        // The first point is not deeper than itself.
+        for &(_, p) in self.path.iter().skip(1) {
             if deeper(wall_depth(p), wall0) {
                 return Some(Threat::Wall);
             }
