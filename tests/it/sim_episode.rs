@@ -151,26 +151,19 @@ fn the_safety_layer_stops_a_straight_line_short_of_an_obstacle() {
 /// layer held such a robot for the rest of the episode.
 #[test]
 fn the_safety_layer_lets_a_robot_leave_the_wall_band_but_not_go_deeper() {
-    // Away from the wall at about 1 m/s: 0.02 m into the band at the start, clear after 2 cm.
-    let away = line(Vec2::new(5.0, 0.28), Vec2::new(5.0, 6.3), 6);
-    let ep = run(&paper_for(&away), &away);
-    assert_eq!(ep.collision_count(), 0, "{:?}", ep.collisions);
-    assert_eq!(ep.stopped_s, 0.0);
-    assert!(
-        ep.final_error_m < 0.05,
-        "final error {} m",
-        ep.final_error_m
-    );
-    // Along the wall at the same depth: not deeper, so it runs.
-    let along = line(Vec2::new(5.0, 0.28), Vec2::new(11.0, 0.28), 6);
-    let ep = run(&paper_for(&along), &along);
-    assert_eq!(ep.collision_count(), 0, "{:?}", ep.collisions);
-    assert_eq!(ep.stopped_s, 0.0);
-    assert!(
-        ep.final_error_m < 0.05,
-        "final error {} m",
-        ep.final_error_m
-    );
+    // Away from the wall at about 1 m/s (0.02 m into the band at the start, clear after
+    // 2 cm), and along it at the same depth (not deeper): both run undelayed.
+    for end in [Vec2::new(5.0, 6.3), Vec2::new(11.0, 0.28)] {
+        let wps = line(Vec2::new(5.0, 0.28), end, 6);
+        let ep = run(&paper_for(&wps), &wps);
+        assert_eq!(ep.collision_count(), 0, "to {end:?}: {:?}", ep.collisions);
+        assert_eq!(ep.stopped_s, 0.0, "to {end:?}");
+        assert!(
+            ep.final_error_m < 0.05,
+            "to {end:?}: final error {} m",
+            ep.final_error_m
+        );
+    }
     // Toward the wall, from 0.29 m to 0.26 m: every point ahead is deeper, so the layer holds
     // the robot where it starts, and it never touches the wall.
     let deeper = line(Vec2::new(5.0, 0.29), Vec2::new(11.0, 0.26), 6);
