@@ -304,39 +304,46 @@ impl SafetyLayer {
 
     /// The statics on the sampled path ahead (the tracker converges to it; the obstacles and
     /// walls are known exactly): a point where the disc comes within [`WALL_CLEARANCE_M`] of a
-    /// wall, or overlaps an obstacle, *deeper than the path's first point*. A reference that
-    /// starts inside that band (a re-solve starts where the disturbed robot is, and it may
-    /// have overshot toward the wall) may leave it or run along it, but not go deeper: with
-    /// the first point clear this is the plain test, and without the exception the layer held
-    /// such a robot for good (a deadlock in 15 of 100 replanned factory episodes, stopped
-    /// under the AP, 21.9 m from the goal).
+    /// wall, or overlaps an obstacle, *deeper than the path's first point is into that same
+    /// wall's band or that same obstacle*. A reference that starts inside a band (a re-solve
+    /// starts where the disturbed robot is, and it may have overshot toward the wall) may leave
+    /// it or run along it, but not go deeper into it, nor into any other: with the first point
+    /// clear this is the plain test, and without the exception the layer held such a robot for
+    /// good (a deadlock in 15 of 100 replanned factory episodes, stopped under the AP, 21.9 m
+    /// from the goal). The points are the path's samples every [`PATH_SAMPLE_S`].
     fn static_threat(&self) -> Option<Threat> {
         let r = self.radius_m;
         let rw = r + WALL_CLEARANCE_M;
         let [w, d] = self.room_m;
-        let wall_depth = |p: Vec2| {
-            (rw - p.x)
-                .max(rw - p.y)
-                .max(p.x - (w - rw))
-                .max(p.y - (d - rw))
-        };
-        let overlap = |p: Vec2| {
-            self.obstacles
-                .iter()
-                .filter(|o| !o.clears_disc(p, r))
-                .map(|o| r - o.signed_distance(p))
-                .fold(f64::NEG_INFINITY, f64::max)
+        // Into each wall's band (left, bottom, right, top): > 0 inside it.
+        let wall_depths = |p: Vec2| [rw - p.x, rw - p.y, p.x - (w - rw), p.y - (d - rw)];
+        // The disc's overlap with obstacle `o`: > 0 when it overlaps.
+        let overlap = |o: &EllipticCylinder, p: Vec2| {
+            if o.clears_disc(p, r) {
+                f64::NEG_INFINITY
+            } else {
+                r - o.signed_distance(p)
+            }
         };
         let first = self.path.first()?.1;
         // Depths at the first point, 0 when clear: deeper than that is a threat.
-        let (wall0, obst0) = (wall_depth(first).max(0.0), overlap(first).max(0.0));
+        let wall0 = wall_depths(first).map(|x| x.max(0.0));
         let deeper = |x: f64, x0: f64| x > 0.0 && (x0 == 0.0 || x > x0 + STATIC_DEPTH_TOL_M);
         // The first point is not deeper than itself.
         for &(_, p) in self.path.iter().skip(1) {
-            if deeper(wall_depth(p), wall0) {
+            if wall_depths(p)
+                .iter()
+                .zip(&wall0)
+                .any(|(&x, &x0)| deeper(x, x0))
+            {
                 return Some(Threat::Wall);
             }
-            if deeper(overlap(p), obst0) {
+            // The first point's overlap only where this point overlaps (rarely: an exact
+            // distance each).
+            if self.obstacles.iter().any(|o| {
+                let x = overlap(o, p);
+                x > 0.0 && deeper(x, overlap(o, first).max(0.0))
+            }) {
                 return Some(Threat::Obstacle);
             }
         }

@@ -180,6 +180,30 @@ fn the_safety_layer_lets_a_robot_leave_the_wall_band_but_not_go_deeper() {
     assert!(ep.final_error_m > 5.9, "final error {} m", ep.final_error_m);
 }
 
+/// The exception is per wall: a reference that starts 2 cm into the left wall's band may not
+/// go 2 cm into the bottom wall's band (it starts clear of that one). So a robot driving down
+/// along the left wall toward the bottom one stops where the same drive 3 cm further right
+/// (clear of every band) stops: the bottom band's rule alone decides both.
+#[test]
+fn the_wall_band_exception_is_per_wall() {
+    let stop_at = |x: f64| {
+        let wps = line(Vec2::new(x, 3.0), Vec2::new(x, 0.27), 3);
+        let ep = run(&paper_for(&wps), &wps);
+        assert_eq!(ep.collision_count(), 0, "x = {x}: {:?}", ep.collisions);
+        assert!(ep.safety_interventions >= 1, "x = {x}");
+        // Straight down: the distance to the goal is the height above y = 0.27.
+        ep.final_error_m
+    };
+    let (inside, clear) = (stop_at(0.28), stop_at(0.31));
+    // It stops above the bottom band (y = 0.30), the same height from either start; a rule
+    // taken over all walls together let the first one stop 2 cm lower.
+    assert!(clear > 0.03, "stopped {clear} m above the goal");
+    assert!(
+        (inside - clear).abs() < 1e-3,
+        "from inside the left band {inside} m, clear {clear} m"
+    );
+}
+
 #[test]
 fn same_seed_same_episode_bit_for_bit() {
     let wps = line(Vec2::new(20.0, 14.0), Vec2::new(30.0, 16.0), 10);
