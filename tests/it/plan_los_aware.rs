@@ -256,15 +256,16 @@ fn the_chance_constrained_plan_verifies_on_independent_draws() {
     assert!(v.lower_bound >= 0.95, "{v:?}");
     assert!(qp.qos_held());
     assert!(qp.plan.energy_j > plain.energy_j);
-    // The chance model on the time integral (64 points per slot, the planner's pool) meets
-    // the z-score of the verification's P′ = verified_confidence(0.95): the sampled
-    // constraint alone falls short of it here, so P′ was raised and the plan re-solved.
+    // The chance model on the time integral (the verification's nodes, 16 per 1 s slot, on
+    // the planner's pool) meets the z-score of the verification's P′ =
+    // verified_confidence(0.95): the sampled constraint alone falls short of it here, so P′
+    // was raised and the plan re-solved.
     let target =
         irsbot::internals::qos::verified_confidence(0.95, 1000).expect("1000 trials certify 0.95");
     let nodes = irsbot::internals::plan::promise::integration_nodes(
         &problem.env,
         &qp.plan.waypoints,
-        irsbot::internals::qos::VERIFY_SUBSAMPLES,
+        irsbot::internals::qos::verify_subsamples(problem.mission.slot_s),
         promise.blend.as_ref(),
         problem.fading_blocks(),
     );

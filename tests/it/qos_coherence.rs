@@ -7,7 +7,7 @@ use std::path::Path;
 
 use irsbot::internals::plan::promise::integration_nodes;
 use irsbot::internals::plan::{plan, PlanOptions, Problem, Promise};
-use irsbot::internals::qos::{plan_with_qos, QosOptions, VERIFY_SUBSAMPLES};
+use irsbot::internals::qos::{plan_with_qos, verify_subsamples, QosOptions};
 use irsbot::internals::sim::{run_episode, EpisodeOptions};
 use irsbot::internals::stats::{clopper_pearson_lower_bound, Confidence};
 use irsbot::internals::world::World;
@@ -37,7 +37,7 @@ fn integration_nodes_fall_in_the_coherence_blocks() {
         let promise = Promise::los_aware_for(&problem);
         let p = plan(&problem, promise, &PlanOptions::default());
         assert!(p.feasible(), "{}", p.message);
-        let s = VERIFY_SUBSAMPLES;
+        let s = verify_subsamples(problem.mission.slot_s);
         let nodes = integration_nodes(
             &problem.env,
             &p.waypoints,
@@ -242,7 +242,7 @@ fn both_tails_plan_and_verify() {
 }
 
 proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(12))]
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(32))]
     /// The empirical tail's count in parallel chunks, each from its word position of the
     /// ChaCha8 stream (pools of 2^j draws), is the serial loop's count exactly, for any number
     /// of episodes and blocks, and for thresholds across the distribution; other pool sizes
@@ -252,7 +252,9 @@ proptest::proptest! {
         log2_draws in 1u32..11,
         odd_pool in proptest::bool::ANY,
         blocks in 1usize..40,
-        episodes in 0usize..6_500,
+        // Mostly more than one chunk of 2 000 (the parallel path's word positions), a few within
+        // the first.
+        episodes in proptest::prop_oneof![1 => 0usize..2_000, 4 => 2_000usize..9_000],
         quantile in 0.01f64..0.99,
         seed in 0u64..1_000,
     ) {
