@@ -3,6 +3,7 @@
 //! and the pose estimate (`/robot/estimate`, `/tf` world→`robot_estimate`). A world without
 //! blockers records no blocker message, and one whose robot knows its pose exactly no estimate.
 use super::messages::*;
+use super::scene::cylinder_primitive;
 use super::*;
 use crate::geometry::EllipticCylinder;
 use crate::sim::safety::Threat;
@@ -77,17 +78,8 @@ fn outline(c: &EllipticCylinder, grow_m: f64) -> Vec<Vec2> {
 fn blocker_entity(t_s: f64, b: &BlockerSample<'_>, label: &str) -> SceneEntity {
     let c = cylinder_of(b);
     let mut e = entity(&format!("blocker-{}", b.index), t_s);
-    e.cylinders.push(CylinderPrimitive {
-        pose: pose_xyz_yaw(c.center.x, c.center.y, 0.5 * c.height_m, c.yaw_rad),
-        size: Some(Vector3 {
-            x: 2.0 * c.semi_axes[0],
-            y: 2.0 * c.semi_axes[1],
-            z: c.height_m,
-        }),
-        bottom_scale: 1.0,
-        top_scale: 1.0,
-        color: blocker_colour(b.kind, b.sensed),
-    });
+    e.cylinders
+        .push(cylinder_primitive(&c, blocker_colour(b.kind, b.sensed)));
     if b.sensed {
         e.lines.push(polyline(
             &outline(&c, 0.12),

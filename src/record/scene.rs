@@ -227,23 +227,33 @@ fn floor_entity([w, h]: [f64; 2]) -> SceneEntity {
     floor
 }
 
+/// An elliptic cylinder standing on the floor as a Foxglove cylinder (its footprint's axes as
+/// the size, its yaw), in `color`: the obstacles' and the blockers' primitive.
+pub(super) fn cylinder_primitive(
+    c: &crate::geometry::EllipticCylinder,
+    color: Option<Color>,
+) -> CylinderPrimitive {
+    CylinderPrimitive {
+        pose: pose_xyz_yaw(c.center.x, c.center.y, 0.5 * c.height_m, c.yaw_rad),
+        size: Some(Vector3 {
+            x: 2.0 * c.semi_axes[0],
+            y: 2.0 * c.semi_axes[1],
+            z: c.height_m,
+        }),
+        bottom_scale: 1.0,
+        top_scale: 1.0,
+        color,
+    }
+}
+
 /// One entity per obstacle: its elliptic cylinder, the physics polygon of the same index
 /// (closed), and its label O1, O2, ….
 fn obstacle_entities(world: &World, polygons: &[Vec<Vec2>]) -> Vec<SceneEntity> {
     let mut entities = Vec::with_capacity(world.obstacles.len());
     for (i, o) in world.obstacles.iter().enumerate() {
         let mut e = entity(&format!("obstacle-{i}"), 0.0);
-        e.cylinders.push(CylinderPrimitive {
-            pose: pose_xyz_yaw(o.center.x, o.center.y, 0.5 * o.height_m, o.yaw_rad),
-            size: Some(Vector3 {
-                x: 2.0 * o.semi_axes[0],
-                y: 2.0 * o.semi_axes[1],
-                z: o.height_m,
-            }),
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color: rgba(0.55, 0.45, 0.35, 0.85),
-        });
+        e.cylinders
+            .push(cylinder_primitive(o, rgba(0.55, 0.45, 0.35, 0.85)));
         if let Some(poly) = polygons.get(i) {
             let mut closed = poly.clone();
             if let Some(first) = poly.first() {

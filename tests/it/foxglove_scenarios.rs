@@ -12,7 +12,7 @@
 //! - a world without blockers and without localisation noise records none of this.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use foxglove::messages::{FrameTransform, Log, PoseInFrame, SceneUpdate};
 use foxglove::Decode;
@@ -20,33 +20,18 @@ use irsbot::internals::geometry::{EllipticCylinder, Vec2};
 use irsbot::internals::record::topics;
 use irsbot::internals::sim::blockers::{path_pose, BlockerPose};
 use irsbot::internals::world::BlockerMotion;
-use irsbot::pipeline::{self, Options};
+use irsbot::pipeline;
 use irsbot::World;
 use serde_json::Value;
 
-use super::foxglove_views::{foxglove_accepts, read, Recording};
+use super::foxglove_views::{foxglove_accepts, read, record_seeded, Recording};
 
 fn factory() -> World {
     World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/factory.toml")).expect("factory")
 }
 
 fn record(world: &World, name: &str, seed: u64) -> (PathBuf, pipeline::Run) {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("foxglove-scenarios");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let path = dir.join(name);
-    let run = pipeline::run(
-        world,
-        &Options {
-            episode: pipeline::EpisodeConfig {
-                recording: Some(path.clone()),
-                seed: Some(seed),
-                ..Default::default()
-            },
-            ..Default::default()
-        },
-    )
-    .expect("run");
-    (path, run)
+    record_seeded(world, name, Some(seed))
 }
 
 fn json(rec: &Recording, topic: &str) -> Vec<Value> {

@@ -24,6 +24,15 @@ fn paper() -> World {
 }
 
 pub(crate) fn record(world: &World, name: &str) -> (PathBuf, irsbot::pipeline::Run) {
+    record_seeded(world, name, None)
+}
+
+/// `world`'s episode (the world's seed, or `seed`) recorded to `name` in the tests' directory.
+pub(crate) fn record_seeded(
+    world: &World,
+    name: &str,
+    seed: Option<u64>,
+) -> (PathBuf, irsbot::pipeline::Run) {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("foxglove");
     std::fs::create_dir_all(&dir).expect("dir");
     let path = dir.join(name);
@@ -32,6 +41,7 @@ pub(crate) fn record(world: &World, name: &str) -> (PathBuf, irsbot::pipeline::R
         &Options {
             episode: pipeline::EpisodeConfig {
                 recording: Some(path.clone()),
+                seed,
                 ..Default::default()
             },
             ..Default::default()
