@@ -233,6 +233,8 @@ impl PlanStage {
     /// `policy.confidence`, else the plan's own `--qos-confidence` (the same P′ either way: a
     /// re-solve's verification has 300 trials and is reported, not enforced, so the initial
     /// plan's verification power is not asked of it), and otherwise the paper's QoS margin.
+    /// Under the chance constraint the first re-solve starts at the P′ the plan was last
+    /// planned for, when that is higher (`RecedingHorizon::starting_at`).
     pub fn receding(&self, policy: ReplanPolicy) -> RecedingHorizon {
         let qp = &self.qos_plan;
         let chance = match policy.confidence.or(self.qos_confidence) {
@@ -249,6 +251,11 @@ impl PlanStage {
                 ..self.options.clone()
             },
             if chance.is_some() { 0.0 } else { qp.margin_bps },
+        )
+        .starting_at(
+            chance
+                .and(qp.verification.as_ref())
+                .and_then(|v| crate::stats::Confidence::new(v.planned_for).ok()),
         )
     }
 

@@ -32,7 +32,7 @@ use crate::plan::chance::Chance;
 use crate::plan::{replan, PlanOptions, Problem, Promise};
 use crate::record::ReplanEvent;
 use crate::sim::{Replanned, Replanner, SlotState};
-use crate::stats::clopper_pearson_lower_bound;
+use crate::stats::{clopper_pearson_lower_bound, Confidence};
 
 /// When an episode replans.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, Hash)]
@@ -184,6 +184,9 @@ pub struct RecedingHorizon {
     options: PlanOptions,
     chance: Option<Chance>,
     margin_bps: f64,
+    /// Under the chance constraint, the P′ the plan in force was last planned for (raised for
+    /// its time integral): the next re-solve starts there, not at the target.
+    planned_for: Option<Confidence>,
 }
 
 impl RecedingHorizon {
@@ -207,7 +210,25 @@ impl RecedingHorizon {
             promise,
             options,
             margin_bps,
+            planned_for: None,
         }
+    }
+
+    /// The replanner whose first re-solve starts at `p_prime`, the P′ the initial plan was
+    /// last planned for (no lower than the re-solves' own target).
+    pub fn starting_at(mut self, p_prime: Option<Confidence>) -> RecedingHorizon {
+        self.planned_for = p_prime;
+        self
+    }
+
+    /// The P′ a re-solve under `ch` (at the re-solves' target) starts at: the plan in force's,
+    /// when it is higher. The time integral's shortfall depends mostly on the shadows the
+    /// path crosses and on how many fading blocks are left, which change little from one
+    /// boundary to the next, so the raise a plan needed is what its successor needs too, and
+    /// starting there spares the re-solve at the raised P′ ([`RESOLVE_ROUNDS`]).
+    fn start_confidence(&self, ch: &Chance) -> f64 {
+        self.planned_for
+            .map_or(ch.confidence, |p| p.get().max(ch.confidence))
     }
 
     /// The rate the remaining slots must average at boundary `k` after `bits` delivered
@@ -225,47 +246,101 @@ impl RecedingHorizon {
 }
 
 impl RecedingHorizon {
-    /// A re-solve `p` under the chance constraint `ch`, checked like the initial plan: its
-    /// time integral in the simulation's fading blocks judged by `--chance-tail` (re-solved at
-    /// a raised P′ at most [`RESOLVE_ROUNDS`] times), then verified on
-    /// [`RESOLVE_VERIFY_TRIALS`] fading draws independent of the planner's pool (seeded per
-    /// boundary `k`). Returns the plan, the P′ it was last planned for and the verification.
-    fn verify_resolve(
+    /// A re-solve `p` under the chance constraint `ch`, made at P′ = `first_at`, checked like
+    /// the initial plan: its time integral in the simulation's fading blocks judged by
+    /// `--chance-tail`, re-solved at a raised P′ at most [`RESOLVE_ROUNDS`] times. Returns the
+    /// plan and the P′ it was last planned for (none where `ch` holds no probability).
+    fn raise_resolve(
         &self,
         sub: &Problem,
         promise: &Promise,
         ch: &Chance,
         p: crate::plan::Plan,
-        k: usize,
+        first_at: f64,
+    ) -> (crate::plan::Plan, Option<Confidence>) {
+        let (Ok(target), Ok(first_at)) =
+            (Confidence::new(ch.confidence), Confidence::new(first_at))
+        else {
+            return (p, None);
+        };
+        // The last re-solve's time integral would only name itself in a message nobody reads.
+        let rounds = crate::qos::RaiseRounds {
+            first_at,
+            max_rounds: RESOLVE_ROUNDS,
+            judge_last: false,
+        };
+        let (p, planned_for, _, _) =
+            crate::qos::raise_for_time_integral(sub, promise, &self.options, target, p, rounds);
+        (p, Some(planned_for))
+    }
+
+    /// The re-solve `p` (planned for P′ `planned_for`) verified on [`RESOLVE_VERIFY_TRIALS`]
+    /// fading draws independent of the planner's pool, seeded with `seed`
+    /// ([`resolve_verify_seed`]), those made ahead in `ahead`. Returns the plan, its P′ and the
+    /// verification.
+    fn verify_resolve(
+        sub: &Problem,
+        promise: &Promise,
+        (p, planned_for): (crate::plan::Plan, Option<Confidence>),
+        seed: u64,
+        ahead: crate::qos::DrawsAhead,
     ) -> (
         crate::plan::Plan,
         Option<f64>,
         Option<crate::qos::ChanceVerification>,
     ) {
-        let Ok(target) = crate::stats::Confidence::new(ch.confidence) else {
+        let Some(pf) = planned_for else {
             return (p, None, None);
         };
-        let (p, planned_for, _, _) = crate::qos::raise_for_time_integral(
-            sub,
-            promise,
-            &self.options,
-            target,
-            p,
-            RESOLVE_ROUNDS,
-        );
         if p.waypoints.len() < 2 {
-            return (p, Some(planned_for.get()), None);
+            return (p, Some(pf.get()), None);
         }
-        let seed = crate::qos::VERIFY_SEED ^ (k as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        let v = crate::qos::verify_chance(
+        let v = crate::qos::verify_chance_ahead(
             sub,
             promise,
             &p.waypoints,
             RESOLVE_VERIFY_TRIALS,
             seed,
-            planned_for.get(),
+            pf.get(),
+            Some(ahead),
         );
-        (p, Some(planned_for.get()), Some(v))
+        (p, Some(pf.get()), Some(v))
+    }
+}
+
+/// The seed of the verification of the re-solve at boundary `k`.
+fn resolve_verify_seed(k: usize) -> u64 {
+    crate::qos::VERIFY_SEED ^ (k as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+}
+
+impl RecedingHorizon {
+    /// The re-solve under the chance constraint `ch`, made at [`Self::start_confidence`];
+    /// where no plan meets it there, made again at `ch`'s own P′. Returns the plan and the P′
+    /// it was made at.
+    fn resolve_chance(
+        &self,
+        sub: &Problem,
+        promise: Promise,
+        ch: &Chance,
+        warm: &[Vec2],
+    ) -> (crate::plan::Plan, f64) {
+        let start = self.start_confidence(ch);
+        if start > ch.confidence {
+            if let Ok(pc) = Confidence::new(start) {
+                let opts = PlanOptions {
+                    chance_confidence: Some(pc),
+                    ..self.options.clone()
+                };
+                let p = replan(sub, promise, &opts, Some(&ch.at_confidence(start)), warm);
+                if p.feasible() {
+                    return (p, start);
+                }
+            }
+        }
+        (
+            replan(sub, promise, &self.options, Some(ch), warm),
+            ch.confidence,
+        )
     }
 }
 
@@ -332,10 +407,24 @@ impl Replanner for RecedingHorizon {
                 )
             }
         };
-        let p = replan(&sub, promise, &self.options, self.chance.as_ref(), &warm);
         let (p, planned_for, verification) = match &self.chance {
-            Some(ch) => self.verify_resolve(&sub, &promise, ch, p, k),
-            None => (p, None, None),
+            Some(ch) => {
+                // The verification's draws do not depend on the plan: made while it is solved.
+                let seed = resolve_verify_seed(k);
+                let (resolved, ahead) = rayon::join(
+                    || {
+                        let (p, first_at) = self.resolve_chance(&sub, promise, ch, &warm);
+                        self.raise_resolve(&sub, &promise, ch, p, first_at)
+                    },
+                    || crate::qos::DrawsAhead::draw(&sub, RESOLVE_VERIFY_TRIALS, seed),
+                );
+                Self::verify_resolve(&sub, &promise, resolved, seed, ahead)
+            }
+            None => (
+                replan(&sub, promise, &self.options, None, &warm),
+                None,
+                None,
+            ),
         };
         if p.waypoints.len() != k_left + 1 {
             // No path at all from here (the goal out of reach of the graph): keep the plan.
@@ -343,6 +432,7 @@ impl Replanner for RecedingHorizon {
         }
         let mut p = p;
         self.keep_off_walls(&mut p.waypoints);
+        self.planned_for = planned_for.and_then(|x| Confidence::new(x).ok());
         let record = ReplanRecord {
             k,
             t_s: st.t_s,

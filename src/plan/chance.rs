@@ -114,6 +114,15 @@ impl Chance {
         )
     }
 
+    /// The same pool at probability `confidence` (z = Φ⁻¹ of it).
+    pub fn at_confidence(&self, confidence: f64) -> Chance {
+        Chance {
+            confidence,
+            z: normal_quantile(confidence),
+            factors: self.factors.clone(),
+        }
+    }
+
     /// The three terms of `model`'s SNR at distances (d_i, d_a) before the fading factors:
     /// (a·d_i^−ν, b·√(d_i^−ν·d_a^−μ), c·d_a^−μ).
     fn terms(model: &SnrModel, d_i: f64, d_a: f64) -> (f64, f64, f64) {

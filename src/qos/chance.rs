@@ -1,8 +1,9 @@
 //! The chance loop: `--qos-confidence P` with the LOS-aware promise, a plan with the chance
 //! constraint in P4, re-solved while its time integral falls short, then verified.
 
+use super::ahead::DrawsAhead;
 use super::estimate::mean_rate_like_promise_bps;
-use super::verify::{verify_chance, verify_subsamples, VERIFY_SEED};
+use super::verify::{verify_chance_ahead, verify_subsamples, VERIFY_SEED};
 use super::{QosOptions, QosPlan};
 use crate::geometry::Vec2;
 use crate::plan::chance::{Chance, ChanceTail, EMPIRICAL_EPISODES, EMPIRICAL_SEED};
@@ -65,17 +66,30 @@ pub(super) fn plan_chance_constrained(
         Ok(t) => (t, String::new()),
         Err(e) => (p, format!("; {e}")),
     };
-    let first = plan(problem, promise, &with_confidence(opts, target));
-    let (mut plan_out, planned_for, rounds, stop) =
-        raise_for_time_integral(problem, promise, opts, target, first, INTEGRAL_ROUNDS);
+    // The verification's draws do not depend on the plan: made while it is solved.
+    let ((mut plan_out, planned_for, rounds, stop), ahead) = rayon::join(
+        || {
+            let first = plan(problem, promise, &with_confidence(opts, target));
+            raise_for_time_integral(
+                problem,
+                promise,
+                opts,
+                target,
+                first,
+                RaiseRounds::from_target(target, INTEGRAL_ROUNDS),
+            )
+        },
+        || DrawsAhead::draw(problem, q.trials, VERIFY_SEED),
+    );
     let v = (!plan_out.waypoints.is_empty()).then(|| {
-        verify_chance(
+        verify_chance_ahead(
             problem,
             promise,
             &plan_out.waypoints,
             q.trials,
             VERIFY_SEED,
             planned_for.get(),
+            Some(ahead),
         )
     });
     if let Some(v) = &v {
@@ -115,29 +129,59 @@ fn with_confidence(opts: &PlanOptions, pc: Confidence) -> PlanOptions {
     }
 }
 
-/// The chance-constrained plan `first`, made at `target` = P′, re-solved warm at a raised P′
-/// while its time integral falls short of P′ by the test of `opts.chance_tail`
-/// (`integral_z_score`: its z-score short of Φ⁻¹(P′)), at most `max_rounds` times. Returns
-/// the plan, the P′ it was last planned for, the re-solves made and why they stopped (every
-/// way out names itself: no round ends at a clamp). The initial plan of `--qos-confidence`
-/// ([`INTEGRAL_ROUNDS`]) and the replanner's re-solves (`pipeline::replan`) both pass
-/// through it.
+/// How [`raise_for_time_integral`] starts and ends: the P′ its first plan was made at, the
+/// most re-solves it may make, and whether the plan of the last allowed re-solve is judged.
+#[derive(Debug, Clone, Copy)]
+pub struct RaiseRounds {
+    /// The P′ the first plan was made at: the target for the initial plan, the P′ the plan in
+    /// force was last planned for in a re-solve (`pipeline::replan`).
+    pub first_at: Confidence,
+    /// Most re-solves at a raised P′.
+    pub max_rounds: usize,
+    /// Whether the plan of the last allowed re-solve has its time integral evaluated (for the
+    /// stop message only: no round follows it, so the plan and its P′ are the same either way).
+    pub judge_last: bool,
+}
+
+impl RaiseRounds {
+    /// The initial plan's rounds: the first plan made at `target`, at most `max_rounds`
+    /// re-solves, the last one judged.
+    pub fn from_target(target: Confidence, max_rounds: usize) -> RaiseRounds {
+        RaiseRounds {
+            first_at: target,
+            max_rounds,
+            judge_last: true,
+        }
+    }
+}
+
+/// The chance-constrained plan `first`, made at `rounds.first_at`, re-solved warm at a raised
+/// P′ while its time integral falls short of `target` = P′ by the test of `opts.chance_tail`
+/// (`integral_z_score`: its z-score short of Φ⁻¹(P′)), at most `rounds.max_rounds` times.
+/// Returns the plan, the P′ it was last planned for, the re-solves made and why they stopped
+/// (every way out names itself: no round ends at a clamp). The initial plan of
+/// `--qos-confidence` ([`INTEGRAL_ROUNDS`]) and the replanner's re-solves (`pipeline::replan`)
+/// both pass through it.
 pub fn raise_for_time_integral(
     problem: &Problem,
     promise: &Promise,
     opts: &PlanOptions,
     target: Confidence,
     first: Plan,
-    max_rounds: usize,
+    rounds_of: RaiseRounds,
 ) -> (Plan, Confidence, usize, String) {
     let z_target = normal_quantile(target.get());
-    let mut planned_for = target;
+    let max_rounds = rounds_of.max_rounds;
+    let mut planned_for = rounds_of.first_at;
     let mut plan_out = first;
     let pool = Chance::for_problem(problem, target.get());
     let mut rounds = 0;
     let stop = loop {
         if !plan_out.feasible() {
             break "no feasible plan to raise".to_string();
+        }
+        if rounds == max_rounds && rounds > 0 && !rounds_of.judge_last {
+            break format!("{max_rounds} re-solve(s) made, the last not judged");
         }
         let z_fine = integral_z_score(
             problem,
@@ -170,11 +214,7 @@ pub fn raise_for_time_integral(
             );
         };
         // The same pool at the raised z.
-        let chance = Chance {
-            confidence: raised.get(),
-            z: normal_quantile(raised.get()),
-            factors: pool.factors.clone(),
-        };
+        let chance = pool.at_confidence(raised.get());
         let next = crate::plan::replan(
             problem,
             *promise,

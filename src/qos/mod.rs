@@ -34,6 +34,7 @@
 //!   verification ([`verify_chance`]) of a chance-constrained plan;
 //! - `chance`: the chance-constrained plan and its re-solves for the time integral.
 
+mod ahead;
 mod chance;
 mod estimate;
 mod margin;
@@ -44,13 +45,14 @@ use serde::Serialize;
 use crate::plan::{Plan, PlanStatus};
 use crate::stats::Confidence;
 
-pub use chance::{raise_for_time_integral, INTEGRAL_ROUNDS};
+pub use ahead::{verification_blocks, DrawsAhead, MAX_DRAWS_AHEAD};
+pub use chance::{raise_for_time_integral, RaiseRounds, INTEGRAL_ROUNDS};
 pub use estimate::{mean_rate_like_promise_bps, success_fraction, ESTIMATE_SUBSAMPLES};
 pub use margin::plan_with_qos;
 pub use verify::{
-    check_certifiable, planning_confidence, verified_confidence, verify_chance, verify_subsamples,
-    ChanceVerification, Uncertifiable, BOUND_LEVEL, VERIFY_POWER, VERIFY_SEED, VERIFY_SUBSAMPLES,
-    VERIFY_TRIALS,
+    check_certifiable, planning_confidence, verified_confidence, verify_chance,
+    verify_chance_ahead, verify_subsamples, ChanceVerification, Uncertifiable, BOUND_LEVEL,
+    VERIFY_POWER, VERIFY_SEED, VERIFY_SUBSAMPLES, VERIFY_TRIALS,
 };
 
 /// Which promise the final plan must keep.

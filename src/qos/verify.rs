@@ -10,6 +10,8 @@ use serde::Serialize;
 use crate::geometry::Vec2;
 use crate::plan::{Problem, Promise};
 use crate::radio::FadingStats;
+
+use super::ahead::{draw_trials, DrawKey, DrawsAhead};
 use crate::stats::{
     binomial_tail, clopper_pearson_lower_bound, clopper_pearson_trials_needed, wilson_lower_bound,
     Confidence,
@@ -224,6 +226,21 @@ pub fn verify_chance(
     seed: u64,
     planned_for: f64,
 ) -> ChanceVerification {
+    verify_chance_ahead(problem, promise, waypoints, trials, seed, planned_for, None)
+}
+
+/// [`verify_chance`] with its first trials' draws made ahead ([`DrawsAhead::draw`] with the
+/// same problem, trials and seed, while the plan was solved): the same verdict, bit for bit.
+/// Draws made for another seed, M, N or block count are not used.
+pub fn verify_chance_ahead(
+    problem: &Problem,
+    promise: &Promise,
+    waypoints: &[Vec2],
+    trials: usize,
+    seed: u64,
+    planned_for: f64,
+    ahead: Option<DrawsAhead>,
+) -> ChanceVerification {
     let env = &problem.env;
     let nodes = crate::plan::promise::integration_nodes(
         env,
@@ -242,24 +259,15 @@ pub fn verify_chance(
     let blocks: Vec<usize> = nodes.iter().map(|n| n.block - b0).collect();
     let weights: Vec<f64> = nodes.iter().map(|n| n.weight).collect();
     let total: f64 = weights.iter().sum();
-    let n_blocks = blocks.iter().max().map_or(0, |b| b + 1);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let key = DrawKey {
+        seed,
+        m: env.m,
+        n: env.n,
+        n_blocks: blocks.iter().max().map_or(0, |b| b + 1),
+    };
     let r_min = problem.mission.rate_min_bps;
-    // The draws in trial order from the one generator, a chunk of trials at a time (the
-    // memory stays that of the chunk for any K); each chunk's trials in parallel.
-    const CHUNK: usize = 64;
-    let mut successes = 0usize;
-    let mut done = 0usize;
-    while done < trials {
-        let m = CHUNK.min(trials - done);
-        let draws: Vec<Vec<FadingStats>> = (0..m)
-            .map(|_| {
-                (0..n_blocks)
-                    .map(|_| FadingStats::draw(&mut rng, env.m, env.n))
-                    .collect()
-            })
-            .collect();
-        successes += draws
+    let met = |draws: &[Vec<FadingStats>]| -> usize {
+        draws
             .par_iter()
             .map(|d| {
                 let sum: f64 = terms
@@ -270,7 +278,22 @@ pub fn verify_chance(
                     .sum();
                 usize::from(sum / total >= r_min)
             })
-            .sum::<usize>();
+            .sum::<usize>()
+    };
+    // The draws in trial order from the one generator: those made ahead, then a chunk of
+    // trials at a time (the memory stays that of the chunk for any K); each chunk's trials in
+    // parallel.
+    let (mut rng, mut successes, mut done) = match ahead.filter(|a| a.key == key) {
+        Some(a) => {
+            let n = a.trials.len().min(trials);
+            (a.rng, met(&a.trials[..n]), n)
+        }
+        None => (ChaCha8Rng::seed_from_u64(seed), 0, 0),
+    };
+    const CHUNK: usize = 64;
+    while done < trials {
+        let m = CHUNK.min(trials - done);
+        successes += met(&draw_trials(&mut rng, m, key));
         done += m;
     }
     let success = successes as f64 / trials.max(1) as f64;

@@ -33,6 +33,7 @@ mod plan_random_worlds;
 mod plan_results;
 mod plan_solver_faults;
 mod plan_trust_region;
+mod qos_ahead;
 mod qos_coherence;
 mod qos_confidence;
 mod qos_margin;

@@ -1,0 +1,200 @@
+//! Issue 21: the verification's draws made while the plan is solved, the re-solve's last
+//! time integral left unjudged, and re-solves that start at the P′ of the plan in force.
+
+use std::path::Path;
+
+use irsbot::internals::geometry::Vec2;
+use irsbot::internals::plan::promise::integration_nodes;
+use irsbot::internals::plan::{plan, PlanOptions, Problem, Promise};
+use irsbot::internals::qos::{
+    raise_for_time_integral, verification_blocks, verify_chance, verify_chance_ahead,
+    verify_subsamples, DrawsAhead, QosOptions, RaiseRounds, MAX_DRAWS_AHEAD,
+};
+use irsbot::internals::stats::Confidence;
+use irsbot::internals::world::World;
+use proptest::prelude::*;
+
+/// The paper world with `radio.coherence_s = coherence_s` (slot 1 s, K = 30).
+fn paper_with_coherence(coherence_s: f64) -> World {
+    let text = std::fs::read_to_string("worlds/paper.toml").expect("paper world");
+    let text = text.replace(
+        "irs_ap_reference_loss_db = 68.0",
+        &format!("irs_ap_reference_loss_db = 68.0\ncoherence_s = {coherence_s}"),
+    );
+    World::from_str_named(&text, Path::new("paper-coherence.toml")).expect("valid")
+}
+
+/// `k + 1` waypoints evenly along the problem's start–goal line.
+fn straight(problem: &Problem, goal: Vec2, k: usize) -> Vec<Vec2> {
+    let a = problem.robot.start_m;
+    (0..=k)
+        .map(|i| a + (goal - a) * (i as f64 / k as f64))
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// The block count the draws are made for before any path exists is the one the
+    /// verification finds on the path's nodes (min to max block), for any K, slot length,
+    /// coherence time and time origin (a re-solve's problem starts later in the episode):
+    /// otherwise the draws made ahead would never serve.
+    #[test]
+    fn the_predicted_block_count_is_the_verifications(
+        k in 1usize..60,
+        slot_s in 0.01f64..2.0,
+        coherence_s in 0.05f64..8.0,
+        origin_slots in 0usize..40,
+    ) {
+        let w = paper_with_coherence(1.0);
+        let mut problem = Problem::from_world(&w);
+        problem.mission.timeslots = k;
+        problem.mission.slot_s = slot_s;
+        problem.radio.coherence_s = coherence_s;
+        problem.time_origin_s = origin_slots as f64 * slot_s;
+        let promise = Promise::los_aware_for(&problem);
+        let nodes = integration_nodes(
+            &problem.env,
+            &straight(&problem, w.robot.goal_m, k),
+            verify_subsamples(slot_s),
+            promise.blend.as_ref(),
+            problem.fading_blocks(),
+        );
+        let lo = nodes.iter().map(|n| n.block).min().expect("nodes");
+        let hi = nodes.iter().map(|n| n.block).max().expect("nodes");
+        prop_assert_eq!(verification_blocks(&problem), hi - lo + 1);
+    }
+}
+
+/// A verification with its draws made ahead is the verification without them, field for
+/// field: with all trials ahead, with more trials than [`MAX_DRAWS_AHEAD`] lets it make
+/// ahead (the rest drawn from where those end), and with draws made for another seed or
+/// another problem (not used). The path dips in and out of shadows, so the count is neither
+/// 0 nor all the trials and a draw out of place would move it.
+#[test]
+fn draws_made_ahead_give_the_verification_bit_for_bit() {
+    let w = paper_with_coherence(1.0);
+    let problem = Problem::from_world(&w);
+    let promise = Promise::los_aware_for(&problem);
+    let p = plan(&problem, promise, &PlanOptions::default());
+    assert!(p.feasible(), "{}", p.message);
+    let seed = 0x5eed_a4ea;
+    let blocks = verification_blocks(&problem);
+    // More trials than fit ahead: the first ⌊2^20 / blocks⌋ ahead, the rest continued.
+    let over = MAX_DRAWS_AHEAD / blocks + 37;
+    for trials in [1000, over] {
+        let plain = verify_chance(&problem, &promise, &p.waypoints, trials, seed, 0.97);
+        assert!(
+            plain.successes > 0 && plain.successes < trials,
+            "{trials} trials: {} met, a count no draw could move",
+            plain.successes
+        );
+        let ahead = DrawsAhead::draw(&problem, trials, seed);
+        let with = |a: DrawsAhead| {
+            verify_chance_ahead(
+                &problem,
+                &promise,
+                &p.waypoints,
+                trials,
+                seed,
+                0.97,
+                Some(a),
+            )
+        };
+        assert_eq!(with(ahead), plain, "{trials} trials, draws ahead");
+        let other_seed = DrawsAhead::draw(&problem, trials, seed ^ 1);
+        assert_eq!(
+            with(other_seed),
+            plain,
+            "{trials} trials, another seed's draws"
+        );
+        let shorter = problem.remaining(problem.robot.start_m, Vec2::zeros(), 20, 0.0);
+        let other_blocks = DrawsAhead::draw(&shorter, trials, seed);
+        assert_eq!(
+            with(other_blocks),
+            plain,
+            "{trials} trials, another K's draws"
+        );
+    }
+}
+
+/// Not judging the last allowed re-solve's time integral (the re-solves of an episode) gives
+/// the plan and P′ of judging it: on the coherence-5 s world the first plan falls short, one
+/// re-solve at a raised P′ is made, and only the stop message differs.
+#[test]
+fn the_unjudged_last_round_leaves_plan_and_p_prime_alone() {
+    let w = paper_with_coherence(5.0);
+    let problem = Problem::from_world(&w);
+    let promise = Promise::los_aware_for(&problem);
+    let target = Confidence::new(0.95).unwrap().for_resolves();
+    let opts = PlanOptions {
+        chance_confidence: Some(target),
+        ..PlanOptions::default()
+    };
+    let first = plan(&problem, promise, &opts);
+    assert!(first.feasible(), "{}", first.message);
+    let run = |judge_last: bool| {
+        let rounds = RaiseRounds {
+            first_at: target,
+            max_rounds: 1,
+            judge_last,
+        };
+        raise_for_time_integral(&problem, &promise, &opts, target, first.clone(), rounds)
+    };
+    let (judged, p_judged, r_judged, why_judged) = run(true);
+    let (unjudged, p_unjudged, r_unjudged, why_unjudged) = run(false);
+    assert_eq!(r_judged, 1, "no raise was needed: {why_judged}");
+    assert_eq!(r_unjudged, 1);
+    assert_eq!(judged.waypoints, unjudged.waypoints);
+    assert_eq!(p_judged, p_unjudged);
+    assert!(p_judged > target, "P′ {p_judged:?} was not raised");
+    assert!(why_unjudged.contains("not judged"), "{why_unjudged}");
+}
+
+/// A replanner starts its first re-solve at the P′ the initial plan was last planned for: on
+/// the coherence-5 s world that P′ is raised above the re-solves' own target, and the
+/// re-solve's recorded P′ is at least it (it would start at the target otherwise, and be
+/// raised from there at most once).
+#[test]
+fn a_resolve_starts_at_the_p_prime_of_the_plan_in_force() {
+    use irsbot::internals::sim::{Replanner, SlotState};
+    use irsbot::pipeline::{PlanStage, RadioStage, ReplanMode, ReplanPolicy};
+    let w = paper_with_coherence(5.0);
+    let opts = PlanOptions::default();
+    let radio = RadioStage::build_for(&w, opts.rate_model, false);
+    let p = Confidence::new(0.95).unwrap();
+    let qos = QosOptions {
+        confidence: Some(p),
+        ..QosOptions::default()
+    };
+    let stage = PlanStage::build(&w, &radio, &opts, &qos);
+    let planned = stage
+        .qos_plan
+        .verification
+        .as_ref()
+        .expect("verified")
+        .planned_for;
+    assert!(
+        planned > p.for_resolves().get(),
+        "the plan's P′ {planned} is not above the re-solves' {}",
+        p.for_resolves().get()
+    );
+    let wps = stage.plan().waypoints.clone();
+    let k = 10;
+    let dt = w.mission.slot_s;
+    let state = SlotState {
+        k,
+        t_s: k as f64 * dt,
+        position: wps[k],
+        deviation_m: 0.0,
+        velocity: (wps[k + 1] - wps[k]) / dt,
+        bits_delivered: w.mission.rate_min_bps * k as f64 * dt,
+        waypoints: &wps,
+    };
+    let mut receding = stage.receding(ReplanPolicy::mode(ReplanMode::Slot));
+    let r = receding.replan(&state).expect("a slot re-solve").record;
+    let resolved_for = r.planned_for.expect("planned for");
+    assert!(
+        resolved_for >= planned,
+        "the re-solve's P′ {resolved_for} is below the plan in force's {planned}"
+    );
+}
