@@ -267,9 +267,10 @@ impl Planner<'_> {
             );
         }
         if self.opts.starts == Starts::Multi && status.polishable() {
-            let (polished, st, msg, polish_ms) = match paths.early_polish.take() {
-                Some((c, done)) if c == i => done,
-                _ => self.polish(&iters),
+            let early = paths.early_polish.iter().position(|(c, _)| *c == i);
+            let (polished, st, msg, polish_ms) = match early {
+                Some(j) => paths.early_polish.swap_remove(j).1,
+                None => self.polish(&iters),
             };
             result.sco_ms += polish_ms;
             if polished.len() > iters.len() {

@@ -6,6 +6,7 @@ use super::graph::{self, TimeGraph};
 use super::planner::{Planner, Polished, Run};
 use super::{ms, Initial, Problem, Starts};
 use crate::geometry::Vec2;
+use std::sync::OnceLock;
 
 /// Bisections of the Lagrangian multiplier λ after bracketing: the start only has to be
 /// feasible and cheap, SCO refines it; each bisection is one DP over the graph.
@@ -91,8 +92,9 @@ pub(super) struct InitialPaths {
     pub candidates: Vec<Candidate>,
     /// SCO runs already made: (candidate, run).
     pub early_runs: Vec<(usize, Run)>,
-    /// A polish already made (of MR's run), with its candidate.
-    pub early_polish: Option<(usize, Polished)>,
+    /// Polishes already made (of the Lagrangian and MR runs, each while it could still win),
+    /// with their candidates.
+    pub early_polish: Vec<(usize, Polished)>,
     /// Wall-clock time of the SCO runs overlapped with the search (ms).
     pub early_sco_ms: f64,
     /// Wall-clock time of the Lagrangian search (ms).
@@ -124,7 +126,7 @@ impl Planner<'_> {
                 rate_bps: me_rate,
             }],
             early_runs: Vec::new(),
-            early_polish: None,
+            early_polish: Vec::new(),
             early_sco_ms: 0.0,
             lagrangian_ms: 0.0,
         };
@@ -150,6 +152,27 @@ impl Planner<'_> {
         }
     }
 
+    /// SCO from `p`, its final energy published in `mine` where the run moved, and its polish
+    /// computed ahead unless the other run has already ended so that this one cannot win
+    /// (`beaten(mine, other)` on the two final energies): the same polish as after the
+    /// choice, so the plan is the same whichever run ends first.
+    fn sco_and_polish(
+        &self,
+        p: &[Vec2],
+        mine: &OnceLock<f64>,
+        beaten: impl Fn(f64, f64) -> bool,
+        other: &OnceLock<f64>,
+    ) -> (Run, Option<Polished>) {
+        let run = self.sco_from(p);
+        let last = run.0.last().map_or(f64::INFINITY, |it| it.energy_j);
+        if run.0.len() > 1 {
+            let _ = mine.set(last);
+        }
+        let lost = other.get().is_some_and(|&e| beaten(last, e));
+        let polished = (run.1.polishable() && !lost).then(|| self.polish(&run.0));
+        (run, polished)
+    }
+
     /// The Lagrangian walk and MR on the node rates of the promise's model. MR first (one DP,
     /// cached for the Lagrangian search), then the Lagrangian search and SCO from MR at once
     /// on two threads: the search's DPs are the planner's longest serial stage. The same
@@ -160,6 +183,10 @@ impl Planner<'_> {
         let mr = g.max_rate(&node_rate);
         let mr_rate = mr.as_ref().map(|p| self.rate_of(p));
         let t_sco = std::time::Instant::now();
+        // Each run's final energy once it is known, where the run moved (an iterate past the
+        // start passed `violations`, so it is admissible): a polish computed ahead is only
+        // worth it while its run can still win.
+        let (lag_final, mr_final) = (OnceLock::<f64>::new(), OnceLock::<f64>::new());
         // The search runs even when MR misses r_min: MR maximises the node rates, not the
         // promise along the path (sub-samples on the blended reference), so a Lagrangian walk
         // can meet r_min where MR does not (a replan's fallback does, when the budget left is
@@ -176,19 +203,20 @@ impl Planner<'_> {
                 let search_ms = ms(t);
                 let found = found.map(|(p, _lambda)| {
                     let r = self.rate_of(&p);
-                    let run = (r >= r_min).then(|| self.sco_from(&p));
+                    // MR wins only when strictly cheaper (ties go to the Lagrangian start).
+                    let run = (r >= r_min)
+                        .then(|| self.sco_and_polish(&p, &lag_final, |e, mr| mr < e, &mr_final));
                     (p, r, run)
                 });
                 (found, search_ms)
             },
-            // MR's run usually ends before the search's: its polish is computed on this
-            // thread while the other still runs, and used if MR wins. The same computation as
-            // after the choice, so the plan is the same.
+            // MR's polish is computed on this thread while the other may still run, and used
+            // if MR wins: the same computation as after the choice, so the plan is the same.
+            // Where the Lagrangian run has already ended at most as dear (it wins ties), MR
+            // cannot win and the polish is not computed.
             || match (&mr, mr_rate) {
                 (Some(p), Some(r)) if r >= r_min => {
-                    let run = self.sco_from(p);
-                    let polished = run.1.polishable().then(|| self.polish(&run.0));
-                    Some((run, polished))
+                    Some(self.sco_and_polish(p, &mr_final, |e, lag| lag <= e, &lag_final))
                 }
                 _ => None,
             },
@@ -202,8 +230,10 @@ impl Planner<'_> {
                 path: p,
                 rate_bps: r,
             });
-            if let Some(run) = run {
-                paths.early_runs.push((paths.candidates.len() - 1, run));
+            if let Some((run, polished)) = run {
+                let i = paths.candidates.len() - 1;
+                paths.early_runs.push((i, run));
+                paths.early_polish.extend(polished.map(|x| (i, x)));
             }
         }
         if let (Some(p), Some(r)) = (mr, mr_rate) {
@@ -215,7 +245,7 @@ impl Planner<'_> {
             if let Some((run, polished)) = mr_run {
                 let i = paths.candidates.len() - 1;
                 paths.early_runs.push((i, run));
-                paths.early_polish = polished.map(|x| (i, x));
+                paths.early_polish.extend(polished.map(|x| (i, x)));
             }
         }
     }
