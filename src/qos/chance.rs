@@ -66,10 +66,12 @@ pub(super) fn plan_chance_constrained(
         Ok(t) => (t, String::new()),
         Err(e) => (p, format!("; {e}")),
     };
-    // The verification's draws do not depend on the plan: made while it is solved.
+    let first = plan(problem, promise, &with_confidence(opts, target));
+    // The verification's draws do not depend on the plan: made while its time integral is
+    // judged and re-solved, whose P4 solves leave a core idle (beside the whole plan they
+    // would take a core from one of the two starts its stages run at once).
     let ((mut plan_out, planned_for, rounds, stop), ahead) = rayon::join(
         || {
-            let first = plan(problem, promise, &with_confidence(opts, target));
             raise_for_time_integral(
                 problem,
                 promise,
@@ -193,6 +195,13 @@ pub fn raise_for_time_integral(
         if z_fine >= z_target || z_fine == f64::INFINITY {
             break format!("time-integral z {z_fine:.3} ≥ z' {z_target:.3}");
         }
+        let resolution = tail_resolution_z(opts.chance_tail, target.get());
+        if z_fine >= z_target - resolution {
+            break format!(
+                "time-integral z {z_fine:.3} within the tail's standard error {resolution:.4} of \
+                 z' {z_target:.3}"
+            );
+        }
         if !z_fine.is_finite() {
             break format!("time-integral z {z_fine} (σ_A = 0 below r_min): not raisable");
         }
@@ -235,6 +244,23 @@ pub fn raise_for_time_integral(
         plan_out = continued(plan_out, next);
     };
     (plan_out, planned_for, rounds, stop)
+}
+
+/// The resolution of `tail`'s z-score at probability `p`, in z: the standard error of the
+/// empirical tail's fraction over [`EMPIRICAL_EPISODES`] episodes, √(p(1 − p)/n), carried to
+/// z by the normal density at Φ⁻¹(p) (0.0175 at p = 0.969); 0 for the normal approximation,
+/// whose z is a deterministic function of the pool's moments. A shortfall smaller than this is
+/// within the estimate's own noise: re-solving for it moved z by 0.007 and then 0.0007 on the
+/// paper world (K = 30 and K = 100 alike) at 22–45 ms a round, and raised the energy.
+pub fn tail_resolution_z(tail: ChanceTail, p: f64) -> f64 {
+    match tail {
+        ChanceTail::Normal => 0.0,
+        ChanceTail::Empirical => {
+            let z = normal_quantile(p);
+            let density = (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt();
+            (p * (1.0 - p) / EMPIRICAL_EPISODES as f64).sqrt() / density
+        }
+    }
 }
 
 /// The z-score of the time average A of the rate along `waypoints` (the nodes of

@@ -198,3 +198,46 @@ fn a_resolve_starts_at_the_p_prime_of_the_plan_in_force() {
         "the re-solve's P′ {resolved_for} is below the plan in force's {planned}"
     );
 }
+
+/// The tail's resolution is the empirical fraction's standard error σ = √(p(1 − p)/n) carried
+/// to z by Φ⁻¹'s derivative 1/φ(z): a central difference of Φ⁻¹ over ± σ agrees with it up to
+/// the difference's own error, σ²·(Φ⁻¹)‴/(6·(Φ⁻¹)′) = σ²(1 + 2z²)/(6φ(z)²) relative (1.4e-3 at
+/// p = 0.99), allowed twice. The normal tail's z has no sampling noise of its own.
+#[test]
+fn the_tail_resolution_is_the_standard_error_carried_to_z() {
+    use irsbot::internals::plan::chance::{ChanceTail, EMPIRICAL_EPISODES};
+    use irsbot::internals::qos::tail_resolution_z;
+    use irsbot::internals::stats::normal_quantile;
+    for p in [0.9, 0.95, 0.969, 0.99, 0.998] {
+        let se = (p * (1.0 - p) / EMPIRICAL_EPISODES as f64).sqrt();
+        let fd = 0.5 * (normal_quantile(p + se) - normal_quantile(p - se));
+        let r = tail_resolution_z(ChanceTail::Empirical, p);
+        let z = normal_quantile(p);
+        let phi = (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt();
+        let rel = se * se * (1.0 + 2.0 * z * z) / (6.0 * phi * phi);
+        assert!(
+            (r - fd).abs() <= 2.0 * rel * fd + 1e-9,
+            "p = {p}: {r} against {fd}"
+        );
+        assert_eq!(tail_resolution_z(ChanceTail::Normal, p), 0.0);
+    }
+}
+
+/// The default plan of the paper world (`--qos-confidence 0.95`) stops raising P′ once its
+/// time integral's z is within the tail's resolution of z′, after one re-solve (it made three,
+/// closing z from 1.857 to 1.865 of 1.866, each round dearer), and its verification holds.
+#[test]
+fn the_default_plan_stops_raising_within_the_tails_resolution() {
+    let w = paper_with_coherence(1.0);
+    let problem = Problem::from_world(&w);
+    let promise = Promise::los_aware_for(&problem);
+    let q = QosOptions {
+        confidence: Some(Confidence::new(0.95).unwrap()),
+        ..QosOptions::default()
+    };
+    let qp = irsbot::internals::qos::plan_with_qos(&problem, promise, &PlanOptions::default(), &q);
+    let m = &qp.plan.message;
+    assert!(m.contains("after 1 re-solve(s)"), "{m}");
+    assert!(m.contains("within the tail's standard error"), "{m}");
+    assert!(qp.qos_held(), "{m}");
+}
