@@ -242,9 +242,15 @@ fn bench_resolve(
         bits_delivered: budget - promised * left,
         waypoints: &wps,
     };
-    let mut receding = stage.receding(ReplanPolicy::mode(ReplanMode::Slot));
+    // A fresh replanner for every re-solve: it carries the raise of the last one it made, so
+    // reusing one would bench a later re-solve than the first of an episode.
+    let receding = stage.receding(ReplanPolicy::mode(ReplanMode::Slot));
     g.bench_function(name, |b| {
-        b.iter(|| black_box(receding.replan(black_box(&state))))
+        b.iter_batched(
+            || receding.clone(),
+            |mut r| black_box(r.replan(black_box(&state))),
+            criterion::BatchSize::SmallInput,
+        )
     });
 }
 

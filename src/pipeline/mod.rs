@@ -233,8 +233,8 @@ impl PlanStage {
     /// `policy.confidence`, else the plan's own `--qos-confidence` (the same P′ either way: a
     /// re-solve's verification has 300 trials and is reported, not enforced, so the initial
     /// plan's verification power is not asked of it), and otherwise the paper's QoS margin.
-    /// Under the chance constraint the first re-solve starts at the P′ the plan was last
-    /// planned for, when that is higher (`RecedingHorizon::starting_at`).
+    /// Under the chance constraint the first re-solve starts as far above its target, in z,
+    /// as the plan was raised above its own (`RecedingHorizon::starting_at`).
     pub fn receding(&self, policy: ReplanPolicy) -> RecedingHorizon {
         let qp = &self.qos_plan;
         let chance = match policy.confidence.or(self.qos_confidence) {
@@ -252,11 +252,15 @@ impl PlanStage {
             },
             if chance.is_some() { 0.0 } else { qp.margin_bps },
         )
-        .starting_at(
-            chance
-                .and(qp.verification.as_ref())
-                .and_then(|v| crate::stats::Confidence::new(v.planned_for).ok()),
-        )
+        .starting_at(match (chance, &qp.verification, self.qos_confidence) {
+            // The raise of the initial plan above its own target (P verified for its trials).
+            (Some(_), Some(v), Some(p)) => {
+                let target = p.verified(v.trials).unwrap_or(p);
+                crate::stats::normal_quantile(v.planned_for)
+                    - crate::stats::normal_quantile(target.get())
+            }
+            _ => 0.0,
+        })
     }
 
     /// The plan.

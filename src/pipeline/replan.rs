@@ -184,9 +184,10 @@ pub struct RecedingHorizon {
     options: PlanOptions,
     chance: Option<Chance>,
     margin_bps: f64,
-    /// Under the chance constraint, the P′ the plan in force was last planned for (raised for
-    /// its time integral): the next re-solve starts there, not at the target.
-    planned_for: Option<Confidence>,
+    /// Under the chance constraint, how far in z the plan in force was raised above the
+    /// target it was planned for (Φ⁻¹(P′) − Φ⁻¹(target) ≥ 0, less the surplus its time integral
+    /// showed when it needed no raise): the next re-solve starts that far above its own target.
+    raise_z: f64,
 }
 
 impl RecedingHorizon {
@@ -210,25 +211,32 @@ impl RecedingHorizon {
             promise,
             options,
             margin_bps,
-            planned_for: None,
+            raise_z: 0.0,
         }
     }
 
-    /// The replanner whose first re-solve starts at `p_prime`, the P′ the initial plan was
-    /// last planned for (no lower than the re-solves' own target).
-    pub fn starting_at(mut self, p_prime: Option<Confidence>) -> RecedingHorizon {
-        self.planned_for = p_prime;
+    /// The replanner whose first re-solve starts `raise_z` above its own target in z: the raise
+    /// the initial plan needed for its time integral, Φ⁻¹(its P′) − Φ⁻¹(its target) (0 or
+    /// less, or NaN: at the target).
+    pub fn starting_at(mut self, raise_z: f64) -> RecedingHorizon {
+        self.raise_z = if raise_z > 0.0 { raise_z } else { 0.0 };
         self
     }
 
-    /// The P′ a re-solve under `ch` (at the re-solves' target) starts at: the plan in force's,
-    /// when it is higher. The time integral's shortfall depends mostly on the shadows the
-    /// path crosses and on how many fading blocks are left, which change little from one
-    /// boundary to the next, so the raise a plan needed is what its successor needs too, and
-    /// starting there spares the re-solve at the raised P′ ([`RESOLVE_ROUNDS`]).
+    /// The P′ a re-solve under `ch` starts at: Φ(z_ch + the carried raise). The time
+    /// integral's shortfall depends mostly on the shadows the path crosses and on how many
+    /// fading blocks are left, which change little from one boundary to the next, so the raise
+    /// a plan needed is what its successor needs too, and starting there spares the re-solve
+    /// at the raised P′ ([`RESOLVE_ROUNDS`]). The raise is carried in z, not as a P′, so that
+    /// it means the same above targets of other levels (the initial plan's is set for 1 000
+    /// verification trials, the re-solves' for 300; `--replan-confidence` may differ).
     fn start_confidence(&self, ch: &Chance) -> f64 {
-        self.planned_for
-            .map_or(ch.confidence, |p| p.get().max(ch.confidence))
+        let p = crate::stats::normal_cdf(ch.z + self.raise_z);
+        if self.raise_z > 0.0 && p > ch.confidence && p < 1.0 {
+            p
+        } else {
+            ch.confidence
+        }
     }
 
     /// The rate the remaining slots must average at boundary `k` after `bits` delivered
@@ -249,7 +257,11 @@ impl RecedingHorizon {
     /// A re-solve `p` under the chance constraint `ch`, made at P′ = `first_at`, checked like
     /// the initial plan: its time integral in the simulation's fading blocks judged by
     /// `--chance-tail`, re-solved at a raised P′ at most [`RESOLVE_ROUNDS`] times. Returns the
-    /// plan and the P′ it was last planned for (none where `ch` holds no probability).
+    /// plan, the P′ it was last planned for and the raise the next re-solve starts from (none
+    /// where `ch` holds no probability): this one's in z above `ch`'s target, less the surplus
+    /// of its time integral's z over z′ where the first plan passed by more than the tail's
+    /// resolution, at least 0. So the carried raise comes down once the shadow that needed it
+    /// is behind the robot.
     fn raise_resolve(
         &self,
         sub: &Problem,
@@ -257,7 +269,7 @@ impl RecedingHorizon {
         ch: &Chance,
         p: crate::plan::Plan,
         first_at: f64,
-    ) -> (crate::plan::Plan, Option<Confidence>) {
+    ) -> (crate::plan::Plan, Option<(Confidence, f64)>) {
         let (Ok(target), Ok(first_at)) =
             (Confidence::new(ch.confidence), Confidence::new(first_at))
         else {
@@ -269,9 +281,16 @@ impl RecedingHorizon {
             max_rounds: RESOLVE_ROUNDS,
             judge_last: false,
         };
-        let (p, planned_for, _, _) =
-            crate::qos::raise_for_time_integral(sub, promise, &self.options, target, p, rounds);
-        (p, Some(planned_for))
+        let r = crate::qos::raise_for_time_integral(sub, promise, &self.options, target, p, rounds);
+        let z_target = crate::stats::normal_quantile(target.get());
+        let mut carry = crate::stats::normal_quantile(r.planned_for.get()) - z_target;
+        if let (0, Some(z)) = (r.rounds, r.first_z) {
+            let surplus = z - z_target;
+            if surplus > crate::qos::tail_resolution_z(self.options.chance_tail, target.get()) {
+                carry -= surplus;
+            }
+        }
+        (r.plan, Some((r.planned_for, carry.max(0.0))))
     }
 
     /// The re-solve `p` (planned for P′ `planned_for`) verified on [`RESOLVE_VERIFY_TRIALS`]
@@ -281,7 +300,7 @@ impl RecedingHorizon {
     fn verify_resolve(
         sub: &Problem,
         promise: &Promise,
-        (p, planned_for): (crate::plan::Plan, Option<Confidence>),
+        (p, planned_for): (crate::plan::Plan, Option<(Confidence, f64)>),
         seed: u64,
         ahead: crate::qos::DrawsAhead,
     ) -> (
@@ -289,7 +308,7 @@ impl RecedingHorizon {
         Option<f64>,
         Option<crate::qos::ChanceVerification>,
     ) {
-        let Some(pf) = planned_for else {
+        let Some((pf, _)) = planned_for else {
             return (p, None, None);
         };
         if p.waypoints.len() < 2 {
@@ -407,6 +426,7 @@ impl Replanner for RecedingHorizon {
                 )
             }
         };
+        let mut carry = 0.0;
         let (p, planned_for, verification) = match &self.chance {
             Some(ch) => {
                 // The verification's draws do not depend on the plan: made while it is solved.
@@ -418,6 +438,7 @@ impl Replanner for RecedingHorizon {
                     },
                     || crate::qos::DrawsAhead::draw(&sub, RESOLVE_VERIFY_TRIALS, seed),
                 );
+                carry = resolved.1.map_or(0.0, |(_, c)| c);
                 Self::verify_resolve(&sub, &promise, resolved, seed, ahead)
             }
             None => (
@@ -432,7 +453,7 @@ impl Replanner for RecedingHorizon {
         }
         let mut p = p;
         self.keep_off_walls(&mut p.waypoints);
-        self.planned_for = planned_for.and_then(|x| Confidence::new(x).ok());
+        self.raise_z = carry;
         let record = ReplanRecord {
             k,
             t_s: st.t_s,

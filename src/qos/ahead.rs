@@ -15,8 +15,8 @@ use rand_chacha::ChaCha8Rng;
 use crate::plan::Problem;
 use crate::radio::FadingStats;
 
-/// Most fading draws made ahead (24 bytes each: 24 MiB); a longer verification draws the rest
-/// itself, continuing the same stream.
+/// Most fading draws made ahead (24 bytes each, 24 MiB, beside one vector per trial); a longer
+/// verification draws the rest itself, continuing the same stream.
 pub const MAX_DRAWS_AHEAD: usize = 1 << 20;
 
 /// What a set of draws was made for: they serve a verification with the same.
@@ -84,4 +84,55 @@ pub fn verification_blocks(problem: &Problem) -> usize {
     let first = blocks.at(0, 0.0);
     let last = blocks.at(k - 1, (s - 1) as f64 / s as f64);
     last.saturating_sub(first) + 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::DrawsAhead;
+    use crate::plan::{plan, PlanOptions, Problem, Promise};
+    use crate::qos::{verify_chance, verify_chance_ahead};
+    use crate::radio::FadingStats;
+
+    /// The draws made ahead are the ones the verification judges: draws ahead with their key
+    /// intact but every fading zeroed (no signal, so no trial can meet r_min) take the count to
+    /// 0, while the same draws keyed for another M are not used (the plain count). Without
+    /// this, a key that never matched would pass every bit-for-bit test, drawing afresh.
+    #[test]
+    fn the_draws_made_ahead_are_the_ones_judged() {
+        let w = crate::world::World::from_file("worlds/paper.toml").expect("paper world");
+        let problem = Problem::from_world(&w);
+        let promise = Promise::los_aware_for(&problem);
+        let p = plan(&problem, promise, &PlanOptions::default());
+        let (trials, seed) = (200, 0x5eed);
+        let plain = verify_chance(&problem, &promise, &p.waypoints, trials, seed, 0.97);
+        assert!(
+            plain.successes > 0,
+            "no trial met r_min: nothing to take away"
+        );
+        let mut zeroed = DrawsAhead::draw(&problem, trials, seed);
+        assert_eq!(zeroed.trials.len(), trials, "all trials fit ahead");
+        let silent = FadingStats {
+            hr_l1: 0.0,
+            proj_abs: 0.0,
+            hd_norm2: 0.0,
+        };
+        for t in &mut zeroed.trials {
+            t.fill(silent);
+        }
+        let mut other_m = zeroed.clone();
+        other_m.key.m += 1;
+        let judge = |a: DrawsAhead| {
+            verify_chance_ahead(
+                &problem,
+                &promise,
+                &p.waypoints,
+                trials,
+                seed,
+                0.97,
+                Some(a),
+            )
+        };
+        assert_eq!(judge(zeroed).successes, 0);
+        assert_eq!(judge(other_m), plain);
+    }
 }

@@ -70,7 +70,7 @@ pub(super) fn plan_chance_constrained(
     // The verification's draws do not depend on the plan: made while its time integral is
     // judged and re-solved, whose P4 solves leave a core idle (beside the whole plan they
     // would take a core from one of the two starts its stages run at once).
-    let ((mut plan_out, planned_for, rounds, stop), ahead) = rayon::join(
+    let (raised, ahead) = rayon::join(
         || {
             raise_for_time_integral(
                 problem,
@@ -83,6 +83,13 @@ pub(super) fn plan_chance_constrained(
         },
         || DrawsAhead::draw(problem, q.trials, VERIFY_SEED),
     );
+    let Raised {
+        plan: mut plan_out,
+        planned_for,
+        rounds,
+        stop,
+        ..
+    } = raised;
     let v = (!plan_out.waypoints.is_empty()).then(|| {
         verify_chance_ahead(
             problem,
@@ -131,6 +138,23 @@ fn with_confidence(opts: &PlanOptions, pc: Confidence) -> PlanOptions {
     }
 }
 
+/// What [`raise_for_time_integral`] made of a plan.
+#[derive(Debug, Clone)]
+pub struct Raised {
+    /// The plan: the first one, or the last re-solve at a raised P′.
+    pub plan: Plan,
+    /// The P′ it was last planned for.
+    pub planned_for: Confidence,
+    /// Re-solves made at a raised P′.
+    pub rounds: usize,
+    /// Why the raising stopped, for a person.
+    pub stop: String,
+    /// The time integral's z-score of the first plan (none where it was not evaluated: no
+    /// feasible plan): its surplus over z′ tells a replanner how much of a carried raise the
+    /// next re-solve does not need.
+    pub first_z: Option<f64>,
+}
+
 /// How [`raise_for_time_integral`] starts and ends: the P′ its first plan was made at, the
 /// most re-solves it may make, and whether the plan of the last allowed re-solve is judged.
 #[derive(Debug, Clone, Copy)]
@@ -157,11 +181,12 @@ impl RaiseRounds {
     }
 }
 
-/// The chance-constrained plan `first`, made at `rounds.first_at`, re-solved warm at a raised
+/// The chance-constrained plan `first`, made at `limits.first_at`, re-solved warm at a raised
 /// P′ while its time integral falls short of `target` = P′ by the test of `opts.chance_tail`
-/// (`integral_z_score`: its z-score short of Φ⁻¹(P′)), at most `rounds.max_rounds` times.
-/// Returns the plan, the P′ it was last planned for, the re-solves made and why they stopped
-/// (every way out names itself: no round ends at a clamp). The initial plan of
+/// (`integral_z_score`: its z-score short of Φ⁻¹(P′) by more than the tail's resolution), at
+/// most `limits.max_rounds` times. Returns the plan, the P′ it was last planned for, the
+/// re-solves made, why they stopped (every way out names itself: no round ends at a clamp) and
+/// the first plan's z-score. The initial plan of
 /// `--qos-confidence` ([`INTEGRAL_ROUNDS`]) and the replanner's re-solves (`pipeline::replan`)
 /// both pass through it.
 pub fn raise_for_time_integral(
@@ -170,19 +195,21 @@ pub fn raise_for_time_integral(
     opts: &PlanOptions,
     target: Confidence,
     first: Plan,
-    rounds_of: RaiseRounds,
-) -> (Plan, Confidence, usize, String) {
+    limits: RaiseRounds,
+) -> Raised {
     let z_target = normal_quantile(target.get());
-    let max_rounds = rounds_of.max_rounds;
-    let mut planned_for = rounds_of.first_at;
+    let resolution = tail_resolution_z(opts.chance_tail, target.get());
+    let max_rounds = limits.max_rounds;
+    let mut planned_for = limits.first_at;
     let mut plan_out = first;
     let pool = Chance::for_problem(problem, target.get());
     let mut rounds = 0;
+    let mut first_z = None;
     let stop = loop {
         if !plan_out.feasible() {
             break "no feasible plan to raise".to_string();
         }
-        if rounds == max_rounds && rounds > 0 && !rounds_of.judge_last {
+        if rounds == max_rounds && rounds > 0 && !limits.judge_last {
             break format!("{max_rounds} re-solve(s) made, the last not judged");
         }
         let z_fine = integral_z_score(
@@ -192,10 +219,10 @@ pub fn raise_for_time_integral(
             &plan_out.waypoints,
             opts.chance_tail,
         );
+        first_z = first_z.or(Some(z_fine));
         if z_fine >= z_target || z_fine == f64::INFINITY {
             break format!("time-integral z {z_fine:.3} ≥ z' {z_target:.3}");
         }
-        let resolution = tail_resolution_z(opts.chance_tail, target.get());
         if z_fine >= z_target - resolution {
             break format!(
                 "time-integral z {z_fine:.3} within the tail's standard error {resolution:.4} of \
@@ -243,7 +270,13 @@ pub fn raise_for_time_integral(
         planned_for = raised;
         plan_out = continued(plan_out, next);
     };
-    (plan_out, planned_for, rounds, stop)
+    Raised {
+        plan: plan_out,
+        planned_for,
+        rounds,
+        stop,
+        first_z,
+    }
 }
 
 /// The resolution of `tail`'s z-score at probability `p`, in z: the standard error of the

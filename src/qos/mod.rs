@@ -46,7 +46,9 @@ use crate::plan::{Plan, PlanStatus};
 use crate::stats::Confidence;
 
 pub use ahead::{verification_blocks, DrawsAhead, MAX_DRAWS_AHEAD};
-pub use chance::{raise_for_time_integral, tail_resolution_z, RaiseRounds, INTEGRAL_ROUNDS};
+pub use chance::{
+    raise_for_time_integral, tail_resolution_z, RaiseRounds, Raised, INTEGRAL_ROUNDS,
+};
 pub use estimate::{mean_rate_like_promise_bps, success_fraction, ESTIMATE_SUBSAMPLES};
 pub use margin::plan_with_qos;
 pub use verify::{

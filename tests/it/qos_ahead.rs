@@ -140,23 +140,30 @@ fn the_unjudged_last_round_leaves_plan_and_p_prime_alone() {
         };
         raise_for_time_integral(&problem, &promise, &opts, target, first.clone(), rounds)
     };
-    let (judged, p_judged, r_judged, why_judged) = run(true);
-    let (unjudged, p_unjudged, r_unjudged, why_unjudged) = run(false);
-    assert_eq!(r_judged, 1, "no raise was needed: {why_judged}");
-    assert_eq!(r_unjudged, 1);
-    assert_eq!(judged.waypoints, unjudged.waypoints);
-    assert_eq!(p_judged, p_unjudged);
-    assert!(p_judged > target, "P′ {p_judged:?} was not raised");
-    assert!(why_unjudged.contains("not judged"), "{why_unjudged}");
+    let (judged, unjudged) = (run(true), run(false));
+    assert_eq!(judged.rounds, 1, "no raise was needed: {}", judged.stop);
+    assert_eq!(unjudged.rounds, 1);
+    assert_eq!(judged.plan.waypoints, unjudged.plan.waypoints);
+    assert_eq!(judged.planned_for, unjudged.planned_for);
+    assert_eq!(judged.first_z, unjudged.first_z);
+    assert!(
+        judged.planned_for > target,
+        "P′ {:?} was not raised",
+        judged.planned_for
+    );
+    assert!(unjudged.stop.contains("not judged"), "{}", unjudged.stop);
 }
 
-/// A replanner starts its first re-solve at the P′ the initial plan was last planned for: on
-/// the coherence-5 s world that P′ is raised above the re-solves' own target, and the
-/// re-solve's recorded P′ is at least it (it would start at the target otherwise, and be
-/// raised from there at most once).
+/// A replanner starts its first re-solve as far above its own target, in z, as the initial
+/// plan was raised above its own: on the coherence-5 s world the plan is raised (P′ above the
+/// verification's 0.969), and the first re-solve, at boundary 10 on budget, is planned for
+/// exactly Φ(Φ⁻¹(0.9625) + that raise) (its time integral passes there, so no round follows).
+/// Starting at the re-solves' target instead, it is planned for the target or for a raise from
+/// it, which is not that value.
 #[test]
-fn a_resolve_starts_at_the_p_prime_of_the_plan_in_force() {
+fn a_resolve_starts_as_far_above_its_target_as_the_plan_in_force() {
     use irsbot::internals::sim::{Replanner, SlotState};
+    use irsbot::internals::stats::{normal_cdf, normal_quantile};
     use irsbot::pipeline::{PlanStage, RadioStage, ReplanMode, ReplanPolicy};
     let w = paper_with_coherence(5.0);
     let opts = PlanOptions::default();
@@ -167,21 +174,18 @@ fn a_resolve_starts_at_the_p_prime_of_the_plan_in_force() {
         ..QosOptions::default()
     };
     let stage = PlanStage::build(&w, &radio, &opts, &qos);
-    let planned = stage
-        .qos_plan
-        .verification
-        .as_ref()
-        .expect("verified")
-        .planned_for;
+    let v = stage.qos_plan.verification.as_ref().expect("verified");
+    let own = p.verified(v.trials).expect("certifiable").get();
+    let raise = normal_quantile(v.planned_for) - normal_quantile(own);
     assert!(
-        planned > p.for_resolves().get(),
-        "the plan's P′ {planned} is not above the re-solves' {}",
-        p.for_resolves().get()
+        raise > 0.0,
+        "the plan's P′ {} was not raised above {own}",
+        v.planned_for
     );
+    let start = normal_cdf(normal_quantile(p.for_resolves().get()) + raise);
     let wps = stage.plan().waypoints.clone();
-    let k = 10;
     let dt = w.mission.slot_s;
-    let state = SlotState {
+    let state = |k: usize| SlotState {
         k,
         t_s: k as f64 * dt,
         position: wps[k],
@@ -190,12 +194,23 @@ fn a_resolve_starts_at_the_p_prime_of_the_plan_in_force() {
         bits_delivered: w.mission.rate_min_bps * k as f64 * dt,
         waypoints: &wps,
     };
-    let mut receding = stage.receding(ReplanPolicy::mode(ReplanMode::Slot));
-    let r = receding.replan(&state).expect("a slot re-solve").record;
-    let resolved_for = r.planned_for.expect("planned for");
+    let resolved_for = |mut r: irsbot::pipeline::RecedingHorizon| {
+        let rec = r.replan(&state(10)).expect("a slot re-solve").record;
+        rec.planned_for.expect("planned for")
+    };
+    let carried = resolved_for(stage.receding(ReplanPolicy::mode(ReplanMode::Slot)));
     assert!(
-        resolved_for >= planned,
-        "the re-solve's P′ {resolved_for} is below the plan in force's {planned}"
+        (carried - start).abs() <= 1e-12,
+        "the re-solve was planned for {carried}, not the carried start {start}"
+    );
+    let fresh = resolved_for(
+        stage
+            .receding(ReplanPolicy::mode(ReplanMode::Slot))
+            .starting_at(0.0),
+    );
+    assert!(
+        (fresh - start).abs() > 1e-6,
+        "started at the target the re-solve also ended at {fresh}"
     );
 }
 
