@@ -17,6 +17,7 @@ mod planner;
 pub mod problem;
 pub mod promise;
 pub mod sco;
+pub mod spare;
 mod starts;
 mod violations;
 
@@ -25,9 +26,10 @@ pub use certificate::{rate_certificate, Certificate};
 pub use options::{EnergyModelKind, ObstacleMode, PlanOptions, SolverOverrides, Starts};
 pub use outcome::{Initial, Iterate, Plan, PlanStatus, StartReport};
 pub use p4::WALL_MARGIN_M;
-pub use planner::{plan, replan};
+pub use planner::{plan, plan_with_spare, replan};
 pub use problem::Problem;
 pub use promise::{Promise, RateModel};
+pub use spare::{Spare, SpareCall, SpareItem};
 pub use starts::{node_map_rates, LAGRANGIAN_BISECTIONS};
 pub use violations::{meets_rate_min, reference_corners_cut, violations, CHECK_REL_TOL};
 

@@ -62,6 +62,7 @@ pub fn phase_one(
         promise,
         opts,
         chance: chance.as_ref(),
+        spare: None,
     }
     .phase_one(start)
 }

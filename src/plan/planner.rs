@@ -3,6 +3,7 @@
 
 use super::algorithm1::sco_loop;
 use super::chance::Chance;
+use super::spare::Spare;
 use super::starts::{graph_start, Candidate, InitialPaths};
 use super::{
     meets_rate_min, ms, sco, violations, Iterate, Plan, PlanOptions, PlanStatus, Problem, Promise,
@@ -24,6 +25,8 @@ pub(super) struct Planner<'a> {
     pub promise: &'a Promise,
     pub opts: &'a PlanOptions,
     pub chance: Option<&'a Chance>,
+    /// The caller's spare work, run by the multi-start's first run to end ([`Spare`]).
+    pub spare: Option<&'a Spare<'a>>,
 }
 
 impl Planner<'_> {
@@ -330,8 +333,28 @@ fn start_reports(problem: &Problem, candidates: &[Candidate]) -> Vec<StartReport
 /// `Plan.waypoints` has K+1 points (slot times k·Δt), except when no graph path exists at
 /// all (start or goal blocked, goal out of reach), when it is empty.
 pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) -> Plan {
+    plan_sparing(problem, promise.into(), opts, None)
+}
+
+/// [`plan`], running `spare` on a core the multi-start would leave idle: the same plan, bit
+/// for bit ([`super::spare`]). Where the plan has no two runs at once (the paper's starts, one
+/// feasible start, no path) the work is not run; the caller then does it itself.
+pub fn plan_with_spare(
+    problem: &Problem,
+    promise: impl Into<Promise>,
+    opts: &PlanOptions,
+    spare: &Spare<'_>,
+) -> Plan {
+    plan_sparing(problem, promise.into(), opts, Some(spare))
+}
+
+fn plan_sparing(
+    problem: &Problem,
+    promise: Promise,
+    opts: &PlanOptions,
+    spare: Option<&Spare<'_>>,
+) -> Plan {
     let problem = &*problem.with_energy_model(opts.energy_model);
-    let promise = promise.into();
     let t_graph = std::time::Instant::now();
     let mut result = Plan::without_path(&promise);
     let mut start = match graph_start(problem, &opts.watch) {
@@ -372,6 +395,7 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
         promise: &promise,
         opts,
         chance: chance.as_ref(),
+        spare,
     };
     let me = std::mem::take(&mut start.me);
     let mut paths = planner.initial_paths(&mut start.graph, me);

@@ -4,8 +4,11 @@
 
 use super::graph::{self, TimeGraph};
 use super::planner::{Planner, Polished, Run};
+use super::spare::SpareCall;
 use super::{ms, Initial, Problem, Starts};
+use crate::cancel::CancelToken;
 use crate::geometry::Vec2;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::OnceLock;
 
 /// Bisections of the Lagrangian multiplier λ after bracketing: the start only has to be
@@ -26,6 +29,15 @@ pub fn node_map_rates(problem: &Problem, nodes: &[Vec2]) -> Vec<f64> {
             env.rate_bps(env.mean_snr(&env.link_with(q, state)))
         })
         .collect()
+}
+
+/// The final path of a run and its polish (when made): the plan's path if the run wins.
+fn final_path((run, polished): &(Run, Option<Polished>)) -> &[Vec2] {
+    let iters = polished.as_ref().map_or(&run.0, |p| &p.0);
+    &iters
+        .last()
+        .expect("a run keeps its initial iterate")
+        .waypoints
 }
 
 /// The message of a plan cancelled before it had a path.
@@ -173,10 +185,46 @@ impl Planner<'_> {
         (run, polished)
     }
 
+    /// This thread's part of [`Planner::lagrangian_and_mr`] has ended (`mine`), its run with
+    /// the final path `path` (when it has a run). The first of the two to end runs the spare
+    /// work on that path while the other still runs; the second, when its own result wins
+    /// (`wins`) or the plan was cancelled, raises `futile`, and takes the pieces of the spare
+    /// work the first has not begun (without a path).
+    ///
+    /// Only the Lagrangian run hands its path on. It is the likelier winner: its start is the
+    /// least-λ hull walk that meets r_min, where MR buys its last bit/s at any price, and it
+    /// won on every shipped world and claim row. Work on a path that loses is wasted and can
+    /// outlast the other run (a P4 solve does not stop at `futile`), so where MR ends first
+    /// (K = 30 on the paper world) its thread does only the spare work that needs no path.
+    /// Which path is handed on changes only the timing, never the plan.
+    fn ended(
+        &self,
+        mine: &AtomicBool,
+        other: &AtomicBool,
+        path: Option<&[Vec2]>,
+        wins: bool,
+        futile: &CancelToken,
+    ) {
+        mine.store(true, Ordering::SeqCst);
+        let Some(spare) = self.spare else {
+            return;
+        };
+        if !other.load(Ordering::SeqCst) {
+            spare.run(SpareCall { path, futile });
+        } else {
+            if wins || self.opts.watch.cancelled() {
+                futile.cancel();
+            }
+            // The pieces the first has not begun, which need no path.
+            spare.run(SpareCall { path: None, futile });
+        }
+    }
+
     /// The Lagrangian walk and MR on the node rates of the promise's model. MR first (one DP,
     /// cached for the Lagrangian search), then the Lagrangian search and SCO from MR at once
     /// on two threads: the search's DPs are the planner's longest serial stage. The same
-    /// runs as one after the other.
+    /// runs as one after the other. The thread whose work ends first runs the caller's spare
+    /// work on its final path while the other's still runs ([`super::spare`]).
     fn lagrangian_and_mr(&self, g: &mut TimeGraph, paths: &mut InitialPaths) {
         let r_min = self.problem.mission.rate_min_bps;
         let node_rate = self.promise.node_rates(self.problem, &g.nodes);
@@ -187,6 +235,13 @@ impl Planner<'_> {
         // start passed `violations`, so it is admissible): a polish computed ahead is only
         // worth it while its run can still win.
         let (lag_final, mr_final) = (OnceLock::<f64>::new(), OnceLock::<f64>::new());
+        // Which of the two threads' work has ended: the first to end runs the spare work on
+        // its path, which the second makes futile when its own run wins.
+        let (lag_done, mr_done) = (AtomicBool::new(false), AtomicBool::new(false));
+        let futile = CancelToken::new();
+        // Whether a run's final energy, where both moved, wins: ties go to the Lagrangian.
+        let lag_wins = || matches!((lag_final.get(), mr_final.get()), (Some(l), Some(m)) if l <= m);
+        let mr_wins = || matches!((lag_final.get(), mr_final.get()), (Some(l), Some(m)) if m < l);
         // The search runs even when MR misses r_min: MR maximises the node rates, not the
         // promise along the path (sub-samples on the blended reference), so a Lagrangian walk
         // can meet r_min where MR does not (a replan's fallback does, when the budget left is
@@ -208,17 +263,26 @@ impl Planner<'_> {
                         .then(|| self.sco_and_polish(&p, &lag_final, |e, mr| mr < e, &mr_final));
                     (p, r, run)
                 });
+                let path = found
+                    .as_ref()
+                    .and_then(|(_, _, run)| run.as_ref().map(final_path));
+                self.ended(&lag_done, &mr_done, path, lag_wins(), &futile);
                 (found, search_ms)
             },
             // MR's polish is computed on this thread while the other may still run, and used
             // if MR wins: the same computation as after the choice, so the plan is the same.
             // Where the Lagrangian run has already ended at most as dear (it wins ties), MR
             // cannot win and the polish is not computed.
-            || match (&mr, mr_rate) {
-                (Some(p), Some(r)) if r >= r_min => {
-                    Some(self.sco_and_polish(p, &mr_final, |e, lag| lag <= e, &lag_final))
-                }
-                _ => None,
+            || {
+                let run = match (&mr, mr_rate) {
+                    (Some(p), Some(r)) if r >= r_min => {
+                        Some(self.sco_and_polish(p, &mr_final, |e, lag| lag <= e, &lag_final))
+                    }
+                    _ => None,
+                };
+                // MR's path is not handed on: see `ended`.
+                self.ended(&mr_done, &lag_done, None, mr_wins(), &futile);
+                run
             },
         );
         paths.early_sco_ms = ms(t_sco);

@@ -5,10 +5,14 @@ use super::ahead::DrawsAhead;
 use super::estimate::mean_rate_like_promise_bps;
 use super::verify::{verify_chance_ahead, verify_subsamples, VERIFY_SEED};
 use super::{QosOptions, QosPlan};
+use crate::cancel::Watch;
 use crate::geometry::Vec2;
 use crate::plan::chance::{Chance, ChanceTail, EMPIRICAL_EPISODES, EMPIRICAL_SEED};
-use crate::plan::{plan, Plan, PlanOptions, Problem, Promise};
+use crate::plan::{
+    plan_with_spare, Plan, PlanOptions, Problem, Promise, Spare, SpareCall, SpareItem,
+};
 use crate::stats::{normal_cdf, normal_quantile, Confidence};
+use std::sync::OnceLock;
 
 /// A plan re-solved warm from `first` (its last iterate the re-solve's start) reported as one:
 /// the re-solve's path, status and figures, the first plan's initial paths and starts, and
@@ -66,22 +70,43 @@ pub(super) fn plan_chance_constrained(
         Ok(t) => (t, String::new()),
         Err(e) => (p, format!("; {e}")),
     };
-    let first = plan(problem, promise, &with_confidence(opts, target));
-    // The verification's draws do not depend on the plan: made while its time integral is
-    // judged and re-solved, whose P4 solves leave a core idle (beside the whole plan they
-    // would take a core from one of the two starts its stages run at once).
+    let limits = RaiseRounds::from_target(target, INTEGRAL_ROUNDS);
+    // The raise depends on the plan's path alone, and the verification's draws not on the
+    // plan at all: both are the planner's spare work, on the core its first start to end
+    // leaves idle while the other runs ([`crate::plan::Spare`]), the raise for that start's
+    // path (beside the whole plan they would take a core from one of the two starts its
+    // stages run at once). What the spare work did not make is made here after the plan, the
+    // draws while the time integral is judged and re-solved, whose P4 solves leave a core idle.
+    let draws = OnceLock::new();
+    let draw = || DrawsAhead::draw(problem, q.trials, VERIFY_SEED);
+    let raised_ahead = OnceLock::new();
+    let raise_ahead = |call: SpareCall<'_>| {
+        if let Some(made) = raise_ahead_for(problem, promise, opts, target, limits, call) {
+            let _ = raised_ahead.set(made);
+        }
+    };
+    let draw_ahead = |_: SpareCall<'_>| {
+        draws.get_or_init(draw);
+    };
+    let work: [SpareItem<'_>; 2] = [&raise_ahead, &draw_ahead];
+    let first = plan_with_spare(
+        problem,
+        promise,
+        &with_confidence(opts, target),
+        &Spare::new(&work),
+    );
     let (raised, ahead) = rayon::join(
         || {
-            raise_for_time_integral(
-                problem,
-                promise,
-                opts,
-                target,
-                first,
-                RaiseRounds::from_target(target, INTEGRAL_ROUNDS),
-            )
+            let trace = raised_ahead
+                .into_inner()
+                .filter(|(path, _)| same_bits(path, &first.waypoints))
+                .map(|(_, trace)| trace);
+            raise_from(problem, promise, opts, target, first, limits, trace)
         },
-        || DrawsAhead::draw(problem, q.trials, VERIFY_SEED),
+        || {
+            draws.get_or_init(draw);
+            draws.into_inner()
+        },
     );
     let Raised {
         plan: mut plan_out,
@@ -98,7 +123,7 @@ pub(super) fn plan_chance_constrained(
             q.trials,
             VERIFY_SEED,
             planned_for.get(),
-            Some(ahead),
+            ahead,
         )
     });
     if let Some(v) = &v {
@@ -197,46 +222,113 @@ pub fn raise_for_time_integral(
     first: Plan,
     limits: RaiseRounds,
 ) -> Raised {
+    raise_from(problem, promise, opts, target, first, limits, None)
+}
+
+/// The planner's spare work's raise: [`raise_trace`] for the path `call` hands on, with the
+/// raise's own options but a quiet watch on `call.futile` (a futile raise stops at its next
+/// check, and only the plan's own raise reports progress), which `opts`' own cancellation
+/// raises. None where there is no path or the work became futile (or was cancelled) before it
+/// ended: a trace made then may end at a cancelled re-solve.
+fn raise_ahead_for(
+    problem: &Problem,
+    promise: &Promise,
+    opts: &PlanOptions,
+    target: Confidence,
+    limits: RaiseRounds,
+    call: SpareCall<'_>,
+) -> Option<(Vec<Vec2>, RaiseTrace)> {
+    let futile = || call.futile.is_cancelled() || opts.watch.cancelled();
+    let path = call.path.filter(|_| !futile())?;
+    // The caller's cancellation (Ctrl-C) makes the work futile too, at the raise's next
+    // progress report: its re-solves check the token right after each.
+    let (user, raise) = (opts.watch.cancel.clone(), call.futile.clone());
+    let quiet = PlanOptions {
+        watch: Watch {
+            cancel: call.futile.clone(),
+            sink: Some(std::sync::Arc::new(move |_: &crate::cancel::Progress| {
+                if user.is_cancelled() {
+                    raise.cancel();
+                }
+            })),
+        },
+        ..opts.clone()
+    };
+    let trace = raise_trace(problem, promise, &quiet, target, path, limits);
+    (!futile()).then(|| (path.to_vec(), trace))
+}
+
+/// What [`raise_for_time_integral`]'s rounds make of a feasible first path: the re-solves'
+/// plans in order, and the rest of [`Raised`]. A function of the path alone (and the problem,
+/// promise, options, target and limits), so it can be made before the plan is known to have
+/// that path.
+struct RaiseTrace {
+    /// The feasible re-solves, in order; each starts from the last one's path.
+    nexts: Vec<Plan>,
+    planned_for: Confidence,
+    rounds: usize,
+    stop: String,
+    first_z: Option<f64>,
+}
+
+/// [`raise_for_time_integral`], its rounds taken from `trace` where one was made ahead for
+/// `first`'s path (the same bits: the caller checks).
+fn raise_from(
+    problem: &Problem,
+    promise: &Promise,
+    opts: &PlanOptions,
+    target: Confidence,
+    first: Plan,
+    limits: RaiseRounds,
+    trace: Option<RaiseTrace>,
+) -> Raised {
+    if !first.feasible() {
+        return Raised {
+            plan: first,
+            planned_for: limits.first_at,
+            rounds: 0,
+            stop: "no feasible plan to raise".to_string(),
+            first_z: None,
+        };
+    }
+    let trace = trace
+        .unwrap_or_else(|| raise_trace(problem, promise, opts, target, &first.waypoints, limits));
+    let plan = trace.nexts.into_iter().fold(first, continued);
+    Raised {
+        plan,
+        planned_for: trace.planned_for,
+        rounds: trace.rounds,
+        stop: trace.stop,
+        first_z: trace.first_z,
+    }
+}
+
+/// The rounds of [`raise_for_time_integral`] from the feasible path `first_path`.
+fn raise_trace(
+    problem: &Problem,
+    promise: &Promise,
+    opts: &PlanOptions,
+    target: Confidence,
+    first_path: &[Vec2],
+    limits: RaiseRounds,
+) -> RaiseTrace {
     let z_target = normal_quantile(target.get());
     let resolution = tail_resolution_z(opts.chance_tail, target.get());
     let max_rounds = limits.max_rounds;
     let mut planned_for = limits.first_at;
-    let mut plan_out = first;
+    let mut nexts: Vec<Plan> = Vec::new();
     let pool = Chance::for_problem(problem, target.get());
     let mut rounds = 0;
     let mut first_z = None;
     let stop = loop {
-        if !plan_out.feasible() {
-            break "no feasible plan to raise".to_string();
-        }
+        let path = nexts.last().map_or(first_path, |p| &p.waypoints[..]);
         if rounds == max_rounds && rounds > 0 && !limits.judge_last {
             break format!("{max_rounds} re-solve(s) made, the last not judged");
         }
-        let z_fine = integral_z_score(
-            problem,
-            promise,
-            &pool,
-            &plan_out.waypoints,
-            opts.chance_tail,
-        );
+        let z_fine = integral_z_score(problem, promise, &pool, path, opts.chance_tail);
         first_z = first_z.or(Some(z_fine));
-        if z_fine >= z_target || z_fine == f64::INFINITY {
-            break format!("time-integral z {z_fine:.3} ≥ z' {z_target:.3}");
-        }
-        if z_fine >= z_target - resolution {
-            break format!(
-                "time-integral z {z_fine:.3} within the tail's standard error {resolution:.4} of \
-                 z' {z_target:.3}"
-            );
-        }
-        if !z_fine.is_finite() {
-            break format!("time-integral z {z_fine} (σ_A = 0 below r_min): not raisable");
-        }
-        if rounds == max_rounds {
-            break format!(
-                "{max_rounds} re-solve(s) made, time-integral z {z_fine:.3} still below z' \
-                 {z_target:.3}"
-            );
+        if let Some(stop) = raise_stop(z_fine, z_target, resolution, rounds, max_rounds) {
+            break stop;
         }
         let raised = normal_cdf(normal_quantile(planned_for.get()) + (z_target - z_fine));
         let Some(raised) = Confidence::new(raised)
@@ -256,7 +348,7 @@ pub fn raise_for_time_integral(
             *promise,
             &with_confidence(opts, raised),
             Some(&chance),
-            &plan_out.waypoints,
+            path,
         );
         rounds += 1;
         if !next.feasible() {
@@ -268,15 +360,55 @@ pub fn raise_for_time_integral(
             );
         }
         planned_for = raised;
-        plan_out = continued(plan_out, next);
+        nexts.push(next);
     };
-    Raised {
-        plan: plan_out,
+    RaiseTrace {
+        nexts,
         planned_for,
         rounds,
         stop,
         first_z,
     }
+}
+
+/// Why the raise stops at the time-integral z-score `z_fine` after `rounds` of at most
+/// `max_rounds` re-solves, if it does: z′ met, within the tail's resolution of it, not
+/// raisable (σ_A = 0 below r_min), or no round left.
+fn raise_stop(
+    z_fine: f64,
+    z_target: f64,
+    resolution: f64,
+    rounds: usize,
+    max_rounds: usize,
+) -> Option<String> {
+    if z_fine >= z_target || z_fine == f64::INFINITY {
+        return Some(format!("time-integral z {z_fine:.3} ≥ z' {z_target:.3}"));
+    }
+    if z_fine >= z_target - resolution {
+        return Some(format!(
+            "time-integral z {z_fine:.3} within the tail's standard error {resolution:.4} of \
+             z' {z_target:.3}"
+        ));
+    }
+    if !z_fine.is_finite() {
+        return Some(format!(
+            "time-integral z {z_fine} (σ_A = 0 below r_min): not raisable"
+        ));
+    }
+    (rounds == max_rounds).then(|| {
+        format!(
+            "{max_rounds} re-solve(s) made, time-integral z {z_fine:.3} still below z' \
+             {z_target:.3}"
+        )
+    })
+}
+
+/// True when `a` and `b` are the same points, bit for bit.
+fn same_bits(a: &[Vec2], b: &[Vec2]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(p, q)| p.x.to_bits() == q.x.to_bits() && p.y.to_bits() == q.y.to_bits())
 }
 
 /// The resolution of `tail`'s z-score at probability `p`, in z: the standard error of the
@@ -340,5 +472,131 @@ fn integral_z_score(
         f64::INFINITY
     } else {
         f64::NEG_INFINITY
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cancel::CancelToken;
+
+    /// The paper world's chance-constrained first plan at the verified target for 1 000
+    /// trials, as `plan_chance_constrained` makes it, with its problem, promise and limits.
+    fn first_plan() -> (Problem, Promise, Confidence, RaiseRounds, Plan) {
+        let w = crate::world::World::from_file("worlds/paper.toml").expect("paper world");
+        let problem = Problem::from_world(&w);
+        let promise = Promise::los_aware_for(&problem);
+        let target = Confidence::new(0.95)
+            .expect("a probability")
+            .verified(1000)
+            .expect("0.95 is verifiable with 1000 trials");
+        let first = crate::plan::plan(
+            &problem,
+            promise,
+            &with_confidence(&PlanOptions::default(), target),
+        );
+        let limits = RaiseRounds::from_target(target, INTEGRAL_ROUNDS);
+        (problem, promise, target, limits, first)
+    }
+
+    /// A raise made ahead from the first plan's path, as the planner's spare work makes it,
+    /// gives the raise made after the plan, bit for bit: the same path, P′, rounds, stop,
+    /// z-score, message and iterates. The paper world's default plan is re-solved once, so the
+    /// trace holds a re-solve.
+    #[test]
+    fn a_raise_made_ahead_is_the_raise() {
+        let (problem, promise, target, limits, first) = first_plan();
+        let opts = PlanOptions::default();
+        let after =
+            raise_for_time_integral(&problem, &promise, &opts, target, first.clone(), limits);
+        assert!(after.rounds >= 1, "nothing re-solved: {}", after.stop);
+        let token = CancelToken::new();
+        let call = SpareCall {
+            path: Some(&first.waypoints),
+            futile: &token,
+        };
+        let (path, trace) = raise_ahead_for(&problem, &promise, &opts, target, limits, call)
+            .expect("a path and work not futile");
+        assert!(same_bits(&path, &first.waypoints));
+        let ahead = raise_from(
+            &problem,
+            &promise,
+            &opts,
+            target,
+            first,
+            limits,
+            Some(trace),
+        );
+        assert!(same_bits(&ahead.plan.waypoints, &after.plan.waypoints));
+        assert_eq!(
+            ahead.planned_for.get().to_bits(),
+            after.planned_for.get().to_bits()
+        );
+        assert_eq!((ahead.rounds, &ahead.stop), (after.rounds, &after.stop));
+        assert_eq!(
+            ahead.first_z.map(f64::to_bits),
+            after.first_z.map(f64::to_bits)
+        );
+        assert_eq!(ahead.plan.message, after.plan.message);
+        let energies =
+            |p: &Plan| -> Vec<u64> { p.iterations.iter().map(|i| i.energy_j.to_bits()).collect() };
+        assert_eq!(energies(&ahead.plan), energies(&after.plan));
+    }
+
+    /// Work made futile, or of a cancelled plan, gives no trace. That is needed: a
+    /// raise whose re-solve was cancelled ends differently ("found no plan"), and would
+    /// otherwise stand in for the real one.
+    #[test]
+    fn futile_raise_work_gives_no_trace() {
+        let (problem, promise, target, limits, first) = first_plan();
+        let opts = PlanOptions::default();
+        let token = CancelToken::new();
+        token.cancel();
+        let call = SpareCall {
+            path: Some(&first.waypoints),
+            futile: &token,
+        };
+        assert!(raise_ahead_for(&problem, &promise, &opts, target, limits, call).is_none());
+        let no_path = SpareCall {
+            path: None,
+            futile: &CancelToken::new(),
+        };
+        assert!(raise_ahead_for(&problem, &promise, &opts, target, limits, no_path).is_none());
+        let user_cancelled = PlanOptions {
+            watch: Watch {
+                cancel: token.clone(),
+                sink: None,
+            },
+            ..opts.clone()
+        };
+        let fresh = CancelToken::new();
+        let call = SpareCall {
+            path: Some(&first.waypoints),
+            futile: &fresh,
+        };
+        assert!(
+            raise_ahead_for(&problem, &promise, &user_cancelled, target, limits, call).is_none(),
+            "a cancelled plan's raise made ahead"
+        );
+        let cancelled = PlanOptions {
+            watch: Watch {
+                cancel: token.clone(),
+                sink: None,
+            },
+            ..opts.clone()
+        };
+        let trace = raise_trace(
+            &problem,
+            &promise,
+            &cancelled,
+            target,
+            &first.waypoints,
+            limits,
+        );
+        assert!(
+            trace.stop.contains("found no plan") && trace.nexts.is_empty(),
+            "{}",
+            trace.stop
+        );
     }
 }

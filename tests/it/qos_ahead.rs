@@ -256,3 +256,56 @@ fn the_default_plan_stops_raising_within_the_tails_resolution() {
     assert!(m.contains("within the tail's standard error"), "{m}");
     assert!(qp.qos_held(), "{m}");
 }
+
+/// The planner's spare work changes nothing in the plan, and gets what it is promised: on the
+/// paper world at K = 30 and K = 100 (two feasible starts, the Lagrangian run the winner) the
+/// plan with spare work is the plan without, bit for bit; every piece of the work runs, once;
+/// and a path handed to it, when one is (only the Lagrangian run hands its path on, when it
+/// ends first), is the plan's final path, polish included, with the work not made futile.
+#[test]
+fn spare_work_changes_no_plan_and_is_handed_the_plans_path() {
+    use irsbot::internals::plan::{plan_with_spare, Initial, Spare, SpareCall, SpareItem};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    type Bits = Vec<(u64, u64)>;
+    let bits = |p: &[Vec2]| -> Bits { p.iter().map(|q| (q.x.to_bits(), q.y.to_bits())).collect() };
+    for world in ["worlds/paper.toml", "benches/worlds/paper-k100.toml"] {
+        let w = World::from_file(world).expect("shipped world");
+        let problem = Problem::from_world(&w);
+        let promise = Promise::los_aware_for(&problem);
+        let opts = PlanOptions {
+            chance_confidence: Some(Confidence::new(0.97).unwrap()),
+            ..PlanOptions::default()
+        };
+        let handed: Mutex<Vec<(Bits, bool)>> = Mutex::new(Vec::new());
+        let second = AtomicUsize::new(0);
+        let record = |c: SpareCall<'_>| {
+            if let Some(p) = c.path {
+                handed
+                    .lock()
+                    .unwrap()
+                    .push((bits(p), c.futile.is_cancelled()));
+            }
+        };
+        let count = |_: SpareCall<'_>| {
+            second.fetch_add(1, Ordering::SeqCst);
+        };
+        let items: [SpareItem<'_>; 2] = [&record, &count];
+        let spare = Spare::new(&items);
+        let with = plan_with_spare(&problem, promise, &opts, &spare);
+        let without = plan(&problem, promise, &opts);
+        assert_eq!(with.initial, Some(Initial::Lagrangian), "{world}");
+        assert_eq!(bits(&with.waypoints), bits(&without.waypoints), "{world}");
+        assert_eq!(with.message, without.message, "{world}");
+        let e = |p: &irsbot::internals::plan::Plan| -> Vec<u64> {
+            p.iterations.iter().map(|i| i.energy_j.to_bits()).collect()
+        };
+        assert_eq!(e(&with), e(&without), "{world}");
+        assert!(spare.claimed(), "{world}: a piece never ran");
+        assert_eq!(second.load(Ordering::SeqCst), 1, "{world}");
+        for (path, futile) in handed.into_inner().unwrap() {
+            assert_eq!(path, bits(&with.waypoints), "{world}: not the plan's path");
+            assert!(!futile, "{world}: the winner's work made futile");
+        }
+    }
+}
