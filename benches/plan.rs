@@ -315,7 +315,8 @@ fn issue19(c: &mut Criterion) {
 
 /// Issue 21: what `irsbot plan benches/worlds/paper-k<K>.toml --json` waits for (the plan
 /// stage as the command runs it: LOS-aware promise, multi-start, `--qos-confidence 0.95`),
-/// on the paper world over the same 30 s with K = 100 (0.3 s slots, 0.5 m grid), 300 (0.1 s,
+/// on the paper world over the same 30 s with K = 30 (the README's world, 1 s slots), 100
+/// (0.3 s slots, 0.5 m grid), 300 (0.1 s,
 /// 0.25 m) and 3 000 (0.01 s, 0.25 m; the graph coarsened in time, m = 24). The peak memory
 /// of the K = 3 000 plan: `/usr/bin/time -v target/release/irsbot plan
 /// benches/worlds/paper-k3000.toml --json` (BENCHMARKS.md).
@@ -324,11 +325,13 @@ fn issue21(c: &mut Criterion) {
     use irsbot::pipeline::{PlanStage, RadioStage};
     let mut g = c.benchmark_group("long_horizon_issue21");
     g.sample_size(10);
-    for k in [100, 300, 3000] {
-        let w = World::from_file(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("benches/worlds/paper-k{k}.toml")),
-        )
-        .expect("world");
+    // K = 30 is the README's world and its default plan.
+    for k in [30, 100, 300, 3000] {
+        let file = match k {
+            30 => "worlds/paper.toml".to_string(),
+            _ => format!("benches/worlds/paper-k{k}.toml"),
+        };
+        let w = World::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join(file)).expect("world");
         let opts = PlanOptions::default();
         let qos = QosOptions {
             confidence: Some(irsbot::internals::stats::Confidence::new(0.95).expect("0.95")),
