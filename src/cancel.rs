@@ -10,7 +10,11 @@ use std::sync::Arc;
 /// its flag); [`CancelToken::never`] is a token nothing can raise, for callers that do not
 /// cancel.
 #[derive(Debug, Clone)]
-pub struct CancelToken(Option<Arc<AtomicBool>>);
+pub struct CancelToken {
+    flag: Option<Arc<AtomicBool>>,
+    /// A token whose raising this one also reads ([`CancelToken::also_on`]).
+    parent: Option<Arc<CancelToken>>,
+}
 
 impl Default for CancelToken {
     fn default() -> Self {
@@ -21,25 +25,48 @@ impl Default for CancelToken {
 impl CancelToken {
     /// A fresh token, not cancelled.
     pub fn new() -> CancelToken {
-        CancelToken(Some(Arc::new(AtomicBool::new(false))))
+        CancelToken {
+            flag: Some(Arc::new(AtomicBool::new(false))),
+            parent: None,
+        }
     }
 
     /// A token that is never cancelled (no allocation, no atomic load).
     pub const fn never() -> CancelToken {
-        CancelToken(None)
+        CancelToken {
+            flag: None,
+            parent: None,
+        }
+    }
+
+    /// A token that reads as cancelled once this one or `other` is: [`CancelToken::cancel`]
+    /// on it raises this one's flag (seen by its clones), never `other`'s. For work that must
+    /// stop for either of two reasons (the planner's spare work: its own futility and the
+    /// caller's Ctrl-C).
+    pub fn also_on(&self, other: &CancelToken) -> CancelToken {
+        CancelToken {
+            flag: self.flag.clone(),
+            parent: Some(Arc::new(match &self.parent {
+                // Keep both parents: this one's and `other`.
+                Some(p) => p.also_on(other),
+                None => other.clone(),
+            })),
+        }
     }
 
     /// Raises the flag; every clone sees it. Only an atomic store, so it is safe to call
     /// from a signal handler.
     pub fn cancel(&self) {
-        if let Some(f) = &self.0 {
+        if let Some(f) = &self.flag {
             f.store(true, Ordering::SeqCst);
         }
     }
 
-    /// True once [`CancelToken::cancel`] was called on this token or a clone.
+    /// True once [`CancelToken::cancel`] was called on this token or a clone, or on a token
+    /// it was made to also read ([`CancelToken::also_on`]).
     pub fn is_cancelled(&self) -> bool {
-        self.0.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+        self.flag.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+            || self.parent.as_ref().is_some_and(|p| p.is_cancelled())
     }
 }
 
@@ -116,6 +143,33 @@ impl Watch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_token_also_on_another_reads_both_and_raises_only_its_own() {
+        let (own, user, third) = (CancelToken::new(), CancelToken::new(), CancelToken::new());
+        let both = own.also_on(&user);
+        assert!(!both.is_cancelled());
+        user.cancel();
+        assert!(
+            both.is_cancelled() && !own.is_cancelled(),
+            "the other's raise is read"
+        );
+        let (own, user) = (CancelToken::new(), CancelToken::new());
+        let both = own.also_on(&user);
+        both.cancel();
+        assert!(
+            own.is_cancelled() && !user.is_cancelled(),
+            "only its own flag is raised"
+        );
+        let (own, user) = (CancelToken::new(), CancelToken::new());
+        let all = own.also_on(&user).also_on(&third);
+        third.cancel();
+        assert!(all.is_cancelled(), "a second parent is read");
+        let all = own.also_on(&user).also_on(&CancelToken::new());
+        user.cancel();
+        assert!(all.is_cancelled(), "the first parent is kept");
+        assert!(CancelToken::never().also_on(&user).is_cancelled());
+    }
 
     #[test]
     fn clones_share_the_flag_and_never_stays_clear() {

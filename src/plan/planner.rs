@@ -337,8 +337,10 @@ pub fn plan(problem: &Problem, promise: impl Into<Promise>, opts: &PlanOptions) 
 }
 
 /// [`plan`], running `spare` on a core the multi-start would leave idle: the same plan, bit
-/// for bit ([`super::spare`]). Where the plan has no two runs at once (the paper's starts, one
-/// feasible start, no path) the work is not run; the caller then does it itself.
+/// for bit ([`super::spare`]). The work runs where the multi-start's Lagrangian search and MR
+/// run on two threads (ME misses r_min), whether or not either start meets r_min, and is
+/// handed a path only when the Lagrangian run ends first with one. Elsewhere (the paper's
+/// starts, an ME start, no path) it is not run, and the caller does it itself.
 pub fn plan_with_spare(
     problem: &Problem,
     promise: impl Into<Promise>,

@@ -188,8 +188,10 @@ impl Planner<'_> {
     /// This thread's part of [`Planner::lagrangian_and_mr`] has ended (`mine`), its run with
     /// the final path `path` (when it has a run). The first of the two to end runs the spare
     /// work on that path while the other still runs; the second, when its own result wins
-    /// (`wins`) or the plan was cancelled, raises `futile`, and takes the pieces of the spare
-    /// work the first has not begun (without a path).
+    /// (`wins`, judged once the other's end is seen; a run that did not move publishes no final
+    /// energy and is not judged to win, which costs only time) or the plan was cancelled,
+    /// raises `futile`, and takes the pieces of the spare work the first has not begun
+    /// (without a path).
     ///
     /// Only the Lagrangian run hands its path on. It is the likelier winner: its start is the
     /// least-λ hull walk that meets r_min, where MR buys its last bit/s at any price, and it
@@ -202,7 +204,7 @@ impl Planner<'_> {
         mine: &AtomicBool,
         other: &AtomicBool,
         path: Option<&[Vec2]>,
-        wins: bool,
+        wins: impl Fn() -> bool,
         futile: &CancelToken,
     ) {
         mine.store(true, Ordering::SeqCst);
@@ -212,7 +214,8 @@ impl Planner<'_> {
         if !other.load(Ordering::SeqCst) {
             spare.run(SpareCall { path, futile });
         } else {
-            if wins || self.opts.watch.cancelled() {
+            // Judged now, after the other's end is seen: its final energy is set by then.
+            if wins() || self.opts.watch.cancelled() {
                 futile.cancel();
             }
             // The pieces the first has not begun, which need no path.
@@ -266,7 +269,7 @@ impl Planner<'_> {
                 let path = found
                     .as_ref()
                     .and_then(|(_, _, run)| run.as_ref().map(final_path));
-                self.ended(&lag_done, &mr_done, path, lag_wins(), &futile);
+                self.ended(&lag_done, &mr_done, path, lag_wins, &futile);
                 (found, search_ms)
             },
             // MR's polish is computed on this thread while the other may still run, and used
@@ -281,7 +284,7 @@ impl Planner<'_> {
                     _ => None,
                 };
                 // MR's path is not handed on: see `ended`.
-                self.ended(&mr_done, &lag_done, None, mr_wins(), &futile);
+                self.ended(&mr_done, &lag_done, None, mr_wins, &futile);
                 run
             },
         );

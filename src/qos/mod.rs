@@ -38,6 +38,7 @@ mod ahead;
 mod chance;
 mod estimate;
 mod margin;
+mod raise;
 mod verify;
 
 use serde::Serialize;
@@ -46,11 +47,10 @@ use crate::plan::{Plan, PlanStatus};
 use crate::stats::Confidence;
 
 pub use ahead::{verification_blocks, DrawsAhead, MAX_DRAWS_AHEAD};
-pub use chance::{
-    raise_for_time_integral, tail_resolution_z, RaiseRounds, Raised, INTEGRAL_ROUNDS,
-};
+pub use chance::INTEGRAL_ROUNDS;
 pub use estimate::{mean_rate_like_promise_bps, success_fraction, ESTIMATE_SUBSAMPLES};
 pub use margin::plan_with_qos;
+pub use raise::{raise_for_time_integral, tail_resolution_z, RaiseRounds, Raised};
 pub use verify::{
     check_certifiable, planning_confidence, verified_confidence, verify_chance,
     verify_chance_ahead, verify_subsamples, ChanceVerification, Uncertifiable, BOUND_LEVEL,

@@ -261,9 +261,11 @@ fn the_default_plan_stops_raising_within_the_tails_resolution() {
 /// paper world at K = 30 and K = 100 (two feasible starts, the Lagrangian run the winner) the
 /// plan with spare work is the plan without, bit for bit; every piece of the work runs, once;
 /// and a path handed to it, when one is (only the Lagrangian run hands its path on, when it
-/// ends first), is the plan's final path, polish included, with the work not made futile.
+/// ends first: timing decides here; `qos::raise`'s unit tests force it on one thread), is the
+/// plan's final path, polish included, and its work is not made futile by the losing run.
 #[test]
 fn spare_work_changes_no_plan_and_is_handed_the_plans_path() {
+    use irsbot::internals::cancel::CancelToken;
     use irsbot::internals::plan::{plan_with_spare, Initial, Spare, SpareCall, SpareItem};
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
@@ -277,14 +279,11 @@ fn spare_work_changes_no_plan_and_is_handed_the_plans_path() {
             chance_confidence: Some(Confidence::new(0.97).unwrap()),
             ..PlanOptions::default()
         };
-        let handed: Mutex<Vec<(Bits, bool)>> = Mutex::new(Vec::new());
+        let handed: Mutex<Vec<(Bits, CancelToken)>> = Mutex::new(Vec::new());
         let second = AtomicUsize::new(0);
         let record = |c: SpareCall<'_>| {
             if let Some(p) = c.path {
-                handed
-                    .lock()
-                    .unwrap()
-                    .push((bits(p), c.futile.is_cancelled()));
+                handed.lock().unwrap().push((bits(p), c.futile.clone()));
             }
         };
         let count = |_: SpareCall<'_>| {
@@ -305,7 +304,11 @@ fn spare_work_changes_no_plan_and_is_handed_the_plans_path() {
         assert_eq!(second.load(Ordering::SeqCst), 1, "{world}");
         for (path, futile) in handed.into_inner().unwrap() {
             assert_eq!(path, bits(&with.waypoints), "{world}: not the plan's path");
-            assert!(!futile, "{world}: the winner's work made futile");
+            // Judged after the plan returned: MR, which lost, must not have raised it.
+            assert!(
+                !futile.is_cancelled(),
+                "{world}: the winner's work made futile"
+            );
         }
     }
 }
