@@ -90,9 +90,9 @@ impl RaiseRounds {
 /// (`integral_z_score`: its z-score short of Φ⁻¹(P′) by more than the tail's resolution), at
 /// most `limits.max_rounds` times. Returns the plan, the P′ it was last planned for, the
 /// re-solves made, why they stopped (every way out names itself: no round ends at a clamp) and
-/// the first plan's z-score. The initial plan of
-/// `--qos-confidence` ([`INTEGRAL_ROUNDS`](super::INTEGRAL_ROUNDS)) and the replanner's re-solves (`pipeline::replan`)
-/// both pass through it.
+/// the first plan's z-score. The initial plan of `--qos-confidence`
+/// ([`INTEGRAL_ROUNDS`](super::INTEGRAL_ROUNDS)) and the replanner's re-solves
+/// (`pipeline::replan`) both pass through it.
 pub fn raise_for_time_integral(
     problem: &Problem,
     promise: &Promise,
