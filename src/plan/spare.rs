@@ -2,8 +2,9 @@
 //! idle ([`plan_with_spare`](super::plan_with_spare)).
 //!
 //! The Lagrangian and MR runs of [`Starts::Multi`](super::Starts::Multi) run on two threads and
-//! end at different times: at K = 100 on the paper world MR's SCO ends some 70 ms after the
-//! Lagrangian run and its polish, and until then one core has nothing to do. The first run to
+//! end at different times: at K = 100 on the paper world MR's SCO ended some 50–70 ms after
+//! the Lagrangian run and its polish (`Instant` probes), and until then one core has nothing
+//! to do. The first run to
 //! end hands the spare work its own final path ([`SpareCall::path`]), the path the plan will
 //! have if that run wins, so the caller can start on what it will do with the plan (the
 //! `--qos-confidence` loop judges the path's time integral and re-solves it). The other run,

@@ -67,13 +67,17 @@ pub(super) fn plan_chance_constrained(
         &with_confidence(opts, target),
         &Spare::new(&work),
     );
+    // Without a path there is nothing to verify, and no draws are made for it.
+    let has_path = !first.waypoints.is_empty();
     let (raised, ahead) = rayon::join(
         || {
             let trace = trace_for(&first, raised_ahead.into_inner());
             raise_from(problem, promise, opts, target, first, limits, trace)
         },
         || {
-            draws.get_or_init(draw);
+            if has_path {
+                draws.get_or_init(draw);
+            }
             draws.into_inner()
         },
     );
