@@ -32,6 +32,11 @@ pub mod geometry {
     pub use crate::geometry::*;
 }
 
+/// The ln1p module: fdlibm's ln(1 + x) over a slice, vectorised.
+pub mod ln1p {
+    pub use crate::ln1p::*;
+}
+
 /// The plan module: the planner: the time-expanded graph, Algorithm 1 (SCO) and P4 on clarabel.
 pub mod plan {
     pub use crate::plan::*;

@@ -48,6 +48,7 @@ mod fit;
 mod fsutil;
 mod geometry;
 pub mod internals;
+mod ln1p;
 pub mod pipeline;
 mod plan;
 mod qos;

@@ -334,15 +334,26 @@ impl RadioEnv {
 
     /// E\[B·log2(1 + SNR*(q))\] over the draws of `pool` (bit/s) and its standard error, at
     /// `q` with exact LOS: the mean is the sum of the draws' rates in pool order over
-    /// max(|pool|, 1).
+    /// max(|pool|, 1). The link's path terms are taken once, and the logarithms a chunk of
+    /// draws at a time by the vectorised [`ln_1p_into`](crate::internals::ln1p::ln_1p_into).
     pub fn pool_mean_rate_bps(&self, q: Vec2, pool: &[FadingStats]) -> (f64, f64) {
-        let link = self.link(q);
+        const CHUNK: usize = 256;
+        let terms = self.terms(&self.link(q));
         let n = pool.len().max(1) as f64;
         let (mut s, mut s2) = (0.0, 0.0);
-        for f in pool {
-            let r = self.rate_bps(self.snr(&link, f));
-            s += r;
-            s2 += r * r;
+        let (mut snr, mut ln) = ([0.0; CHUNK], [0.0; CHUNK]);
+        for fs in pool.chunks(CHUNK) {
+            let (snr, ln) = (&mut snr[..fs.len()], &mut ln[..fs.len()]);
+            for (v, f) in snr.iter_mut().zip(fs) {
+                *v = self.snr_of_terms(terms, f);
+            }
+            crate::ln1p::ln_1p_into(snr, ln);
+            for l in ln.iter() {
+                // rate_bps's B·ln(1 + SNR)/ln 2, in its order.
+                let r = self.bandwidth_hz * l / std::f64::consts::LN_2;
+                s += r;
+                s2 += r * r;
+            }
         }
         let mean = s / n;
         let var = (s2 / n - mean * mean).max(0.0);

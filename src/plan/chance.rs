@@ -39,6 +39,73 @@ pub struct Chance {
     pub z: f64,
     /// Per draw, the factors (X²/E X², XY/E XY, Z/E Z) of the IRS, cross and direct terms.
     pub factors: Vec<[f64; 3]>,
+    /// The last evaluations' moments, shared by the clones at other confidences (the same
+    /// pool): see [`Memo`].
+    memo: std::sync::Arc<Memo>,
+}
+
+/// The z-free moments of the last [`MEMO_ENTRIES`] evaluations of a [`Chance`] pool, each
+/// under the exact bits of its samples: the planner asks for the same path's G more than
+/// once (the start search's feasibility test, the start's rate, the SCO's first
+/// linearisation, the raise's re-solve from the plan's path at another P), and each costs
+/// 1 024 logarithms a sample. A hit returns what the evaluation would compute, bit for bit
+/// (the same function of the same bits), so the memo changes only the time.
+#[derive(Debug, Default)]
+struct Memo(std::sync::Mutex<MemoEntries>);
+
+/// A [`Memo`]'s entries, oldest first: each key and its moments.
+type MemoEntries = std::collections::VecDeque<(Vec<u64>, std::sync::Arc<Moments>)>;
+
+/// Evaluations a [`Memo`] keeps (the oldest is dropped).
+const MEMO_ENTRIES: usize = 8;
+
+/// Σ_b E S_b and Σ_b Var S_b of one set of samples and, when evaluated with derivatives,
+/// ∂(Σ E S)/∂d and ∂(Σ Var S)/∂d per sample.
+#[derive(Debug)]
+struct Moments {
+    sum_mean: f64,
+    sum_var: f64,
+    grads: Option<Gradients>,
+}
+
+/// ∂(Σ E S)/∂(d_i, d_a) and ∂(Σ Var S)/∂(d_i, d_a) per sample, in sample order.
+type Gradients = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+
+/// The memo key of `samples`: every bit of every input of the evaluation.
+fn memo_key(samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<u64> {
+    let mut key = Vec::with_capacity(samples.len() * 11);
+    for &(b, w, m, di, da) in samples {
+        key.extend([b as u64, w.to_bits(), di.to_bits(), da.to_bits()]);
+        key.extend([m.a, m.b, m.c, m.nu, m.mu, m.snr_scale, m.bandwidth_hz].map(f64::to_bits));
+    }
+    key
+}
+
+impl Memo {
+    /// The moments kept under `key`, if any (with derivatives when `grads` asks for them).
+    fn get(&self, key: &[u64], grads: bool) -> Option<std::sync::Arc<Moments>> {
+        let entries = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        entries
+            .iter()
+            .find(|(k, m)| k == key && (!grads || m.grads.is_some()))
+            .map(|(_, m)| m.clone())
+    }
+
+    /// Keeps `moments` under `key`, in place of what it held for the same key.
+    fn put(&self, key: Vec<u64>, moments: std::sync::Arc<Moments>) {
+        let mut entries = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        entries.retain(|(k, _)| *k != key);
+        if entries.len() == MEMO_ENTRIES {
+            entries.pop_front();
+        }
+        entries.push_back((key, moments));
+    }
 }
 
 use crate::stats::normal_quantile;
@@ -99,6 +166,7 @@ impl Chance {
             confidence,
             z: normal_quantile(confidence),
             factors,
+            memo: std::sync::Arc::default(),
         }
     }
 
@@ -120,6 +188,7 @@ impl Chance {
             confidence,
             z: normal_quantile(confidence),
             factors: self.factors.clone(),
+            memo: self.memo.clone(),
         }
     }
 
@@ -133,13 +202,23 @@ impl Chance {
     }
 
     /// Per draw d of the pool, in order, `f(d, R_d)` with R_d the rate of `model` at distances
-    /// (d_i, d_a) under draw d: B/ln 2 · ln(1 + s·(f₀·t_a + f₁·t_b + f₂·t_c)).
+    /// (d_i, d_a) under draw d: B/ln 2 · ln(1 + s·(f₀·t_a + f₁·t_b + f₂·t_c)), the logarithms
+    /// taken a chunk of draws at a time by the vectorised [`crate::ln1p::ln_1p_into`].
     fn for_each_rate(&self, model: &SnrModel, d_i: f64, d_a: f64, mut f: impl FnMut(usize, f64)) {
+        const CHUNK: usize = 256;
         let (ta, tb, tc) = Self::terms(model, d_i, d_a);
         let k = model.bandwidth_hz / std::f64::consts::LN_2;
         let s = model.snr_scale;
-        for (d, x) in self.factors.iter().enumerate() {
-            f(d, k * (s * (x[0] * ta + x[1] * tb + x[2] * tc)).ln_1p());
+        let (mut snr, mut ln) = ([0.0; CHUNK], [0.0; CHUNK]);
+        for (c, xs) in self.factors.chunks(CHUNK).enumerate() {
+            let (snr, ln) = (&mut snr[..xs.len()], &mut ln[..xs.len()]);
+            for (v, x) in snr.iter_mut().zip(xs) {
+                *v = s * (x[0] * ta + x[1] * tb + x[2] * tc);
+            }
+            crate::ln1p::ln_1p_into(snr, ln);
+            for (j, l) in ln.iter().enumerate() {
+                f(c * CHUNK + j, k * l);
+            }
         }
     }
 
@@ -186,6 +265,10 @@ impl Chance {
     /// gradient. Blocks are independent and run in parallel; their sums are taken in order.
     pub fn moments(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> (f64, f64) {
         use rayon::prelude::*;
+        let key = memo_key(samples);
+        if let Some(m) = self.memo.get(&key, false) {
+            return (m.sum_mean, m.sum_var.sqrt());
+        }
         let inv_n = 1.0 / self.factors.len() as f64;
         let per_block: Vec<(f64, f64)> = block_ranges(samples)
             .par_iter()
@@ -201,6 +284,13 @@ impl Chance {
             sum_mean += m;
             sum_var += v;
         }
+        let grads = None;
+        let kept = Moments {
+            sum_mean,
+            sum_var,
+            grads,
+        };
+        self.memo.put(key, std::sync::Arc::new(kept));
         (sum_mean, sum_var.sqrt())
     }
 
@@ -209,6 +299,34 @@ impl Chance {
     /// run in parallel (`Chance::block_terms`); their moments are summed in block order, so
     /// the result does not depend on the thread count.
     pub fn evaluate(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> (f64, Vec<[f64; 2]>) {
+        let key = memo_key(samples);
+        let m = match self.memo.get(&key, true) {
+            Some(m) => m,
+            None => {
+                let m = std::sync::Arc::new(self.moments_with_gradients(samples));
+                self.memo.put(key, m.clone());
+                m
+            }
+        };
+        let Some((g_mean, g_var)) = &m.grads else {
+            unreachable!("an evaluation with derivatives keeps them");
+        };
+        let sigma = m.sum_var.sqrt();
+        let g = m.sum_mean - self.z * sigma;
+        let dsig = if sigma > 0.0 { 0.5 / sigma } else { 0.0 };
+        let grad = g_mean
+            .iter()
+            .zip(g_var)
+            .map(|(m, v): (&[f64; 2], &[f64; 2])| {
+                [m[0] - self.z * dsig * v[0], m[1] - self.z * dsig * v[1]]
+            })
+            .collect();
+        (g, grad)
+    }
+
+    /// [`Chance::evaluate`]'s z-free part: the blocks' moments and their gradients, blocks in
+    /// parallel ([`Chance::block_terms`]) and summed in block order.
+    fn moments_with_gradients(&self, samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Moments {
         use rayon::prelude::*;
         let per_block: Vec<BlockTerms> = block_ranges(samples)
             .par_iter()
@@ -225,17 +343,11 @@ impl Chance {
             g_mean.extend(b.g_mean);
             g_var.extend(b.g_var);
         }
-        let sigma = sum_var.sqrt();
-        let g = sum_mean - self.z * sigma;
-        let dsig = if sigma > 0.0 { 0.5 / sigma } else { 0.0 };
-        let grad = g_mean
-            .iter()
-            .zip(&g_var)
-            .map(|(m, v): (&[f64; 2], &[f64; 2])| {
-                [m[0] - self.z * dsig * v[0], m[1] - self.z * dsig * v[1]]
-            })
-            .collect();
-        (g, grad)
+        Moments {
+            sum_mean,
+            sum_var,
+            grads: Some((g_mean, g_var)),
+        }
     }
 
     /// One fading block's share of [`Chance::evaluate`]: E S_b, Var S_b and, per sample of
@@ -393,4 +505,113 @@ fn block_ranges(samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<(usize, us
         i = j;
     }
     ranges
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> SnrModel {
+        SnrModel {
+            a: 3e-3,
+            b: 2e-3,
+            c: 1e-3,
+            nu: 2.2,
+            mu: 2.0,
+            snr_scale: 1e9,
+            bandwidth_hz: 2e8,
+        }
+    }
+
+    /// 40 samples in 5 blocks at distances 5..25 m.
+    fn samples(m: &SnrModel) -> Vec<(usize, f64, &SnrModel, f64, f64)> {
+        (0..40)
+            .map(|i| {
+                (
+                    i / 8,
+                    0.5 + 0.01 * i as f64,
+                    m,
+                    5.0 + 0.5 * i as f64,
+                    25.0 - 0.4 * i as f64,
+                )
+            })
+            .collect()
+    }
+
+    fn fresh(p: f64) -> Chance {
+        Chance::new(p, 64, 4, 256, 7)
+    }
+
+    fn bits(r: &(f64, Vec<[f64; 2]>)) -> Vec<u64> {
+        std::iter::once(r.0)
+            .chain(r.1.iter().flatten().copied())
+            .map(f64::to_bits)
+            .collect()
+    }
+
+    fn kept(ch: &Chance) -> usize {
+        ch.memo.0.lock().unwrap().len()
+    }
+
+    #[test]
+    fn what_the_memo_returns_is_the_evaluation_bit_for_bit() {
+        let m = model();
+        let s = samples(&m);
+        let ch = fresh(0.95);
+        let first = ch.evaluate(&s);
+        let again = ch.evaluate(&s);
+        assert_eq!(kept(&ch), 1, "the second evaluation is a hit");
+        assert_eq!(bits(&first), bits(&again));
+        assert_eq!(bits(&again), bits(&fresh(0.95).evaluate(&s)));
+        // Moments from an evaluation with derivatives: G = mean − z·σ bit for bit.
+        let (mean, sigma) = ch.moments(&s);
+        assert_eq!(kept(&ch), 1);
+        let want = fresh(0.95).moments(&s);
+        assert_eq!(
+            (mean.to_bits(), sigma.to_bits()),
+            (want.0.to_bits(), want.1.to_bits())
+        );
+        // Another confidence shares the pool's moments, with its own z.
+        let at99 = ch.at_confidence(0.99);
+        assert_eq!(bits(&at99.evaluate(&s)), bits(&fresh(0.99).evaluate(&s)));
+        assert_eq!(kept(&ch), 1);
+    }
+
+    #[test]
+    fn moments_kept_without_derivatives_do_not_serve_an_evaluation() {
+        let m = model();
+        let s = samples(&m);
+        let ch = fresh(0.95);
+        let _ = ch.moments(&s);
+        let r = ch.evaluate(&s);
+        assert_eq!(bits(&r), bits(&fresh(0.95).evaluate(&s)));
+        assert_eq!(
+            kept(&ch),
+            1,
+            "the evaluation replaces the moments under the same key"
+        );
+    }
+
+    #[test]
+    fn a_sample_one_ulp_away_or_another_model_is_another_entry() {
+        let m = model();
+        let mut s = samples(&m);
+        let ch = fresh(0.95);
+        let _ = ch.evaluate(&s);
+        s[17].3 = s[17].3.next_up();
+        assert_eq!(bits(&ch.evaluate(&s)), bits(&fresh(0.95).evaluate(&s)));
+        let other = SnrModel {
+            nu: m.nu.next_up(),
+            ..m
+        };
+        s[3].2 = &other;
+        assert_eq!(bits(&ch.evaluate(&s)), bits(&fresh(0.95).evaluate(&s)));
+        assert_eq!(kept(&ch), 3);
+        // The oldest entry goes once MEMO_ENTRIES are kept.
+        for i in 0..MEMO_ENTRIES {
+            s[0].1 = 0.25 + i as f64;
+            let _ = ch.moments(&s);
+        }
+        assert_eq!(kept(&ch), MEMO_ENTRIES);
+    }
 }

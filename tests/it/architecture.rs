@@ -12,6 +12,7 @@ const LAYERS: &[(&str, u8)] = &[
     ("stats", 0),
     ("cancel", 0),
     ("fsutil", 0),
+    ("ln1p", 0),
     ("world", 1),
     ("trajectory", 1),
     ("radio", 2),
