@@ -93,9 +93,12 @@ fn ln_1p_loop_avx2(xs: &[f64], out: &mut [f64]) {
 
 /// `f64::ln_1p` for the arguments outside (0, ∞): 0 (±0 kept), (−1, 0), −1, below −1, ∞, NaN.
 fn fix_outside_domain(xs: &[f64], out: &mut [f64]) {
-    // A branch-free scan first (it vectorises; the planner's arguments are all inside).
-    let outside = |x: f64| !(x > 0.0 && x < f64::INFINITY);
-    if !xs.iter().fold(false, |any, &x| any | outside(x)) {
+    // A branch-free scan first, in float compares that vectorise (x·0 = 0 only for finite
+    // x; written as a range test of the bits the compiler would scalarise it); the planner's
+    // arguments are all inside.
+    let inside = |x: f64| (x > 0.0) & (x * 0.0 == 0.0);
+    let outside = |x: f64| !inside(x);
+    if xs.iter().fold(true, |all, &x| all & inside(x)) {
         return;
     }
     for (o, &x) in out.iter_mut().zip(xs) {
