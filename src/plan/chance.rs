@@ -24,6 +24,12 @@
 use crate::radio::FadingStats;
 use crate::rate_model::SnrModel;
 
+mod memo;
+use memo::{memo_key, Memo, Moments};
+
+/// The pools of [`Chance::for_problem`] a process keeps, one per (M, N), the oldest dropped.
+pub const POOLS_KEPT: usize = 8;
+
 /// Fading draws of the planner's pool for the chance constraint.
 pub const CHANCE_POOL_DRAWS: usize = 1024;
 
@@ -42,70 +48,6 @@ pub struct Chance {
     /// The last evaluations' moments, shared by the clones at other confidences (the same
     /// pool): see [`Memo`].
     memo: std::sync::Arc<Memo>,
-}
-
-/// The z-free moments of the last [`MEMO_ENTRIES`] evaluations of a [`Chance`] pool, each
-/// under the exact bits of its samples: the planner asks for the same path's G more than
-/// once (the start search's feasibility test, the start's rate, the SCO's first
-/// linearisation, the raise's re-solve from the plan's path at another P), and each costs
-/// 1 024 logarithms a sample. A hit returns what the evaluation would compute, bit for bit
-/// (the same function of the same bits), so the memo changes only the time.
-#[derive(Debug, Default)]
-struct Memo(std::sync::Mutex<MemoEntries>);
-
-/// A [`Memo`]'s entries, oldest first: each key and its moments.
-type MemoEntries = std::collections::VecDeque<(Vec<u64>, std::sync::Arc<Moments>)>;
-
-/// Evaluations a [`Memo`] keeps (the oldest is dropped).
-const MEMO_ENTRIES: usize = 8;
-
-/// Σ_b E S_b and Σ_b Var S_b of one set of samples and, when evaluated with derivatives,
-/// ∂(Σ E S)/∂d and ∂(Σ Var S)/∂d per sample.
-#[derive(Debug)]
-struct Moments {
-    sum_mean: f64,
-    sum_var: f64,
-    grads: Option<Gradients>,
-}
-
-/// ∂(Σ E S)/∂(d_i, d_a) and ∂(Σ Var S)/∂(d_i, d_a) per sample, in sample order.
-type Gradients = (Vec<[f64; 2]>, Vec<[f64; 2]>);
-
-/// The memo key of `samples`: every bit of every input of the evaluation.
-fn memo_key(samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<u64> {
-    let mut key = Vec::with_capacity(samples.len() * 11);
-    for &(b, w, m, di, da) in samples {
-        key.extend([b as u64, w.to_bits(), di.to_bits(), da.to_bits()]);
-        key.extend([m.a, m.b, m.c, m.nu, m.mu, m.snr_scale, m.bandwidth_hz].map(f64::to_bits));
-    }
-    key
-}
-
-impl Memo {
-    /// The moments kept under `key`, if any (with derivatives when `grads` asks for them).
-    fn get(&self, key: &[u64], grads: bool) -> Option<std::sync::Arc<Moments>> {
-        let entries = self
-            .0
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        entries
-            .iter()
-            .find(|(k, m)| k == key && (!grads || m.grads.is_some()))
-            .map(|(_, m)| m.clone())
-    }
-
-    /// Keeps `moments` under `key`, in place of what it held for the same key.
-    fn put(&self, key: Vec<u64>, moments: std::sync::Arc<Moments>) {
-        let mut entries = self
-            .0
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        entries.retain(|(k, _)| *k != key);
-        if entries.len() == MEMO_ENTRIES {
-            entries.pop_front();
-        }
-        entries.push_back((key, moments));
-    }
 }
 
 use crate::stats::normal_quantile;
@@ -171,15 +113,32 @@ impl Chance {
     }
 
     /// The planner's constraint for probability `confidence` on `problem`'s M and N, on the
-    /// pool of [`CHANCE_POOL_DRAWS`] draws seeded with [`CHANCE_POOL_SEED`].
+    /// pool of [`CHANCE_POOL_DRAWS`] draws seeded with [`CHANCE_POOL_SEED`]. The pool of each
+    /// (M, N) is drawn once in a process and kept, with its memo, for every later plan, raise
+    /// and re-solve on it (the last [`POOLS_KEPT`]): the same draws as a new pool, so the
+    /// same plans.
     pub fn for_problem(problem: &crate::plan::Problem, confidence: f64) -> Chance {
-        Chance::new(
+        static POOLS: std::sync::Mutex<Vec<((usize, usize), Chance)>> =
+            std::sync::Mutex::new(Vec::new());
+        let key = (problem.env.m, problem.env.n);
+        let mut pools = POOLS
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((_, pool)) = pools.iter().find(|(k, _)| *k == key) {
+            return pool.at_confidence(confidence);
+        }
+        let pool = Chance::new(
             confidence,
-            problem.env.m,
-            problem.env.n,
+            key.0,
+            key.1,
             CHANCE_POOL_DRAWS,
             CHANCE_POOL_SEED,
-        )
+        );
+        if pools.len() == POOLS_KEPT {
+            pools.remove(0);
+        }
+        pools.push((key, pool.clone()));
+        pool
     }
 
     /// The same pool at probability `confidence` (z = Φ⁻¹ of it).
@@ -505,113 +464,4 @@ fn block_ranges(samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<(usize, us
         i = j;
     }
     ranges
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn model() -> SnrModel {
-        SnrModel {
-            a: 3e-3,
-            b: 2e-3,
-            c: 1e-3,
-            nu: 2.2,
-            mu: 2.0,
-            snr_scale: 1e9,
-            bandwidth_hz: 2e8,
-        }
-    }
-
-    /// 40 samples in 5 blocks at distances 5..25 m.
-    fn samples(m: &SnrModel) -> Vec<(usize, f64, &SnrModel, f64, f64)> {
-        (0..40)
-            .map(|i| {
-                (
-                    i / 8,
-                    0.5 + 0.01 * i as f64,
-                    m,
-                    5.0 + 0.5 * i as f64,
-                    25.0 - 0.4 * i as f64,
-                )
-            })
-            .collect()
-    }
-
-    fn fresh(p: f64) -> Chance {
-        Chance::new(p, 64, 4, 256, 7)
-    }
-
-    fn bits(r: &(f64, Vec<[f64; 2]>)) -> Vec<u64> {
-        std::iter::once(r.0)
-            .chain(r.1.iter().flatten().copied())
-            .map(f64::to_bits)
-            .collect()
-    }
-
-    fn kept(ch: &Chance) -> usize {
-        ch.memo.0.lock().unwrap().len()
-    }
-
-    #[test]
-    fn what_the_memo_returns_is_the_evaluation_bit_for_bit() {
-        let m = model();
-        let s = samples(&m);
-        let ch = fresh(0.95);
-        let first = ch.evaluate(&s);
-        let again = ch.evaluate(&s);
-        assert_eq!(kept(&ch), 1, "the second evaluation is a hit");
-        assert_eq!(bits(&first), bits(&again));
-        assert_eq!(bits(&again), bits(&fresh(0.95).evaluate(&s)));
-        // Moments from an evaluation with derivatives: G = mean − z·σ bit for bit.
-        let (mean, sigma) = ch.moments(&s);
-        assert_eq!(kept(&ch), 1);
-        let want = fresh(0.95).moments(&s);
-        assert_eq!(
-            (mean.to_bits(), sigma.to_bits()),
-            (want.0.to_bits(), want.1.to_bits())
-        );
-        // Another confidence shares the pool's moments, with its own z.
-        let at99 = ch.at_confidence(0.99);
-        assert_eq!(bits(&at99.evaluate(&s)), bits(&fresh(0.99).evaluate(&s)));
-        assert_eq!(kept(&ch), 1);
-    }
-
-    #[test]
-    fn moments_kept_without_derivatives_do_not_serve_an_evaluation() {
-        let m = model();
-        let s = samples(&m);
-        let ch = fresh(0.95);
-        let _ = ch.moments(&s);
-        let r = ch.evaluate(&s);
-        assert_eq!(bits(&r), bits(&fresh(0.95).evaluate(&s)));
-        assert_eq!(
-            kept(&ch),
-            1,
-            "the evaluation replaces the moments under the same key"
-        );
-    }
-
-    #[test]
-    fn a_sample_one_ulp_away_or_another_model_is_another_entry() {
-        let m = model();
-        let mut s = samples(&m);
-        let ch = fresh(0.95);
-        let _ = ch.evaluate(&s);
-        s[17].3 = s[17].3.next_up();
-        assert_eq!(bits(&ch.evaluate(&s)), bits(&fresh(0.95).evaluate(&s)));
-        let other = SnrModel {
-            nu: m.nu.next_up(),
-            ..m
-        };
-        s[3].2 = &other;
-        assert_eq!(bits(&ch.evaluate(&s)), bits(&fresh(0.95).evaluate(&s)));
-        assert_eq!(kept(&ch), 3);
-        // The oldest entry goes once MEMO_ENTRIES are kept.
-        for i in 0..MEMO_ENTRIES {
-            s[0].1 = 0.25 + i as f64;
-            let _ = ch.moments(&s);
-        }
-        assert_eq!(kept(&ch), MEMO_ENTRIES);
-    }
 }

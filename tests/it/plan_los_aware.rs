@@ -367,3 +367,33 @@ fn integration_nodes_see_the_class_changes_between_samples() {
         "plain 64 {plain64}: {e_64} vs refined {e_ref}"
     );
 }
+
+/// The pool `Chance::for_problem` keeps for every plan of a process is the pool a new one
+/// would draw, at the confidence asked, for each (M, N): the same factors, bit for bit.
+#[test]
+fn the_kept_chance_pool_is_the_pool_drawn_anew() {
+    use irsbot::internals::plan::chance::{CHANCE_POOL_DRAWS, CHANCE_POOL_SEED};
+    for m in [16, 64, 16] {
+        let problem = Problem::from_world(&world("worlds/paper.toml", m, 1.5));
+        for p in [0.95, 0.99] {
+            let kept = Chance::for_problem(&problem, p);
+            let drawn = Chance::new(
+                p,
+                problem.env.m,
+                problem.env.n,
+                CHANCE_POOL_DRAWS,
+                CHANCE_POOL_SEED,
+            );
+            assert_eq!(kept.z.to_bits(), drawn.z.to_bits());
+            assert_eq!(kept.confidence.to_bits(), drawn.confidence.to_bits());
+            let bits = |c: &Chance| {
+                c.factors
+                    .iter()
+                    .flatten()
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&kept), bits(&drawn), "M = {m}, P = {p}");
+        }
+    }
+}
