@@ -13,12 +13,13 @@
 //! (10⁻⁶..10⁴), within 1 ulp. Measured there against glibc 2.36's `log1p` (its FMA build, on
 //! this machine): 999 818 of the 10⁶ results have the same bits, the others differ by 1 ulp.
 //!
-//! Results do not depend on the machine: the AVX2 build of the loop (chosen at run time)
-//! uses separate multiplies and adds, as the baseline one does, so both give the same bits
-//! (a test checks it). Arguments outside (0, ∞) (0, negatives, infinities, NaN) take
-//! `f64::ln_1p`.
+//! Results for positive arguments do not depend on the machine: the AVX2 build of the loop
+//! (chosen at run time) uses separate multiplies and adds, as the baseline one does, so both
+//! give the same bits (a test checks it). Arguments outside (0, ∞) (0, negatives, infinities,
+//! NaN; the planner passes none) take `f64::ln_1p`, libm's.
 
-/// fdlibm's ln 2 split: the high part has 32 trailing zero bits, so k·LN2_HI is exact.
+/// fdlibm's ln 2 split: the high part's low 21 bits are zero, so k·LN2_HI is exact for every
+/// exponent k.
 const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
 /// ln 2 − LN2_HI.
 const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
@@ -50,7 +51,7 @@ fn ln_1p_positive(x: f64) -> f64 {
     let u = 1.0 + x;
     let bits = u.to_bits();
     let e = f64::from_bits((bits >> 52) | TWO52_BITS) - (TWO52 + 1023.0);
-    // The rounding of 1 + x, as fdlibm takes it: exact by Sterbenz on each side of u = 2.
+    // The rounding of 1 + x, as fdlibm takes it (on each side of u = 2).
     let c = if u >= 2.0 {
         1.0 - (u - x)
     } else {
@@ -109,7 +110,7 @@ fn fix_outside_domain(xs: &[f64], out: &mut [f64]) {
 }
 
 /// `out[i] = ln(1 + xs[i])` for every i, within 2 ulp of `f64::ln_1p` (see the module docs);
-/// the same bits on every x86-64 machine.
+/// for positive arguments the same bits on every x86-64 machine.
 ///
 /// # Panics
 /// If the slices differ in length.

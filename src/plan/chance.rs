@@ -27,8 +27,9 @@ use crate::rate_model::SnrModel;
 mod memo;
 use memo::{memo_key, Memo, Moments};
 
-/// The pools of [`Chance::for_problem`] a process keeps, one per (M, N), the oldest dropped.
-pub const POOLS_KEPT: usize = 8;
+/// The pools of [`Chance::for_problem`] a process keeps, one per (M, N), the oldest dropped:
+/// with their memos at most 4 × 16 MiB.
+pub const POOLS_KEPT: usize = 4;
 
 /// Fading draws of the planner's pool for the chance constraint.
 pub const CHANCE_POOL_DRAWS: usize = 1024;
@@ -43,8 +44,10 @@ pub struct Chance {
     pub confidence: f64,
     /// z_P = Φ⁻¹(P).
     pub z: f64,
-    /// Per draw, the factors (X²/E X², XY/E XY, Z/E Z) of the IRS, cross and direct terms.
-    pub factors: Vec<[f64; 3]>,
+    /// Per draw, the factors (X²/E X², XY/E XY, Z/E Z) of the IRS, cross and direct terms:
+    /// private and never changed after [`Chance::new`], so the memo that clones share is
+    /// the memo of these factors ([`Chance::factors`] reads them).
+    factors: Vec<[f64; 3]>,
     /// The last evaluations' moments, shared by the clones at other confidences (the same
     /// pool): see [`Memo`].
     memo: std::sync::Arc<Memo>,
@@ -139,6 +142,12 @@ impl Chance {
         }
         pools.push((key, pool.clone()));
         pool
+    }
+
+    /// Per draw of the pool, the factors (X²/E X², XY/E XY, Z/E Z) of the IRS, cross and direct
+    /// terms.
+    pub fn factors(&self) -> &[[f64; 3]] {
+        &self.factors
     }
 
     /// The same pool at probability `confidence` (z = Φ⁻¹ of it).

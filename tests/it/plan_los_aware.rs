@@ -387,7 +387,7 @@ fn the_kept_chance_pool_is_the_pool_drawn_anew() {
             assert_eq!(kept.z.to_bits(), drawn.z.to_bits());
             assert_eq!(kept.confidence.to_bits(), drawn.confidence.to_bits());
             let bits = |c: &Chance| {
-                c.factors
+                c.factors()
                     .iter()
                     .flatten()
                     .map(|x| x.to_bits())

@@ -18,9 +18,9 @@ type MemoEntries = std::collections::VecDeque<(Vec<u64>, std::sync::Arc<Moments>
 /// Evaluations a [`Memo`] keeps (the oldest is dropped).
 const MEMO_ENTRIES: usize = 8;
 
-/// The most 64-bit words a [`Memo`] keeps, keys and gradients (32 MiB): at K = 3 000 an
+/// The most 64-bit words a [`Memo`] keeps, keys and gradients (16 MiB): at K = 3 000 an
 /// evaluation with derivatives takes 3.6 MB, one at K = 30 000 36 MB, which is not kept.
-const MEMO_MAX_WORDS: usize = 1 << 22;
+const MEMO_MAX_WORDS: usize = 1 << 21;
 
 /// Σ_b E S_b and Σ_b Var S_b of one set of samples and, when evaluated with derivatives,
 /// ∂(Σ E S)/∂d and ∂(Σ Var S)/∂d per sample.
@@ -38,8 +38,18 @@ pub(super) type Gradients = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 pub(super) fn memo_key(samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<u64> {
     let mut key = Vec::with_capacity(samples.len() * 11);
     for &(b, w, m, di, da) in samples {
+        // Destructured, so that a new field of the model cannot be left out of the key.
+        let SnrModel {
+            a,
+            b: bm,
+            c,
+            nu,
+            mu,
+            snr_scale,
+            bandwidth_hz,
+        } = *m;
         key.extend([b as u64, w.to_bits(), di.to_bits(), da.to_bits()]);
-        key.extend([m.a, m.b, m.c, m.nu, m.mu, m.snr_scale, m.bandwidth_hz].map(f64::to_bits));
+        key.extend([a, bm, c, nu, mu, snr_scale, bandwidth_hz].map(f64::to_bits));
     }
     key
 }
@@ -124,6 +134,13 @@ mod tests {
             .collect()
     }
 
+    /// The memo's one entry.
+    fn only_entry(ch: &Chance) -> std::sync::Arc<Moments> {
+        let entries = ch.memo.0.lock().unwrap();
+        assert_eq!(entries.len(), 1);
+        entries[0].1.clone()
+    }
+
     fn kept(ch: &Chance) -> usize {
         ch.memo.0.lock().unwrap().len()
     }
@@ -134,13 +151,15 @@ mod tests {
         let s = samples(&m);
         let ch = fresh(0.95);
         let first = ch.evaluate(&s);
+        let stored = only_entry(&ch);
         let again = ch.evaluate(&s);
-        assert_eq!(kept(&ch), 1, "the second evaluation is a hit");
+        // A hit leaves the entry as it was; a miss would have put a new one in its place.
+        assert!(std::sync::Arc::ptr_eq(&stored, &only_entry(&ch)), "a hit");
         assert_eq!(bits(&first), bits(&again));
         assert_eq!(bits(&again), bits(&fresh(0.95).evaluate(&s)));
         // Moments from an evaluation with derivatives: G = mean − z·σ bit for bit.
         let (mean, sigma) = ch.moments(&s);
-        assert_eq!(kept(&ch), 1);
+        assert!(std::sync::Arc::ptr_eq(&stored, &only_entry(&ch)), "a hit");
         let want = fresh(0.95).moments(&s);
         assert_eq!(
             (mean.to_bits(), sigma.to_bits()),
@@ -149,7 +168,7 @@ mod tests {
         // Another confidence shares the pool's moments, with its own z.
         let at99 = ch.at_confidence(0.99);
         assert_eq!(bits(&at99.evaluate(&s)), bits(&fresh(0.99).evaluate(&s)));
-        assert_eq!(kept(&ch), 1);
+        assert!(std::sync::Arc::ptr_eq(&stored, &only_entry(&ch)), "a hit");
     }
 
     #[test]

@@ -399,11 +399,17 @@ fn candidate(prev: &[f64], u: u32, l: f32, a: f64, b: f64) -> f64 {
 }
 
 /// max over a neighbour list of [`candidate`] (−∞ for none), on four independent
-/// accumulators: the max is exact, so the order does not change the value. The AVX2 build
-/// (chosen at run time) gathers four neighbours at a time; it has no FMA, so its candidates
-/// and max are the baseline build's bit for bit.
+/// accumulators: the max is exact, so the order does not change the value (only the sign of
+/// a zero maximum could differ from a fold in list order). The AVX2 build (chosen at run time)
+/// gathers four neighbours at a time; it has no FMA, so its candidates and max are the
+/// baseline build's bit for bit.
 #[inline(always)]
 fn max_candidate(prev: &[f64], adj: &[u32], len: &[f32], a: f64, b: f64) -> f64 {
+    debug_assert_eq!(adj.len(), len.len(), "a neighbour list and its lengths");
+    debug_assert!(
+        adj.iter().all(|&u| (u as usize) < prev.len()),
+        "a neighbour beyond the nodes"
+    );
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -534,9 +540,9 @@ mod tests {
         ) {
             let adj: Vec<u32> = picks.iter().map(|&(u, _)| (u % prev.len()) as u32).collect();
             let len: Vec<f32> = picks.iter().map(|&(_, l)| l).collect();
-            let want = fold_candidates(&prev, &adj, &len, a, b).to_bits();
-            proptest::prop_assert_eq!(max_candidate(&prev, &adj, &len, a, b).to_bits(), want);
-            proptest::prop_assert_eq!(max_candidate_lanes(&prev, &adj, &len, a, b).to_bits(), want);
+            let lanes = max_candidate_lanes(&prev, &adj, &len, a, b);
+            proptest::prop_assert_eq!(max_candidate(&prev, &adj, &len, a, b).to_bits(), lanes.to_bits());
+            proptest::prop_assert_eq!(lanes, fold_candidates(&prev, &adj, &len, a, b));
         }
     }
 
