@@ -4,8 +4,8 @@ use crate::rate_model::SnrModel;
 
 /// The z-free moments of the last [`MEMO_ENTRIES`] evaluations of a [`Chance`](super::Chance) pool, each
 /// under the exact bits of its samples: the planner asks for the same path's G more than
-/// once (the start search's feasibility test, the start's rate, the SCO's first
-/// linearisation, the raise's re-solve from the plan's path at another P, the same plan in
+/// once (the start search's feasibility test, then the start's rate; an iterate's check, then
+/// the polish's or the raise's linearisation at it, the raise's at another P; the same plan in
 /// every open-loop episode of a sweep), and each costs 1 024 logarithms a sample. A hit
 /// returns what the evaluation would compute, bit for bit (the same function of the same
 /// bits), so the memo changes only the time.
