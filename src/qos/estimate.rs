@@ -81,15 +81,68 @@ pub(super) fn mean_rate_integral_with_pool(
     Averaging::Trapezoid.average(&r)
 }
 
+/// The default QoS fading pool ([`QosOptions::default`]'s draws and seed) for M and N: drawn
+/// once a process for each (M, N) and kept (the last [`DEFAULT_POOLS_KEPT`]), since every plan
+/// reports its mean rate on it and 4 096 draws take milliseconds: the same draws as
+/// `fading_pool` gives.
+fn default_pool(m: usize, n: usize) -> std::sync::Arc<Vec<FadingStats>> {
+    type Kept = Vec<((usize, usize), std::sync::Arc<Vec<FadingStats>>)>;
+    static POOLS: std::sync::Mutex<Kept> = std::sync::Mutex::new(Vec::new());
+    let mut pools = POOLS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, pool)) = pools.iter().find(|(k, _)| *k == (m, n)) {
+        return pool.clone();
+    }
+    let o = QosOptions::default();
+    let pool = std::sync::Arc::new(fading_pool(m, n, o.draws, o.seed));
+    if pools.len() == DEFAULT_POOLS_KEPT {
+        pools.remove(0);
+    }
+    pools.push(((m, n), pool.clone()));
+    pool
+}
+
+/// The default pools [`default_pool`] keeps (98 KB each at 4 096 draws).
+const DEFAULT_POOLS_KEPT: usize = 4;
+
 /// E\[B·log2(1 + SNR*)\] of `waypoints` over the default QoS fading pool
 /// ([`QosOptions::default`]'s draws and seed), at `promise`'s samples and averaged as it
 /// averages (bit/s): the mean-rate figure every plan reports beside its promise.
 pub fn mean_rate_like_promise_bps(env: &RadioEnv, promise: &Promise, waypoints: &[Vec2]) -> f64 {
-    let o = QosOptions::default();
-    let pool = fading_pool(env.m, env.n, o.draws, o.seed);
+    let pool = default_pool(env.m, env.n);
     PathAverage::new(
         PathRate::MeanOverPool { env, pool: &pool },
         Sampling::LikePromise(promise),
     )
     .bps(waypoints)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The kept default pool is the pool `fading_pool` draws, bit for bit, for each (M, N),
+    /// also once another (M, N) was asked for in between, and a second request is served.
+    #[test]
+    fn the_kept_default_pool_is_the_pool_drawn_anew() {
+        let o = QosOptions::default();
+        let bits = |p: &[FadingStats]| -> Vec<u64> {
+            p.iter()
+                .flat_map(|f| [f.hr_l1, f.proj_abs, f.hd_norm2].map(f64::to_bits))
+                .collect()
+        };
+        for (m, n) in [(16, 4), (64, 16), (16, 4)] {
+            let kept = default_pool(m, n);
+            assert_eq!(
+                bits(&kept),
+                bits(&fading_pool(m, n, o.draws, o.seed)),
+                "M = {m}, N = {n}"
+            );
+            assert!(
+                std::sync::Arc::ptr_eq(&kept, &default_pool(m, n)),
+                "served from the pool kept"
+            );
+        }
+    }
 }
