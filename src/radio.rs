@@ -128,6 +128,30 @@ pub fn fading_block(t_s: f64, coherence_s: f64) -> usize {
     (t_s / coherence_s + 1e-9).floor().max(0.0) as usize
 }
 
+/// The value kept under `key` in `cache`, else `make()`'s, kept there (the oldest dropped
+/// beyond `keep` entries): the fading pools a process draws once for each (M, N)
+/// (`plan::chance::Chance::for_problem`, `qos::estimate`'s default pool). `make` runs under
+/// the cache's lock, so a pool is drawn once even when threads ask for it together.
+pub fn kept<K: PartialEq + Copy, V: Clone>(
+    cache: &std::sync::Mutex<Vec<(K, V)>>,
+    key: K,
+    keep: usize,
+    make: impl FnOnce() -> V,
+) -> V {
+    let mut entries = cache
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, v)) = entries.iter().find(|(k, _)| *k == key) {
+        return v.clone();
+    }
+    let v = make();
+    if entries.len() >= keep.max(1) {
+        entries.remove(0);
+    }
+    entries.push((key, v.clone()));
+    v
+}
+
 /// A pool of `count` fading draws for M IRS elements and N antennas, from ChaCha8 seeded with
 /// `seed`.
 pub fn fading_pool(m: usize, n: usize, count: usize, seed: u64) -> Vec<FadingStats> {

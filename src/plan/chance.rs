@@ -123,25 +123,11 @@ impl Chance {
     pub fn for_problem(problem: &crate::plan::Problem, confidence: f64) -> Chance {
         static POOLS: std::sync::Mutex<Vec<((usize, usize), Chance)>> =
             std::sync::Mutex::new(Vec::new());
-        let key = (problem.env.m, problem.env.n);
-        let mut pools = POOLS
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        if let Some((_, pool)) = pools.iter().find(|(k, _)| *k == key) {
-            return pool.at_confidence(confidence);
-        }
-        let pool = Chance::new(
-            confidence,
-            key.0,
-            key.1,
-            CHANCE_POOL_DRAWS,
-            CHANCE_POOL_SEED,
-        );
-        if pools.len() == POOLS_KEPT {
-            pools.remove(0);
-        }
-        pools.push((key, pool.clone()));
-        pool
+        let (m, n) = (problem.env.m, problem.env.n);
+        crate::radio::kept(&POOLS, (m, n), POOLS_KEPT, || {
+            Chance::new(confidence, m, n, CHANCE_POOL_DRAWS, CHANCE_POOL_SEED)
+        })
+        .at_confidence(confidence)
     }
 
     /// Per draw of the pool, the factors (X²/E X², XY/E XY, Z/E Z) of the IRS, cross and direct
@@ -473,4 +459,27 @@ fn block_ranges(samples: &[(usize, f64, &SnrModel, f64, f64)]) -> Vec<(usize, us
         i = j;
     }
     ranges
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pool is drawn once a process: a second plan on the same (M, N), at another P,
+    /// gets the kept pool and its memo, not a new draw.
+    #[test]
+    fn a_second_plan_gets_the_kept_pool_and_its_memo() {
+        let world = crate::world::World::from_file("worlds/paper.toml").expect("the paper world");
+        let problem = crate::plan::Problem::from_world(&world);
+        let (a, b) = (
+            Chance::for_problem(&problem, 0.95),
+            Chance::for_problem(&problem, 0.99),
+        );
+        assert!(
+            std::sync::Arc::ptr_eq(&a.memo, &b.memo),
+            "the kept pool's memo"
+        );
+        assert_eq!(a.factors, b.factors);
+        assert_eq!(b.z.to_bits(), normal_quantile(0.99).to_bits());
+    }
 }

@@ -88,19 +88,10 @@ pub(super) fn mean_rate_integral_with_pool(
 fn default_pool(m: usize, n: usize) -> std::sync::Arc<Vec<FadingStats>> {
     type Kept = Vec<((usize, usize), std::sync::Arc<Vec<FadingStats>>)>;
     static POOLS: std::sync::Mutex<Kept> = std::sync::Mutex::new(Vec::new());
-    let mut pools = POOLS
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    if let Some((_, pool)) = pools.iter().find(|(k, _)| *k == (m, n)) {
-        return pool.clone();
-    }
-    let o = QosOptions::default();
-    let pool = std::sync::Arc::new(fading_pool(m, n, o.draws, o.seed));
-    if pools.len() == DEFAULT_POOLS_KEPT {
-        pools.remove(0);
-    }
-    pools.push(((m, n), pool.clone()));
-    pool
+    crate::radio::kept(&POOLS, (m, n), DEFAULT_POOLS_KEPT, || {
+        let o = QosOptions::default();
+        std::sync::Arc::new(fading_pool(m, n, o.draws, o.seed))
+    })
 }
 
 /// The default pools [`default_pool`] keeps (98 KB each at 4 096 draws).

@@ -406,10 +406,6 @@ fn candidate(prev: &[f64], u: u32, l: f32, a: f64, b: f64) -> f64 {
 #[inline(always)]
 fn max_candidate(prev: &[f64], adj: &[u32], len: &[f32], a: f64, b: f64) -> f64 {
     debug_assert_eq!(adj.len(), len.len(), "a neighbour list and its lengths");
-    debug_assert!(
-        adj.iter().all(|&u| (u as usize) < prev.len()),
-        "a neighbour beyond the nodes"
-    );
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -472,8 +468,8 @@ fn max_candidate_avx2(prev: &[f64], adj: &[u32], len: &[f32], a: f64, b: f64) ->
 }
 
 /// [`max_candidate`]'s loop. Each index is clamped to `prev`'s last entry, which changes none
-/// (every neighbour is a node) but proves the reads in bounds, so the loop needs no bounds
-/// check and vectorises.
+/// (every neighbour is a node: `TimeGraph::edges_of` reads its position before listing it) but
+/// proves the reads in bounds, so the loop needs no bounds check and vectorises.
 #[inline(always)]
 fn max_candidate_lanes(prev: &[f64], adj: &[u32], len: &[f32], a: f64, b: f64) -> f64 {
     #[inline(always)]
