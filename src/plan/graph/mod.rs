@@ -34,6 +34,7 @@
 use super::Problem;
 use crate::geometry::Vec2;
 
+mod stencil;
 mod walks;
 
 /// One chunk of the parallel build: cumulative counts per node and the (neighbour, length)
@@ -72,6 +73,11 @@ pub struct TimeGraph {
     near: Vec<u64>,
     obstacles: Vec<crate::geometry::EllipticCylinder>,
     safety: f64,
+    /// The stencil laid out on the grid, and per node the number of grid entries of its list
+    /// when they are the whole stencil (else `NONE`, also until the list is built): the DPs
+    /// take those nodes' max off the grid ([`stencil`]).
+    stencil_grid: stencil::StencilGrid,
+    grid_entries: Vec<u32>,
     /// Slots per graph step (1 unless coarsened), one entry per graph step.
     pub step_slots: Vec<usize>,
     /// D_max of one graph step (m).
@@ -173,12 +179,14 @@ impl TimeGraph {
         let ny = (d / h).floor().max(0.0) as usize;
         let mut cell: Vec<u32> = vec![NONE; nx * ny];
         let mut nodes: Vec<Vec2> = Vec::new();
+        let mut cell_xy: Vec<(usize, usize)> = Vec::new();
         for iy in 0..ny {
             for ix in 0..nx {
                 let q = Vec2::new((ix as f64 + 0.5) * h, (iy as f64 + 0.5) * h);
                 if inside(q) && problem.is_free(q) {
                     cell[iy * nx + ix] = nodes.len() as u32;
                     nodes.push(q);
+                    cell_xy.push((ix, iy));
                 }
             }
         }
@@ -220,6 +228,7 @@ impl TimeGraph {
         }
 
         let n = nodes.len();
+        let stencil_grid = stencil::StencilGrid::new(nx, ny, cell_xy.into_iter(), &stencil);
         Ok(TimeGraph {
             nodes,
             start: start_id,
@@ -241,6 +250,8 @@ impl TimeGraph {
             near,
             obstacles: problem.planning_obstacles.clone(),
             safety: problem.planner.safety,
+            stencil_grid,
+            grid_entries: vec![NONE; n],
         })
     }
 
@@ -321,7 +332,9 @@ impl TimeGraph {
             let base = self.adj.len() as u32;
             let mut prev = 0u32;
             for c in counts {
-                self.rows[missing[k]] = (base + prev, c - prev);
+                let v = missing[k];
+                self.rows[v] = (base + prev, c - prev);
+                self.grid_entries[v] = self.whole_stencil_count(v, &out[prev as usize..c as usize]);
                 prev = c;
                 k += 1;
             }

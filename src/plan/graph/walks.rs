@@ -5,6 +5,22 @@ use super::{fingerprint, TimeGraph, NONE};
 use crate::geometry::Vec2;
 use crate::plan::Problem;
 
+/// Nodes per parallel task of a DP layer.
+const CHUNK: usize = 256;
+
+/// What one layer of the DP's forward pass reads: the previous layer's values by node and on
+/// the padded grid, the layer's stencil costs, a = c1/(n_j·Δt) and b of the edge cost, the
+/// layer's slots n_j and the node reward.
+struct Layer<'a> {
+    prev: &'a [f64],
+    grid: &'a [f64],
+    costs: &'a [f64],
+    a: f64,
+    b: f64,
+    slots: f64,
+    reward: Option<&'a [f64]>,
+}
+
 impl TimeGraph {
     /// Exact dynamic programming over the layers: maximises Σ_j [n_j·reward[v] − (a/n_j)·L²
     /// − b·L] over the graph steps j = 1..K' of a walk start → goal of exactly K' steps among
@@ -16,7 +32,8 @@ impl TimeGraph {
     /// (K'+1 nodes) and its value.
     ///
     /// The forward pass keeps each layer's values only (a max over a node's list needs no
-    /// argmax, so it runs on four independent accumulators); the walk is then recovered
+    /// argmax, so it runs on four independent accumulators, and for nodes whose list is the
+    /// whole stencil it is read off the grid, [`super::stencil`]); the walk is then recovered
     /// backwards, taking at each node the first neighbour in list order whose candidate equals
     /// the node's best. Max is exact in floating point, so this is the walk a
     /// first-strict-maximum argmax in the forward pass would keep, bit for bit.
@@ -28,7 +45,6 @@ impl TimeGraph {
         b: f64,
     ) -> Option<(Vec<usize>, f64)> {
         use rayon::prelude::*;
-        const CHUNK: usize = 256;
         let n = self.nodes.len();
         let kg = self.steps();
         let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
@@ -40,6 +56,10 @@ impl TimeGraph {
         let mut first = vec![f64::NEG_INFINITY; n];
         first[self.start] = 0.0;
         vals.push(first);
+        // The previous layer's grid values on the padded grid, for the nodes whose list is the
+        // whole stencil ([`super::stencil`]).
+        let st = &self.stencil_grid;
+        let mut grid = st.empty_values();
         for j in 1..=kg {
             if self.cancelled() {
                 return None;
@@ -48,25 +68,22 @@ impl TimeGraph {
             let nj = self.step_slots[j - 1] as f64;
             let aj = a / nj;
             let prev = &vals[j - 1];
+            st.scatter(&prev[..self.n_grid], &mut grid);
+            let (grid, costs) = (&grid, st.costs(aj, b));
             let mut next = vec![f64::NEG_INFINITY; n];
-            next.par_chunks_mut(CHUNK).enumerate().for_each(|(c, nx)| {
-                for (o, slot) in nx.iter_mut().enumerate() {
-                    let v = c * CHUNK + o;
-                    if ds[v] > jf || dg[v] > rest || !keep(j, v) {
-                        continue;
-                    }
-                    let (lo, cnt) = self.rows[v];
-                    debug_assert!(cnt != NONE, "neighbour list of an admitted node not built");
-                    if cnt == NONE {
-                        continue;
-                    }
-                    let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
-                    let best = max_candidate(prev, &self.adj[lo..hi], &self.len[lo..hi], aj, b);
-                    if best != f64::NEG_INFINITY {
-                        *slot = best + reward.map_or(0.0, |r| nj * r[v]);
-                    }
-                }
-            });
+            let admitted = |v: usize| ds[v] <= jf && dg[v] <= rest && keep(j, v);
+            let layer = Layer {
+                prev,
+                grid,
+                costs: &costs,
+                a: aj,
+                b,
+                slots: nj,
+                reward,
+            };
+            next.par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(|(c, nx)| self.relax_chunk(&layer, &admitted, c * CHUNK, nx));
             vals.push(next);
         }
         let total = vals[kg][self.goal];
@@ -90,6 +107,71 @@ impl TimeGraph {
             walk[j - 1] = v;
         }
         Some((walk, total))
+    }
+
+    /// One layer's values of the nodes `first..first + out.len()` (those `admitted`), into
+    /// `out`: the max over each node's list ([`max_candidate`]), taken off the grid for runs of
+    /// nodes whose list is the whole stencil ([`super::stencil`]), plus the node's reward.
+    fn relax_chunk(
+        &self,
+        layer: &Layer,
+        admitted: &(impl Fn(usize) -> bool + Sync),
+        first: usize,
+        out: &mut [f64],
+    ) {
+        let st = &self.stencil_grid;
+        let (prev, a, b) = (layer.prev, layer.a, layer.b);
+        let list_max = |v: usize, from: u32| {
+            let (lo, cnt) = self.rows[v];
+            let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
+            let from = lo + from as usize;
+            max_candidate(prev, &self.adj[from..hi], &self.len[from..hi], a, b)
+        };
+        let n_out = out.len();
+        let mut set = |o: usize, best: f64| {
+            if best != f64::NEG_INFINITY {
+                out[o] = best + layer.reward.map_or(0.0, |r| layer.slots * r[first + o]);
+            }
+        };
+        let mut run_max = [0.0; CHUNK];
+        let mut o = 0;
+        while o < n_out {
+            let v = first + o;
+            let listed = self.rows[v].1 != NONE;
+            debug_assert!(
+                listed || !admitted(v),
+                "neighbour list of an admitted node not built"
+            );
+            if !listed || !admitted(v) {
+                o += 1;
+                continue;
+            }
+            if self.grid_entries[v] == NONE {
+                set(o, list_max(v, 0));
+                o += 1;
+                continue;
+            }
+            // A run of admitted nodes with whole stencils at consecutive cells of a grid row:
+            // their grid maxima off the grid at once, each tail (the start, the goal) off its
+            // list.
+            let cell0 = st.cell_of[v];
+            let mut r = 1;
+            while o + r < n_out
+                && v + r < self.n_grid
+                && st.cell_of[v + r] == cell0 + r as u32
+                && self.grid_entries[v + r] != NONE
+                && self.rows[v + r].1 != NONE
+                && admitted(v + r)
+            {
+                r += 1;
+            }
+            st.max_run(layer.grid, cell0, layer.costs, &mut run_max[..r]);
+            for (i, &grid_max) in run_max[..r].iter().enumerate() {
+                let tail = list_max(v + i, self.grid_entries[v + i]);
+                set(o + i, if tail > grid_max { tail } else { grid_max });
+            }
+            o += r;
+        }
     }
 
     /// Expands a walk of graph nodes into the K+1 waypoints q_0..q_K ([`super::refine`]).
@@ -404,7 +486,7 @@ fn candidate(prev: &[f64], u: u32, l: f32, a: f64, b: f64) -> f64 {
 /// gathers four neighbours at a time; it has no FMA, so its candidates and max are the
 /// baseline build's bit for bit.
 #[inline(always)]
-fn max_candidate(prev: &[f64], adj: &[u32], len: &[f32], a: f64, b: f64) -> f64 {
+pub(super) fn max_candidate(prev: &[f64], adj: &[u32], len: &[f32], a: f64, b: f64) -> f64 {
     debug_assert_eq!(adj.len(), len.len(), "a neighbour list and its lengths");
     #[cfg(target_arch = "x86_64")]
     {
