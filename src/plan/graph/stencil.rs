@@ -232,7 +232,7 @@ impl TimeGraph {
 
 #[cfg(test)]
 mod tests {
-    use super::super::walks::max_candidate;
+    use super::super::list_max::max_candidate;
     use super::*;
     use crate::plan::Problem;
     use rand::{RngExt, SeedableRng};
