@@ -9,8 +9,15 @@
 //!     p′ = P4(p, T) with r_min replaced by target     (tangent rows: p′ promises ≥ target)
 //!     p′ solved, meets P3 at target and score(p′) > r  → p = p′, step = max(step, 2·gain)
 //!     else                                              → step /= 2
-//!     stop when p meets r_min, or step < 10⁻⁶·r_min
+//!     stop when p meets r_min, or step < 10⁻⁶·r_min, or it stalls:
+//!         after n ≥ W solves, (score − score W solves ago)·(solves left)/W < r_min − score
 //! ```
+//!
+//! The stall stop: at the pace of its last [`STALL_WINDOW`] solves, the solves left would not
+//! close the gap to r_min. On the calibrated world at 2.5 Gbit/s (M = 64) phase one gained
+//! 0.0062 Gbit/s in its first 3 solves, then 0.0009 in the next 27, and ended 0.017 short
+//! after 30: it now stops after 11, 0.0001 Gbit/s lower, with the same verdict. A projection,
+//! not a proof: the plan is then `no_feasible_start`, never `infeasible`.
 //!
 //! The score is the planner's (the promise, and the chance value with `--qos-confidence`).
 //! Each accepted step keeps every constraint of P3 (it passed [`super::violations`]), so the
@@ -26,6 +33,9 @@ use crate::geometry::Vec2;
 /// P4 solves phase one spends at most.
 pub const PHASE_ONE_SOLVES: usize = 40;
 
+/// The solves over which phase one judges its pace (the stall stop, module docs).
+pub const STALL_WINDOW: usize = 8;
+
 /// What phase one found.
 #[derive(Debug, Clone)]
 pub struct PhaseOne {
@@ -40,6 +50,9 @@ pub struct PhaseOne {
     pub solves: usize,
     /// Steps accepted.
     pub accepted: usize,
+    /// Why it stopped short of r_min at the pace of its last solves (the stall stop), if it
+    /// did.
+    pub stalled: Option<String>,
     /// Wall-clock time (ms).
     pub ms: f64,
 }
@@ -78,6 +91,7 @@ impl Planner<'_> {
             meets: self.meets(start),
             solves: 0,
             accepted: 0,
+            stalled: None,
             ms: 0.0,
         };
         if self.problem.mission.timeslots < 2 || start.len() != self.problem.mission.timeslots + 1 {
@@ -91,9 +105,12 @@ impl Planner<'_> {
             .unwrap_or(self.problem.planner.trust_region_m);
         let mut sub = self.problem.clone();
         let mut step = r_min - out.score_bps;
+        // The score after each solve, the start's first (the stall stop's pace).
+        let mut scores = vec![out.score_bps];
         while !out.meets
             && out.solves < PHASE_ONE_SOLVES
             && step >= 1e-6 * r_min
+            && out.stalled.is_none()
             && !self.opts.watch.cancelled()
         {
             self.opts.watch.report(crate::cancel::Progress {
@@ -133,8 +150,65 @@ impl Planner<'_> {
             } else {
                 step *= 0.5;
             }
+            scores.push(out.score_bps);
+            if !out.meets {
+                out.stalled = stall(&scores, r_min);
+            }
         }
         out.ms = ms(t);
         out
+    }
+}
+
+/// The stall stop (module docs) on the scores after each solve (`scores[0]` the start's): why
+/// the solves left cannot reach `r_min` at the pace of the last [`STALL_WINDOW`], if so.
+fn stall(scores: &[f64], r_min: f64) -> Option<String> {
+    let n = scores.len() - 1;
+    if n < STALL_WINDOW {
+        return None;
+    }
+    let now = scores[n];
+    let gain = now - scores[n - STALL_WINDOW];
+    let left = PHASE_ONE_SOLVES.saturating_sub(n);
+    let reach = gain * left as f64 / STALL_WINDOW as f64;
+    (reach < r_min - now).then(|| {
+        format!(
+            "stalled: its last {STALL_WINDOW} solves gained {:.4} Gbit/s, at which pace the {left} \
+             left would gain {:.4} of the {:.4} Gbit/s still missing",
+            gain / 1e9,
+            reach / 1e9,
+            (r_min - now) / 1e9
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The stall stop's projection: not before a whole window; stops exactly when the
+    /// window's gain, spread over the solves left, falls short of the gap.
+    #[test]
+    fn phase_one_stalls_when_its_pace_cannot_close_the_gap() {
+        let r_min = 2.5e9;
+        let mut scores = vec![2.4e9; STALL_WINDOW];
+        assert_eq!(stall(&scores, r_min), None, "fewer than a window of solves");
+        // After W solves, 32 left: a gain g over the window projects 4g.
+        scores.push(2.4e9 + 0.026e9);
+        assert_eq!(
+            stall(&scores, r_min),
+            None,
+            "4 × 0.026 ≥ 0.074 still missing"
+        );
+        let mut slow = vec![2.4e9; STALL_WINDOW];
+        slow.push(2.4e9 + 0.019e9);
+        let why = stall(&slow, r_min).expect("4 × 0.019 = 0.076 < 0.081 missing");
+        assert!(why.contains("32 left"), "{why}");
+        // No solves left: any gap stalls; no gap never does.
+        let mut last = vec![2.0e9; PHASE_ONE_SOLVES];
+        last.push(2.4e9);
+        assert!(stall(&last, r_min).is_some());
+        last.push(2.5e9);
+        assert_eq!(stall(&last, r_min), None);
     }
 }

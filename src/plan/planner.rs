@@ -157,13 +157,15 @@ impl Planner<'_> {
         } else {
             let one = self.phase_one(&path);
             result.sco_ms += one.ms;
-            let what = format!(
+            let what =
+                format!(
                 "phase one from {best_name} ({} P4 solve(s), {} accepted) raised the score from \
-                 {:.4} to {:.4} Gbit/s",
+                 {:.4} to {:.4} Gbit/s{}",
                 one.solves,
                 one.accepted,
                 gbps(rate),
-                gbps(one.score_bps)
+                gbps(one.score_bps),
+                one.stalled.as_ref().map(|s| format!(" ({s})")).unwrap_or_default()
             );
             if one.meets {
                 let t_sco = std::time::Instant::now();

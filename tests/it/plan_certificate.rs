@@ -140,3 +140,44 @@ fn the_paper_rule_reports_no_feasible_start_unless_certified() {
     let json = serde_json::to_value(&p).expect("json");
     assert_eq!(json["status"], "no_feasible_start");
 }
+
+/// Phase one stops once its pace cannot close the gap (the stall stop), short of its solve
+/// budget and with the verdict "not proven infeasible": the calibrated world at 2.5 Gbit/s
+/// (M = 64) with the chance constraint at P' = 0.969 (`--qos-confidence 0.95`'s), where no
+/// start meets r_min and MR's score, 2.4757 Gbit/s, rose by 0.0071 Gbit/s in 30 solves
+/// without the stop (by 0.0070 in 11 with it).
+#[test]
+fn phase_one_stops_when_its_pace_cannot_reach_r_min() {
+    use irsbot::internals::plan::phase_one::{PHASE_ONE_SOLVES, STALL_WINDOW};
+    let w = world("worlds/paper-calibrated.toml", 64, 2.5);
+    let problem = Problem::from_world(&w);
+    let promise = Promise::los_aware_for(&problem);
+    let opts = PlanOptions {
+        chance_confidence: Some(irsbot::internals::stats::Confidence::new(0.969).unwrap()),
+        ..PlanOptions::default()
+    };
+    let p = plan(&problem, promise, &opts);
+    assert_eq!(p.status, PlanStatus::NoFeasibleStart, "{}", p.message);
+    assert!(
+        p.message.contains("(stalled: its last 8 solves gained"),
+        "{}",
+        p.message
+    );
+    assert!(p.message.contains("not proven infeasible"), "{}", p.message);
+    let mr = p.mr_path.clone().expect("MR");
+    let one = phase_one(&problem, &promise, &opts, &mr);
+    let why = one.stalled.as_deref().expect("phase one stalled");
+    assert!(!one.meets, "{why}");
+    assert!(
+        (STALL_WINDOW..PHASE_ONE_SOLVES).contains(&one.solves),
+        "{} solves: {why}",
+        one.solves
+    );
+    // Every accepted step keeps P3 but r_min, and raises the score.
+    let rest = irsbot::internals::plan::violations(&problem, promise, &one.path, opts.obstacles);
+    assert!(
+        rest.iter().all(|v| v.starts_with("promised average rate")),
+        "{rest:?}"
+    );
+    assert!(one.accepted >= 1, "{why}");
+}
