@@ -4,10 +4,11 @@
 //! whose segment is clear, then the start and the goal when in reach. Away from the obstacles'
 //! shadows every stencil cell that is a node is clear: the list is then the whole stencil over
 //! the grid, and its max is a max over fixed offsets of one array of the previous layer's
-//! values laid out on the grid (−∞ where there is no node). Per stencil row (one dy) the
-//! offsets are contiguous, so the max reads contiguous runs of values against one cost row
-//! per layer instead of gathering them through the list's indices and lengths (8 bytes an
-//! edge, the DP's memory traffic).
+//! values laid out on a padded grid (−∞ where there is no node). For a run of such nodes at
+//! consecutive cells of a grid row, each stencil entry's values are contiguous too, so the max
+//! takes, per entry, one broadcast cost and one load of four nodes' values, instead of
+//! gathering each node's values through its list's indices and lengths (8 bytes an edge, the
+//! DP's memory traffic).
 //!
 //! Each candidate is the list's arithmetic, prev − (a·l + b)·l with l the length as the list
 //! stores it (an f32), and the max of a set does not depend on the order it is taken in, so a
@@ -196,7 +197,7 @@ impl StencilGrid {
 impl TimeGraph {
     /// Per grid node, how many entries of its list are grid nodes when they are the whole
     /// stencil over the grid (every stencil cell that is a node is clear), else `NONE`: the
-    /// nodes whose max [`StencilGrid::max_at`] takes. The rest of such a list (the start and
+    /// nodes whose max [`StencilGrid::max_run`] takes. The rest of such a list (the start and
     /// the goal, when in reach) is its tail.
     pub(super) fn whole_stencil_count(&self, v: usize, list: &[(u32, f32)]) -> u32 {
         if v >= self.n_grid {
