@@ -9,15 +9,19 @@
 //!     p′ = P4(p, T) with r_min replaced by target     (tangent rows: p′ promises ≥ target)
 //!     p′ solved, meets P3 at target and score(p′) > r  → p = p′, step = max(step, 2·gain)
 //!     else                                              → step /= 2
-//!     stop when p meets r_min, or step < 10⁻⁶·r_min, or it stalls:
-//!         after n ≥ W solves, (score − score W solves ago)·(solves left)/W < r_min − score
+//!     stop when p meets r_min, or step < 10⁻⁶·r_min, or it stalls: once a step was
+//!         accepted, after n ≥ W solves with solves left,
+//!         (score − score W solves ago)·(solves left)/W < r_min − score
 //! ```
 //!
 //! The stall stop: at the pace of its last [`STALL_WINDOW`] solves, the solves left would not
-//! close the gap to r_min. On the calibrated world at 2.5 Gbit/s (M = 64) phase one gained
-//! 0.0062 Gbit/s in its first 3 solves, then 0.0009 in the next 27, and ended 0.017 short
-//! after 30: it now stops after 11, 0.0001 Gbit/s lower, with the same verdict. A projection,
-//! not a proof: the plan is then `no_feasible_start`, never `infeasible`.
+//! close the gap to r_min. Before the first accepted step the pace is not known (the step is
+//! still being halved to the scale P4 can reach), so it does not apply. On the calibrated
+//! world at 2.5 Gbit/s (M = 64) with the chance constraint of `--qos-confidence 0.95`
+//! (P′ = 0.969) phase one gained 0.0062 Gbit/s in its first 3 solves, then 0.0009 in the next
+//! 27, and ended 0.017 short after 30: it now stops after 11, 0.0001 Gbit/s lower, with the
+//! same verdict. A projection, not a proof: the plan is then `no_feasible_start`, never
+//! `infeasible`.
 //!
 //! The score is the planner's (the promise, and the chance value with `--qos-confidence`).
 //! Each accepted step keeps every constraint of P3 (it passed [`super::violations`]), so the
@@ -152,7 +156,7 @@ impl Planner<'_> {
             }
             scores.push(out.score_bps);
             if !out.meets {
-                out.stalled = stall(&scores, r_min);
+                out.stalled = stall(&scores, out.accepted, r_min);
             }
         }
         out.ms = ms(t);
@@ -160,24 +164,26 @@ impl Planner<'_> {
     }
 }
 
-/// The stall stop (module docs) on the scores after each solve (`scores[0]` the start's): why
-/// the solves left cannot reach `r_min` at the pace of the last [`STALL_WINDOW`], if so.
-fn stall(scores: &[f64], r_min: f64) -> Option<String> {
+/// The stall stop (module docs) on the scores after each solve (`scores[0]` the start's), of
+/// which `accepted` raised the score: why the solves left cannot reach `r_min` at the pace of
+/// the last [`STALL_WINDOW`], if so. Not before a whole window, not before a step was accepted
+/// (the pace is not known yet), and not once the budget is spent (that stop is the budget's).
+fn stall(scores: &[f64], accepted: usize, r_min: f64) -> Option<String> {
     let n = scores.len() - 1;
-    if n < STALL_WINDOW {
+    if !(STALL_WINDOW..PHASE_ONE_SOLVES).contains(&n) || accepted == 0 {
         return None;
     }
     let now = scores[n];
     let gain = now - scores[n - STALL_WINDOW];
-    let left = PHASE_ONE_SOLVES.saturating_sub(n);
+    let left = PHASE_ONE_SOLVES - n;
     let reach = gain * left as f64 / STALL_WINDOW as f64;
     (reach < r_min - now).then(|| {
         format!(
-            "stalled: its last {STALL_WINDOW} solves gained {:.4} Gbit/s, at which pace the {left} \
-             left would gain {:.4} of the {:.4} Gbit/s still missing",
-            gain / 1e9,
-            reach / 1e9,
-            (r_min - now) / 1e9
+            "stalled: its last {STALL_WINDOW} solves gained {:.2} Mbit/s, at which pace the {left} \
+             left would gain {:.2} of the {:.2} Mbit/s still missing",
+            gain / 1e6,
+            reach / 1e6,
+            (r_min - now) / 1e6
         )
     })
 }
@@ -192,23 +198,39 @@ mod tests {
     fn phase_one_stalls_when_its_pace_cannot_close_the_gap() {
         let r_min = 2.5e9;
         let mut scores = vec![2.4e9; STALL_WINDOW];
-        assert_eq!(stall(&scores, r_min), None, "fewer than a window of solves");
+        assert_eq!(
+            stall(&scores, 1, r_min),
+            None,
+            "fewer than a window of solves"
+        );
         // After W solves, 32 left: a gain g over the window projects 4g.
         scores.push(2.4e9 + 0.026e9);
         assert_eq!(
-            stall(&scores, r_min),
+            stall(&scores, 1, r_min),
             None,
             "4 × 0.026 ≥ 0.074 still missing"
         );
         let mut slow = vec![2.4e9; STALL_WINDOW];
         slow.push(2.4e9 + 0.019e9);
-        let why = stall(&slow, r_min).expect("4 × 0.019 = 0.076 < 0.081 missing");
+        let why = stall(&slow, 1, r_min).expect("4 × 0.019 = 0.076 < 0.081 missing");
         assert!(why.contains("32 left"), "{why}");
-        // No solves left: any gap stalls; no gap never does.
-        let mut last = vec![2.0e9; PHASE_ONE_SOLVES];
+        // One solve left: the window's gain counts once; no gap never stalls.
+        let mut last = vec![2.0e9; PHASE_ONE_SOLVES - 1];
         last.push(2.4e9);
-        assert!(stall(&last, r_min).is_some());
-        last.push(2.5e9);
-        assert_eq!(stall(&last, r_min), None);
+        let why = stall(&last, 1, r_min).expect("0.4/8 = 0.05 < 0.1 missing");
+        assert!(
+            why.contains("the 1 left would gain 50.00 of the 100.00 Mbit/s"),
+            "{why}"
+        );
+        last[PHASE_ONE_SOLVES - 1] = 2.5e9;
+        assert_eq!(stall(&last, 1, r_min), None, "no gap");
+        // The budget spent: that stop is the budget's, not a stall.
+        last[PHASE_ONE_SOLVES - 1] = 2.4e9;
+        last.push(2.4e9);
+        assert_eq!(stall(&last, 1, r_min), None, "no solves left");
+        // Nothing accepted yet: the step is still being halved to P4's scale.
+        let rejected = vec![2.4e9; STALL_WINDOW + 1];
+        assert!(stall(&rejected, 1, r_min).is_some(), "no gain in a window");
+        assert_eq!(stall(&rejected, 0, r_min), None, "no step accepted");
     }
 }

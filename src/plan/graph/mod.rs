@@ -38,9 +38,10 @@ mod list_max;
 mod stencil;
 mod walks;
 
-/// One chunk of the parallel build: cumulative counts per node and the (neighbour, length)
-/// entries.
-type ChunkEdges = (Vec<u32>, Vec<(u32, f32)>);
+/// One chunk of the parallel build: per node, the cumulative count of entries and its whole
+/// stencil's grid entries (`NONE` when not whole, [`TimeGraph::edges_of`]); the (neighbour,
+/// length) entries.
+type ChunkEdges = (Vec<(u32, u32)>, Vec<(u32, f32)>);
 
 pub use crate::world::capacity::MAX_EDGE_ENTRIES;
 
@@ -264,27 +265,35 @@ impl TimeGraph {
         })
     }
 
-    /// Node i's neighbour list (itself included), in a fixed order, appended to `out`.
-    fn edges_of(&self, i: usize, out: &mut Vec<(u32, f32)>) {
+    /// Node i's neighbour list (itself included), in a fixed order, appended to `out`: for a
+    /// grid node, the stencil cells that are nodes and are clear, in the stencil's order, then
+    /// the start and the goal when in reach and clear. Returns the list's number of grid
+    /// entries when they are the whole stencil over the grid (every stencil cell that is a node
+    /// was listed), else `NONE`: the nodes whose max the DPs read off the grid
+    /// ([`stencil::StencilGrid::max_run`]), the rest of the list being its tail.
+    fn edges_of(&self, i: usize, out: &mut Vec<(u32, f32)>) -> u32 {
         let p = self.nodes[i];
         let reach = self.step_reach_m;
         let h = self.resolution_m;
         let mask = self.near[i];
-        // `known`: the edge length when it comes from the stencil (grid to grid).
+        // `known`: the edge length when it comes from the stencil (grid to grid). True when
+        // the edge was listed.
         let mut push = |j: usize, known: Option<f64>| {
             let q = self.nodes[j];
             let l = known.unwrap_or_else(|| (q - p).norm());
             if l > reach + 1e-12 {
-                return;
+                return false;
             }
             if i != j && mask != 0 && !self.clear(p, q, mask) {
-                return;
+                return false;
             }
             out.push((j as u32, l as f32));
+            true
         };
         if i < self.n_grid {
             let ix = ((p.x / h) - 0.5).round() as i64;
             let iy = ((p.y / h) - 0.5).round() as i64;
+            let (mut cells, mut listed) = (0u32, 0u32);
             for &(dx, dy, l) in &self.stencil {
                 let (jx, jy) = (ix + dx, iy + dy);
                 if jx < 0 || jy < 0 || jx >= self.nx as i64 || jy >= self.ny as i64 {
@@ -292,16 +301,23 @@ impl TimeGraph {
                 }
                 let j = self.cell[jy as usize * self.nx + jx as usize];
                 if j != NONE {
-                    push(j as usize, Some(l));
+                    cells += 1;
+                    listed += u32::from(push(j as usize, Some(l)));
                 }
             }
             for e in [self.start, self.goal] {
                 push(e, None);
             }
+            if listed == cells {
+                listed
+            } else {
+                NONE
+            }
         } else {
             for j in 0..self.nodes.len() {
                 push(j, None);
             }
+            NONE
         }
     }
 
@@ -322,8 +338,8 @@ impl TimeGraph {
                 let mut counts = Vec::with_capacity(ids.len());
                 let mut out = Vec::with_capacity(ids.len() * this.stencil.len());
                 for &i in ids {
-                    this.edges_of(i, &mut out);
-                    counts.push(out.len() as u32);
+                    let whole = this.edges_of(i, &mut out);
+                    counts.push((out.len() as u32, whole));
                 }
                 (counts, out)
             })
@@ -332,10 +348,10 @@ impl TimeGraph {
         for (counts, out) in chunks {
             let base = self.adj.len() as u32;
             let mut prev = 0u32;
-            for c in counts {
+            for (c, whole) in counts {
                 let v = missing[k];
                 self.rows[v] = (base + prev, c - prev);
-                self.grid_entries[v] = self.whole_stencil_count(v, &out[prev as usize..c as usize]);
+                self.grid_entries[v] = whole;
                 prev = c;
                 k += 1;
             }

@@ -15,8 +15,6 @@
 //! node's value is the list's bit for bit (no candidate is NaN or a negative zero: values
 //! start at +0 and only subtract costs ≥ 0 and add rewards ≥ 0).
 
-use super::{TimeGraph, NONE};
-
 /// Nodes per block of the vectorised pass: four vectors of four, kept in registers across the
 /// stencil.
 const BLOCK: usize = 16;
@@ -26,9 +24,9 @@ const BLOCK: usize = 16;
 pub(super) struct StencilGrid {
     /// Cells of the padded grid: the grid with `pad` cells round it (the stencil's reach).
     cells: usize,
-    /// Per stencil entry, in the stencil's order: its offset in the padded grid and its
-    /// length as the lists store it (an f32).
+    /// Per stencil entry, in the stencil's order: its offset in the padded grid.
     offsets: Vec<isize>,
+    /// Per stencil entry, its length as the lists store it (an f32).
     lens: Vec<f32>,
     /// The smallest and largest offset.
     reach_cells: (isize, isize),
@@ -194,52 +192,16 @@ impl StencilGrid {
     }
 }
 
-impl TimeGraph {
-    /// Per grid node, how many entries of its list are grid nodes when they are the whole
-    /// stencil over the grid (every stencil cell that is a node is clear), else `NONE`: the
-    /// nodes whose max [`StencilGrid::max_run`] takes. The rest of such a list (the start and
-    /// the goal, when in reach) is its tail.
-    pub(super) fn whole_stencil_count(&self, v: usize, list: &[(u32, f32)]) -> u32 {
-        if v >= self.n_grid {
-            return NONE;
-        }
-        let grid_entries = list
-            .iter()
-            .take_while(|&&(u, _)| (u as usize) < self.n_grid)
-            .count();
-        let p = self.nodes[v];
-        let h = self.resolution_m;
-        let ix = ((p.x / h) - 0.5).round() as i64;
-        let iy = ((p.y / h) - 0.5).round() as i64;
-        let cells = self
-            .stencil
-            .iter()
-            .filter(|&&(dx, dy, _)| {
-                let (jx, jy) = (ix + dx, iy + dy);
-                jx >= 0
-                    && jy >= 0
-                    && jx < self.nx as i64
-                    && jy < self.ny as i64
-                    && self.cell[jy as usize * self.nx + jx as usize] != NONE
-            })
-            .count();
-        if cells == grid_entries {
-            grid_entries as u32
-        } else {
-            NONE
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::list_max::max_candidate;
-    use super::*;
+    use super::super::{TimeGraph, NONE};
     use crate::plan::Problem;
     use rand::{RngExt, SeedableRng};
 
     /// On the shipped worlds (three grids and stencils), for values with −∞
-    /// (unreached nodes) and costs of the DPs' ranges: over runs of every length from 1 to 40
+    /// (unreached nodes) and costs of the DPs' ranges: over runs of every length from 1 to 256,
+    /// the longest a DP task makes
     /// (whole blocks, blocks of four and single nodes) of consecutive nodes with whole
     /// stencils, the grid max of the machine's build and of the baseline build equals the
     /// list's max over its grid entries, bit for bit; and most nodes have a whole stencil.
@@ -276,7 +238,7 @@ mod tests {
                 let costs = st.costs(a, b);
                 let mut v = 0;
                 while v < g.n_grid {
-                    let want_len = rng.random_range(1..=40usize);
+                    let want_len = rng.random_range(1..=256usize);
                     let mut r = 0;
                     while r < want_len
                         && v + r < g.n_grid

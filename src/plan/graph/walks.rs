@@ -482,6 +482,7 @@ mod tests {
     /// node that keeps the first strict maximum in list order, parents per layer.
     fn argmax_walk(
         g: &TimeGraph,
+        keep: impl Fn(usize, usize) -> bool,
         reward: Option<&[f64]>,
         a: f64,
         b: f64,
@@ -497,6 +498,9 @@ mod tests {
             let mut next = vec![f64::NEG_INFINITY; n];
             let mut par = vec![NONE; n];
             for v in 0..n {
+                if !keep(j, v) {
+                    continue;
+                }
                 let (lo, cnt) = g.rows[v];
                 let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
                 let mut best = f64::NEG_INFINITY;
@@ -532,17 +536,34 @@ mod tests {
 
     /// The value-only forward pass with the backward recovery gives the first-strict-argmax
     /// walk and value bit for bit, ties included: rewards drawn from {0, 1} and no edge costs
-    /// make almost every candidate tie; real costs and rates, the general case.
+    /// make almost every candidate tie; real costs and rates, the general case. On the paper
+    /// and factory worlds, with every list built and every node admitted, and with a third of
+    /// the lists unbuilt and an admission that drops nodes layer by layer (as ME's pruning
+    /// does), which breaks the grid's runs at other places in every layer.
     #[test]
     fn the_recovered_walk_is_the_first_strict_argmax_walk() {
-        let world = crate::world::World::from_file(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/worlds/paper.toml"
-        ))
-        .expect("the shipped world loads");
+        for world in ["paper", "factory"] {
+            for partial in [false, true] {
+                recovered_walk_case(world, partial);
+            }
+        }
+    }
+
+    fn recovered_walk_case(world: &str, partial: bool) {
+        let file = format!("{}/worlds/{world}.toml", env!("CARGO_MANIFEST_DIR"));
+        let world = crate::world::World::from_file(&file).expect("the shipped world loads");
         let problem = Problem::from_world(&world);
         let mut g = TimeGraph::build(&problem).expect("graph");
-        g.build_all_edges();
+        let n_grid = g.n_grid;
+        if partial {
+            g.ensure_rows(|v| v % 3 != 0 || v >= n_grid);
+        } else {
+            g.build_all_edges();
+        }
+        let built: Vec<bool> = g.rows.iter().map(|r| r.1 != NONE).collect();
+        let keep = |j: usize, v: usize| {
+            built[v] && (!partial || v >= n_grid || !(j * 31 + v).is_multiple_of(7))
+        };
         let e = problem.robot.energy;
         let dt = problem.mission.slot_s;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -559,8 +580,8 @@ mod tests {
                 .collect();
             let (a, b) = if ties { (0.0, 0.0) } else { (e.c1 / dt, e.c2) };
             let r = (case % 3 != 2).then_some(reward.as_slice());
-            let want = argmax_walk(&g, r, a, b);
-            let got = g.best_walk(|_, _| true, r, a, b);
+            let want = argmax_walk(&g, keep, r, a, b);
+            let got = g.best_walk(keep, r, a, b);
             match (want, got) {
                 (Some((w1, v1)), Some((w2, v2))) => {
                     assert_eq!(w1, w2, "case {case}: walks differ");
