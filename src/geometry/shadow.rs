@@ -225,6 +225,50 @@ impl Shadow {
         ((a - lam * b).norm() <= lam).then_some(lam)
     }
 
+    /// A lower bound of the cone's slack at `q`, max over λ ∈ [λ_min, λ_max] of
+    /// λ − ‖L q + λ u + w‖, in the cone's units: positive inside S (then q is inside the
+    /// homothet E_λ by that margin), +∞ when S is the whole plane.
+    ///
+    /// With a = L(q − s), b = L(c − s) = −u, β = ‖b‖², B = a·b, C = ‖a‖², the slack
+    /// σ(λ) = λ − ‖a − λb‖ is concave. For β > 1 (the site outside the footprint) its
+    /// stationary point is λ* = (B + √((βC − B²)/(β − 1)))/β (βC ≥ B² by Cauchy–Schwarz), so
+    /// the maximum over the interval is σ at λ* clamped to it. For β ≤ 1 σ is non-decreasing
+    /// (|βλ − B| = |b·(λb − a)| ≤ ‖b‖‖a − λb‖), so the maximum is at λ_max, and S is the
+    /// whole plane when λ_max = ∞ and β < 1. Any λ of the interval certifies its σ(λ), so λ is
+    /// capped at 10⁶ where λ* runs off (β → 1⁺), and the value returned is σ less a bound of
+    /// its rounding error.
+    pub fn cone_slack(&self, q: Vec2) -> f64 {
+        let a = self.l * (q - self.site);
+        let b = -self.u;
+        let beta = b.norm_squared();
+        let (lo, hi) = (self.lambda_min, self.lambda_max);
+        let lam = if beta > 1.0 + 1e-9 {
+            let (cb, cc) = (a.dot(&b), a.norm_squared());
+            let root = ((beta * cc - cb * cb).max(0.0) / (beta - 1.0)).sqrt();
+            ((cb + root) / beta).clamp(lo, hi)
+        } else if hi.is_finite() {
+            hi
+        } else if beta < 1.0 - 1e-9 {
+            return f64::INFINITY;
+        } else {
+            return f64::NEG_INFINITY; // β ≈ 1, unbounded: no certificate taken
+        };
+        let lam = lam.min(1e6).max(lo);
+        let dist = (a - lam * b).norm();
+        let rounding = 1e-12 * (lam * (1.0 + beta.sqrt()) + a.norm() + 1.0);
+        lam - dist - rounding
+    }
+
+    /// True when the disc of radius `r_m` about `q` lies in S with the cone's slack at least
+    /// `margin` at every point of it: one homothet E_λ holds the whole disc, since
+    /// ‖L q' + λu + w‖ ≤ ‖L q + λu + w‖ + ‖L‖₂·r for ‖q' − q‖ ≤ r, and ‖L‖₂ = 1/min(a, b).
+    /// Sufficient, not necessary (the disc may need several homothets).
+    pub fn contains_disc(&self, q: Vec2, r_m: f64, margin: f64) -> bool {
+        let [a, b] = self.obstacle.semi_axes;
+        let grow = r_m / a.min(b);
+        grow.is_finite() && self.cone_slack(q) - grow >= margin
+    }
+
     /// The Euclidean projection of `q` onto S (`q` itself when q ∈ S).
     ///
     /// Exact, no search and no cap: ∂S is made of ellipse arcs (of E_λmin and E_λmax) and

@@ -397,3 +397,85 @@ fn the_kept_chance_pool_is_the_pool_drawn_anew() {
         }
     }
 }
+
+/// A sample NLOS to a site at the linearisation point stays in the shadow that holds it after
+/// P4 (DESIGN §6.2), whether P4 kept its cone or left it out because the sample cannot leave
+/// that shadow within the trust region (`Shadow::contains_disc`). Three P4 steps from the MR
+/// start (far from the optimum, so P4 moves it by the whole trust region) and from the
+/// winning start, on the paper and calibrated worlds, each step from the last solution.
+#[test]
+fn a_nlos_sample_stays_in_its_shadow_through_p4() {
+    use irsbot::internals::plan::sco::solve_p4;
+    for (file, m, r) in [
+        ("worlds/paper.toml", 64, 1.5),
+        ("worlds/paper-calibrated.toml", 64, 2.5),
+    ] {
+        let w = world(file, m, r);
+        let problem = Problem::from_world(&w);
+        let promise = Promise::los_aware(&problem.env);
+        let p = plan(&problem, promise, &PlanOptions::default());
+        let mut checked = 0;
+        for start in [
+            p.mr_path.clone().expect("MR"),
+            p.iterations[0].waypoints.clone(),
+        ] {
+            let mut prev = start;
+            for step in 0..3 {
+                let sol = solve_p4(
+                    &problem,
+                    promise,
+                    &prev,
+                    ObstacleMode::Segments,
+                    problem.planner.trust_region_m,
+                );
+                assert!(
+                    !sol.waypoints.is_empty(),
+                    "{file} step {step}: {:?}",
+                    sol.status
+                );
+                checked += nlos_samples_kept(&problem, &promise, &prev, &sol.waypoints, file);
+                prev = sol.waypoints;
+            }
+        }
+        assert!(checked >= 100, "{file}: only {checked} NLOS samples");
+    }
+}
+
+/// Asserts that every variable sample of `before` NLOS to a site and in one of its shadows is
+/// in that shadow at `after`; returns how many it checked.
+fn nlos_samples_kept(
+    problem: &Problem,
+    promise: &Promise,
+    before: &[Vec2],
+    after: &[Vec2],
+    file: &str,
+) -> usize {
+    let (s0, s1) = (promise.samples(before), promise.samples(after));
+    let mut checked = 0;
+    for (i, smp) in s0.iter().enumerate() {
+        if smp
+            .weights()
+            .iter()
+            .all(|&(k, c)| c == 0.0 || k == 0 || k == before.len() - 1)
+        {
+            continue; // a constant sample
+        }
+        let los = problem.env.los(smp.p);
+        for (site, clear) in [(0, los.ap), (1, los.irs)] {
+            if clear {
+                continue;
+            }
+            let Some(sh) = problem.shadows[site].iter().find(|sh| sh.contains(smp.p)) else {
+                continue;
+            };
+            assert!(
+                sh.contains(s1[i].p),
+                "{file}: sample {i} left its shadow of site {site}: {} -> {}",
+                smp.p,
+                s1[i].p
+            );
+            checked += 1;
+        }
+    }
+    checked
+}

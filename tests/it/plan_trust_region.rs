@@ -8,16 +8,20 @@
 //! shadow worlds, M = 0…64, P = 0.9…1 − 10⁻¹⁰, T = 1…30 m: every full-T solution of P4 kept the
 //! exact chance value above r_min), so the test forces it with the solver override meant for
 //! solver trouble: clarabel stopped after one interior-point iteration returns a point far
-//! from P4's optimum, whose exact chance value is below r_min at every trust region. (Stopped
-//! after 2 to 12 iterations, the point already keeps the chance value and is refused as
-//! `MaxIterations` instead, without halving.)
+//! from P4's optimum, whose exact chance value is below r_min at every trust region, on the
+//! calibrated world at M = 64, r_min = 2 Gbit/s. (Stopped after 2 iterations, the point
+//! already keeps the chance value and is refused as `MaxIterations` instead, without halving;
+//! so is the 1-iteration point on the paper world since P4 leaves out the NLOS cones that
+//! cannot bind, `Shadow::contains_disc`: where that point lands is the solver's, not a
+//! property of the planner.)
 
 use irsbot::internals::plan::{plan, PlanOptions, PlanStatus, Problem, Promise, SolverOverrides};
-use irsbot::internals::world::World;
+
+use super::plan_common::world_with;
 
 #[test]
 fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
-    let w = World::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml")).unwrap();
+    let w = world_with("worlds/paper-calibrated.toml", 64, 2.0);
     let problem = Problem::from_world(&w);
     let promise = Promise::los_aware(&problem.env);
     let t = w.planner.trust_region_m;

@@ -458,6 +458,51 @@ proptest! {
         }
     }
 
+    /// `contains_disc` is sound against the independent support-function distance and
+    /// points on the disc's rim, `cone_slack` is the maximum over λ (no λ of the interval does
+    /// better), and the certificate is not vacuous: a disc of 0.9 of the inscribed radius about
+    /// a homothet's centre is accepted.
+    #[test]
+    fn a_disc_certified_inside_the_shadow_is_inside(
+        (o, site, z_r) in case(),
+        (lam_t, th, rho, r) in (0.0..1.0f64, 0.0..6.3f64, 0.0..1.0f64, 0.0..4.0f64),
+    ) {
+        let sh = Shadow::new(&o, site, z_r);
+        prop_assume!(sh.is_some());
+        let sh = sh.unwrap();
+        let s = sh.site();
+        let (lo, hi) = (sh.lambda_min(), sh.lambda_max());
+        let hi_used = if sh.is_bounded() { hi } else { lo + 40.0 / (o.center - s).norm().max(0.5) };
+        let lam = lo + lam_t * (hi_used - lo);
+        let p = o.center + rho * (o.boundary_point(th) - o.center);
+        let q = s + lam * (p - s);
+        let slack = sh.cone_slack(q);
+        prop_assert!(!slack.is_nan());
+        // The maximum over λ: no λ of a 64-point grid has a larger slack (rounding aside).
+        let a = sh.l() * q + sh.w();
+        for i in 0..=64 {
+            let l = lo + (hi_used - lo) * i as f64 / 64.0;
+            let sigma = l - (a + l * sh.u()).norm();
+            prop_assert!(slack >= sigma - 1e-9 * (1.0 + l), "λ {l}: {sigma} > {slack}");
+        }
+        if sh.contains_disc(q, r, 0.0) {
+            let sd = support_sd(&sh, q);
+            prop_assert!(sd <= -r + PROJ_TOL, "disc of {r} m accepted, boundary {} m away", -sd);
+            for k in 0..32 {
+                let phi = std::f64::consts::TAU * k as f64 / 32.0;
+                let rim = q + r * Vec2::new(phi.cos(), phi.sin());
+                prop_assert!(sh.contains(rim), "rim point {rim} outside S");
+            }
+        }
+        // Not vacuous: the centre of E_λ with 0.9 of its inscribed radius (the site outside
+        // the footprint, where the homothets are not nested).
+        if !sh.site_over_footprint() {
+            let centre = s + lam * (o.center - s);
+            let inscribed = lam * o.semi_axes[0].min(o.semi_axes[1]);
+            prop_assert!(sh.contains_disc(centre, 0.9 * inscribed, 0.0), "centre of E_{lam} refused");
+        }
+    }
+
     #[test]
     fn boundary_polygon_is_s_in_the_room(
         (o, site, z_r) in case(),

@@ -58,14 +58,19 @@ impl ShadowRows {
     pub fn collect(at: &Around, cols: &mut Columns, trust_m: f64) -> ShadowRows {
         let mut out = ShadowRows::default();
         if at.promise.is_los_aware() {
-            out.nlos_cones(at, cols);
+            out.nlos_cones(at, cols, trust_m);
             out.los_planes_of(at, cols, 1.05 * trust_m + 1e-3);
         }
         out
     }
 
-    /// One cone per variable sample NLOS to a site, in the first shadow containing it.
-    fn nlos_cones(&mut self, at: &Around, cols: &mut Columns) {
+    /// One cone per variable sample NLOS to a site, in the first shadow containing it,
+    /// unless the sample cannot leave that shadow: a sample Σ c_k q_k moves by at most
+    /// Σ |c_k|·T (variable k) in the trust region, and when the disc of that radius (with the
+    /// trust reach's allowance) lies in the shadow with the cone's margin
+    /// ([`Shadow::contains_disc`]), the cone cannot bind. Leaving it out does not change P4's
+    /// feasible set, only its size (at K = 30 on the paper world, 185 of 235 cones).
+    fn nlos_cones(&mut self, at: &Around, cols: &mut Columns, trust_m: f64) {
         for (i, smp) in at.samples.iter().enumerate() {
             if !at.sample_var(cols, smp) {
                 continue;
@@ -81,6 +86,16 @@ impl ShadowRows {
                     continue;
                 }
                 if let Some(j) = shadows.iter().position(|sh| sh.lambda_for(smp.p).is_some()) {
+                    let moves: f64 = smp
+                        .weights()
+                        .iter()
+                        .filter(|&&(k, _)| cols.is_var(k))
+                        .map(|&(_, c)| c.abs())
+                        .sum();
+                    let reach = moves * (1.05 * trust_m + 1e-3);
+                    if shadows[j].contains_disc(smp.p, reach, SHADOW_MARGIN_CONE) {
+                        continue;
+                    }
                     self.cone_of.push((i, site, j));
                     self.lambda_col.push(cols.push());
                 }
