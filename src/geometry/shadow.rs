@@ -235,8 +235,9 @@ impl Shadow {
     /// the maximum over the interval is σ at λ* clamped to it. For β ≤ 1 σ is non-decreasing
     /// (|βλ − B| = |b·(λb − a)| ≤ ‖b‖‖a − λb‖), so the maximum is at λ_max, and S is the
     /// whole plane when λ_max = ∞ and β < 1. Any λ of the interval certifies its σ(λ), so λ is
-    /// capped at 10⁶ where λ* runs off (β → 1⁺), and the value returned is σ less a bound of
-    /// its rounding error.
+    /// capped at 10⁶ where λ* runs off (β → 1⁺), and the value returned is σ less an allowance
+    /// for its rounding (10⁻¹² of the terms' size: several roundings for the obstacles' axis
+    /// ratios, far below the cone's margin of 10⁻⁷ it is compared with).
     pub fn cone_slack(&self, q: Vec2) -> f64 {
         let a = self.l * (q - self.site);
         let b = -self.u;
@@ -262,11 +263,12 @@ impl Shadow {
     /// True when the disc of radius `r_m` about `q` lies in S with the cone's slack at least
     /// `margin` at every point of it: one homothet E_λ holds the whole disc, since
     /// ‖L q' + λu + w‖ ≤ ‖L q + λu + w‖ + ‖L‖₂·r for ‖q' − q‖ ≤ r, and ‖L‖₂ = 1/min(a, b).
-    /// Sufficient, not necessary (the disc may need several homothets).
+    /// Sufficient, not necessary (the disc may need several homothets). False for a negative
+    /// or non-finite radius.
     pub fn contains_disc(&self, q: Vec2, r_m: f64, margin: f64) -> bool {
         let [a, b] = self.obstacle.semi_axes;
         let grow = r_m / a.min(b);
-        grow.is_finite() && self.cone_slack(q) - grow >= margin
+        r_m >= 0.0 && grow.is_finite() && self.cone_slack(q) - grow >= margin
     }
 
     /// The Euclidean projection of `q` onto S (`q` itself when q ∈ S).

@@ -402,7 +402,12 @@ fn the_kept_chance_pool_is_the_pool_drawn_anew() {
 /// P4 (DESIGN §6.2), whether P4 kept its cone or left it out because the sample cannot leave
 /// that shadow within the trust region (`Shadow::contains_disc`). Three P4 steps from the MR
 /// start (far from the optimum, so P4 moves it by the whole trust region) and from the
-/// winning start, on the paper and calibrated worlds, each step from the last solution.
+/// winning start, each step from the last solution, on the paper and calibrated worlds, with
+/// the straight-segment promise and the planner's own on the blended reference (whose samples
+/// weigh up to four waypoints, some negatively), from rest and from a moving start (a
+/// re-solve's start-velocity term). (The reach's scale is the proptest's to check,
+/// `shadow::a_disc_certified_inside_the_shadow_is_inside`: here a reach cut to a fifth still
+/// passes, the samples that bind having started nearer their shadow's edge than that.)
 #[test]
 fn a_nlos_sample_stays_in_its_shadow_through_p4() {
     use irsbot::internals::plan::sco::solve_p4;
@@ -412,46 +417,61 @@ fn a_nlos_sample_stays_in_its_shadow_through_p4() {
     ] {
         let w = world(file, m, r);
         let problem = Problem::from_world(&w);
-        let promise = Promise::los_aware(&problem.env);
-        let p = plan(&problem, promise, &PlanOptions::default());
-        let mut checked = 0;
-        for start in [
-            p.mr_path.clone().expect("MR"),
-            p.iterations[0].waypoints.clone(),
-        ] {
-            let mut prev = start;
-            for step in 0..3 {
-                let sol = solve_p4(
-                    &problem,
-                    promise,
-                    &prev,
-                    ObstacleMode::Segments,
-                    problem.planner.trust_region_m,
-                );
-                assert!(
-                    !sol.waypoints.is_empty(),
-                    "{file} step {step}: {:?}",
-                    sol.status
-                );
-                checked += nlos_samples_kept(&problem, &promise, &prev, &sol.waypoints, file);
-                prev = sol.waypoints;
+        let p = plan(
+            &problem,
+            Promise::los_aware_for(&problem),
+            &PlanOptions::default(),
+        );
+        let promises = [
+            (Promise::los_aware(&problem.env), ObstacleMode::Segments),
+            (Promise::los_aware_for(&problem), ObstacleMode::Reference),
+            (
+                Promise::los_aware_for(&problem).with_start_velocity(Vec2::new(0.3, -0.2)),
+                ObstacleMode::Reference,
+            ),
+        ];
+        let (mut checked, mut binding) = (0, 0);
+        for (promise, mode) in promises {
+            for start in [p.mr_path.clone().expect("MR"), p.waypoints.clone()] {
+                let mut prev = start;
+                for step in 0..3 {
+                    let t = problem.planner.trust_region_m;
+                    let sol = solve_p4(&problem, promise, &prev, mode, t);
+                    assert!(
+                        matches!(
+                            sol.status,
+                            clarabel::solver::SolverStatus::Solved
+                                | clarabel::solver::SolverStatus::AlmostSolved
+                        ),
+                        "{file} step {step}: {:?}",
+                        sol.status
+                    );
+                    let (c, b) = nlos_samples_kept(&problem, &promise, &prev, &sol.waypoints, file);
+                    checked += c;
+                    binding += b;
+                    prev = sol.waypoints;
+                }
             }
         }
-        assert!(checked >= 100, "{file}: only {checked} NLOS samples");
+        // Enough samples, and cones that bind: P4 pushes samples onto their shadow's edge,
+        // so a cone left out where it could bind would let them through.
+        assert!(checked >= 300, "{file}: only {checked} NLOS samples");
+        assert!(binding >= 10, "{file}: only {binding} binding cones");
     }
 }
 
 /// Asserts that every variable sample of `before` NLOS to a site and in one of its shadows is
-/// in that shadow at `after`; returns how many it checked.
+/// in that shadow at `after`; returns how many it checked and how many of them end on their
+/// cone's margin (a binding cone: the best λ's slack within 10⁻⁹ of 10⁻⁷).
 fn nlos_samples_kept(
     problem: &Problem,
     promise: &Promise,
     before: &[Vec2],
     after: &[Vec2],
     file: &str,
-) -> usize {
+) -> (usize, usize) {
     let (s0, s1) = (promise.samples(before), promise.samples(after));
-    let mut checked = 0;
+    let (mut checked, mut binding) = (0, 0);
     for (i, smp) in s0.iter().enumerate() {
         if smp
             .weights()
@@ -475,7 +495,8 @@ fn nlos_samples_kept(
                 s1[i].p
             );
             checked += 1;
+            binding += usize::from(sh.cone_slack(s1[i].p) < 1e-7 + 1e-9);
         }
     }
-    checked
+    (checked, binding)
 }

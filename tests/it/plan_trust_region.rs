@@ -4,8 +4,9 @@
 //! with half the trust region, at most four times, and when even T/16 overshoots the planner
 //! stops and keeps the last accepted iterate.
 //!
-//! On the shipped worlds the linearisation never overshoots (tried: the paper, calibrated and
-//! shadow worlds, M = 0…64, P = 0.9…1 − 10⁻¹⁰, T = 1…30 m: every full-T solution of P4 kept the
+//! On the shipped worlds the linearisation never overshoots (tried before issue 21 session 8
+//! left the NLOS cones that cannot bind out of P4, not since: the paper, calibrated and shadow
+//! worlds, M = 0…64, P = 0.9…1 − 10⁻¹⁰, T = 1…30 m: every full-T solution of P4 kept the
 //! exact chance value above r_min), so the test forces it with the solver override meant for
 //! solver trouble: clarabel stopped after one interior-point iteration returns a point far
 //! from P4's optimum, whose exact chance value is below r_min at every trust region, on the

@@ -461,12 +461,26 @@ proptest! {
     /// `contains_disc` is sound against the independent support-function distance and
     /// points on the disc's rim, `cone_slack` is the maximum over λ (no λ of the interval does
     /// better), and the certificate is not vacuous: a disc of 0.9 of the inscribed radius about
-    /// a homothet's centre is accepted.
+    /// a homothet's centre is accepted. Radii drawn at random and at the certificate's own
+    /// limit (the largest it accepts, so the soundness check meets the edge case), with the
+    /// planner's margin 10⁻⁷ or none, and sites above or below the antenna (λ_min > 1, λ_max
+    /// = ∞).
     #[test]
     fn a_disc_certified_inside_the_shadow_is_inside(
         (o, site, z_r) in case(),
         (lam_t, th, rho, r) in (0.0..1.0f64, 0.0..6.3f64, 0.0..1.0f64, 0.0..4.0f64),
+        (at_limit, margin, below) in (any::<bool>(), prop_oneof![Just(0.0), Just(1e-7)], 0.0..1.0f64),
     ) {
+        // A third of the cases with the site below the antenna: the obstacle then casts a
+        // shadow when it is taller than the site, from λ_min = 1 (taller than the antenna)
+        // or (z_r − z_s)/(h − z_s) (between the two).
+        let (o, site) = if below < 1.0 / 3.0 {
+            let z_s = z_r * (0.05 + 2.7 * below);
+            let h = z_s + (z_r + 1.0 - z_s) * (0.05 + 2.7 * below);
+            (EllipticCylinder::new(o.center, o.semi_axes, o.yaw_rad, h), Vec3::new(site.x, site.y, z_s))
+        } else {
+            (o, site)
+        };
         let sh = Shadow::new(&o, site, z_r);
         prop_assume!(sh.is_some());
         let sh = sh.unwrap();
@@ -485,7 +499,16 @@ proptest! {
             let sigma = l - (a + l * sh.u()).norm();
             prop_assert!(slack >= sigma - 1e-9 * (1.0 + l), "λ {l}: {sigma} > {slack}");
         }
-        if sh.contains_disc(q, r, 0.0) {
+        let b_min = o.semi_axes[0].min(o.semi_axes[1]);
+        let r = if at_limit && slack.is_finite() && slack > margin {
+            let r = (slack - margin) * b_min * (1.0 - 1e-9);
+            prop_assert!(sh.contains_disc(q, r, margin), "the limit radius {r} refused");
+            r.min(50.0)
+        } else {
+            r
+        };
+        prop_assert!(!sh.contains_disc(q, -r - 1e-3, margin), "a negative radius accepted");
+        if sh.contains_disc(q, r, margin) {
             let sd = support_sd(&sh, q);
             prop_assert!(sd <= -r + PROJ_TOL, "disc of {r} m accepted, boundary {} m away", -sd);
             for k in 0..32 {
@@ -498,7 +521,7 @@ proptest! {
         // the footprint, where the homothets are not nested).
         if !sh.site_over_footprint() {
             let centre = s + lam * (o.center - s);
-            let inscribed = lam * o.semi_axes[0].min(o.semi_axes[1]);
+            let inscribed = lam * b_min;
             prop_assert!(sh.contains_disc(centre, 0.9 * inscribed, 0.0), "centre of E_{lam} refused");
         }
     }

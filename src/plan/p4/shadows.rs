@@ -1,6 +1,7 @@
 //! The LOS classes frozen for one P4 (DESIGN §6.2). A sample NLOS to a site stays in the
 //! shadow (of one obstacle) that contains it, by the cone ‖L·p + λ·u + w‖ ≤ λ with its own
-//! λ ∈ [λ_min, λ_max]; a sample LOS to a site stays out of every shadow of that site that it
+//! λ ∈ [λ_min, λ_max], unless it cannot leave that shadow within the trust region (then it
+//! needs no cone); a sample LOS to a site stays out of every shadow of that site that it
 //! could reach within the trust region, by the supporting half-plane at the shadow's point
 //! nearest to it. The previous iterate satisfies both, so P4 stays feasible there.
 
@@ -69,7 +70,8 @@ impl ShadowRows {
     /// Σ |c_k|·T (variable k) in the trust region, and when the disc of that radius (with the
     /// trust reach's allowance) lies in the shadow with the cone's margin
     /// ([`Shadow::contains_disc`]), the cone cannot bind. Leaving it out does not change P4's
-    /// feasible set, only its size (at K = 30 on the paper world, 185 of 235 cones).
+    /// feasible set, only its size (most of the NLOS cones on the shipped worlds: BENCHMARKS.md,
+    /// issue 21 session 8).
     fn nlos_cones(&mut self, at: &Around, cols: &mut Columns, trust_m: f64) {
         for (i, smp) in at.samples.iter().enumerate() {
             if !at.sample_var(cols, smp) {
@@ -93,7 +95,7 @@ impl ShadowRows {
                         .map(|&(_, c)| c.abs())
                         .sum();
                     let reach = moves * (1.05 * trust_m + 1e-3);
-                    if shadows[j].contains_disc(smp.p, reach, SHADOW_MARGIN_CONE) {
+                    if trust_m > 0.0 && shadows[j].contains_disc(smp.p, reach, SHADOW_MARGIN_CONE) {
                         continue;
                     }
                     self.cone_of.push((i, site, j));
