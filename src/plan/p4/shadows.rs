@@ -70,7 +70,7 @@ impl ShadowRows {
     /// Σ |c_k|·T (variable k) in the trust region, and when the disc of that radius (with the
     /// trust reach's allowance) lies in the shadow with the cone's margin
     /// ([`Shadow::contains_disc`]), the cone cannot bind. Leaving it out does not change P4's
-    /// feasible set, only its size (most of the NLOS cones on the shipped worlds: BENCHMARKS.md,
+    /// feasible set, only its size (most of the NLOS cones of the README's plan: BENCHMARKS.md,
     /// issue 21 session 8).
     fn nlos_cones(&mut self, at: &Around, cols: &mut Columns, trust_m: f64) {
         for (i, smp) in at.samples.iter().enumerate() {
