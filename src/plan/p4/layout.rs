@@ -130,6 +130,13 @@ impl<'a> Around<'a> {
     }
 }
 
+/// How far a waypoint of P4 may be from the previous iterate's, with room for the solver's
+/// tolerance (m): T grown by 5% and 1 mm. The rows that only matter near their constraint
+/// (obstacles, walls, shadows) are written for what lies within this reach.
+pub(super) fn trust_reach_m(trust_m: f64) -> f64 {
+    1.05 * trust_m + 1e-3
+}
+
 /// Non-negative rows longer than this may be split ([`Rows::split_long_rows`]).
 pub(super) const SPLIT_ROW_ENTRIES: usize = 1024;
 

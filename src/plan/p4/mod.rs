@@ -129,7 +129,7 @@ pub(crate) fn solve_p4_step(
     let chance_row = chance::ChanceRow::linearise(&at, &cols, chance, known);
     let epigraphs = rate::DistanceEpigraphs::allocate(&rate, &chance_row, &mut cols);
     let shadows = shadows::ShadowRows::collect(&at, &mut cols, trust_m);
-    let reach = 1.05 * trust_m + 1e-3;
+    let reach = layout::trust_reach_m(trust_m);
     let mut rows = Rows::default();
     // ---- non-negative rows ----
     motion::append_distance_limits(&at, &cols, &mut rows);

@@ -5,7 +5,7 @@
 //! could reach within the trust region, by the supporting half-plane at the shadow's point
 //! nearest to it. The previous iterate satisfies both, so P4 stays feasible there.
 
-use super::layout::{Around, Columns, Rows};
+use super::layout::{trust_reach_m, Around, Columns, Rows};
 use crate::geometry::shadow::Shadow;
 use crate::geometry::Vec2;
 
@@ -60,7 +60,7 @@ impl ShadowRows {
         let mut out = ShadowRows::default();
         if at.promise.is_los_aware() {
             out.nlos_cones(at, cols, trust_m);
-            out.los_planes_of(at, cols, 1.05 * trust_m + 1e-3);
+            out.los_planes_of(at, cols, trust_reach_m(trust_m));
         }
         out
     }
@@ -73,10 +73,22 @@ impl ShadowRows {
     /// feasible set, only its size (most of the NLOS cones of the README's plan: BENCHMARKS.md,
     /// issue 21 session 8).
     fn nlos_cones(&mut self, at: &Around, cols: &mut Columns, trust_m: f64) {
+        // No certificate without a trust region (a negative T, the solver-fault override).
+        let per_move = (trust_m > 0.0).then(|| trust_reach_m(trust_m));
         for (i, smp) in at.samples.iter().enumerate() {
             if !at.sample_var(cols, smp) {
                 continue;
             }
+            // How far the sample can move: Σ |c_k| over its variable waypoints, times the reach.
+            let reach = per_move.map(|r| {
+                let moves: f64 = smp
+                    .weights()
+                    .iter()
+                    .filter(|&&(k, _)| cols.is_var(k))
+                    .map(|&(_, c)| c.abs())
+                    .sum();
+                moves * r
+            });
             for site in 0..2 {
                 let clear = if site == 0 {
                     at.classes[i].ap
@@ -88,14 +100,8 @@ impl ShadowRows {
                     continue;
                 }
                 if let Some(j) = shadows.iter().position(|sh| sh.lambda_for(smp.p).is_some()) {
-                    let moves: f64 = smp
-                        .weights()
-                        .iter()
-                        .filter(|&&(k, _)| cols.is_var(k))
-                        .map(|&(_, c)| c.abs())
-                        .sum();
-                    let reach = moves * (1.05 * trust_m + 1e-3);
-                    if trust_m > 0.0 && shadows[j].contains_disc(smp.p, reach, SHADOW_MARGIN_CONE) {
+                    if reach.is_some_and(|r| shadows[j].contains_disc(smp.p, r, SHADOW_MARGIN_CONE))
+                    {
                         continue;
                     }
                     self.cone_of.push((i, site, j));
