@@ -235,12 +235,11 @@ fn the_blocker_state_is_the_least_clearance_of_the_recorded_poses() {
     let (_, _, schema) = &rec.schemas[topics::BLOCKER_STATE];
     let schema: Value = serde_json::from_slice(schema).unwrap();
     foxglove_accepts(&schema, topics::BLOCKER_STATE).unwrap();
-    let validator = jsonschema::validator_for(&schema).unwrap();
     let states = json(rec, topics::BLOCKER_STATE);
     assert_eq!(states.len(), tel.len());
     let mut least = f64::INFINITY;
     for (k, st) in states.iter().enumerate() {
-        validator.validate(st).unwrap();
+        crate::json_schema::validate(&schema, st, topics::BLOCKER_STATE).unwrap();
         let q = robot[k].1;
         let (mut best, mut who) = (f64::INFINITY, 0);
         for (i, b) in world.blockers.iter().enumerate() {

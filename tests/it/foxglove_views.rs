@@ -2,7 +2,7 @@
 //! the paper world (the pipeline `irsbot run` uses):
 //! - every JSON channel's schema is one Foxglove's JSON-schema parser accepts (its rules,
 //!   from Lichtblick's `parseJsonSchema.ts`, restated below), and every recorded message
-//!   validates against it (the `jsonschema` crate) with exactly its properties;
+//!   validates against it (`super::json_schema`) with exactly its properties;
 //! - every message path of the layout names a recorded topic and a field of its schema; every
 //!   panel has a title and sits in the layout tree; the radio-map colour range is the
 //!   recorder's;
@@ -133,7 +133,6 @@ fn json_channels_have_schemas_foxglove_parses_and_every_message_validates() {
         assert_eq!(encoding, "jsonschema", "{topic}");
         let schema: Value = serde_json::from_slice(data).expect("schema json");
         foxglove_accepts(&schema, topic).unwrap();
-        let validator = jsonschema::validator_for(&schema).expect("a valid JSON Schema");
         let props: BTreeSet<&String> = schema["properties"]
             .as_object()
             .expect("properties")
@@ -141,7 +140,7 @@ fn json_channels_have_schemas_foxglove_parses_and_every_message_validates() {
             .collect();
         for m in &rec.messages[topic] {
             let v: Value = serde_json::from_slice(m).expect("message json");
-            if let Err(e) = validator.validate(&v) {
+            if let Err(e) = crate::json_schema::validate(&schema, &v, topic) {
                 panic!("{topic}: {v} does not validate: {e}");
             }
             let keys: BTreeSet<&String> = v.as_object().expect("object").keys().collect();

@@ -17,6 +17,7 @@ mod foxglove_scenarios;
 mod foxglove_views;
 mod fuzz_world;
 mod geometry;
+mod json_schema;
 mod long_horizon;
 mod pipeline_random_worlds;
 mod plan_certificate;
