@@ -64,7 +64,12 @@ pub(crate) fn validate(schema: &Value, value: &Value, at: &str) -> Result<(), St
         }
     }
     if let Some(obj) = value.as_object() {
-        for r in s.get("required").and_then(Value::as_array).into_iter().flatten() {
+        for r in s
+            .get("required")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
             let r = r.as_str().ok_or(format!("{at}: `required` holds {r}"))?;
             if !obj.contains_key(r) {
                 return Err(format!("{at}: the required property `{r}` is missing"));
@@ -115,7 +120,10 @@ fn has_type(v: &Value, t: &str) -> Result<bool, String> {
 
 /// A number with no fractional part (the draft's `integer`: 1.0 is one).
 fn is_integer(v: &Value) -> bool {
-    v.is_i64() || v.is_u64() || v.as_f64().is_some_and(|x| x.is_finite() && x.fract() == 0.0)
+    v.is_i64()
+        || v.is_u64()
+        || v.as_f64()
+            .is_some_and(|x| x.is_finite() && x.fract() == 0.0)
 }
 
 /// schemars' Rust number formats, checked on a number (module docs); other formats, or a
@@ -178,9 +186,15 @@ fn the_validator_accepts_what_the_schema_allows_and_names_what_it_does_not() {
     bad(serde_json::json!({"name": 2}), "not of type string");
     bad(serde_json::json!({"x": null}), "required property `x`");
     bad(serde_json::json!({"v": [1.0]}), "fewer than minItems 2");
-    bad(serde_json::json!({"v": [1.0, 2.0, 3.0]}), "more than maxItems 2");
+    bad(
+        serde_json::json!({"v": [1.0, 2.0, 3.0]}),
+        "more than maxItems 2",
+    );
     bad(serde_json::json!({"v": [1.0, true]}), "m.v[1]");
-    bad(serde_json::json!({"rows": [{"i": 1}, {}]}), "m.rows[1]: the required property `i`");
+    bad(
+        serde_json::json!({"rows": [{"i": 1}, {}]}),
+        "m.rows[1]: the required property `i`",
+    );
     bad(serde_json::json!({"rows": [{"i": 0.5}]}), "m.rows[0].i");
     assert!(validate(&schema, &serde_json::json!([1]), "m")
         .expect_err("an array")
@@ -196,6 +210,9 @@ fn the_validator_accepts_what_the_schema_allows_and_names_what_it_does_not() {
         serde_json::json!({"anyOf": [{"type": "number"}, {"type": "null"}]}),
         serde_json::json!({"type": ["number", "null"]}),
     ] {
-        assert!(validate(&unknown, &serde_json::json!({}), "u").is_err(), "{unknown}");
+        assert!(
+            validate(&unknown, &serde_json::json!({}), "u").is_err(),
+            "{unknown}"
+        );
     }
 }
