@@ -104,4 +104,8 @@ pub struct SolverOverrides {
     /// Replaces the world's trust region T (m) in P4, bypassing its validation: a negative
     /// value makes every P4 primal infeasible.
     pub trust_region_m: Option<f64>,
+    /// Taken off the exact chance value of every P4 solution when Algorithm 1 checks it for
+    /// an overshoot (bit/s; with the chance constraint only): a shortfall of this size at
+    /// every trust region, whatever point the solver returns, to exercise the halvings.
+    pub chance_shortfall_bps: Option<f64>,
 }

@@ -4,17 +4,12 @@
 //! with half the trust region, at most four times, and when even T/16 overshoots the planner
 //! stops and keeps the last accepted iterate.
 //!
-//! On the shipped worlds the linearisation never overshoots (tried before issue 21 session 8
-//! left the NLOS cones that cannot bind out of P4, not since: the paper, calibrated and shadow
-//! worlds, M = 0…64, P = 0.9…1 − 10⁻¹⁰, T = 1…30 m: every full-T solution of P4 kept the
-//! exact chance value above r_min), so the test forces it with the solver override meant for
-//! solver trouble: clarabel stopped after one interior-point iteration returns a point far
-//! from P4's optimum, whose exact chance value is below r_min at every trust region, on the
-//! calibrated world at M = 64, r_min = 2 Gbit/s. (Stopped after 2 iterations, the point
-//! already keeps the chance value and is refused as `MaxIterations` instead, without halving;
-//! so is the 1-iteration point on the paper world since P4 leaves out the NLOS cones that
-//! cannot bind, `Shadow::contains_disc`: where that point lands is the solver's, not a
-//! property of the planner.)
+//! On the shipped worlds the linearisation has never been seen to overshoot, so the test
+//! forces it with the solver override `chance_shortfall_bps`, taken off the exact chance value
+//! of every P4 solution in that check: overshooting by a gigabit per second at every trust
+//! region, whatever point clarabel returns. (Until issue 21's session 9 it forced it with a
+//! one-iteration clarabel, whose point far from P4's optimum overshot on one world and not on
+//! another, and moved with every change of the solver's path.)
 
 use irsbot::internals::plan::{plan, PlanOptions, PlanStatus, Problem, Promise, SolverOverrides};
 
@@ -22,8 +17,16 @@ use super::plan_common::world_with;
 
 #[test]
 fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
-    let w = world_with("worlds/paper-calibrated.toml", 64, 2.0);
-    let problem = Problem::from_world(&w);
+    for (file, m, r) in [
+        ("worlds/paper.toml", 64, 1.5),
+        ("worlds/paper-calibrated.toml", 64, 2.0),
+    ] {
+        overshoot_everywhere(&world_with(file, m, r));
+    }
+}
+
+fn overshoot_everywhere(w: &irsbot::World) {
+    let problem = Problem::from_world(w);
     let promise = Promise::los_aware(&problem.env);
     let t = w.planner.trust_region_m;
     let chance = |solver: SolverOverrides| PlanOptions {
@@ -45,7 +48,7 @@ fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
         &problem,
         promise,
         &chance(SolverOverrides {
-            max_iter: Some(1),
+            chance_shortfall_bps: Some(1e9),
             ..Default::default()
         }),
     );
