@@ -95,8 +95,10 @@ impl PlanOptions {
     }
 }
 
-/// Overrides of the P4 solve, to reproduce solver trouble on purpose: the planner must then
-/// keep the last feasible iterate and say why (status [`super::PlanStatus::SolverFailed`]).
+/// Overrides of the P4 solve and of Algorithm 1's check of its solution, to reproduce solver
+/// trouble on purpose: the planner must then keep the last feasible iterate and say why
+/// (status [`super::PlanStatus::SolverFailed`], or [`super::PlanStatus::Stalled`] for a chance
+/// value that overshoots at every trust region).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SolverOverrides {
     /// clarabel's iteration limit (its default is 200).
@@ -106,6 +108,7 @@ pub struct SolverOverrides {
     pub trust_region_m: Option<f64>,
     /// Taken off the exact chance value of every P4 solution when Algorithm 1 checks it for
     /// an overshoot (bit/s; with the chance constraint only): a shortfall of this size at
-    /// every trust region, whatever point the solver returns, to exercise the halvings.
+    /// every trust region, whatever point the solver returns, to exercise the halvings. For
+    /// tests: a negative value would accept overshoots.
     pub chance_shortfall_bps: Option<f64>,
 }

@@ -237,9 +237,22 @@ fn the_blocker_state_is_the_least_clearance_of_the_recorded_poses() {
     foxglove_accepts(&schema, topics::BLOCKER_STATE).unwrap();
     let states = json(rec, topics::BLOCKER_STATE);
     assert_eq!(states.len(), tel.len());
+    let props: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
+    // The schema of `sensed`'s items is checked on real labels, not only on empty lists.
+    assert!(
+        states
+            .iter()
+            .any(|st| st["sensed"].as_array().is_some_and(|a| !a.is_empty())),
+        "no scan sensed a blocker"
+    );
     let mut least = f64::INFINITY;
     for (k, st) in states.iter().enumerate() {
         crate::json_schema::validate(&schema, st, topics::BLOCKER_STATE).unwrap();
+        let keys: Vec<&String> = st.as_object().unwrap().keys().collect();
+        assert_eq!(
+            keys, props,
+            "/blockers/state: message keys differ from the schema"
+        );
         let q = robot[k].1;
         let (mut best, mut who) = (f64::INFINITY, 0);
         for (i, b) in world.blockers.iter().enumerate() {

@@ -1,7 +1,7 @@
 //! A JSON Schema validator for exactly the schemas a Foxglove `jsonschema` channel may carry
 //! ([`super::foxglove_views::foxglove_accepts`]: objects of single-typed properties and arrays),
-//! as schemars writes them (draft 2020-12). It replaced the `jsonschema` crate, whose ~25
-//! crates were a minute and more of every clean CI build on the 2-core machine for the few
+//! as schemars writes them (draft 2020-12). It replaced the `jsonschema` crate, whose 23
+//! packages were ~144 s of CPU in every clean CI build on the 2-core machine for the few
 //! keywords below.
 //!
 //! - Assertions: `type` (one string; `integer` is a number with no fractional part, as the
@@ -10,40 +10,68 @@
 //!   schemars writes one of the Rust number types (`uint*`/`int*` an integer, `double`/`float`
 //!   a number; the draft makes `format` an annotation, so this is stricter than the draft).
 //! - Annotations, read and ignored: `$schema`, `title`, `description`.
-//! - Any other keyword is an error, not silently passed: a schema that grows `$ref`, `anyOf`,
-//!   `enum` or `additionalProperties` fails here until the validator learns it.
+//! - Any other keyword, anywhere in the schema (checked before any message, in every
+//!   subschema whether or not a message reaches it), is an error, not silently passed: a schema
+//!   that grows `$ref`, `anyOf`, `enum` or `additionalProperties` fails here until the
+//!   validator learns it. So is a known keyword with a value of the wrong type (`"required":
+//!   "k"`, `"minimum": "0"`).
 
 use serde_json::Value;
 
-/// The keywords [`validate`] knows (module docs).
-const KNOWN: [&str; 12] = [
-    "$schema",
-    "title",
-    "description",
-    "type",
-    "properties",
-    "required",
-    "items",
-    "minItems",
-    "maxItems",
-    "minimum",
-    "maximum",
-    "format",
-];
-
-/// `Ok` when `value` is valid against `schema` (a schema object); else the first error, with
-/// the JSON path of the value (from `at`) and the keyword it breaks.
+/// `Ok` when `schema` is one [`validate`] knows throughout ([`check_schema`]) and `value` is
+/// valid against it; else the first error, with the JSON path of the value (from `at`) or of
+/// the schema, and the keyword.
 pub(crate) fn validate(schema: &Value, value: &Value, at: &str) -> Result<(), String> {
+    check_schema(schema, "#")?;
+    instance(schema, value, at)
+}
+
+/// `Ok` when every subschema of `schema` (under `properties` and `items`, whether or not a
+/// message reaches it) uses only the keywords of the module docs, each with a value of its type: a
+/// keyword with a value of the wrong type is an error, not a keyword left out.
+pub(crate) fn check_schema(schema: &Value, at: &str) -> Result<(), String> {
     let s = schema
         .as_object()
         .ok_or(format!("{at}: the schema is not an object: {schema}"))?;
-    if let Some(k) = s.keys().find(|k| !KNOWN.contains(&k.as_str())) {
-        return Err(format!("{at}: unsupported schema keyword `{k}`"));
+    for (k, v) in s {
+        let ok = match k.as_str() {
+            "$schema" | "title" | "description" | "format" => v.is_string(),
+            "type" => v
+                .as_str()
+                .is_some_and(|t| has_type(&Value::Null, t).is_ok()),
+            "minimum" | "maximum" => v.is_number(),
+            "minItems" | "maxItems" => non_negative_integer(v).is_some(),
+            "required" => v.as_array().is_some_and(|r| r.iter().all(Value::is_string)),
+            "properties" => {
+                let props = v.as_object().ok_or(format!("{at}: `properties` {v}"))?;
+                for (name, p) in props {
+                    check_schema(p, &format!("{at}/properties/{name}"))?;
+                }
+                true
+            }
+            "items" => {
+                check_schema(v, &format!("{at}/items"))?;
+                true
+            }
+            _ => return Err(format!("{at}: unsupported schema keyword `{k}`")),
+        };
+        if !ok {
+            return Err(format!("{at}: `{k}` has a value of the wrong type: {v}"));
+        }
     }
-    if let Some(t) = s.get("type") {
-        let t = t
-            .as_str()
-            .ok_or(format!("{at}: `type` {t} is not one string"))?;
+    Ok(())
+}
+
+/// A non-negative integer as the draft takes one (2.0 is one).
+fn non_negative_integer(v: &Value) -> Option<u64> {
+    let x = v.as_f64()?;
+    (is_integer(v) && x >= 0.0).then_some(x as u64)
+}
+
+/// [`validate`] on a schema [`check_schema`] accepted.
+fn instance(schema: &Value, value: &Value, at: &str) -> Result<(), String> {
+    let s = schema.as_object().expect("checked");
+    if let Some(t) = s.get("type").and_then(Value::as_str) {
         if !has_type(value, t)? {
             return Err(format!("{at}: {value} is not of type {t}"));
         }
@@ -64,13 +92,8 @@ pub(crate) fn validate(schema: &Value, value: &Value, at: &str) -> Result<(), St
         }
     }
     if let Some(obj) = value.as_object() {
-        for r in s
-            .get("required")
-            .and_then(Value::as_array)
-            .into_iter()
-            .flatten()
-        {
-            let r = r.as_str().ok_or(format!("{at}: `required` holds {r}"))?;
+        let required = s.get("required").and_then(Value::as_array);
+        for r in required.into_iter().flatten().filter_map(Value::as_str) {
             if !obj.contains_key(r) {
                 return Err(format!("{at}: the required property `{r}` is missing"));
             }
@@ -78,26 +101,26 @@ pub(crate) fn validate(schema: &Value, value: &Value, at: &str) -> Result<(), St
         if let Some(props) = s.get("properties").and_then(Value::as_object) {
             for (k, v) in obj {
                 if let Some(p) = props.get(k) {
-                    validate(p, v, &format!("{at}.{k}"))?;
+                    instance(p, v, &format!("{at}.{k}"))?;
                 }
             }
         }
     }
     if let Some(arr) = value.as_array() {
         let len = arr.len() as u64;
-        if let Some(n) = s.get("minItems").and_then(Value::as_u64) {
+        if let Some(n) = s.get("minItems").and_then(non_negative_integer) {
             if len < n {
                 return Err(format!("{at}: {len} items, fewer than minItems {n}"));
             }
         }
-        if let Some(n) = s.get("maxItems").and_then(Value::as_u64) {
+        if let Some(n) = s.get("maxItems").and_then(non_negative_integer) {
             if len > n {
                 return Err(format!("{at}: {len} items, more than maxItems {n}"));
             }
         }
         if let Some(items) = s.get("items") {
             for (i, v) in arr.iter().enumerate() {
-                validate(items, v, &format!("{at}[{i}]"))?;
+                instance(items, v, &format!("{at}[{i}]"))?;
             }
         }
     }
@@ -179,7 +202,10 @@ fn the_validator_accepts_what_the_schema_allows_and_names_what_it_does_not() {
         let e = validate(&schema, &v, "m").expect_err(needle);
         assert!(e.contains(needle), "{e} does not say {needle}");
     };
-    bad(serde_json::json!({"k": -1}), "m.k");
+    bad(
+        serde_json::json!({"k": -1}),
+        "m.k: -1 is not of format uint",
+    );
     bad(serde_json::json!({"k": 1.5}), "not of type integer");
     bad(serde_json::json!({"x": "1"}), "not of type number");
     bad(serde_json::json!({"ok": 1}), "not of type boolean");
@@ -203,6 +229,52 @@ fn the_validator_accepts_what_the_schema_allows_and_names_what_it_does_not() {
     assert!(validate(&below, &serde_json::json!(0.25), "x").is_err());
     assert!(validate(&below, &serde_json::json!(2.5), "x").is_err());
     assert_eq!(validate(&below, &serde_json::json!(2), "x"), Ok(()));
+    // The Rust number formats schemars writes, on a schema without `type` or `minimum`.
+    for (format, v, ok) in [
+        ("uint", -1.0, false),
+        ("uint64", 1.5, false),
+        ("uint", 2.0, true),
+        ("int32", 0.5, false),
+        ("int64", -3.0, true),
+        ("double", 0.5, true),
+    ] {
+        let r = validate(
+            &serde_json::json!({ "format": format }),
+            &serde_json::json!(v),
+            "f",
+        );
+        assert_eq!(r.is_ok(), ok, "{format} {v}: {r:?}");
+        if let Err(e) = r {
+            assert!(e.contains(&format!("is not of format {format}")), "{e}");
+        }
+    }
+    // minItems as the draft allows it (2.0 is an integer).
+    let pair = serde_json::json!({"type": "array", "minItems": 2.0, "maxItems": 2.0});
+    assert!(validate(&pair, &serde_json::json!([1]), "p").is_err());
+    assert_eq!(validate(&pair, &serde_json::json!([1, 2]), "p"), Ok(()));
+    // A known keyword with a value of the wrong type is an error, not a keyword left out.
+    for wrong in [
+        serde_json::json!({"type": "object", "required": "k"}),
+        serde_json::json!({"type": "number", "minimum": "0"}),
+        serde_json::json!({"format": 5}),
+        serde_json::json!({"type": "array", "minItems": -1}),
+        serde_json::json!({"type": "array", "maxItems": 1.5}),
+        serde_json::json!({"type": "integr"}),
+        serde_json::json!({"properties": []}),
+    ] {
+        let e = validate(&wrong, &serde_json::json!({}), "w").expect_err("a wrong schema");
+        assert!(
+            e.contains("wrong type") || e.contains("`properties`"),
+            "{wrong}: {e}"
+        );
+    }
+    // An unknown keyword where no message reaches (the items of an empty array, an absent
+    // property) is refused all the same.
+    let unreached = serde_json::json!({"type": "object", "properties": {
+        "list": {"type": "array", "items": {"type": "object", "enum": [1]}},
+        "absent": {"type": "number", "exclusiveMinimum": 0}}});
+    let e = validate(&unreached, &serde_json::json!({"list": []}), "u").expect_err("unknown");
+    assert!(e.contains("unsupported schema keyword"), "{e}");
     // A keyword it does not know is an error, not a pass.
     for unknown in [
         serde_json::json!({"type": "object", "additionalProperties": false}),

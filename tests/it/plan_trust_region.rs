@@ -6,8 +6,9 @@
 //!
 //! On the shipped worlds the linearisation has never been seen to overshoot, so the test
 //! forces it with the solver override `chance_shortfall_bps`, taken off the exact chance value
-//! of every P4 solution in that check: overshooting by a gigabit per second at every trust
-//! region, whatever point clarabel returns. (Until issue 21's session 9 it forced it with a
+//! of every P4 solution in that check: an infinite shortfall overshoots at every trust region,
+//! whatever point clarabel returns. (The branch where a halved region is accepted is not
+//! forced here.) (Until issue 21's session 9 it forced it with a
 //! one-iteration clarabel, whose point far from P4's optimum overshot on one world and not on
 //! another, and moved with every change of the solver's path.)
 
@@ -48,7 +49,7 @@ fn overshoot_everywhere(w: &irsbot::World) {
         &problem,
         promise,
         &chance(SolverOverrides {
-            chance_shortfall_bps: Some(1e9),
+            chance_shortfall_bps: Some(f64::INFINITY),
             ..Default::default()
         }),
     );
