@@ -173,7 +173,11 @@ impl<'a> Sco<'a> {
             }
             // The chance value of the solution with its gradient, kept for the next P4.
             let at = sco::chance_at(self.problem, self.promise, ch, &sol.waypoints);
-            let shortfall = self.opts.solver.chance_shortfall_bps.unwrap_or(0.0);
+            let solver = &self.opts.solver;
+            let shortfall = match solver.chance_shortfall_above_m {
+                Some(t) if t_j <= t => 0.0,
+                _ => solver.chance_shortfall_bps.unwrap_or(0.0),
+            };
             if at.rate_bps - shortfall >= r_min * (1.0 - CHECK_REL_TOL) {
                 self.chance_at = Some(at);
                 return Ok(sol);

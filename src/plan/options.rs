@@ -111,4 +111,8 @@ pub struct SolverOverrides {
     /// every trust region, whatever point the solver returns, to exercise the halvings. For
     /// tests: a negative value would accept overshoots.
     pub chance_shortfall_bps: Option<f64>,
+    /// With [`SolverOverrides::chance_shortfall_bps`]: the shortfall applies only to solutions
+    /// of a trust region larger than this (m), so that a halving below it is accepted; to
+    /// every trust region when `None`.
+    pub chance_shortfall_above_m: Option<f64>,
 }

@@ -7,8 +7,8 @@
 //! On the shipped worlds the linearisation has never been seen to overshoot, so the test
 //! forces it with the solver override `chance_shortfall_bps`, taken off the exact chance value
 //! of every P4 solution in that check: an infinite shortfall overshoots at every trust region,
-//! whatever point clarabel returns. (The branch where a halved region is accepted is not
-//! forced here.) (Until issue 21's session 9 it forced it with a
+//! whatever point clarabel returns; applied above T/4 only (`chance_shortfall_above_m`), it makes
+//! the quarter region the one accepted, whose bound every step must then keep. (Until issue 21's session 9 it forced it with a
 //! one-iteration clarabel, whose point far from P4's optimum overshot on one world and not on
 //! another, and moved with every change of the solver's path.)
 
@@ -65,4 +65,59 @@ fn overshoot_everywhere(w: &irsbot::World) {
     assert_eq!(p.energy_j, p.iterations[0].energy_j);
     // The kept plan is still the feasible start it was.
     assert!(p.feasible(), "{}", p.message);
+}
+
+/// The largest move of a waypoint between consecutive iterates of `p` (m).
+fn largest_step_m(p: &irsbot::internals::plan::Plan) -> f64 {
+    p.iterations
+        .windows(2)
+        .flat_map(|w| {
+            w[0].waypoints
+                .iter()
+                .zip(&w[1].waypoints)
+                .map(|(a, b)| (b - a).norm())
+        })
+        .fold(0.0, f64::max)
+}
+
+/// A shortfall above T/4 only: the full and the half region overshoot, the quarter is accepted,
+/// at every iteration (the region starts from T again), so the plan still takes steps, and
+/// every step stays inside the quarter region P4 was given (clarabel's solution to its
+/// tolerance: 10⁻⁶ m), where the plan without the fault takes longer ones.
+#[test]
+fn a_halved_trust_region_is_accepted_and_bounds_every_step() {
+    let w = world_with("worlds/paper.toml", 64, 1.5);
+    let problem = Problem::from_world(&w);
+    let promise = Promise::los_aware(&problem.env);
+    let t = w.planner.trust_region_m;
+    let chance = |solver: SolverOverrides| PlanOptions {
+        chance_confidence: Some(
+            irsbot::internals::stats::Confidence::new(0.95).expect("a probability"),
+        ),
+        solver,
+        ..PlanOptions::default()
+    };
+    let normal = plan(&problem, promise, &chance(SolverOverrides::default()));
+    assert!(
+        largest_step_m(&normal) > t / 4.0 + 1e-3,
+        "{}",
+        normal.message
+    );
+    let p = plan(
+        &problem,
+        promise,
+        &chance(SolverOverrides {
+            chance_shortfall_bps: Some(f64::INFINITY),
+            chance_shortfall_above_m: Some(t / 4.0),
+            ..Default::default()
+        }),
+    );
+    assert!(p.feasible(), "{}", p.message);
+    assert_ne!(p.status, PlanStatus::Stalled, "{}", p.message);
+    assert!(p.iterations.len() > 2, "{}", p.message);
+    let largest = largest_step_m(&p);
+    assert!(
+        largest <= t / 4.0 + 1e-6,
+        "a step of {largest} m beyond T/4"
+    );
 }
