@@ -12,9 +12,26 @@
 //! one-iteration clarabel, whose point far from P4's optimum overshot on one world and not on
 //! another, and moved with every change of the solver's path.)
 
-use irsbot::internals::plan::{plan, PlanOptions, PlanStatus, Problem, Promise, SolverOverrides};
+use irsbot::internals::plan::{
+    plan, Plan, PlanOptions, PlanStatus, Problem, Promise, SolverOverrides,
+};
 
 use super::plan_common::world_with;
+
+/// The chance-constrained plan (P = 0.95, the default LOS-aware promise) of `w` with the
+/// solver overrides `solver`.
+fn chance_plan(w: &irsbot::World, solver: SolverOverrides) -> Plan {
+    let problem = Problem::from_world(w);
+    let promise = Promise::los_aware(&problem.env);
+    let opts = PlanOptions {
+        chance_confidence: Some(
+            irsbot::internals::stats::Confidence::new(0.95).expect("a probability"),
+        ),
+        solver,
+        ..PlanOptions::default()
+    };
+    plan(&problem, promise, &opts)
+}
 
 #[test]
 fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
@@ -27,31 +44,21 @@ fn an_overshoot_at_every_trust_region_keeps_the_last_iterate() {
 }
 
 fn overshoot_everywhere(w: &irsbot::World) {
-    let problem = Problem::from_world(w);
-    let promise = Promise::los_aware(&problem.env);
     let t = w.planner.trust_region_m;
-    let chance = |solver: SolverOverrides| PlanOptions {
-        chance_confidence: Some(
-            irsbot::internals::stats::Confidence::new(0.95).expect("a probability"),
-        ),
-        solver,
-        ..PlanOptions::default()
-    };
     // Without the fault the same plan takes steps.
-    let normal = plan(&problem, promise, &chance(SolverOverrides::default()));
+    let normal = chance_plan(w, SolverOverrides::default());
     assert!(
         normal.feasible() && normal.iterations.len() > 1,
         "{}",
         normal.message
     );
 
-    let p = plan(
-        &problem,
-        promise,
-        &chance(SolverOverrides {
+    let p = chance_plan(
+        w,
+        SolverOverrides {
             chance_shortfall_bps: Some(f64::INFINITY),
             ..Default::default()
-        }),
+        },
     );
     // Four halvings: the last trust region tried is T/16, and only the initial path is kept.
     let msg = format!(
@@ -68,7 +75,7 @@ fn overshoot_everywhere(w: &irsbot::World) {
 }
 
 /// The largest move of a waypoint between consecutive iterates of `p` (m).
-fn largest_step_m(p: &irsbot::internals::plan::Plan) -> f64 {
+fn largest_step_m(p: &Plan) -> f64 {
     p.iterations
         .windows(2)
         .flat_map(|w| {
@@ -87,30 +94,20 @@ fn largest_step_m(p: &irsbot::internals::plan::Plan) -> f64 {
 #[test]
 fn a_halved_trust_region_is_accepted_and_bounds_every_step() {
     let w = world_with("worlds/paper.toml", 64, 1.5);
-    let problem = Problem::from_world(&w);
-    let promise = Promise::los_aware(&problem.env);
     let t = w.planner.trust_region_m;
-    let chance = |solver: SolverOverrides| PlanOptions {
-        chance_confidence: Some(
-            irsbot::internals::stats::Confidence::new(0.95).expect("a probability"),
-        ),
-        solver,
-        ..PlanOptions::default()
-    };
-    let normal = plan(&problem, promise, &chance(SolverOverrides::default()));
+    let normal = chance_plan(&w, SolverOverrides::default());
     assert!(
         largest_step_m(&normal) > t / 4.0 + 1e-3,
         "{}",
         normal.message
     );
-    let p = plan(
-        &problem,
-        promise,
-        &chance(SolverOverrides {
+    let p = chance_plan(
+        &w,
+        SolverOverrides {
             chance_shortfall_bps: Some(f64::INFINITY),
             chance_shortfall_above_m: Some(t / 4.0),
             ..Default::default()
-        }),
+        },
     );
     assert!(p.feasible(), "{}", p.message);
     assert_ne!(p.status, PlanStatus::Stalled, "{}", p.message);
