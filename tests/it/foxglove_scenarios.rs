@@ -235,6 +235,7 @@ fn the_blocker_state_is_the_least_clearance_of_the_recorded_poses() {
     let (_, _, schema) = &rec.schemas[topics::BLOCKER_STATE];
     let schema: Value = serde_json::from_slice(schema).unwrap();
     foxglove_accepts(&schema, topics::BLOCKER_STATE).unwrap();
+    let validator = crate::json_schema::Validator::new(&schema).unwrap();
     let states = json(rec, topics::BLOCKER_STATE);
     assert_eq!(states.len(), tel.len());
     let props: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
@@ -247,7 +248,7 @@ fn the_blocker_state_is_the_least_clearance_of_the_recorded_poses() {
     );
     let mut least = f64::INFINITY;
     for (k, st) in states.iter().enumerate() {
-        crate::json_schema::validate(&schema, st, topics::BLOCKER_STATE).unwrap();
+        validator.validate(st, topics::BLOCKER_STATE).unwrap();
         let keys: Vec<&String> = st.as_object().unwrap().keys().collect();
         assert_eq!(
             keys, props,

@@ -133,6 +133,7 @@ fn json_channels_have_schemas_foxglove_parses_and_every_message_validates() {
         assert_eq!(encoding, "jsonschema", "{topic}");
         let schema: Value = serde_json::from_slice(data).expect("schema json");
         foxglove_accepts(&schema, topic).unwrap();
+        let validator = crate::json_schema::Validator::new(&schema).expect("a schema it knows");
         let props: BTreeSet<&String> = schema["properties"]
             .as_object()
             .expect("properties")
@@ -140,7 +141,7 @@ fn json_channels_have_schemas_foxglove_parses_and_every_message_validates() {
             .collect();
         for m in &rec.messages[topic] {
             let v: Value = serde_json::from_slice(m).expect("message json");
-            if let Err(e) = crate::json_schema::validate(&schema, &v, topic) {
+            if let Err(e) = validator.validate(&v, topic) {
                 panic!("{topic}: {v} does not validate: {e}");
             }
             let keys: BTreeSet<&String> = v.as_object().expect("object").keys().collect();

@@ -18,27 +18,46 @@
 
 use serde_json::Value;
 
-/// `Ok` when `schema` is one [`validate`] knows throughout ([`check_schema`]) and `value` is
-/// valid against it; else the first error, with the JSON path of the value (from `at`) or of
-/// the schema, and the keyword.
+/// The JSON Schema types.
+const TYPES: [&str; 7] = [
+    "object", "array", "string", "boolean", "null", "number", "integer",
+];
+
+/// A schema checked once ([`check_schema`]), then used for any number of messages.
+pub(crate) struct Validator<'s> {
+    schema: &'s Value,
+}
+
+impl<'s> Validator<'s> {
+    /// The validator of `schema`; `Err` when it is not one this module knows throughout.
+    pub(crate) fn new(schema: &'s Value) -> Result<Validator<'s>, String> {
+        check_schema(schema, "#")?;
+        Ok(Validator { schema })
+    }
+
+    /// `Ok` when `value` is valid; else the first error, with the JSON path of the value (from
+    /// `at`) and the keyword it breaks.
+    pub(crate) fn validate(&self, value: &Value, at: &str) -> Result<(), String> {
+        instance(self.schema, value, at)
+    }
+}
+
+/// [`Validator::new`] and [`Validator::validate`] at once, for one message.
 pub(crate) fn validate(schema: &Value, value: &Value, at: &str) -> Result<(), String> {
-    check_schema(schema, "#")?;
-    instance(schema, value, at)
+    Validator::new(schema)?.validate(value, at)
 }
 
 /// `Ok` when every subschema of `schema` (under `properties` and `items`, whether or not a
-/// message reaches it) uses only the keywords of the module docs, each with a value of its type: a
-/// keyword with a value of the wrong type is an error, not a keyword left out.
-pub(crate) fn check_schema(schema: &Value, at: &str) -> Result<(), String> {
+/// message reaches it) uses only the keywords of the module docs, each with a value of its
+/// type: a keyword with a value of the wrong type is an error, not a keyword left out.
+fn check_schema(schema: &Value, at: &str) -> Result<(), String> {
     let s = schema
         .as_object()
         .ok_or(format!("{at}: the schema is not an object: {schema}"))?;
     for (k, v) in s {
         let ok = match k.as_str() {
             "$schema" | "title" | "description" | "format" => v.is_string(),
-            "type" => v
-                .as_str()
-                .is_some_and(|t| has_type(&Value::Null, t).is_ok()),
+            "type" => v.as_str().is_some_and(|t| TYPES.contains(&t)),
             "minimum" | "maximum" => v.is_number(),
             "minItems" | "maxItems" => non_negative_integer(v).is_some(),
             "required" => v.as_array().is_some_and(|r| r.iter().all(Value::is_string)),
@@ -127,7 +146,7 @@ fn instance(schema: &Value, value: &Value, at: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// Whether `v` is of the JSON Schema type `t`.
+/// Whether `v` is of the JSON Schema type `t` (one of [`TYPES`]).
 fn has_type(v: &Value, t: &str) -> Result<bool, String> {
     Ok(match t {
         "object" => v.is_object(),
