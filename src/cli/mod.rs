@@ -196,6 +196,15 @@ pub enum ChanceTailArg {
     Empirical,
 }
 
+/// `--p4-distances`: how P4 writes the link distances of its rate and chance rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum P4DistancesArg {
+    /// A quadratic upper bound of each distance over the trust region (docs/planner.md).
+    Majorised,
+    /// Each distance its own epigraph and second-order cone (exact).
+    Cones,
+}
+
 /// `--rate-model`: the rate model the planner promises on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RateModelArg {
@@ -370,6 +379,12 @@ pub struct PlannerArgs {
     /// episodes meeting r_min) or normal (the z-score of the normal approximation).
     #[arg(long, value_enum, default_value_t = ChanceTailArg::Empirical)]
     pub chance_tail: ChanceTailArg,
+    /// How P4 writes the link distances of its rate and chance rows (LOS-aware model):
+    /// majorised (default: a quadratic upper bound of each distance over the trust region, one
+    /// cone per row) or cones (each distance its own exact cone, ~3x the solve time). The
+    /// paper's fitted model always uses cones.
+    #[arg(long, value_enum, default_value_t = P4DistancesArg::Majorised)]
+    pub p4_distances: P4DistancesArg,
 }
 
 /// The QoS target of `plan`, `run`, `sweep` and `figures` when no `--qos-confidence` is given:
@@ -449,6 +464,10 @@ impl PlannerArgs {
             chance_tail: match self.chance_tail {
                 ChanceTailArg::Normal => irsbot::internals::plan::chance::ChanceTail::Normal,
                 ChanceTailArg::Empirical => irsbot::internals::plan::chance::ChanceTail::Empirical,
+            },
+            p4_distances: match self.p4_distances {
+                P4DistancesArg::Majorised => irsbot::internals::plan::P4Distances::Majorised,
+                P4DistancesArg::Cones => irsbot::internals::plan::P4Distances::Cones,
             },
             ..Default::default()
         }

@@ -163,6 +163,7 @@ impl<'a> Sco<'a> {
                     max_iter: self.opts.solver.max_iter,
                     chance: self.chance,
                     known: self.chance_at.as_ref(),
+                    distances: self.opts.p4_distances,
                 },
             );
             let Some(ch) = self.chance else {

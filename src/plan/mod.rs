@@ -23,10 +23,12 @@ mod violations;
 
 pub use average::{PathAverage, PathRate, Sampling};
 pub use certificate::{rate_certificate, Certificate};
-pub use options::{EnergyModelKind, ObstacleMode, PlanOptions, SolverOverrides, Starts};
+pub use options::{
+    EnergyModelKind, ObstacleMode, P4Distances, PlanOptions, SolverOverrides, Starts,
+};
 pub use outcome::{Initial, Iterate, Plan, PlanStatus, StartReport};
 pub use p4::WALL_MARGIN_M;
-pub use planner::{plan, plan_with_spare, replan};
+pub use planner::{plan, plan_with_spare, replan, replan_to};
 pub use problem::Problem;
 pub use promise::{Promise, RateModel};
 pub use spare::{Spare, SpareCall, SpareItem};

@@ -57,6 +57,20 @@ pub enum Starts {
     Paper,
 }
 
+/// How P4 writes the link distances of its rate and chance rows (with a LOS-aware promise;
+/// the paper's fitted promise always keeps [`P4Distances::Cones`], its P4 as written).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum P4Distances {
+    /// Each distance replaced by a quadratic upper bound valid over the trust region
+    /// (docs/planner.md, "Majorised distances"): each row one convex quadratic in the
+    /// waypoints, one second-order cone of dimension 2K per row.
+    #[default]
+    Majorised,
+    /// Each distance its own epigraph column and second-order cone of dimension 4 (exact).
+    Cones,
+}
+
 /// Planner options beyond the world file.
 #[derive(Debug, Clone, Default)]
 pub struct PlanOptions {
@@ -73,6 +87,8 @@ pub struct PlanOptions {
     /// How the chance-constrained plan's tail is judged on the time integral before it is
     /// verified (`--chance-tail`; [`super::chance::ChanceTail`]).
     pub chance_tail: super::chance::ChanceTail,
+    /// How P4 writes the distances of its rate and chance rows (`--p4-distances`).
+    pub p4_distances: P4Distances,
     /// Solver limits and fault injection, for diagnostics and tests (defaults: none).
     pub solver: SolverOverrides,
     /// Progress reports and cancellation (default: none, never cancelled). A raised token
@@ -90,6 +106,7 @@ impl PlanOptions {
             rate_model: RateModelKind::Paper,
             starts: Starts::Paper,
             energy_model: EnergyModelKind::Paper,
+            p4_distances: P4Distances::Cones,
             ..PlanOptions::default()
         }
     }

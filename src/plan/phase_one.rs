@@ -125,14 +125,18 @@ impl Planner<'_> {
             });
             let target = (out.score_bps + step).min(r_min * (1.0 + 1e-5));
             sub.mission.rate_min_bps = target;
-            let sol = sco::solve_p4_with(
+            let sol = sco::solve_p4_step(
                 &sub,
                 self.promise,
                 &out.path,
-                self.opts.obstacles,
-                trust_m,
-                self.opts.solver.max_iter,
-                self.chance,
+                &sco::Step {
+                    mode: self.opts.obstacles,
+                    trust_m,
+                    max_iter: self.opts.solver.max_iter,
+                    chance: self.chance,
+                    known: None,
+                    distances: self.opts.p4_distances,
+                },
             );
             out.solves += 1;
             let solved = matches!(

@@ -450,6 +450,18 @@ pub fn replan(
     chance: Option<&Chance>,
     warm: &[Vec2],
 ) -> Plan {
+    replan_to(problem, promise, opts, chance, warm, None)
+}
+
+/// [`replan`] with the SCO's tolerance ε replaced by `tolerance` (when `Some`).
+pub fn replan_to(
+    problem: &Problem,
+    promise: impl Into<Promise>,
+    opts: &PlanOptions,
+    chance: Option<&Chance>,
+    warm: &[Vec2],
+    tolerance: Option<f64>,
+) -> Plan {
     let problem = &*problem.with_energy_model(opts.energy_model);
     let promise = promise.into();
     let k = problem.mission.timeslots;
@@ -460,7 +472,7 @@ pub fn replan(
     if warm_ok {
         let t_sco = std::time::Instant::now();
         let mut iters = vec![Iterate::new(problem, &promise, warm.to_vec(), 0.0)];
-        let (status, message) = sco_loop(problem, &promise, opts, chance, None, &mut iters);
+        let (status, message) = sco_loop(problem, &promise, opts, chance, tolerance, &mut iters);
         let last = iters.last().expect("the warm start is there").clone();
         let r_min = problem.mission.rate_min_bps;
         let meets = last.avg_rate_bps >= r_min * (1.0 - CHECK_REL_TOL)

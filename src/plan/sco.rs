@@ -1,6 +1,6 @@
 //! What Algorithm 1 measures on a path beside P4: the link distances, the fading block of a
 //! sample and the chance value E A − z·σ_A of [`crate::plan::chance`]. P4 itself is built and
-//! solved in `plan/p4/` (its entry points re-exported here: [`solve_p4`], [`solve_p4_with`]).
+//! solved in `plan/p4/` (its entry points re-exported here: [`solve_p4`], [`solve_p4_step`]).
 
 use super::chance::{Chance, ChanceAt};
 use super::promise::{Promise, Sample};
@@ -8,9 +8,9 @@ use super::Problem;
 use crate::geometry::Vec2;
 
 pub use super::p4::{
-    obstacle_half_plane, solve_p4, solve_p4_with, P4Solution, SHADOW_MARGIN_CONE, SHADOW_MARGIN_M,
+    obstacle_half_plane, solve_p4, solve_p4_step, P4Solution, Step, SHADOW_MARGIN_CONE,
+    SHADOW_MARGIN_M,
 };
-pub(super) use super::p4::{solve_p4_step, Step};
 
 /// Distances (d_i, d_a) of a robot antenna at `q` to the IRS and the AP (3D, m).
 pub fn link_distances(problem: &Problem, q: Vec2) -> (f64, f64) {

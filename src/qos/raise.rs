@@ -217,12 +217,16 @@ fn raise_trace(
         };
         // The same pool at the raised z.
         let chance = pool.at_confidence(raised.get());
-        let next = crate::plan::replan(
+        // To the polish's tolerance ε/10: P4's first step from the converged plan to the
+        // tighter constraint pays the slack of its majorised distances (upper bounds over the
+        // trust region), which the next step takes back (BENCHMARKS.md, session 10).
+        let next = crate::plan::replan_to(
             problem,
             *promise,
             &with_confidence(opts, raised),
             Some(&chance),
             path,
+            Some(problem.planner.tolerance / 10.0),
         );
         rounds += 1;
         if !next.feasible() {

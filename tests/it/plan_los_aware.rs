@@ -410,7 +410,8 @@ fn the_kept_chance_pool_is_the_pool_drawn_anew() {
 /// passes, the samples that bind having started nearer their shadow's edge than that.)
 #[test]
 fn a_nlos_sample_stays_in_its_shadow_through_p4() {
-    use irsbot::internals::plan::sco::solve_p4;
+    use irsbot::internals::plan::sco::{solve_p4_step, Step};
+    use irsbot::internals::plan::P4Distances;
     for (file, m, r) in [
         ("worlds/paper.toml", 64, 1.5),
         ("worlds/paper-calibrated.toml", 64, 2.5),
@@ -431,12 +432,21 @@ fn a_nlos_sample_stays_in_its_shadow_through_p4() {
             ),
         ];
         let (mut checked, mut binding) = (0, 0);
-        for (promise, mode) in promises {
+        let forms = [P4Distances::Majorised, P4Distances::Cones];
+        for ((promise, mode), distances) in promises.iter().flat_map(|p| forms.map(|f| (p, f))) {
             for start in [p.mr_path.clone().expect("MR"), p.waypoints.clone()] {
                 let mut prev = start;
                 for step in 0..3 {
                     let t = problem.planner.trust_region_m;
-                    let sol = solve_p4(&problem, promise, &prev, mode, t);
+                    let step_of = Step {
+                        mode: *mode,
+                        trust_m: t,
+                        max_iter: None,
+                        chance: None,
+                        known: None,
+                        distances,
+                    };
+                    let sol = solve_p4_step(&problem, promise, &prev, &step_of);
                     assert!(
                         matches!(
                             sol.status,
@@ -446,7 +456,7 @@ fn a_nlos_sample_stays_in_its_shadow_through_p4() {
                         "{file} step {step}: {:?}",
                         sol.status
                     );
-                    let (c, b) = nlos_samples_kept(&problem, &promise, &prev, &sol.waypoints, file);
+                    let (c, b) = nlos_samples_kept(&problem, promise, &prev, &sol.waypoints, file);
                     checked += c;
                     binding += b;
                     prev = sol.waypoints;

@@ -4,6 +4,7 @@
 //! epigraphs of the rate rows.
 
 use super::layout::{Around, Columns, Rows};
+use super::majorise::Majorised;
 use super::rate::DistanceEpigraphs;
 use crate::plan::chance::{Chance, ChanceAt};
 use crate::plan::sco::chance_args;
@@ -67,9 +68,17 @@ impl ChanceRow {
     }
 
     /// Appends the chance row, scaled by 1/B, when imposed.
-    pub fn append(&self, at: &Around, eps: &DistanceEpigraphs, rows: &mut Rows) {
+    pub fn append(
+        &self,
+        at: &Around,
+        cols: &Columns,
+        eps: &DistanceEpigraphs,
+        rows: &mut Rows,
+    ) -> Option<Majorised> {
         if self.imposed {
-            eps.weighted_row(at, &self.c_a, &self.c_i, self.constant, rows);
+            eps.weighted_row(at, cols, 1, [&self.c_a, &self.c_i], self.constant, rows)
+        } else {
+            None
         }
     }
 }

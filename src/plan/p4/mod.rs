@@ -32,11 +32,12 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus};
 
 use super::chance::{Chance, ChanceAt};
-use super::{ObstacleMode, Problem, Promise};
+use super::{ObstacleMode, P4Distances, Problem, Promise};
 use crate::geometry::Vec2;
 
 mod chance;
 mod layout;
+mod majorise;
 mod motion;
 mod objective;
 mod obstacles;
@@ -69,47 +70,40 @@ pub fn solve_p4(
     mode: ObstacleMode,
     trust_m: f64,
 ) -> P4Solution {
-    solve_p4_with(problem, &promise.into(), prev, mode, trust_m, None, None)
-}
-
-/// [`solve_p4`] with clarabel's iteration limit replaced by `max_iter` (when `Some`) and the
-/// chance constraint of `chance` (when `Some`). The columns: x, s, then the distance
-/// epigraphs, then the NLOS cones' λ; the rows in the order of the module docs, the
-/// non-negative ones first.
-pub fn solve_p4_with(
-    problem: &Problem,
-    promise: &Promise,
-    prev: &[Vec2],
-    mode: ObstacleMode,
-    trust_m: f64,
-    max_iter: Option<u32>,
-    chance: Option<&Chance>,
-) -> P4Solution {
     let step = Step {
         mode,
         trust_m,
-        max_iter,
-        chance,
+        max_iter: None,
+        chance: None,
         known: None,
+        distances: P4Distances::default(),
     };
-    solve_p4_step(problem, promise, prev, &step)
+    solve_p4_step(problem, &promise.into(), prev, &step)
 }
 
 /// How one P4 step is set up beside the problem, promise and linearisation point: the
-/// obstacle mode, trust region (m), clarabel's iteration limit, the chance constraint, and
-/// G with its gradient when already evaluated at the point (the SCO's check of the previous
-/// step, [`crate::plan::sco::chance_at`]).
-pub(crate) struct Step<'a> {
+/// obstacle mode, trust region (m), clarabel's iteration limit (its default 200 when `None`),
+/// the chance constraint, G with its gradient when already evaluated at the point (the SCO's
+/// check of the previous step, `plan::sco::chance_at`), and the form of the link
+/// distances.
+pub struct Step<'a> {
+    /// The obstacle linearisation.
     pub mode: ObstacleMode,
+    /// The trust region T (m).
     pub trust_m: f64,
+    /// clarabel's iteration limit (its default when `None`).
     pub max_iter: Option<u32>,
+    /// The chance constraint, when imposed.
     pub chance: Option<&'a Chance>,
+    /// G and its gradient at the linearisation point, when already evaluated there.
     pub known: Option<&'a ChanceAt>,
+    /// How the rate and chance rows write the link distances.
+    pub distances: P4Distances,
 }
 
-/// [`solve_p4_with`] for a [`Step`]: the same P4, the chance row's evaluation reused from
-/// `step.known` when it was taken at `prev`.
-pub(crate) fn solve_p4_step(
+/// [`solve_p4`] for a [`Step`]: the chance row's evaluation reused from `step.known` when it
+/// was taken at `prev`.
+pub fn solve_p4_step(
     problem: &Problem,
     promise: &Promise,
     prev: &[Vec2],
@@ -121,20 +115,28 @@ pub(crate) fn solve_p4_step(
         max_iter,
         chance,
         known,
+        ..
     } = *step;
     let t0 = std::time::Instant::now();
     let mut cols = Columns::new(prev.len() - 1);
     let at = Around::new(problem, promise, prev);
     let rate = rate::RateRow::linearise(&at, &cols);
     let chance_row = chance::ChanceRow::linearise(&at, &cols, chance, known);
-    let epigraphs = rate::DistanceEpigraphs::allocate(&rate, &chance_row, &mut cols);
-    let shadows = shadows::ShadowRows::collect(&at, &mut cols, trust_m);
     let reach = layout::trust_reach_m(trust_m);
+    // The paper's fitted promise keeps the exact cones (its P4 as written).
+    let form = if promise.is_los_aware() {
+        step.distances
+    } else {
+        P4Distances::Cones
+    };
+    let epigraphs =
+        rate::DistanceEpigraphs::allocate(&at, &rate, &chance_row, &mut cols, form, reach);
+    let shadows = shadows::ShadowRows::collect(&at, &mut cols, trust_m);
     let mut rows = Rows::default();
     // ---- non-negative rows ----
     motion::append_distance_limits(&at, &cols, &mut rows);
-    rate.append(&at, &epigraphs, &mut rows);
-    chance_row.append(&at, &epigraphs, &mut rows);
+    let rate_q = rate.append(&at, &cols, &epigraphs, &mut rows);
+    let chance_q = chance_row.append(&at, &cols, &epigraphs, &mut rows);
     obstacles::append_obstacles(&at, &cols, mode, reach, &mut rows);
     obstacles::append_room(&at, &cols, reach, &mut rows);
     shadows.append_los_planes(&at, &cols, &mut rows);
@@ -144,32 +146,47 @@ pub(crate) fn solve_p4_step(
     motion::append_step_epigraphs(&at, &cols, &mut rows);
     motion::append_trust_region(&at, &cols, trust_m, &mut rows);
     epigraphs.append_cones(&at, &cols, &mut rows);
+    rate::DistanceEpigraphs::append_majorised(&at, &cols, [rate_q, chance_q], &mut rows);
     shadows.append_cones(&at, &cols, &mut rows);
     rows.split_long_rows(&mut cols);
     let objective = objective::Objective::build(&at, &cols);
-    solve(promise, prev, &cols, objective, rows, max_iter, t0)
+    let settings = Settings {
+        max_iter,
+        refine: !promise.is_los_aware() || form == P4Distances::Majorised,
+    };
+    solve(prev, &cols, objective, rows, settings, t0)
+}
+
+/// clarabel's settings beyond its defaults.
+struct Settings {
+    /// The iteration limit (clarabel's default 200 when `None`).
+    max_iter: Option<u32>,
+    /// Iterative refinement of the KKT solves. The LOS-aware P4 with exact distance cones
+    /// solves without it: the interior point method only needs good-enough directions, and
+    /// its stopping test uses the exact residuals, so the tolerances still hold (BENCHMARKS.md
+    /// has the timings). With majorised distances the rows' cones of dimension 2K need it
+    /// (without it a P4 of worlds/shadow.toml ends in `InsufficientProgress` at a gap of
+    /// 6·10⁻¹¹, its primal residual growing from 10⁻¹⁰ to 3·10⁻³). The paper's fitted
+    /// promise keeps clarabel's defaults.
+    refine: bool,
 }
 
 /// Assembles A and calls clarabel on the built problem; the solution's waypoints are the
 /// ends of `prev` with the interior read from x.
 fn solve(
-    promise: &Promise,
     prev: &[Vec2],
     cols: &Columns,
     objective: objective::Objective,
     rows: Rows,
-    max_iter: Option<u32>,
+    settings: Settings,
     t0: std::time::Instant,
 ) -> P4Solution {
+    let Settings { max_iter, refine } = settings;
     let (ncols, nrows) = (cols.n, rows.b.len());
     let a_mat = CscMatrix::new_from_triplets(nrows, ncols, rows.ri, rows.ci, rows.v);
     let mut builder = DefaultSettingsBuilder::default();
     builder.verbose(false);
-    // The LOS-aware P4 solves its KKT systems without iterative refinement: the interior
-    // point method only needs good-enough directions, and its stopping test uses the exact
-    // residuals, so the tolerances still hold (BENCHMARKS.md has the timings). The paper's
-    // fitted promise keeps clarabel's defaults.
-    if promise.is_los_aware() {
+    if !refine {
         builder.iterative_refinement_enable(false);
     }
     if let Some(n) = max_iter {

@@ -6,7 +6,9 @@
 
 use super::chance::ChanceRow;
 use super::layout::{Around, Columns, Rows};
+use super::majorise::{curvature_bound, Curvature, Majorised};
 use crate::plan::sco::link_distances;
+use crate::plan::P4Distances;
 
 /// The rate row's weights and constant at the previous iterate.
 pub(super) struct RateRow {
@@ -49,46 +51,115 @@ impl RateRow {
     }
 
     /// Appends the rate row, scaled by 1/B, when needed.
-    pub fn append(&self, at: &Around, eps: &DistanceEpigraphs, rows: &mut Rows) {
+    pub fn append(
+        &self,
+        at: &Around,
+        cols: &Columns,
+        eps: &DistanceEpigraphs,
+        rows: &mut Rows,
+    ) -> Option<Majorised> {
         if self.needed() {
-            eps.weighted_row(at, &self.w_a, &self.w_i, self.constant, rows);
+            eps.weighted_row(at, cols, 0, [&self.w_a, &self.w_i], self.constant, rows)
+        } else {
+            None
         }
     }
 }
 
 /// The distance epigraph columns t_a,i, t_i,i: one where the rate row or the chance row has
-/// a positive weight (`usize::MAX`: none).
+/// a positive weight (`usize::MAX`: none) and the distance is not majorised.
 pub(super) struct DistanceEpigraphs {
     pub ta_col: Vec<usize>,
     pub ti_col: Vec<usize>,
+    /// Per sample, AP then IRS: the curvature bound L (1/m) of the quadratic majoriser
+    /// d(p) ≤ d⁰ + ∇d⁰·(p − p⁰) + (L/2)‖p − p⁰‖² that stands for the distance in the rows
+    /// ([`Majorised`]), or `None` where the distance keeps its exact cone.
+    pub curvature: Vec<[Option<Curvature>; 2]>,
+    /// The epigraph column τ of each row's quadratic (rate, chance; `usize::MAX`: none).
+    pub tau_col: [usize; 2],
 }
 
 impl DistanceEpigraphs {
-    /// Adds the columns, per sample t_a then t_i.
-    pub fn allocate(rate: &RateRow, chance: &ChanceRow, cols: &mut Columns) -> DistanceEpigraphs {
+    /// Adds the columns, per sample t_a then t_i, or none for a distance `form` majorises.
+    pub fn allocate(
+        at: &Around,
+        rate: &RateRow,
+        chance: &ChanceRow,
+        cols: &mut Columns,
+        form: P4Distances,
+        trust_reach_m: f64,
+    ) -> DistanceEpigraphs {
         let n_samples = rate.w_a.len();
         let mut ta_col = vec![usize::MAX; n_samples];
         let mut ti_col = vec![usize::MAX; n_samples];
-        for i in 0..n_samples {
-            if rate.w_a[i] > 0.0 || chance.c_a[i] > 0.0 {
-                ta_col[i] = cols.push();
-            }
-            if rate.w_i[i] > 0.0 || chance.c_i[i] > 0.0 {
-                ti_col[i] = cols.push();
+        let mut curvature = vec![[None, None]; n_samples];
+        let zr = at.problem.robot.antenna_height_m;
+        let sites = [at.problem.access_point.site, at.problem.irs.site];
+        for (i, smp) in at.samples.iter().enumerate() {
+            let weighted = [
+                rate.w_a[i] > 0.0 || chance.c_a[i] > 0.0,
+                rate.w_i[i] > 0.0 || chance.c_i[i] > 0.0,
+            ];
+            for s in 0..2 {
+                if !weighted[s] {
+                    continue;
+                }
+                if form == P4Distances::Majorised {
+                    let reach: f64 = smp
+                        .weights()
+                        .iter()
+                        .filter(|&&(k, _)| cols.is_var(k))
+                        .map(|&(_, c)| c.abs())
+                        .sum::<f64>()
+                        * trust_reach_m;
+                    curvature[i][s] = curvature_bound(smp.p, sites[s], zr, reach);
+                }
+                if curvature[i][s].is_none() {
+                    let col = cols.push();
+                    if s == 0 {
+                        ta_col[i] = col;
+                    } else {
+                        ti_col[i] = col;
+                    }
+                }
             }
         }
-        DistanceEpigraphs { ta_col, ti_col }
+        let mut tau_col = [usize::MAX; 2];
+        if curvature.iter().flatten().any(Option::is_some) {
+            for (r, w) in [(&rate.w_a, &rate.w_i), (&chance.c_a, &chance.c_i)]
+                .iter()
+                .enumerate()
+            {
+                let used = (0..n_samples).any(|i| {
+                    (w.0[i] > 0.0 && curvature[i][0].is_some())
+                        || (w.1[i] > 0.0 && curvature[i][1].is_some())
+                });
+                if used {
+                    tau_col[r] = cols.push();
+                }
+            }
+        }
+        DistanceEpigraphs {
+            ta_col,
+            ti_col,
+            curvature,
+            tau_col,
+        }
     }
 
-    /// The row Σ_i (w_ap,i t_a,i + w_irs,i t_i,i)/B ≤ constant/B over the allocated columns.
+    /// The row Σ_i (w_ap,i t_a,i + w_irs,i t_i,i)/B ≤ constant/B over the allocated columns,
+    /// with each majorised distance's t replaced by its majoriser: the linear part joins the
+    /// row on the waypoints, the quadratic part is the epigraph τ of row `which` (0 rate,
+    /// 1 chance), whose cone [`DistanceEpigraphs::append_majorised`] appends.
     pub fn weighted_row(
         &self,
         at: &Around,
-        w_ap: &[f64],
-        w_irs: &[f64],
+        cols: &Columns,
+        which: usize,
+        [w_ap, w_irs]: [&[f64]; 2],
         constant: f64,
         rows: &mut Rows,
-    ) {
+    ) -> Option<Majorised> {
         let scale = 1.0 / at.problem.radio.bandwidth_hz;
         let mut ent = Vec::new();
         for i in 0..self.ta_col.len() {
@@ -99,7 +170,50 @@ impl DistanceEpigraphs {
                 ent.push((self.ti_col[i], w_irs[i] * scale));
             }
         }
-        rows.row(&ent, constant * scale);
+        let maj = (self.tau_col[which] != usize::MAX)
+            .then(|| Majorised::build(at, cols, self, which, [w_ap, w_irs], scale));
+        let mut rhs = constant * scale;
+        if let Some(m) = &maj {
+            for k in 1..cols.k_slots {
+                for dd in 0..2 {
+                    let a = m.linear[2 * (k - 1) + dd];
+                    ent.push((cols.q(k) + dd, a));
+                    rhs += a * at.prev[k][dd];
+                }
+            }
+            ent.push((m.tau_col, 1.0));
+            rhs -= m.offset;
+        }
+        rows.row(&ent, rhs);
+        maj
+    }
+
+    /// The cones τ ≥ ‖G (q − q⁰)‖² of the majorised rows, as second-order cones
+    /// ‖(τ − 1, 2G(q − q⁰))‖ ≤ τ + 1.
+    pub fn append_majorised(
+        at: &Around,
+        cols: &Columns,
+        quadratics: [Option<Majorised>; 2],
+        rows: &mut Rows,
+    ) {
+        for m in quadratics.iter().flatten() {
+            rows.row(&[(m.tau_col, -1.0)], 1.0);
+            rows.row(&[(m.tau_col, -1.0)], -1.0);
+            let n = 2 * cols.interior();
+            let col_of = |j: usize| cols.q(j / 2 + 1) + j % 2;
+            let q0_of = |j: usize| at.prev[j / 2 + 1][j % 2];
+            for j in 0..n {
+                let mut ent = Vec::with_capacity(m.band + 1);
+                let mut b = 0.0;
+                for k in j..n.min(j + m.band + 1) {
+                    let l = m.chol[k * (m.band + 1) + (k - j)];
+                    ent.push((col_of(k), -2.0 * l));
+                    b -= 2.0 * l * q0_of(k);
+                }
+                rows.row(&ent, b);
+            }
+            rows.second_order_cone(2 + n);
+        }
     }
 
     /// The cones t ≥ ‖(p_i − q_site, z_site − z_r)‖ of each sample p_i, AP then IRS.
