@@ -76,3 +76,39 @@ fn the_integral_sees_the_shadow_the_slot_instants_miss() {
             < 1e-6 * ep.avg_rate_bps_realised
     );
 }
+
+/// Every start's SCO run on the shadow world converges under the CLI's chance constraint
+/// (P′ = 0.969 for P = 0.95): there the Lagrangian run's first P4, with majorised distances and
+/// without iterative refinement, ends in `InsufficientProgress`, and P4 repeats such a solve
+/// with refinement instead of reporting a solver failure (which would lose the winning start:
+/// 1920.8 J from MR instead of 1878.9 J).
+#[test]
+fn every_start_converges_on_the_shadow_world() {
+    use irsbot::internals::plan::{
+        plan_with_spare, PlanOptions, PlanStatus, Problem, Promise, Spare,
+    };
+    use irsbot::internals::stats::Confidence;
+    let w = World::from_file("worlds/shadow.toml").expect("world");
+    let problem = Problem::from_world(&w);
+    let pc = 0.969;
+    let opts = PlanOptions {
+        chance_confidence: Some(Confidence::new(pc).expect("a probability")),
+        ..PlanOptions::default()
+    };
+    let p = plan_with_spare(
+        &problem,
+        Promise::los_aware_for(&problem),
+        &opts,
+        &Spare::new(&[]),
+    );
+    assert_eq!(p.starts.len(), 3);
+    for s in &p.starts[1..] {
+        assert_eq!(
+            s.status,
+            Some(PlanStatus::Converged),
+            "{:?}: {:?}",
+            s.initial,
+            s.status
+        );
+    }
+}

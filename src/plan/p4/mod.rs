@@ -152,7 +152,7 @@ pub fn solve_p4_step(
     let objective = objective::Objective::build(&at, &cols);
     let settings = Settings {
         max_iter,
-        refine: !promise.is_los_aware() || form == P4Distances::Majorised,
+        refine: !promise.is_los_aware(),
     };
     solve(prev, &cols, objective, rows, settings, t0)
 }
@@ -161,13 +161,14 @@ pub fn solve_p4_step(
 struct Settings {
     /// The iteration limit (clarabel's default 200 when `None`).
     max_iter: Option<u32>,
-    /// Iterative refinement of the KKT solves. The LOS-aware P4 with exact distance cones
-    /// solves without it: the interior point method only needs good-enough directions, and
-    /// its stopping test uses the exact residuals, so the tolerances still hold (BENCHMARKS.md
-    /// has the timings). With majorised distances the rows' cones of dimension 2K need it
-    /// (without it a P4 of worlds/shadow.toml ends in `InsufficientProgress` at a gap of
-    /// 6·10⁻¹¹, its primal residual growing from 10⁻¹⁰ to 3·10⁻³). The paper's fitted
-    /// promise keeps clarabel's defaults.
+    /// Iterative refinement of the KKT solves. The LOS-aware P4 solves without it first: the
+    /// interior point method only needs good-enough directions, and its stopping test uses
+    /// the exact residuals, so the tolerances still hold (BENCHMARKS.md has the timings). A
+    /// solve that ends neither solved nor almost solved is repeated with it: without it the
+    /// Lagrangian run's first P4 on worlds/shadow.toml, with majorised distances, ends in
+    /// `InsufficientProgress` at a gap of 6·10⁻¹¹, its primal residual growing from 10⁻¹⁰
+    /// to 3·10⁻³, and is solved with it. The paper's fitted promise keeps clarabel's
+    /// defaults.
     refine: bool,
 }
 
@@ -181,45 +182,50 @@ fn solve(
     settings: Settings,
     t0: std::time::Instant,
 ) -> P4Solution {
-    let Settings { max_iter, refine } = settings;
     let (ncols, nrows) = (cols.n, rows.b.len());
     let a_mat = CscMatrix::new_from_triplets(nrows, ncols, rows.ri, rows.ci, rows.v);
-    let mut builder = DefaultSettingsBuilder::default();
-    builder.verbose(false);
-    if !refine {
-        builder.iterative_refinement_enable(false);
-    }
-    if let Some(n) = max_iter {
-        builder.max_iter(n);
+    // One clarabel solve, with or without iterative refinement; `None` when clarabel refuses
+    // the setup.
+    let run = |refine: bool| {
+        let mut builder = DefaultSettingsBuilder::default();
+        builder.verbose(false).iterative_refinement_enable(refine);
+        if let Some(n) = settings.max_iter {
+            builder.max_iter(n);
+        }
+        let mut solver = DefaultSolver::new(
+            &objective.p,
+            &objective.c,
+            &a_mat,
+            &rows.b,
+            &rows.cones,
+            builder.build().ok()?,
+        )
+        .ok()?;
+        solver.solve();
+        Some((
+            solver.solution.status,
+            std::mem::take(&mut solver.solution.x),
+        ))
+    };
+    let solved = |r: &Option<(SolverStatus, Vec<f64>)>| {
+        matches!(
+            r,
+            Some((SolverStatus::Solved | SolverStatus::AlmostSolved, _))
+        )
+    };
+    let mut result = run(settings.refine);
+    if !settings.refine && !solved(&result) {
+        result = run(true);
     }
     // A setup clarabel refuses is reported like a numerical failure of the solve.
-    let failed = || P4Solution {
-        status: SolverStatus::NumericalError,
-        waypoints: Vec::new(),
-        solve_ms: t0.elapsed().as_secs_f64() * 1e3,
-        size: (ncols, nrows),
-    };
-    let Ok(settings) = builder.build() else {
-        return failed();
-    };
-    let Ok(mut solver) = DefaultSolver::new(
-        &objective.p,
-        &objective.c,
-        &a_mat,
-        &rows.b,
-        &rows.cones,
-        settings,
-    ) else {
-        return failed();
-    };
-    solver.solve();
-    let status = solver.solution.status;
-    let x = &solver.solution.x;
+    let (status, x) = result.unwrap_or((SolverStatus::NumericalError, Vec::new()));
     let mut wp = prev.to_vec();
-    for k in 1..cols.k_slots {
-        wp[k] = Vec2::new(x[cols.q(k)], x[cols.q(k) + 1]);
-    }
-    let ok = wp.iter().all(|p| p.x.is_finite() && p.y.is_finite());
+    let ok = x.len() == ncols && {
+        for k in 1..cols.k_slots {
+            wp[k] = Vec2::new(x[cols.q(k)], x[cols.q(k) + 1]);
+        }
+        wp.iter().all(|p| p.x.is_finite() && p.y.is_finite())
+    };
     P4Solution {
         status,
         waypoints: if ok { wp } else { Vec::new() },

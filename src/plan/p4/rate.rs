@@ -135,7 +135,10 @@ impl DistanceEpigraphs {
                         || (w.1[i] > 0.0 && curvature[i][1].is_some())
                 });
                 if used {
-                    tau_col[r] = cols.push();
+                    tau_col[r] = cols.n;
+                    for _ in 0..quadratic_blocks(cols) {
+                        cols.push();
+                    }
                 }
             }
         }
@@ -181,38 +184,46 @@ impl DistanceEpigraphs {
                     rhs += a * at.prev[k][dd];
                 }
             }
-            ent.push((m.tau_col, 1.0));
+            for b in 0..quadratic_blocks(cols) {
+                ent.push((m.tau_col + b, 1.0));
+            }
             rhs -= m.offset;
         }
         rows.row(&ent, rhs);
         maj
     }
 
-    /// The cones τ ≥ ‖G (q − q⁰)‖² of the majorised rows, as second-order cones
-    /// ‖(τ − 1, 2G(q − q⁰))‖ ≤ τ + 1.
+    /// The cones τ_b ≥ ‖G_b (q − q⁰)‖² of the majorised rows, one per block G_b of
+    /// [`QUADRATIC_BLOCK_ROWS`] rows of G, as second-order cones ‖(τ_b − 1, 2G_b(q − q⁰))‖ ≤
+    /// τ_b + 1.
     pub fn append_majorised(
         at: &Around,
         cols: &Columns,
         quadratics: [Option<Majorised>; 2],
         rows: &mut Rows,
     ) {
+        let n = 2 * cols.interior();
+        let col_of = |j: usize| cols.q(j / 2 + 1) + j % 2;
+        let q0_of = |j: usize| at.prev[j / 2 + 1][j % 2];
+        let per = QUADRATIC_BLOCK_ROWS;
         for m in quadratics.iter().flatten() {
-            rows.row(&[(m.tau_col, -1.0)], 1.0);
-            rows.row(&[(m.tau_col, -1.0)], -1.0);
-            let n = 2 * cols.interior();
-            let col_of = |j: usize| cols.q(j / 2 + 1) + j % 2;
-            let q0_of = |j: usize| at.prev[j / 2 + 1][j % 2];
-            for j in 0..n {
-                let mut ent = Vec::with_capacity(m.band + 1);
-                let mut b = 0.0;
-                for k in j..n.min(j + m.band + 1) {
-                    let l = m.chol[k * (m.band + 1) + (k - j)];
-                    ent.push((col_of(k), -2.0 * l));
-                    b -= 2.0 * l * q0_of(k);
+            for (b, j0) in (0..n).step_by(per).enumerate() {
+                let tau = m.tau_col + b;
+                rows.row(&[(tau, -1.0)], 1.0);
+                rows.row(&[(tau, -1.0)], -1.0);
+                let j1 = n.min(j0 + per);
+                for j in j0..j1 {
+                    let mut ent = Vec::with_capacity(m.band + 1);
+                    let mut rhs = 0.0;
+                    for k in j..n.min(j + m.band + 1) {
+                        let l = m.chol[k * (m.band + 1) + (k - j)];
+                        ent.push((col_of(k), -2.0 * l));
+                        rhs -= 2.0 * l * q0_of(k);
+                    }
+                    rows.row(&ent, rhs);
                 }
-                rows.row(&ent, b);
+                rows.second_order_cone(2 + j1 - j0);
             }
-            rows.second_order_cone(2 + n);
         }
     }
 
@@ -236,4 +247,16 @@ impl DistanceEpigraphs {
             }
         }
     }
+}
+
+/// Rows of G per cone of a majorised row: the quadratic ‖G(q − q⁰)‖² is a sum over blocks
+/// of 32 rows, each block's part bounded by its own τ_b in a cone of dimension 34, the row
+/// holding Σ_b τ_b. One cone of dimension 2K instead made clarabel's KKT system dearer
+/// at K = 300 (criterion `plan_k300` 639 against 594 ms; 2-row blocks 703 ms), at the same
+/// K = 30 time (BENCHMARKS.md, session 10).
+const QUADRATIC_BLOCK_ROWS: usize = 32;
+
+/// The epigraph columns τ_b of one row's quadratic.
+fn quadratic_blocks(cols: &Columns) -> usize {
+    (2 * cols.interior()).div_ceil(QUADRATIC_BLOCK_ROWS).max(1)
 }
