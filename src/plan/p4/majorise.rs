@@ -282,7 +282,8 @@ mod tests {
     /// distances at the solution's samples), and its energy is not below the exact P4's
     /// optimum. Three steps from the MR start on the paper world (far from the optimum: the
     /// steps use the whole trust region), with r_min just below MR's promise (1.611 Gbit/s)
-    /// so that the rate row binds, then with the chance constraint at P = 0.95.
+    /// so that the rate row binds, then with the chance constraint at P = 0.95 and r_min just
+    /// below MR's chance value, so that the chance row binds.
     #[test]
     fn a_majorised_p4_solution_meets_the_exact_rows() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml");
@@ -290,10 +291,15 @@ mod tests {
         let promise = Promise::los_aware_for(&base);
         let first = plan(&base, promise, &PlanOptions::default());
         let chance = Chance::for_problem(&base, 0.95);
+        let mr = first.mr_path.clone().expect("MR");
         let mut rate_only = base.clone();
         rate_only.mission.rate_min_bps = 1.6e9;
-        for (problem, chance) in [(&rate_only, None), (&base, Some(&chance))] {
-            let mut prev = first.mr_path.clone().expect("MR");
+        // The chance value of MR less 10 Mbit/s, so that the chance row binds.
+        let mut with_chance = base.clone();
+        with_chance.mission.rate_min_bps =
+            crate::plan::sco::chance_rate_bps(&base, &promise, &chance, &mr) - 1e7;
+        for (problem, chance) in [(&rate_only, None), (&with_chance, Some(&chance))] {
+            let mut prev = mr.clone();
             for j in 0..3 {
                 let solve = |distances| {
                     let step = Step {
