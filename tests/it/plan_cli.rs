@@ -234,3 +234,34 @@ fn the_default_promise_is_certified_and_the_mean_and_the_papers_planner_are_one_
     assert_eq!(paper, spelled);
     assert_eq!(paper["rate_model"], "paper");
 }
+
+/// `--p4-distances cones` (each distance its exact cone) and the default majorised rows reach
+/// the same plan up to the SCO's own accuracy: both stop where the polish's relative energy
+/// change is below ε/10 = 10⁻³ (the raise's re-solve too), at the same fixed points (the
+/// majoriser's value and gradient are the distance's at the previous iterate), so their
+/// energies differ by less than that; both meet r_min. An unknown form is refused by name.
+#[test]
+fn p4_distances_cones_and_majorised_reach_the_same_plan() {
+    let energy = |form: &str| {
+        let (code, out, err) = irsbot(&[
+            "plan",
+            "worlds/paper.toml",
+            "--json",
+            "--p4-distances",
+            form,
+        ]);
+        assert_eq!(code, 0, "{form}: {err}");
+        let v: serde_json::Value = serde_json::from_str(out.trim()).expect("one JSON object");
+        assert_eq!(v["feasible"], true, "{form}");
+        assert!(v["avg_rate_bps_model"].as_f64().expect("rate") >= 1.5e9 * (1.0 - 1e-6));
+        v["energy_j"].as_f64().expect("energy")
+    };
+    let (maj, cones) = (energy("majorised"), energy("cones"));
+    assert!((maj - cones).abs() <= 1e-3 * cones, "{maj} vs {cones}");
+    let (code, _, err) = irsbot(&["plan", "worlds/paper.toml", "--p4-distances", "exact"]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("--p4-distances") && err.contains("exact"),
+        "{err}"
+    );
+}
