@@ -380,9 +380,9 @@ pub struct PlannerArgs {
     #[arg(long, value_enum, default_value_t = ChanceTailArg::Empirical)]
     pub chance_tail: ChanceTailArg,
     /// How P4 writes the link distances of its rate and chance rows (LOS-aware model):
-    /// majorised (default: a quadratic upper bound of each distance over the trust region, one
-    /// cone per row) or cones (each distance its own exact cone, ~1.5x the plan time). The
-    /// paper's fitted model always uses cones.
+    /// majorised (default: a quadratic upper bound of each distance over the trust region, a
+    /// few cones per row) or cones (each distance its own exact cone, ~1.5x the plan time).
+    /// The paper's fitted model always uses cones.
     #[arg(long, value_enum, default_value_t = P4DistancesArg::Majorised)]
     pub p4_distances: P4DistancesArg,
 }

@@ -64,7 +64,9 @@ pub enum Starts {
 pub enum P4Distances {
     /// Each distance replaced by a quadratic upper bound valid over the trust region
     /// (docs/planner.md, "Majorised distances"): each row one convex quadratic in the
-    /// waypoints, one second-order cone of dimension 2K per row.
+    /// waypoints, written as rotated second-order cones of at most 34 rows. Either form is
+    /// solved without iterative refinement first, and the time-integral raise re-solves to
+    /// ε/10 either way, so `Cones` is the exact form, not the planner before the change.
     #[default]
     Majorised,
     /// Each distance its own epigraph column and second-order cone of dimension 4 (exact).

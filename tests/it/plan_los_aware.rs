@@ -431,9 +431,13 @@ fn a_nlos_sample_stays_in_its_shadow_through_p4() {
                 ObstacleMode::Reference,
             ),
         ];
-        let (mut checked, mut binding) = (0, 0);
+        // (checked, binding) per distance form: majorised, cones.
+        let mut counts = [(0, 0); 2];
         let forms = [P4Distances::Majorised, P4Distances::Cones];
-        for ((promise, mode), distances) in promises.iter().flat_map(|p| forms.map(|f| (p, f))) {
+        for ((promise, mode), (f, distances)) in promises
+            .iter()
+            .flat_map(|p| forms.into_iter().enumerate().map(move |f| (p, f)))
+        {
             for start in [p.mr_path.clone().expect("MR"), p.waypoints.clone()] {
                 let mut prev = start;
                 for step in 0..3 {
@@ -457,16 +461,24 @@ fn a_nlos_sample_stays_in_its_shadow_through_p4() {
                         sol.status
                     );
                     let (c, b) = nlos_samples_kept(&problem, promise, &prev, &sol.waypoints, file);
-                    checked += c;
-                    binding += b;
+                    counts[f].0 += c;
+                    counts[f].1 += b;
                     prev = sol.waypoints;
                 }
             }
         }
         // Enough samples, and cones that bind: P4 pushes samples onto their shadow's edge,
-        // so a cone left out where it could bind would let them through.
-        assert!(checked >= 300, "{file}: only {checked} NLOS samples");
-        assert!(binding >= 10, "{file}: only {binding} binding cones");
+        // so a cone left out where it could bind would let them through. The majorised rows'
+        // steps are shorter far from the optimum, so fewer of their cones end on the edge.
+        for (form, (checked, binding), min_binding) in
+            [("majorised", counts[0], 2), ("cones", counts[1], 10)]
+        {
+            assert!(checked >= 300, "{file} {form}: only {checked} NLOS samples");
+            assert!(
+                binding >= min_binding,
+                "{file} {form}: only {binding} binding cones"
+            );
+        }
     }
 }
 

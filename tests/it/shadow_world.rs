@@ -77,13 +77,14 @@ fn the_integral_sees_the_shadow_the_slot_instants_miss() {
     );
 }
 
-/// Every start's SCO run on the shadow world converges under the CLI's chance constraint
+/// Both SCO runs on the shadow world (the Lagrangian and MR starts; ME misses r_min and runs
+/// none) converge under the CLI's chance constraint
 /// (P′ = 0.969 for P = 0.95): there the Lagrangian run's first P4, with majorised distances and
 /// without iterative refinement, ends in `InsufficientProgress`, and P4 repeats such a solve
 /// with refinement instead of reporting a solver failure (which would lose the winning start:
 /// 1920.8 J from MR instead of 1878.9 J).
 #[test]
-fn every_start_converges_on_the_shadow_world() {
+fn both_sco_runs_converge_on_the_shadow_world() {
     use irsbot::internals::plan::{
         plan_with_spare, PlanOptions, PlanStatus, Problem, Promise, Spare,
     };

@@ -10,7 +10,8 @@ use crate::plan::{Problem, Promise};
 use crate::radio::LosState;
 
 /// The columns of x = [q_1..q_{K−1} (x, y interleaved), s_1..s_K, then the columns the
-/// builders add (distance epigraphs t, the NLOS cones' λ)], q_0 and q_K being constants.
+/// builders add (distance epigraphs t or the majorised rows' τ_b, the NLOS cones' λ)], q_0 and q_K
+/// being constants.
 pub(super) struct Columns {
     /// K.
     pub k_slots: usize,

@@ -7,7 +7,7 @@
 //! cones at K = 30 and most of P4's rows. Here each d_i is replaced by an upper bound that is
 //! exact at the linearisation point, d ≤ d⁰ + ∇d⁰·Δp + ½ΔpᵀMΔp with M ⪰ ∇²d over the disc
 //! the sample can reach within the trust region, so each row becomes one convex quadratic in
-//! the waypoints: one cone of dimension 2K. The row is then tighter than the exact one, so
+//! the waypoints: a few rotated cones of at most 34 rows. The row is then tighter than the exact one, so
 //! every P4 solution meets the exact row, the previous iterate is still feasible (the bound is
 //! exact there), and Theorem 1's energy descent holds as before.
 //!
@@ -31,7 +31,7 @@ pub(super) fn curvature_bound(p0: Vec2, site: Site, z_r: f64, reach_m: f64) -> O
     let h = site.height_m - z_r;
     let u0 = p0 - site.position_m;
     let rho0 = u0.norm();
-    let r = reach_m;
+    let r = reach_m.max(0.0);
     let r_min = (h * h + (rho0 - r).max(0.0).powi(2)).sqrt();
     if r_min <= MIN_MAJORISED_DISTANCE_M {
         return None;
@@ -81,7 +81,7 @@ pub(super) struct Majorised {
     pub linear: Vec<f64>,
     /// Σ w_i d_i⁰ over the majorised distances.
     pub offset: f64,
-    /// The lower band of the Cholesky factor L of H + εI (row k, column k − j at
+    /// The lower band of the Cholesky factor L of H plus its ridge (row k, column k − j at
     /// k·(band + 1) + j).
     pub chol: Vec<f64>,
     /// H's half-bandwidth (in scalars: 2·(waypoints a sample spans − 1) + 1).
@@ -279,8 +279,9 @@ mod tests {
 
     /// The majorised P4 is a restriction of the exact one: its solution meets the exact rate
     /// and chance rows (the weights and constants at the linearisation point, the exact
-    /// distances at the solution's samples), and its energy is not below the exact P4's
-    /// optimum. Three steps from the MR start on the paper world (far from the optimum: the
+    /// distances at the solution's samples), the row's majorised sum lies between the exact
+    /// sum and the row's bound (binding by the third step), and its energy is not below the
+    /// exact P4's optimum. Three steps from the MR start on the paper world (far from the optimum: the
     /// steps use the whole trust region), with r_min just below MR's promise (1.611 Gbit/s)
     /// so that the rate row binds, then with the chance constraint at P = 0.95 and r_min just
     /// below MR's chance value, so that the chance row binds.
@@ -351,6 +352,46 @@ mod tests {
                     );
                     rate_lhs += rate.w_a[i] * da + rate.w_i[i] * di;
                     chance_lhs += ch.c_a[i] * da + ch.c_i[i] * di;
+                }
+                // The row the case makes bind is tight in its majorised form at the solution.
+                let (which, weights, bound) = match chance {
+                    None => (0, [&rate.w_a[..], &rate.w_i[..]], rate.constant),
+                    Some(_) => (1, [&ch.c_a[..], &ch.c_i[..]], ch.constant),
+                };
+                let scale = 1.0 / problem.radio.bandwidth_hz;
+                let m = Majorised::build(&at, &cols, &eps, which, weights, scale);
+                let delta: Vec<f64> = (1..prev.len() - 1)
+                    .flat_map(|k| (0..2).map(move |a| (k, a)))
+                    .map(|(k, a)| maj.waypoints[k][a] - prev[k][a])
+                    .collect();
+                let n = delta.len();
+                let quad: f64 = (0..n)
+                    .map(|j| {
+                        (j..n.min(j + m.band + 1))
+                            .map(|k| m.chol[k * (m.band + 1) + (k - j)] * delta[k])
+                            .sum::<f64>()
+                            .powi(2)
+                    })
+                    .sum();
+                let lin: f64 = m.linear.iter().zip(&delta).map(|(a, d)| a * d).sum();
+                let maj_lhs = m.offset + lin + quad;
+                let exact_lhs = scale * if which == 0 { rate_lhs } else { chance_lhs };
+                // The bound is above the exact sum at the solution, and P4 keeps it below the
+                // row's bound; by the third step the row binds.
+                assert!(
+                    exact_lhs <= maj_lhs + 1e-12 * maj_lhs.abs(),
+                    "step {j}: {exact_lhs} > {maj_lhs}"
+                );
+                assert!(
+                    maj_lhs <= bound * scale * (1.0 + 1e-7),
+                    "step {j}: {maj_lhs} > {}",
+                    bound * scale
+                );
+                if j == 2 {
+                    assert!(
+                        maj_lhs >= bound * scale * (1.0 - 1e-6),
+                        "step {j}: the row does not bind"
+                    );
                 }
                 let tol = |c: f64| c + 1e-7 * c.abs();
                 assert!(

@@ -3,7 +3,9 @@
 //! [`obstacles`], [`shadows`]) on the shared layout of [`layout`].
 //!
 //! Variables x = [q_1..q_{K−1} (x, y interleaved), s_1..s_K, t_a,k, t_i,k], the ends
-//! q_0 = q_s and q_K = q_d substituted as constants. clarabel minimises ½xᵀPx + cᵀx subject to
+//! q_0 = q_s and q_K = q_d substituted as constants (with [`P4Distances::Majorised`], the
+//! LOS-aware default, the distances have no t columns but one τ_b per block of the rows'
+//! quadratics, [`majorise`]). clarabel minimises ½xᵀPx + cᵀx subject to
 //! Ax + s = b, s in a product of cones, listed in row order:
 //!
 //! * objective (eq. en_mot, P4's objective): Σ_k c1‖Δq_k‖²/Δt in P (upper triangle only),
@@ -12,7 +14,9 @@
 //! * con_Rate4 (eq. avg_rate_appx with each partial paired with its own distance, DESIGN §3.3):
 //!   r̄*_app ≥ r_min ⇔ Σ_k (w_a,k t_a,k + w_i,k t_i,k) ≤ Σ_k (r_k⁰ + w_a,k d_a,k⁰ + w_i,k d_i,k⁰)
 //!   − K·r_min, w = −∂r*/∂d ≥ 0, with t_a,k ≥ ‖(q_k − q_a, z_a − z_r)‖ and
-//!   t_i,k ≥ ‖(q_k − q_i, z_i − z_r)‖ (SOC); the fixed ends contribute constants;
+//!   t_i,k ≥ ‖(q_k − q_i, z_i − z_r)‖ (SOC); the fixed ends contribute constants. Majorised:
+//!   each t replaced by its quadratic upper bound, the row linear in q plus Σ_b τ_b, with
+//!   the rotated cones τ_b ≥ ‖L_bᵀ(q − q⁰)‖² after the distance cones;
 //! * Con_Trust: ‖q_k − q_{j−1,k}‖ ≤ T (SOC);
 //! * Con_Ob4, linearised with the gradient 2P⁻¹(q − q_c) (DESIGN §3.1): in
 //!   [`ObstacleMode::Segments`] at the point p* of each previous segment where f is smallest,
@@ -62,7 +66,8 @@ pub struct P4Solution {
 }
 
 /// Builds and solves P4 around `prev` (q_0..q_K, K ≥ 2) for `problem` and the rate promise
-/// `promise`, with trust region `trust_m`.
+/// `promise`, with trust region `trust_m` (the distances majorised for a LOS-aware promise,
+/// [`P4Distances::default`]; [`solve_p4_step`] chooses).
 pub fn solve_p4(
     problem: &Problem,
     promise: impl Into<Promise>,
@@ -164,7 +169,8 @@ struct Settings {
     /// Iterative refinement of the KKT solves. The LOS-aware P4 solves without it first: the
     /// interior point method only needs good-enough directions, and its stopping test uses
     /// the exact residuals, so the tolerances still hold (BENCHMARKS.md has the timings). A
-    /// solve that ends neither solved nor almost solved is repeated with it: without it the
+    /// solve that ends in `InsufficientProgress` or `NumericalError` (without an injected
+    /// iteration limit) is repeated with it: without it the
     /// Lagrangian run's first P4 on worlds/shadow.toml, with majorised distances, ends in
     /// `InsufficientProgress` at a gap of 6·10⁻¹¹, its primal residual growing from 10⁻¹⁰
     /// to 3·10⁻³, and is solved with it. The paper's fitted promise keeps clarabel's
@@ -207,28 +213,36 @@ fn solve(
             std::mem::take(&mut solver.solution.x),
         ))
     };
-    let solved = |r: &Option<(SolverStatus, Vec<f64>)>| {
+    // Only a numerical end is retried: an infeasibility certificate stands, and an injected
+    // iteration limit must keep its effect.
+    let numerical = |r: &Option<(SolverStatus, Vec<f64>)>| {
         matches!(
             r,
-            Some((SolverStatus::Solved | SolverStatus::AlmostSolved, _))
+            Some((
+                SolverStatus::InsufficientProgress | SolverStatus::NumericalError,
+                _
+            ))
         )
     };
     let mut result = run(settings.refine);
-    if !settings.refine && !solved(&result) {
+    if !settings.refine && settings.max_iter.is_none() && numerical(&result) {
         result = run(true);
     }
     // A setup clarabel refuses is reported like a numerical failure of the solve.
     let (status, x) = result.unwrap_or((SolverStatus::NumericalError, Vec::new()));
-    let mut wp = prev.to_vec();
-    let ok = x.len() == ncols && {
+    let mut wp = Vec::new();
+    if x.len() == ncols {
+        wp = prev.to_vec();
         for k in 1..cols.k_slots {
             wp[k] = Vec2::new(x[cols.q(k)], x[cols.q(k) + 1]);
         }
-        wp.iter().all(|p| p.x.is_finite() && p.y.is_finite())
-    };
+        if !wp.iter().all(|p| p.x.is_finite() && p.y.is_finite()) {
+            wp.clear();
+        }
+    }
     P4Solution {
         status,
-        waypoints: if ok { wp } else { Vec::new() },
+        waypoints: wp,
         solve_ms: t0.elapsed().as_secs_f64() * 1e3,
         size: (ncols, nrows),
     }

@@ -71,11 +71,12 @@ impl RateRow {
 pub(super) struct DistanceEpigraphs {
     pub ta_col: Vec<usize>,
     pub ti_col: Vec<usize>,
-    /// Per sample, AP then IRS: the curvature bound L (1/m) of the quadratic majoriser
-    /// d(p) ≤ d⁰ + ∇d⁰·(p − p⁰) + (L/2)‖p − p⁰‖² that stands for the distance in the rows
-    /// ([`Majorised`]), or `None` where the distance keeps its exact cone.
+    /// Per sample, AP then IRS: the curvature bound M (1/m) of the quadratic majoriser
+    /// d(p) ≤ d⁰ + ∇d⁰·(p − p⁰) + ½(p − p⁰)ᵀM(p − p⁰) that stands for the distance in the
+    /// rows ([`Majorised`]), or `None` where the distance keeps its exact cone.
     pub curvature: Vec<[Option<Curvature>; 2]>,
-    /// The epigraph column τ of each row's quadratic (rate, chance; `usize::MAX`: none).
+    /// The first of the epigraph columns τ_b of each row's quadratic, one per block of
+    /// [`QUADRATIC_BLOCK_ROWS`] rows (rate, chance; `usize::MAX`: none).
     pub tau_col: [usize; 2],
 }
 
@@ -258,5 +259,5 @@ const QUADRATIC_BLOCK_ROWS: usize = 32;
 
 /// The epigraph columns τ_b of one row's quadratic.
 fn quadratic_blocks(cols: &Columns) -> usize {
-    (2 * cols.interior()).div_ceil(QUADRATIC_BLOCK_ROWS).max(1)
+    (2 * cols.interior()).div_ceil(QUADRATIC_BLOCK_ROWS)
 }
