@@ -7,9 +7,9 @@
 //! cones at K = 30 and most of P4's rows. Here each d_i is replaced by an upper bound that is
 //! exact at the linearisation point, d ≤ d⁰ + ∇d⁰·Δp + ½ΔpᵀMΔp with M ⪰ ∇²d over the disc
 //! the sample can reach within the trust region, so each row becomes one convex quadratic in
-//! the waypoints: a few rotated cones of at most 34 rows. The row is then tighter than the exact one, so
-//! every P4 solution meets the exact row, the previous iterate is still feasible (the bound is
-//! exact there), and Theorem 1's energy descent holds as before.
+//! the waypoints: a few rotated cones of at most 34 rows. The row is then tighter than the
+//! exact one, so every P4 solution meets the exact row, the previous iterate is still feasible
+//! (the bound is exact there), and Theorem 1's energy descent holds as before.
 //!
 //! [`P4Distances::Cones`]: crate::plan::P4Distances::Cones
 
@@ -244,7 +244,10 @@ mod tests {
         #[test]
         fn the_banded_factor_reproduces_h_plus_its_ridge(
             n in 1usize..24, band in 0usize..7,
-            terms in prop::collection::vec((0usize..24, prop::collection::vec(-2.0..2.0f64, 8), 0.0..3.0f64), 0..40),
+            terms in prop::collection::vec(
+                (0usize..24, prop::collection::vec(-2.0..2.0f64, 8), 0.0..3.0f64),
+                0..40,
+            ),
         ) {
             let w = band + 1;
             let mut full = vec![vec![0.0; n]; n];
@@ -266,12 +269,17 @@ mod tests {
             let l = banded_cholesky(&h, n, band);
             let max_diag = (0..n).map(|k| full[k][k]).fold(0.0f64, f64::max);
             let ridge = (1e-9 * max_diag).max(1e-30);
-            let at = |r: usize, c: usize| if c <= r && r - c <= band { l[r * w + (r - c)] } else { 0.0 };
+            let at = |r: usize, c: usize| {
+                if c <= r && r - c <= band { l[r * w + (r - c)] } else { 0.0 }
+            };
             for r in 0..n {
                 for c in 0..n {
                     let llt: f64 = (0..n).map(|m| at(r, m) * at(c, m)).sum();
                     let want = full[r][c] + if r == c { ridge } else { 0.0 };
-                    prop_assert!((llt - want).abs() <= 1e-9 * (1.0 + max_diag), "({r}, {c}): {llt} vs {want}");
+                    prop_assert!(
+                        (llt - want).abs() <= 1e-9 * (1.0 + max_diag),
+                        "({r}, {c}): {llt} vs {want}"
+                    );
                 }
             }
         }
@@ -281,10 +289,10 @@ mod tests {
     /// and chance rows (the weights and constants at the linearisation point, the exact
     /// distances at the solution's samples), the row's majorised sum lies between the exact
     /// sum and the row's bound (binding by the third step), and its energy is not below the
-    /// exact P4's optimum. Three steps from the MR start on the paper world (far from the optimum: the
-    /// steps use the whole trust region), with r_min just below MR's promise (1.611 Gbit/s)
-    /// so that the rate row binds, then with the chance constraint at P = 0.95 and r_min just
-    /// below MR's chance value, so that the chance row binds.
+    /// exact P4's optimum. Three steps from the MR start on the paper world (far from the
+    /// optimum: the steps use the whole trust region), with r_min just below MR's promise
+    /// (1.611 Gbit/s) so that the rate row binds, then with the chance constraint at P = 0.95
+    /// and r_min just below MR's chance value, so that the chance row binds.
     #[test]
     fn a_majorised_p4_solution_meets_the_exact_rows() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/paper.toml");
