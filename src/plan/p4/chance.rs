@@ -1,11 +1,9 @@
 //! The chance constraint's row ([`crate::plan::chance`]), linearised at the previous
 //! iterate: G0 + Σ ∂G/∂d·(d − d0) ≥ D·r_min, i.e. Σ_i (c_a,i t_a,i + c_i,i t_i,i) ≤
-//! G0 + Σ_i (c_a,i d_a,i⁰ + c_i,i d_i,i⁰) − D·r_min with c = −∂G/∂d ≥ 0, on the distance
-//! epigraphs of the rate rows.
+//! G0 + Σ_i (c_a,i d_a,i⁰ + c_i,i d_i,i⁰) − D·r_min with c = −∂G/∂d ≥ 0, on the distances of
+//! the rate row (appended with it by `rate::DistanceEpigraphs::append_rows`).
 
-use super::layout::{Around, Columns, Rows};
-use super::majorise::Majorised;
-use super::rate::DistanceEpigraphs;
+use super::layout::{Around, Columns};
 use crate::plan::chance::{Chance, ChanceAt};
 use crate::plan::sco::chance_args;
 
@@ -65,20 +63,5 @@ impl ChanceRow {
             }
         }
         row
-    }
-
-    /// Appends the chance row, scaled by 1/B, when imposed.
-    pub fn append(
-        &self,
-        at: &Around,
-        cols: &Columns,
-        eps: &DistanceEpigraphs,
-        rows: &mut Rows,
-    ) -> Option<Majorised> {
-        if self.imposed {
-            eps.weighted_row(at, cols, 1, [&self.c_a, &self.c_i], self.constant, rows)
-        } else {
-            None
-        }
     }
 }

@@ -121,6 +121,13 @@ impl Majorised {
         let mut h = vec![0.0; 2 * n * (band + 1)];
         let mut offset = 0.0;
         for (i, smp) in at.samples.iter().enumerate() {
+            // The sample's variable waypoints (0-based among the interior ones) and weights.
+            let terms = || {
+                smp.weights()
+                    .iter()
+                    .filter(|&&(k, c)| c != 0.0 && cols.is_var(k))
+                    .map(|&(k, c)| (k - 1, c))
+            };
             for s in 0..2 {
                 let (w, Some(m)) = (weights[s][i] * scale, eps.curvature[i][s]) else {
                     continue;
@@ -131,16 +138,10 @@ impl Majorised {
                 let d0 = sites[s].distance_m(smp.p, zr);
                 let g = (smp.p - sites[s].position_m) / d0;
                 offset += w * d0;
-                let terms: Vec<(usize, f64)> = smp
-                    .weights()
-                    .iter()
-                    .filter(|&&(k, c)| c != 0.0 && cols.is_var(k))
-                    .map(|&(k, c)| (k - 1, c))
-                    .collect();
-                for &(k, c) in &terms {
+                for (k, c) in terms() {
                     linear[2 * k] += w * c * g.x;
                     linear[2 * k + 1] += w * c * g.y;
-                    for &(l, cl) in &terms {
+                    for (l, cl) in terms() {
                         for a in 0..2 {
                             for b in 0..2 {
                                 let (row, col) = (2 * k + a, 2 * l + b);

@@ -140,8 +140,7 @@ pub fn solve_p4_step(
     let mut rows = Rows::default();
     // ---- non-negative rows ----
     motion::append_distance_limits(&at, &cols, &mut rows);
-    let rate_q = rate.append(&at, &cols, &epigraphs, &mut rows);
-    let chance_q = chance_row.append(&at, &cols, &epigraphs, &mut rows);
+    let quadratics = epigraphs.append_rows(&at, &cols, &rate, &chance_row, &mut rows);
     obstacles::append_obstacles(&at, &cols, mode, reach, &mut rows);
     obstacles::append_room(&at, &cols, reach, &mut rows);
     shadows.append_los_planes(&at, &cols, &mut rows);
@@ -151,7 +150,7 @@ pub fn solve_p4_step(
     motion::append_step_epigraphs(&at, &cols, &mut rows);
     motion::append_trust_region(&at, &cols, trust_m, &mut rows);
     epigraphs.append_cones(&at, &cols, &mut rows);
-    rate::DistanceEpigraphs::append_majorised(&at, &cols, [rate_q, chance_q], &mut rows);
+    rate::DistanceEpigraphs::append_majorised(&at, &cols, quadratics, &mut rows);
     shadows.append_cones(&at, &cols, &mut rows);
     rows.split_long_rows(&mut cols);
     let objective = objective::Objective::build(&at, &cols);

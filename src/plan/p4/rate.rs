@@ -49,21 +49,6 @@ impl RateRow {
     pub fn needed(&self) -> bool {
         (0..self.w_a.len()).any(|i| self.w_a[i] > 0.0 || self.w_i[i] > 0.0)
     }
-
-    /// Appends the rate row, scaled by 1/B, when needed.
-    pub fn append(
-        &self,
-        at: &Around,
-        cols: &Columns,
-        eps: &DistanceEpigraphs,
-        rows: &mut Rows,
-    ) -> Option<Majorised> {
-        if self.needed() {
-            eps.weighted_row(at, cols, 0, [&self.w_a, &self.w_i], self.constant, rows)
-        } else {
-            None
-        }
-    }
 }
 
 /// The distance epigraph columns t_a,i, t_i,i: one where the rate row or the chance row has
@@ -149,6 +134,37 @@ impl DistanceEpigraphs {
             curvature,
             tau_col,
         }
+    }
+
+    /// Appends the rate row when it is needed and the chance row when it is imposed, both
+    /// scaled by 1/B ([`DistanceEpigraphs::weighted_row`]); their majorised quadratics, whose
+    /// cones [`DistanceEpigraphs::append_majorised`] appends.
+    pub fn append_rows(
+        &self,
+        at: &Around,
+        cols: &Columns,
+        rate: &RateRow,
+        chance: &ChanceRow,
+        rows: &mut Rows,
+    ) -> [Option<Majorised>; 2] {
+        let rate_q = if rate.needed() {
+            self.weighted_row(at, cols, 0, [&rate.w_a, &rate.w_i], rate.constant, rows)
+        } else {
+            None
+        };
+        let chance_q = if chance.imposed {
+            self.weighted_row(
+                at,
+                cols,
+                1,
+                [&chance.c_a, &chance.c_i],
+                chance.constant,
+                rows,
+            )
+        } else {
+            None
+        };
+        [rate_q, chance_q]
     }
 
     /// The row Σ_i (w_ap,i t_a,i + w_irs,i t_i,i)/B ≤ constant/B over the allocated columns,
