@@ -29,9 +29,13 @@
 
 use clarabel::solver::SolverStatus;
 
-use super::chance::Chance;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::chance::{Chance, ChanceAt};
 use super::planner::Planner;
+use super::sco::P4Solution;
 use super::{ms, sco, violations, PlanOptions, Problem, Promise};
+use crate::cancel::CancelToken;
 use crate::geometry::Vec2;
 
 /// P4 solves phase one spends at most.
@@ -81,12 +85,20 @@ pub fn phase_one(
         chance: chance.as_ref(),
         spare: None,
     }
-    .phase_one(start)
+    .phase_one(start, &CancelToken::never())
 }
 
 impl Planner<'_> {
-    /// Phase one from `start` (module docs).
-    pub(super) fn phase_one(&self, start: &[Vec2]) -> PhaseOne {
+    /// Phase one from `start` (module docs), stopping before its next solve once `halt` is
+    /// raised (the certificate computed beside it proved the plan infeasible).
+    ///
+    /// A rejected step leaves the path as it was and halves the step, so the solve after a
+    /// rejection is known before the verdict: while one solve runs, the next one for the
+    /// halved step is solved beside it on an idle core and used when the step is rejected.
+    /// The same solves on the same inputs in the same order of use: the same phase one, bit
+    /// for bit. The speculative solve is not begun once the first has ended (no core was
+    /// idle), so it never delays phase one.
+    pub(super) fn phase_one(&self, start: &[Vec2], halt: &CancelToken) -> PhaseOne {
         let t = std::time::Instant::now();
         let r_min = self.problem.mission.rate_min_bps;
         let mut out = PhaseOne {
@@ -102,20 +114,26 @@ impl Planner<'_> {
             out.ms = ms(t);
             return out;
         }
-        let trust_m = self
-            .opts
-            .solver
-            .trust_region_m
-            .unwrap_or(self.problem.planner.trust_region_m);
+        // The problem at each solve's target, for the check of its solution.
         let mut sub = self.problem.clone();
         let mut step = r_min - out.score_bps;
         // The score after each solve, the start's first (the stall stop's pace).
         let mut scores = vec![out.score_bps];
+        // The solve for the target that a rejection of the last solve leads to, when it was
+        // made beside it: (target, solution).
+        let mut ahead: Option<(f64, P4Solution)> = None;
+        // The chance constraint's G and gradient at the path, for every P4 from it.
+        let at = |p: &[Vec2]| {
+            self.chance
+                .map(|ch| sco::chance_at(self.problem, self.promise, ch, p))
+        };
+        let mut known = at(&out.path);
         while !out.meets
             && out.solves < PHASE_ONE_SOLVES
             && step >= 1e-6 * r_min
             && out.stalled.is_none()
             && !self.opts.watch.cancelled()
+            && !halt.is_cancelled()
         {
             self.opts.watch.report(crate::cancel::Progress {
                 stage: "phase one",
@@ -124,37 +142,40 @@ impl Planner<'_> {
                 score_bps: Some(out.score_bps),
             });
             let target = (out.score_bps + step).min(r_min * (1.0 + 1e-5));
-            sub.mission.rate_min_bps = target;
-            let sol = sco::solve_p4_step(
-                &sub,
-                self.promise,
-                &out.path,
-                &sco::Step {
-                    mode: self.opts.obstacles,
-                    trust_m,
-                    max_iter: self.opts.solver.max_iter,
-                    chance: self.chance,
-                    known: None,
-                    distances: self.opts.p4_distances,
-                },
-            );
+            let sol = match ahead.take() {
+                Some((t, sol)) if t == target => sol,
+                _ => {
+                    // After a rejection the loop goes on with step/2 (if it goes on at all).
+                    let next = (step / 2.0 >= 1e-6 * r_min && out.solves + 1 < PHASE_ONE_SOLVES)
+                        .then(|| (out.score_bps + step / 2.0).min(r_min * (1.0 + 1e-5)));
+                    let (sol, spec) = self.solve_beside(&out.path, known.as_ref(), target, next);
+                    ahead = next.zip(spec);
+                    sol
+                }
+            };
             out.solves += 1;
             let solved = matches!(
                 sol.status,
                 SolverStatus::Solved | SolverStatus::AlmostSolved
             ) && !sol.waypoints.is_empty();
-            let better = solved
+            sub.mission.rate_min_bps = target;
+            let score = (solved
                 && violations(&sub, self.promise, &sol.waypoints, self.opts.obstacles)
                     .iter()
-                    .all(|v| v.starts_with("promised average rate"))
-                && self.rate_of(&sol.waypoints) > out.score_bps;
-            if better {
-                let gain = self.rate_of(&sol.waypoints) - out.score_bps;
+                    .all(|v| v.starts_with("promised average rate")))
+            .then(|| self.rate_of(&sol.waypoints))
+            .filter(|&r| r > out.score_bps);
+            if let Some(score) = score {
+                let gain = score - out.score_bps;
                 out.score_bps += gain;
                 out.path = sol.waypoints;
                 out.meets = self.meets(&out.path);
                 out.accepted += 1;
                 step = (2.0 * gain).max(step).min(r_min - out.score_bps);
+                ahead = None;
+                if !out.meets {
+                    known = at(&out.path);
+                }
             } else {
                 step *= 0.5;
             }
@@ -165,6 +186,54 @@ impl Planner<'_> {
         }
         out.ms = ms(t);
         out
+    }
+
+    /// Phase one's P4 step from `path` to `target`, and beside it (on a core that is idle,
+    /// else not at all) the step to `next`.
+    fn solve_beside(
+        &self,
+        path: &[Vec2],
+        known: Option<&ChanceAt>,
+        target: f64,
+        next: Option<f64>,
+    ) -> (P4Solution, Option<P4Solution>) {
+        let first_done = AtomicBool::new(false);
+        let (sol, spec) = rayon::join(
+            || {
+                let sol = self.phase_one_step(path, known, target);
+                first_done.store(true, Ordering::SeqCst);
+                sol
+            },
+            || {
+                next.filter(|_| !first_done.load(Ordering::SeqCst))
+                    .map(|t| self.phase_one_step(path, known, t))
+            },
+        );
+        (sol, spec)
+    }
+
+    /// One P4 step of phase one from `path`, with r_min replaced by `target` (`known`: the
+    /// chance constraint evaluated at `path`, [`sco::chance_at`]).
+    fn phase_one_step(&self, path: &[Vec2], known: Option<&ChanceAt>, target: f64) -> P4Solution {
+        let mut sub = self.problem.clone();
+        sub.mission.rate_min_bps = target;
+        sco::solve_p4_step(
+            &sub,
+            self.promise,
+            path,
+            &sco::Step {
+                mode: self.opts.obstacles,
+                trust_m: self
+                    .opts
+                    .solver
+                    .trust_region_m
+                    .unwrap_or(self.problem.planner.trust_region_m),
+                max_iter: self.opts.solver.max_iter,
+                chance: self.chance,
+                known,
+                distances: self.opts.p4_distances,
+            },
+        )
     }
 }
 

@@ -9,6 +9,7 @@ use super::{
     meets_rate_min, ms, sco, violations, Iterate, Plan, PlanOptions, PlanStatus, Problem, Promise,
     StartReport, Starts, CHECK_REL_TOL,
 };
+use crate::cancel::CancelToken;
 use crate::geometry::Vec2;
 
 /// One SCO run: its iterates (the start first), how it ended and why.
@@ -118,13 +119,26 @@ impl Planner<'_> {
                 Some(j) if candidates[j].rate_bps >= c.rate_bps => Some(j),
                 _ => Some(i),
             });
-        let cert = super::rate_certificate(problem, promise);
-        result.graph_ms += cert.ms;
-        result.rate_bound_bps = Some(cert.bound_bps);
-        let gbps = |x: f64| x / 1e9;
         let (rate, mut path) = best.map_or((0.0, Vec::new()), |i| {
             (candidates[i].rate_bps, candidates[i].path.clone())
         });
+        // Phase one from the best start runs beside the certificate, and stops once the
+        // certificate proves that no path meets r_min (its result is then not used).
+        let halt = CancelToken::new();
+        let phase_one = self.opts.starts == Starts::Multi && !path.is_empty();
+        let (cert, one) = rayon::join(
+            || {
+                let cert = super::rate_certificate(problem, promise);
+                if cert.proves_below(r_min) {
+                    halt.cancel();
+                }
+                cert
+            },
+            || phase_one.then(|| self.phase_one(&path, &halt)),
+        );
+        result.graph_ms += cert.ms;
+        result.rate_bound_bps = Some(cert.bound_bps);
+        let gbps = |x: f64| x / 1e9;
         let best_name = best.map_or("none", |i| candidates[i].initial.name());
         if cert.proves_below(r_min) {
             result.status = PlanStatus::Infeasible;
@@ -138,7 +152,7 @@ impl Planner<'_> {
                 gbps(cert.bound_bps),
                 gbps(rate)
             ) + coarse_note;
-        } else if self.opts.starts == Starts::Paper || path.is_empty() {
+        } else if !phase_one {
             result.status = PlanStatus::NoFeasibleStart;
             result.message = format!(
                 "no feasible start: no initial path meets r_min = {:.3} Gbit/s by the {} \
@@ -155,7 +169,7 @@ impl Planner<'_> {
                 }
             ) + coarse_note;
         } else {
-            let one = self.phase_one(&path);
+            let one = one.expect("phase one ran beside the certificate");
             result.sco_ms += one.ms;
             let what =
                 format!(

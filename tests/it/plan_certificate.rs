@@ -181,3 +181,63 @@ fn phase_one_stops_when_its_pace_cannot_reach_r_min() {
     );
     assert!(one.accepted >= 1, "{why}");
 }
+
+/// Phase one solves the step a rejection leads to beside the current one when a core is idle
+/// (`Planner::phase_one`): the same phase one, bit for bit, as one thread that never does.
+/// The calibrated world at 2.5 Gbit/s with the chance constraint rejects most of its steps
+/// (9 of 11 there), so the solves made ahead are used; the paper world at 1.65 Gbit/s accepts
+/// its one step, so the solve made ahead is dropped. Each is run in a pool of one thread and in one of two, and the plan's own phase
+/// one (run beside the certificate) ends on the same path.
+#[test]
+fn phase_one_is_the_same_with_its_solves_made_ahead() {
+    let cases = [
+        ("worlds/paper-calibrated.toml", 2.5, Some(0.969)),
+        ("worlds/paper.toml", 1.65, None),
+    ];
+    for (file, r_min, confidence) in cases {
+        let w = world(file, 64, r_min);
+        let problem = Problem::from_world(&w);
+        let promise = Promise::los_aware_for(&problem);
+        let opts = PlanOptions {
+            chance_confidence: confidence
+                .map(|c| irsbot::internals::stats::Confidence::new(c).unwrap()),
+            ..PlanOptions::default()
+        };
+        let p = plan(&problem, promise, &opts);
+        let mr = p.mr_path.clone().expect("MR");
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool")
+                .install(|| phase_one(&problem, &promise, &opts, &mr))
+        };
+        let (one, two) = (run(1), run(2));
+        let bits = |o: &irsbot::internals::plan::phase_one::PhaseOne| {
+            let xy: Vec<(u64, u64)> = o
+                .path
+                .iter()
+                .map(|q| (q.x.to_bits(), q.y.to_bits()))
+                .collect();
+            (
+                xy,
+                o.score_bps.to_bits(),
+                o.solves,
+                o.accepted,
+                o.meets,
+                o.stalled.clone(),
+            )
+        };
+        assert_eq!(bits(&one), bits(&two), "{file} at {r_min} Gbit/s");
+        if confidence.is_some() {
+            assert!(one.solves >= one.accepted + 2, "{file}: {one:?}");
+        }
+        // The plan's phase one started from MR too: the same solves and accepted steps.
+        let said = format!("({} P4 solve(s), {} accepted)", one.solves, one.accepted);
+        assert!(
+            p.message.contains(&said),
+            "{file}: {said} not in {}",
+            p.message
+        );
+    }
+}
