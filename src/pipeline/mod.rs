@@ -213,8 +213,9 @@ impl PlanStage {
         };
         let qos_plan = plan_with_qos(&problem, promise, opts, qos);
         let plan_ms = ms(t);
-        let mean_rate_bps =
-            mean_rate_like_promise_bps(&problem.env, &promise, &qos_plan.plan.waypoints);
+        let mean_rate_bps = qos_plan.mean_rate_like_promise_bps.unwrap_or_else(|| {
+            mean_rate_like_promise_bps(&problem.env, &promise, &qos_plan.plan.waypoints)
+        });
         PlanStage {
             qos_plan,
             options: opts.clone(),

@@ -77,6 +77,8 @@ pub(super) fn plan_chance_constrained(
         || {
             if has_path {
                 draws.get_or_init(draw);
+                // The pool of the plan's mean-rate figure, drawn while the raise runs.
+                super::estimate::default_pool(problem.env.m, problem.env.n);
             }
             draws.into_inner()
         },
@@ -120,6 +122,7 @@ pub(super) fn plan_chance_constrained(
         margin_bps: 0.0,
         target_bps: problem.mission.rate_min_bps,
         mean_rate_bps: mean,
+        mean_rate_like_promise_bps: Some(mean),
         success_estimate: v.map(|v| v.success),
         verification: v,
         plans_computed: 1 + rounds,

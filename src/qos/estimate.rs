@@ -85,7 +85,7 @@ pub(super) fn mean_rate_integral_with_pool(
 /// once a process for each (M, N) and kept (the last [`DEFAULT_POOLS_KEPT`]), since every plan
 /// reports its mean rate on it and 4 096 draws take milliseconds: the same draws as
 /// `fading_pool` gives.
-fn default_pool(m: usize, n: usize) -> std::sync::Arc<Vec<FadingStats>> {
+pub(super) fn default_pool(m: usize, n: usize) -> std::sync::Arc<Vec<FadingStats>> {
     type Kept = Vec<((usize, usize), std::sync::Arc<Vec<FadingStats>>)>;
     static POOLS: std::sync::Mutex<Kept> = std::sync::Mutex::new(Vec::new());
     crate::radio::kept(&POOLS, (m, n), DEFAULT_POOLS_KEPT, || {

@@ -319,6 +319,7 @@ impl<'a> MarginSearch<'a> {
             margin_bps: a.delta,
             target_bps: self.problem.mission.rate_min_bps + a.delta,
             mean_rate_bps: a.mean_rate_bps,
+            mean_rate_like_promise_bps: None,
             success_estimate: a.success_estimate,
             verification: None,
             plans_computed: self.computed,

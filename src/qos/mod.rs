@@ -145,6 +145,11 @@ pub struct QosPlan {
     pub target_bps: f64,
     /// (1/K)·Σ E[B·log2(1 + SNR*)] at the final waypoints (bit/s).
     pub mean_rate_bps: f64,
+    /// [`mean_rate_like_promise_bps`](estimate::mean_rate_like_promise_bps) of the final
+    /// waypoints, where the QoS computed it (the chance-constrained plan reports it as its mean
+    /// rate): the caller's figure, not computed twice.
+    #[serde(skip)]
+    pub mean_rate_like_promise_bps: Option<f64>,
     /// Estimated fraction of episodes meeting r_min (Monte Carlo, when computed).
     pub success_estimate: Option<f64>,
     /// The verification of a `--qos-confidence` plan on fading draws independent of the

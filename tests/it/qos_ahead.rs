@@ -312,3 +312,39 @@ fn spare_work_changes_no_plan_and_is_handed_the_plans_path() {
         }
     }
 }
+
+/// The plan stage's mean-rate figure is the chance-constrained plan's own (computed once, in
+/// `plan_chance_constrained`), the same bits as computing it anew at the final waypoints; and
+/// under the paper's margin search, where the QoS reports another figure, it is computed.
+#[test]
+fn the_stage_mean_rate_is_the_figure_of_its_final_waypoints() {
+    use irsbot::internals::qos::mean_rate_like_promise_bps;
+    use irsbot::pipeline::{PlanStage, RadioStage};
+    let w = World::from_file(Path::new("worlds/paper.toml")).expect("paper world");
+    let chance = QosOptions {
+        confidence: Some(Confidence::new(0.95).unwrap()),
+        ..QosOptions::default()
+    };
+    for (opts, qos) in [
+        (PlanOptions::default(), chance),
+        (PlanOptions::paper(), QosOptions::default()),
+    ] {
+        let radio = RadioStage::build_for(&w, opts.rate_model, false);
+        let stage = PlanStage::build(&w, &radio, &opts, &qos);
+        let wps = &stage.qos_plan.plan.waypoints;
+        assert!(!wps.is_empty(), "{}", stage.qos_plan.plan.message);
+        let anew = mean_rate_like_promise_bps(&stage.problem.env, &stage.promise, wps);
+        assert_eq!(
+            stage.mean_rate_bps.to_bits(),
+            anew.to_bits(),
+            "{:?}",
+            opts.rate_model
+        );
+        assert_eq!(
+            stage.qos_plan.mean_rate_like_promise_bps.is_some(),
+            qos.confidence.is_some(),
+            "{:?}",
+            opts.rate_model
+        );
+    }
+}
