@@ -114,8 +114,6 @@ impl Planner<'_> {
             out.ms = ms(t);
             return out;
         }
-        // The problem at each solve's target, for the check of its solution.
-        let mut sub = self.problem.clone();
         let mut step = r_min - out.score_bps;
         // The score after each solve, the start's first (the stall stop's pace).
         let mut scores = vec![out.score_bps];
@@ -142,29 +140,22 @@ impl Planner<'_> {
                 score_bps: Some(out.score_bps),
             });
             let target = (out.score_bps + step).min(r_min * (1.0 + 1e-5));
-            let sol = match ahead.take() {
-                Some((t, sol)) if t == target => sol,
+            let (sol, score) = match ahead.take() {
+                Some((t, sol)) if t == target => {
+                    let score = self.improved(&sol, target, out.score_bps);
+                    (sol, score)
+                }
                 _ => {
                     // After a rejection the loop goes on with step/2 (if it goes on at all).
                     let next = (step / 2.0 >= 1e-6 * r_min && out.solves + 1 < PHASE_ONE_SOLVES)
                         .then(|| (out.score_bps + step / 2.0).min(r_min * (1.0 + 1e-5)));
-                    let (sol, spec) = self.solve_beside(&out.path, known.as_ref(), target, next);
+                    let (sol, score, spec) =
+                        self.solve_beside(&out.path, known.as_ref(), target, next, out.score_bps);
                     ahead = next.zip(spec);
-                    sol
+                    (sol, score)
                 }
             };
             out.solves += 1;
-            let solved = matches!(
-                sol.status,
-                SolverStatus::Solved | SolverStatus::AlmostSolved
-            ) && !sol.waypoints.is_empty();
-            sub.mission.rate_min_bps = target;
-            let score = (solved
-                && violations(&sub, self.promise, &sol.waypoints, self.opts.obstacles)
-                    .iter()
-                    .all(|v| v.starts_with("promised average rate")))
-            .then(|| self.rate_of(&sol.waypoints))
-            .filter(|&r| r > out.score_bps);
             if let Some(score) = score {
                 let gain = score - out.score_bps;
                 out.score_bps += gain;
@@ -188,37 +179,67 @@ impl Planner<'_> {
         out
     }
 
-    /// Phase one's P4 step from `path` to `target`, and beside it (on a core that is idle,
-    /// else not at all) the step to `next`.
+    /// The score of phase one's solution `sol` for `target`, when it raises the score above
+    /// `score_bps`: solved, meeting P3 at `target` but the promised rate, and scoring higher.
+    fn improved(&self, sol: &P4Solution, target: f64, score_bps: f64) -> Option<f64> {
+        let solved = matches!(
+            sol.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) && !sol.waypoints.is_empty();
+        let sub = self.problem.with_rate_min_bps(target);
+        (solved
+            && violations(&sub, self.promise, &sol.waypoints, self.opts.obstacles)
+                .iter()
+                .all(|v| v.starts_with("promised average rate")))
+        .then(|| self.rate_of(&sol.waypoints))
+        .filter(|&r| r > score_bps)
+    }
+
+    /// Phase one's P4 step from `path` to `target` with its new score ([`Planner::improved`]
+    /// over `score_bps`), and beside it, on a core that is idle (else not at all), the step
+    /// to `next`: the one a rejection leads to. An accepted first step stops the other
+    /// (clarabel's termination callback), whose result is then dropped: it is not needed.
     fn solve_beside(
         &self,
         path: &[Vec2],
         known: Option<&ChanceAt>,
         target: f64,
         next: Option<f64>,
-    ) -> (P4Solution, Option<P4Solution>) {
+        score_bps: f64,
+    ) -> (P4Solution, Option<f64>, Option<P4Solution>) {
         let first_done = AtomicBool::new(false);
-        let (sol, spec) = rayon::join(
+        let abandon = CancelToken::new();
+        let ((sol, score), spec) = rayon::join(
             || {
-                let sol = self.phase_one_step(path, known, target);
+                let sol = self.phase_one_step(path, known, target, None);
                 first_done.store(true, Ordering::SeqCst);
-                sol
+                let score = self.improved(&sol, target, score_bps);
+                if score.is_some() {
+                    abandon.cancel();
+                }
+                (sol, score)
             },
             || {
                 next.filter(|_| !first_done.load(Ordering::SeqCst))
-                    .map(|t| self.phase_one_step(path, known, t))
+                    .map(|t| self.phase_one_step(path, known, t, Some(&abandon)))
             },
         );
-        (sol, spec)
+        let spec = spec.filter(|_| !abandon.is_cancelled());
+        (sol, score, spec)
     }
 
     /// One P4 step of phase one from `path`, with r_min replaced by `target` (`known`: the
-    /// chance constraint evaluated at `path`, [`sco::chance_at`]).
-    fn phase_one_step(&self, path: &[Vec2], known: Option<&ChanceAt>, target: f64) -> P4Solution {
-        let mut sub = self.problem.clone();
-        sub.mission.rate_min_bps = target;
-        sco::solve_p4_step(
-            &sub,
+    /// chance constraint evaluated at `path`, [`sco::chance_at`]), stopped early once `stop` is
+    /// raised.
+    fn phase_one_step(
+        &self,
+        path: &[Vec2],
+        known: Option<&ChanceAt>,
+        target: f64,
+        stop: Option<&CancelToken>,
+    ) -> P4Solution {
+        sco::solve_p4_step_until(
+            &self.problem.with_rate_min_bps(target),
             self.promise,
             path,
             &sco::Step {
@@ -233,6 +254,7 @@ impl Planner<'_> {
                 known,
                 distances: self.opts.p4_distances,
             },
+            stop,
         )
     }
 }

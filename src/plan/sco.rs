@@ -8,8 +8,8 @@ use super::Problem;
 use crate::geometry::Vec2;
 
 pub use super::p4::{
-    obstacle_half_plane, solve_p4, solve_p4_step, P4Solution, Step, SHADOW_MARGIN_CONE,
-    SHADOW_MARGIN_M,
+    obstacle_half_plane, solve_p4, solve_p4_step, solve_p4_step_until, P4Solution, Step,
+    SHADOW_MARGIN_CONE, SHADOW_MARGIN_M,
 };
 
 /// Distances (d_i, d_a) of a robot antenna at `q` to the IRS and the AP (3D, m).

@@ -37,6 +37,7 @@ use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverSt
 
 use super::chance::{Chance, ChanceAt};
 use super::{ObstacleMode, P4Distances, Problem, Promise};
+use crate::cancel::CancelToken;
 use crate::geometry::Vec2;
 
 mod chance;
@@ -114,6 +115,18 @@ pub fn solve_p4_step(
     prev: &[Vec2],
     step: &Step,
 ) -> P4Solution {
+    solve_p4_step_until(problem, promise, prev, step, None)
+}
+
+/// [`solve_p4_step`], ending (status `CallbackTerminated`, no retry) at clarabel's first
+/// iteration after `stop` is raised: for a solve made ahead that turned out not to be needed.
+pub fn solve_p4_step_until(
+    problem: &Problem,
+    promise: &Promise,
+    prev: &[Vec2],
+    step: &Step,
+    stop: Option<&CancelToken>,
+) -> P4Solution {
     let Step {
         mode,
         trust_m,
@@ -158,7 +171,7 @@ pub fn solve_p4_step(
         max_iter,
         refine: !promise.is_los_aware(),
     };
-    solve(prev, &cols, objective, rows, settings, t0)
+    solve(prev, &cols, objective, rows, settings, stop, t0)
 }
 
 /// clarabel's settings beyond its defaults.
@@ -185,6 +198,7 @@ fn solve(
     objective: objective::Objective,
     rows: Rows,
     settings: Settings,
+    stop: Option<&CancelToken>,
     t0: std::time::Instant,
 ) -> P4Solution {
     let (ncols, nrows) = (cols.n, rows.b.len());
@@ -206,6 +220,10 @@ fn solve(
             builder.build().ok()?,
         )
         .ok()?;
+        if let Some(stop) = stop {
+            let stop = stop.clone();
+            solver.set_termination_callback(move |_| stop.is_cancelled());
+        }
         solver.solve();
         Some((
             solver.solution.status,
