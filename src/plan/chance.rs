@@ -384,15 +384,33 @@ impl Chance {
         chunks
             .par_iter()
             .map(|&(e0, e1)| {
-                use rand::{RngExt, SeedableRng};
+                use rand::{Rng, SeedableRng};
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
                 rng.set_word_pos(e0 as u128 * words_per_episode);
-                (e0..e1)
-                    .filter(|_| {
-                        let a: f64 = sums.iter().map(|sb| sb[rng.random_range(0..nd)]).sum();
-                        a >= threshold
-                    })
-                    .count()
+                // `random_range(0..nd)` of a word w, nd a power of two: the high word of
+                // w·nd (Canon's method; the low word never exceeds −nd, so it draws no other
+                // word). Episodes EPISODE_GROUP at a time: their words drawn in order, then
+                // their sums taken side by side, each over the blocks in order from −0.0 as
+                // `Iterator::sum` takes it, so each sum is the serial loop's bit for bit.
+                let pick = |w: u32| ((u64::from(w) * nd as u64) >> 32) as usize;
+                let n_b = sums.len();
+                let mut words = vec![0u32; EPISODE_GROUP * n_b];
+                let (mut met, mut e) = (0, e0);
+                while e < e1 {
+                    let g = (e1 - e).min(EPISODE_GROUP);
+                    for w in &mut words[..g * n_b] {
+                        *w = rng.next_u32();
+                    }
+                    let mut acc = [-0.0f64; EPISODE_GROUP];
+                    for (b, sb) in sums.iter().enumerate() {
+                        for (q, a) in acc[..g].iter_mut().enumerate() {
+                            *a += sb[pick(words[q * n_b + b])];
+                        }
+                    }
+                    met += acc[..g].iter().filter(|&&a| a >= threshold).count();
+                    e += g;
+                }
+                met
             })
             .sum()
     }
@@ -400,6 +418,10 @@ impl Chance {
 
 /// Episodes of one parallel chunk of [`Chance::empirical_successes`].
 const EMPIRICAL_CHUNK: usize = 2_000;
+
+/// Episodes of [`Chance::empirical_successes`] summed side by side (independent chains of
+/// additions, which the CPU overlaps).
+const EPISODE_GROUP: usize = 4;
 
 /// [`Chance::empirical_successes`] on the block sums `sums`, one episode after the other from
 /// one generator: the definition, for any pool size.
