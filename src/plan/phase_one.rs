@@ -149,8 +149,13 @@ impl Planner<'_> {
                     // After a rejection the loop goes on with step/2 (if it goes on at all).
                     let next = (step / 2.0 >= 1e-6 * r_min && out.solves + 1 < PHASE_ONE_SOLVES)
                         .then(|| (out.score_bps + step / 2.0).min(r_min * (1.0 + 1e-5)));
-                    let (sol, score, spec) =
-                        self.solve_beside(&out.path, known.as_ref(), target, next, out.score_bps);
+                    let (sol, score, spec) = self.solve_beside(
+                        &out.path,
+                        known.as_ref(),
+                        (target, next),
+                        out.score_bps,
+                        halt,
+                    );
                     ahead = next.zip(spec);
                     (sol, score)
                 }
@@ -199,19 +204,21 @@ impl Planner<'_> {
     /// over `score_bps`), and beside it, on a core that is idle (else not at all), the step
     /// to `next`: the one a rejection leads to. An accepted first step stops the other
     /// (clarabel's termination callback), whose result is then dropped: it is not needed.
+    /// Both stop once `halt` is raised (phase one's result is then not used).
     fn solve_beside(
         &self,
         path: &[Vec2],
         known: Option<&ChanceAt>,
-        target: f64,
-        next: Option<f64>,
+        (target, next): (f64, Option<f64>),
         score_bps: f64,
+        halt: &CancelToken,
     ) -> (P4Solution, Option<f64>, Option<P4Solution>) {
         let first_done = AtomicBool::new(false);
         let abandon = CancelToken::new();
+        let stop_next = abandon.also_on(halt);
         let ((sol, score), spec) = rayon::join(
             || {
-                let sol = self.phase_one_step(path, known, target, None);
+                let sol = self.phase_one_step(path, known, target, Some(halt));
                 first_done.store(true, Ordering::SeqCst);
                 let score = self.improved(&sol, target, score_bps);
                 if score.is_some() {
@@ -221,10 +228,10 @@ impl Planner<'_> {
             },
             || {
                 next.filter(|_| !first_done.load(Ordering::SeqCst))
-                    .map(|t| self.phase_one_step(path, known, t, Some(&abandon)))
+                    .map(|t| self.phase_one_step(path, known, t, Some(&stop_next)))
             },
         );
-        let spec = spec.filter(|_| !abandon.is_cancelled());
+        let spec = spec.filter(|_| !stop_next.is_cancelled());
         (sol, score, spec)
     }
 
