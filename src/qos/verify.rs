@@ -266,21 +266,15 @@ pub fn verify_chance_ahead(
         n_blocks: blocks.iter().max().map_or(0, |b| b + 1),
     };
     let r_min = problem.mission.rate_min_bps;
-    // Each trial's SNRs at every node, their logs taken at once (`ln_1p_into`: the same bits
-    // on every x86-64 machine), then B·ln(1 + SNR)/ln 2 weighted and summed in node order.
     let met = |draws: &[Vec<FadingStats>]| -> usize {
-        let buffers = || (vec![0.0; terms.len()], vec![0.0; terms.len()]);
         draws
             .par_iter()
-            .map_init(buffers, |(snr, ln), d| {
-                for ((s, &t), &b) in snr.iter_mut().zip(&terms).zip(&blocks) {
-                    *s = env.snr_of_terms(t, &d[b]);
-                }
-                crate::ln1p::ln_1p_into(snr, ln);
-                let sum: f64 = ln
+            .map(|d| {
+                let sum: f64 = terms
                     .iter()
+                    .zip(&blocks)
                     .zip(&weights)
-                    .map(|(&l, &w)| w * (env.bandwidth_hz * l / std::f64::consts::LN_2))
+                    .map(|((&t, &b), &w)| w * env.rate_bps(env.snr_of_terms(t, &d[b])))
                     .sum();
                 usize::from(sum / total >= r_min)
             })
