@@ -89,15 +89,17 @@ pub fn phase_one(
 }
 
 impl Planner<'_> {
-    /// Phase one from `start` (module docs), stopping before its next solve once `halt` is
-    /// raised (the certificate computed beside it proved the plan infeasible).
+    /// Phase one from `start` (module docs), stopping once `halt` is raised (the certificate
+    /// computed beside it proved the plan infeasible): a solve in progress ends at clarabel's
+    /// next iteration, and the result is not to be used then.
     ///
     /// A rejected step leaves the path as it was and halves the step, so the solve after a
     /// rejection is known before the verdict: while one solve runs, the next one for the
     /// halved step is solved beside it on an idle core and used when the step is rejected.
     /// The same solves on the same inputs in the same order of use: the same phase one, bit
     /// for bit. The speculative solve is not begun once the first has ended (no core was
-    /// idle), so it never delays phase one.
+    /// idle), and an accepted first step stops it at its next iteration, so it delays phase one
+    /// by that wait at most (0.3 ms at K = 30, BENCHMARKS.md session 11).
     pub(super) fn phase_one(&self, start: &[Vec2], halt: &CancelToken) -> PhaseOne {
         let t = std::time::Instant::now();
         let r_min = self.problem.mission.rate_min_bps;
