@@ -107,7 +107,9 @@ impl Planner<'_> {
     /// below r_min the plan is [`PlanStatus::Infeasible`] with the best start; otherwise
     /// multi-start runs phase one from the best start ([`super::phase_one`]) and, when it
     /// reaches r_min, the energy SCO from there; else [`PlanStatus::NoFeasibleStart`] with the
-    /// best path found. The paper's rule runs no phase one.
+    /// best path found. The paper's rule runs no phase one. Multi-start's phase one runs
+    /// beside the certificate, and is stopped (its result dropped) once the certificate proves
+    /// infeasibility.
     fn no_feasible_start(&self, mut result: Plan, paths: &InitialPaths, coarse_note: &str) -> Plan {
         let (problem, promise) = (self.problem, self.promise);
         let r_min = problem.mission.rate_min_bps;
@@ -125,7 +127,7 @@ impl Planner<'_> {
         // Phase one from the best start runs beside the certificate, and stops once the
         // certificate proves that no path meets r_min (its result is then not used).
         let halt = CancelToken::new();
-        let phase_one = self.opts.starts == Starts::Multi && !path.is_empty();
+        let run_phase_one = self.opts.starts == Starts::Multi && !path.is_empty();
         let (cert, one) = rayon::join(
             || {
                 let cert = super::rate_certificate(problem, promise);
@@ -134,7 +136,7 @@ impl Planner<'_> {
                 }
                 cert
             },
-            || phase_one.then(|| self.phase_one(&path, &halt)),
+            || run_phase_one.then(|| self.phase_one(&path, &halt)),
         );
         result.graph_ms += cert.ms;
         result.rate_bound_bps = Some(cert.bound_bps);
@@ -152,7 +154,7 @@ impl Planner<'_> {
                 gbps(cert.bound_bps),
                 gbps(rate)
             ) + coarse_note;
-        } else if !phase_one {
+        } else if !run_phase_one {
             result.status = PlanStatus::NoFeasibleStart;
             result.message = format!(
                 "no feasible start: no initial path meets r_min = {:.3} Gbit/s by the {} \
