@@ -377,7 +377,18 @@ fn plan_sparing(
     let problem = &*problem.with_energy_model(opts.energy_model);
     let t_graph = std::time::Instant::now();
     let mut result = Plan::without_path(&promise);
-    let mut start = match graph_start(problem, &opts.watch) {
+    let chance = opts
+        .chance_confidence
+        .map(|pc| Chance::for_problem(problem, pc.get()));
+    let planner = Planner {
+        problem,
+        promise: &promise,
+        opts,
+        chance: chance.as_ref(),
+        spare,
+    };
+    let multi = (opts.starts == Starts::Multi).then_some(&planner);
+    let mut start = match graph_start(problem, &opts.watch, multi) {
         Ok(start) => start,
         Err(message) if opts.watch.cancelled() => {
             result.status = PlanStatus::Cancelled;
@@ -407,18 +418,9 @@ fn plan_sparing(
             return result;
         }
     };
-    let chance = opts
-        .chance_confidence
-        .map(|pc| Chance::for_problem(problem, pc.get()));
-    let planner = Planner {
-        problem,
-        promise: &promise,
-        opts,
-        chance: chance.as_ref(),
-        spare,
-    };
     let me = std::mem::take(&mut start.me);
-    let mut paths = planner.initial_paths(&mut start.graph, me);
+    let node_rate = start.node_rate.take();
+    let mut paths = planner.initial_paths(&mut start.graph, me, start.me_rate_bps, node_rate);
     result.me_path = paths.path_of(super::Initial::Me).cloned();
     result.mr_path = paths.path_of(super::Initial::Mr).cloned();
     // With the overlapped stages, the graph's share is up to the Lagrangian search's end.

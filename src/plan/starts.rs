@@ -59,13 +59,20 @@ pub(super) struct GraphStart {
     pub coarse_note: String,
     /// The ME path.
     pub me: Vec<Vec2>,
+    /// ME's score, when judged beside MR's DP ([`graph_start`]).
+    pub me_rate_bps: Option<f64>,
+    /// The promise's node rates MR was found for beside ME, when ME missed r_min.
+    pub node_rate: Option<Vec<f64>>,
 }
 
 /// Builds the time-expanded graph of `problem` and finds ME on it; `Err` says, for the plan's
-/// message, why there is no initial path.
+/// message, why there is no initial path. With `multi` (the multi-start planner), MR on the
+/// promise's node rates is found beside ME on the other core and given up once ME meets
+/// r_min ([`TimeGraph::min_energy_beside_max_rate`]): the same walks as one after the other.
 pub(super) fn graph_start(
     problem: &Problem,
     watch: &crate::cancel::Watch,
+    multi: Option<&Planner<'_>>,
 ) -> Result<GraphStart, String> {
     watch.report(crate::cancel::Progress::stage("graph"));
     let mut g = TimeGraph::build(problem).map_err(|e| format!("no initial path: {e}"))?;
@@ -80,7 +87,21 @@ pub(super) fn graph_start(
     } else {
         String::new()
     };
-    let me = g.min_energy(problem);
+    let r_min = problem.mission.rate_min_bps;
+    let (me, me_rate_bps, node_rate) = match multi {
+        Some(pl) => match g.min_energy_beside_max_rate(
+            problem,
+            |me| {
+                let r = pl.rate_of(me);
+                (r, r < r_min)
+            },
+            |nodes| pl.promise.node_rates(problem, nodes),
+        ) {
+            Some((me, r, rates)) => (Some(me), Some(r), rates),
+            None => (None, None, None),
+        },
+        None => (g.min_energy(problem), None, None),
+    };
     if watch.cancelled() {
         return Err(CANCELLED.into());
     }
@@ -95,6 +116,8 @@ pub(super) fn graph_start(
         graph: g,
         coarse_note,
         me,
+        me_rate_bps,
+        node_rate,
     })
 }
 
@@ -125,12 +148,20 @@ impl InitialPaths {
 
 impl Planner<'_> {
     /// The initial paths from ME on `g` by the rule of `opts.starts`.
-    pub(super) fn initial_paths(&self, g: &mut TimeGraph, me: Vec<Vec2>) -> InitialPaths {
+    /// The initial paths from ME on `g` by the rule of `opts.starts`, with ME's score and the
+    /// node rates MR was found for when [`graph_start`] made them.
+    pub(super) fn initial_paths(
+        &self,
+        g: &mut TimeGraph,
+        me: Vec<Vec2>,
+        me_rate_bps: Option<f64>,
+        node_rate: Option<Vec<f64>>,
+    ) -> InitialPaths {
         self.opts
             .watch
             .report(crate::cancel::Progress::stage("initial paths"));
         let r_min = self.problem.mission.rate_min_bps;
-        let me_rate = self.rate_of(&me);
+        let me_rate = me_rate_bps.unwrap_or_else(|| self.rate_of(&me));
         let mut paths = InitialPaths {
             candidates: vec![Candidate {
                 initial: Initial::Me,
@@ -145,7 +176,7 @@ impl Planner<'_> {
         if me_rate < r_min {
             match self.opts.starts {
                 Starts::Paper => self.paper_mr(g, &mut paths),
-                Starts::Multi => self.lagrangian_and_mr(g, &mut paths),
+                Starts::Multi => self.lagrangian_and_mr(g, &mut paths, node_rate),
             }
         }
         paths
@@ -228,9 +259,15 @@ impl Planner<'_> {
     /// on two threads: the search's DPs are the planner's longest serial stage. The same
     /// runs as one after the other. The thread whose work ends first runs the caller's spare
     /// work on its final path while the other's still runs ([`super::spare`]).
-    fn lagrangian_and_mr(&self, g: &mut TimeGraph, paths: &mut InitialPaths) {
+    fn lagrangian_and_mr(
+        &self,
+        g: &mut TimeGraph,
+        paths: &mut InitialPaths,
+        node_rate: Option<Vec<f64>>,
+    ) {
         let r_min = self.problem.mission.rate_min_bps;
-        let node_rate = self.promise.node_rates(self.problem, &g.nodes);
+        let node_rate =
+            node_rate.unwrap_or_else(|| self.promise.node_rates(self.problem, &g.nodes));
         let mr = g.max_rate(&node_rate);
         let mr_rate = mr.as_ref().map(|p| self.rate_of(p));
         let t_sco = std::time::Instant::now();

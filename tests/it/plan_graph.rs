@@ -50,6 +50,51 @@ fn pruned_me_equals_the_exhaustive_dp() {
     }
 }
 
+/// ME with MR beside it (`min_energy_beside_max_rate`, what the multi-start planner runs)
+/// finds the walks `min_energy` and `max_rate` find one after the other, bit for bit; MR is
+/// then cached for its node rates; and when the judge of ME says MR is not needed, it is given
+/// up (no node rates), ME unchanged.
+#[test]
+fn me_beside_mr_finds_the_walks_found_one_after_the_other() {
+    let bits = |p: &[irsbot::internals::geometry::Vec2]| -> Vec<(u64, u64)> {
+        p.iter().map(|q| (q.x.to_bits(), q.y.to_bits())).collect()
+    };
+    let scaled = edited(&paper(), |f| {
+        f.mission.timeslots = 100;
+        f.mission.slot_s = 0.3;
+    });
+    for w in [paper(), world("worlds/regression/corner_cut.toml"), scaled] {
+        let problem = Problem::from_world(&w);
+        let rates = |nodes: &[irsbot::internals::geometry::Vec2]| node_map_rates(&problem, nodes);
+        let mut one_by_one = TimeGraph::build(&problem).expect("graph");
+        let me = one_by_one.min_energy(&problem).expect("ME");
+        let node_rate = rates(&one_by_one.nodes);
+        let mr = one_by_one.max_rate(&node_rate).expect("MR");
+
+        let mut beside = TimeGraph::build(&problem).expect("graph");
+        let (me_beside, judged, found) = beside
+            .min_energy_beside_max_rate(&problem, |p| (p.to_vec(), true), rates)
+            .expect("ME");
+        assert_eq!(bits(&me_beside), bits(&me), "{}: ME", w.name);
+        assert_eq!(bits(&judged), bits(&me), "{}: the judge saw ME", w.name);
+        let found = found.expect("MR was needed, and found");
+        assert_eq!(found, node_rate, "{}: the node rates", w.name);
+        assert_eq!(
+            bits(&beside.max_rate(&found).expect("MR")),
+            bits(&mr),
+            "{}: MR",
+            w.name
+        );
+
+        let mut given_up = TimeGraph::build(&problem).expect("graph");
+        let (me_alone, (), none) = given_up
+            .min_energy_beside_max_rate(&problem, |_| ((), false), rates)
+            .expect("ME");
+        assert_eq!(bits(&me_alone), bits(&me), "{}: ME without MR", w.name);
+        assert!(none.is_none(), "{}: MR not needed, so not kept", w.name);
+    }
+}
+
 #[test]
 fn long_horizons_are_coarsened_and_still_valid() {
     // K = 300 at the paper's deadline: D_max = 0.3 m on a 0.3 m grid; graph steps span

@@ -34,6 +34,7 @@
 use super::Problem;
 use crate::geometry::Vec2;
 
+mod extremes;
 mod list_max;
 mod stencil;
 mod walks;

@@ -1,8 +1,9 @@
-//! The exact layered DPs over the time-expanded graph: ME, MR and the Lagrangian walks
-//! between them, each a best walk of [`TimeGraph`] for its own edge and node weights.
+//! The exact layered DPs over the time-expanded graph (the best walk for given edge and node
+//! weights) and the Lagrangian walks between ME and MR ([`super::extremes`]).
 
 use super::list_max::{candidate, max_candidate};
-use super::{fingerprint, TimeGraph, NONE};
+use super::{TimeGraph, NONE};
+use crate::cancel::CancelToken;
 use crate::geometry::Vec2;
 use crate::plan::Problem;
 
@@ -38,12 +39,25 @@ impl TimeGraph {
     /// backwards, taking at each node the first neighbour in list order whose candidate equals
     /// the node's best. Max is exact in floating point, so this is the walk a
     /// first-strict-maximum argmax in the forward pass would keep, bit for bit.
-    fn best_walk(
+    pub(super) fn best_walk(
         &self,
         keep: impl Fn(usize, usize) -> bool + Sync,
         reward: Option<&[f64]>,
         a: f64,
         b: f64,
+    ) -> Option<(Vec<usize>, f64)> {
+        self.best_walk_until(keep, reward, a, b, &CancelToken::never())
+    }
+
+    /// [`TimeGraph::best_walk`], finding no walk once `stop` (or the graph's own token) is
+    /// raised: it is read before each layer.
+    pub(super) fn best_walk_until(
+        &self,
+        keep: impl Fn(usize, usize) -> bool + Sync,
+        reward: Option<&[f64]>,
+        a: f64,
+        b: f64,
+        stop: &CancelToken,
     ) -> Option<(Vec<usize>, f64)> {
         use rayon::prelude::*;
         let n = self.nodes.len();
@@ -62,7 +76,7 @@ impl TimeGraph {
         let st = &self.stencil_grid;
         let mut grid = st.empty_values();
         for j in 1..=kg {
-            if self.cancelled() {
+            if self.cancelled() || stop.is_cancelled() {
                 return None;
             }
             let (jf, rest) = (j as f64, (kg - j) as f64);
@@ -181,88 +195,6 @@ impl TimeGraph {
         super::refine(&points, &self.step_slots)
     }
 
-    /// ME: the walk of least motion energy, eq. en_mot (each graph edge charged the energy of
-    /// its n sub-slots, n·e(L/n)). Returns q_0..q_K.
-    ///
-    /// Exact, with pruning: a walk at node v after k of the K slots has motion energy at
-    /// least LB_k(v) = c1/Δt·(‖v − q_s‖²/k + ‖q_d − v‖²/(K − k)) + c2·(‖v − q_s‖ + ‖q_d − v‖)
-    /// (Jensen on each side of v). With U = φ(α‖q_d − q_s‖), φ(L) = c1L²/(KΔt) + c2L (the
-    /// energy of a straight walk α times longer), the DP is first run on the nodes with
-    /// LB_k(v) ≤ U; a walk it finds with energy ≤ U is optimal on the whole graph (every node of
-    /// a walk cheaper than U passes the test). Otherwise α grows until no node is pruned.
-    pub fn min_energy(&mut self, problem: &Problem) -> Option<Vec<Vec2>> {
-        let e = problem.robot.energy;
-        let dt = problem.mission.slot_s;
-        let k_total: usize = self.step_slots.iter().sum();
-        let phi = |l: f64| e.c1 * l * l / (k_total as f64 * dt) + e.c2 * l;
-        let (qs, qg) = (self.nodes[self.start], self.nodes[self.goal]);
-        let dsg = (qg - qs).norm();
-        let a: Vec<f64> = self.nodes.iter().map(|q| (q - qs).norm()).collect();
-        let b: Vec<f64> = self.nodes.iter().map(|q| (qg - q).norm()).collect();
-        let widest = a.iter().zip(&b).map(|(x, y)| x + y).fold(0.0f64, f64::max);
-        // Lower bound of the motion energy of any walk at v in layer j (Jensen on each side
-        // of v): the table of [`TimeGraph::motion_lower_bounds`].
-        let table = self.motion_lower_bounds(problem);
-        let n_nodes = self.nodes.len();
-        let lb = |j: usize, v: usize| table[j * n_nodes + v];
-        let mut slack = 0.05;
-        loop {
-            let limit = dsg * (1.0 + slack);
-            let all = limit >= widest;
-            let u = phi(limit) * (1.0 + 1e-12) + 1e-9;
-            let found = if all {
-                self.build_all_edges();
-                self.best_walk(|_, _| true, None, e.c1 / dt, e.c2)
-            } else {
-                let steps = self.steps();
-                self.ensure_rows(|v| (1..=steps).any(|j| lb(j, v) <= u));
-                self.best_walk(|j, v| lb(j, v) <= u, None, e.c1 / dt, e.c2)
-            };
-            match found {
-                Some((walk, v)) if all || -v <= u => {
-                    let pts = self.waypoints(&walk);
-                    self.me_walk = Some(walk);
-                    return Some(pts);
-                }
-                _ if all => return None,
-                _ => slack *= 2.0,
-            }
-        }
-    }
-
-    /// ME without the energy-bound pruning: the plain layered DP over every node. The
-    /// reference [`TimeGraph::min_energy`] is tested against (slower; same optimum).
-    pub fn min_energy_exhaustive(&mut self, problem: &Problem) -> Option<Vec<Vec2>> {
-        self.build_all_edges();
-        let e = problem.robot.energy;
-        let dt = problem.mission.slot_s;
-        let (walk, _) = self.best_walk(|_, _| true, None, e.c1 / dt, e.c2)?;
-        Some(self.waypoints(&walk))
-    }
-
-    /// MR: the walk of largest summed rate, `node_rate[v]` per slot spent reaching node v
-    /// (the start's own rate is common to every walk). Returns q_0..q_K.
-    pub fn max_rate(&mut self, node_rate: &[f64]) -> Option<Vec<Vec2>> {
-        let walk = self.max_rate_walk(node_rate)?;
-        Some(self.waypoints(&walk))
-    }
-
-    /// MR's walk of graph nodes.
-    fn max_rate_walk(&mut self, node_rate: &[f64]) -> Option<Vec<usize>> {
-        let key = fingerprint(node_rate);
-        if let Some((k, w)) = &self.mr_cache {
-            if *k == key {
-                return Some(w.clone());
-            }
-        }
-        self.build_all_edges();
-        // Rates are ~1e9 bit/s; a tiny length penalty (far below one bit/s per metre) breaks
-        // ties between equal-rate walks towards the shorter one.
-        let (walk, _) = self.best_walk(|_, _| true, Some(node_rate), 0.0, 1e-3)?;
-        self.mr_cache = Some((key, walk.clone()));
-        Some(walk)
-    }
-
     /// Σ_j n_j·node_rate\[v_j\] of a walk of graph nodes (the start excluded): the quantity MR
     /// maximises.
     fn walk_rate(&self, walk: &[usize], node_rate: &[f64]) -> f64 {
@@ -348,7 +280,7 @@ impl TimeGraph {
     /// Per layer j = 0..K' and node v (index j·n + v), a lower bound of the motion energy
     /// of any walk through v at layer j: c1/Δt·(a²/k + b²/(K−k)) + c2·(a + b) with a, b the
     /// distances to the start and the goal and k the slots elapsed (Jensen on each side).
-    fn motion_lower_bounds(&self, problem: &Problem) -> Vec<f64> {
+    pub(super) fn motion_lower_bounds(&self, problem: &Problem) -> Vec<f64> {
         let e = problem.robot.energy;
         let dt = problem.mission.slot_s;
         let k_total: usize = self.step_slots.iter().sum();
