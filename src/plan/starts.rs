@@ -147,7 +147,6 @@ impl InitialPaths {
 }
 
 impl Planner<'_> {
-    /// The initial paths from ME on `g` by the rule of `opts.starts`.
     /// The initial paths from ME on `g` by the rule of `opts.starts`, with ME's score and the
     /// node rates MR was found for when [`graph_start`] made them.
     pub(super) fn initial_paths(
