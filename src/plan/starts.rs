@@ -40,6 +40,21 @@ fn final_path((run, polished): &(Run, Option<Polished>)) -> &[Vec2] {
         .waypoints
 }
 
+/// Whether ME is likely to miss r_min, so that MR is worth finding beside it
+/// ([`graph_start`]): the promise of the straight walk from the start to the goal in K equal
+/// slots (obstacles ignored) is below r_min. ME follows that line where the obstacles allow,
+/// so its promise is usually close (0.5445 against ME's 0.5514 Gbit/s on the paper world). A
+/// guess that only decides what runs beside ME: a wrong one costs time, never a different
+/// plan.
+fn me_likely_misses(problem: &Problem, promise: &super::Promise) -> bool {
+    let k = problem.mission.timeslots;
+    let (s, g) = (problem.robot.start_m, problem.robot.goal_m);
+    let straight: Vec<Vec2> = (0..=k)
+        .map(|i| s + (g - s) * (i as f64 / k.max(1) as f64))
+        .collect();
+    super::PathAverage::promised(problem, promise).bps(&straight) < problem.mission.rate_min_bps
+}
+
 /// The message of a plan cancelled before it had a path.
 pub(super) const CANCELLED: &str = "cancelled while building the initial paths";
 
@@ -88,6 +103,7 @@ pub(super) fn graph_start(
         String::new()
     };
     let r_min = problem.mission.rate_min_bps;
+    let multi = multi.filter(|pl| me_likely_misses(problem, pl.promise));
     let (me, me_rate_bps, node_rate) = match multi {
         Some(pl) => match g.min_energy_beside_max_rate(
             problem,
