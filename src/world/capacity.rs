@@ -5,7 +5,11 @@
 //! - the positions: one grid cell map (4 bytes a cell) and, per free cell, its position, its
 //!   neighbour-list header and an obstacle mask (40 bytes);
 //! - the neighbour lists: about cells·π(reach/h + 1)² entries of 8 bytes, capped at
-//!   [`MAX_EDGE_ENTRIES`] by coarsening the grid;
+//!   [`MAX_EDGE_ENTRIES`] by coarsening the grid. An upper bound: a list that holds a node's
+//!   whole stencil stores only its tail (the start and the goal), its grid part being implied
+//!   by the stencil (`plan::graph`, since issue 21 session 12; on the shipped worlds most
+//!   lists), so the graph stores fewer. The bound, not what is stored, decides the coarsening,
+//!   which so stays what it was;
 //! - the dynamic programmes' layers: (K' + 1) values per position for the DP and as many for
 //!   its energy lower bounds (8 bytes each), capped at [`MAX_DP_BYTES`] by coarsening in time.
 //!

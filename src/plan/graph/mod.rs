@@ -266,60 +266,106 @@ impl TimeGraph {
         })
     }
 
-    /// Node i's neighbour list (itself included), in a fixed order, appended to `out`: for a
-    /// grid node, the stencil cells that are nodes and are clear, in the stencil's order, then
-    /// the start and the goal when in reach and clear. Returns the list's number of grid
-    /// entries when they are the whole stencil over the grid (every stencil cell that is a node
-    /// was listed), else `NONE`: the nodes whose max the DPs read off the grid
-    /// ([`stencil::StencilGrid::max_run`]), the rest of the list being its tail.
+    /// Node i's neighbour list (itself included), in a fixed order: for a grid node, the
+    /// stencil cells that are nodes and are clear, in the stencil's order, then the start and
+    /// the goal when in reach and clear. Returns the list's number of grid entries when they
+    /// are the whole stencil over the grid (every stencil cell that is a node is listed), else
+    /// `NONE`. For such a node (the DPs read its max off the grid,
+    /// [`stencil::StencilGrid::max_run`]) only the rest of the list, its tail, is appended to
+    /// `out`: the grid part is implied by the stencil ([`TimeGraph::grid_part`]). Otherwise
+    /// the whole list is.
     fn edges_of(&self, i: usize, out: &mut Vec<(u32, f32)>) -> u32 {
         let p = self.nodes[i];
         let reach = self.step_reach_m;
-        let h = self.resolution_m;
         let mask = self.near[i];
-        // `known`: the edge length when it comes from the stencil (grid to grid). True when
-        // the edge was listed.
-        let mut push = |j: usize, known: Option<f64>| {
+        // The entry for the edge to j, if it is listed: in reach and clear. `known`: its length
+        // when it comes from the stencil (grid to grid).
+        let entry = |j: usize, known: Option<f64>| {
             let q = self.nodes[j];
             let l = known.unwrap_or_else(|| (q - p).norm());
-            if l > reach + 1e-12 {
-                return false;
-            }
-            if i != j && mask != 0 && !self.clear(p, q, mask) {
-                return false;
-            }
-            out.push((j as u32, l as f32));
-            true
+            let listed = l <= reach + 1e-12 && (i == j || mask == 0 || self.clear(p, q, mask));
+            listed.then_some((j as u32, l as f32))
         };
         if i < self.n_grid {
-            let ix = ((p.x / h) - 0.5).round() as i64;
-            let iy = ((p.y / h) - 0.5).round() as i64;
+            let first = out.len();
             let (mut cells, mut listed) = (0u32, 0u32);
-            for &(dx, dy, l) in &self.stencil {
-                let (jx, jy) = (ix + dx, iy + dy);
-                if jx < 0 || jy < 0 || jx >= self.nx as i64 || jy >= self.ny as i64 {
-                    continue;
-                }
-                let j = self.cell[jy as usize * self.nx + jx as usize];
-                if j != NONE {
+            if mask == 0 {
+                // No obstacle within reach, and every stencil offset is within it: every
+                // stencil cell that is a node is listed, so the grid part is implied.
+                cells = self.grid_part(i).count() as u32;
+                listed = cells;
+            } else {
+                for (j, l) in self.stencil_cells(i) {
                     cells += 1;
-                    listed += u32::from(push(j as usize, Some(l)));
+                    if let Some(e) = entry(j as usize, Some(l)) {
+                        out.push(e);
+                        listed += 1;
+                    }
+                }
+                if listed == cells {
+                    out.truncate(first);
                 }
             }
-            for e in [self.start, self.goal] {
-                push(e, None);
-            }
+            out.extend(
+                [self.start, self.goal]
+                    .into_iter()
+                    .filter_map(|e| entry(e, None)),
+            );
             if listed == cells {
                 listed
             } else {
                 NONE
             }
         } else {
-            for j in 0..self.nodes.len() {
-                push(j, None);
-            }
+            out.extend((0..self.nodes.len()).filter_map(|j| entry(j, None)));
             NONE
         }
+    }
+
+    /// The stencil cells of grid node `i` that are nodes, in the stencil's order, with the
+    /// stencil's edge lengths (m).
+    fn stencil_cells(&self, i: usize) -> impl Iterator<Item = (u32, f64)> + '_ {
+        let p = self.nodes[i];
+        let h = self.resolution_m;
+        let ix = ((p.x / h) - 0.5).round() as i64;
+        let iy = ((p.y / h) - 0.5).round() as i64;
+        self.stencil.iter().filter_map(move |&(dx, dy, l)| {
+            let (jx, jy) = (ix + dx, iy + dy);
+            if jx < 0 || jy < 0 || jx >= self.nx as i64 || jy >= self.ny as i64 {
+                return None;
+            }
+            let j = self.cell[jy as usize * self.nx + jx as usize];
+            (j != NONE).then_some((j, l))
+        })
+    }
+
+    /// The grid part of the neighbour list of a node whose list holds the whole stencil
+    /// (`grid_entries[i] != NONE`), which is not stored: the entries [`TimeGraph::edges_of`]
+    /// lists there, (node, length as f32) in the stencil's order.
+    pub(super) fn grid_part(&self, i: usize) -> impl Iterator<Item = (u32, f32)> + '_ {
+        self.stencil_cells(i).map(|(j, l)| (j, l as f32))
+    }
+
+    /// Node `v`'s whole neighbour list (its built rows, with the grid part of a node whose
+    /// list holds the whole stencil): nodes and lengths, in list order.
+    pub(super) fn full_list(&self, v: usize) -> (Vec<u32>, Vec<f32>) {
+        let (lo, cnt) = self.rows[v];
+        debug_assert!(cnt != NONE, "neighbour list of node {v} not built");
+        let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
+        let grid: Vec<(u32, f32)> = if self.grid_entries[v] != NONE {
+            self.grid_part(v).collect()
+        } else {
+            Vec::new()
+        };
+        let adj = grid
+            .iter()
+            .map(|e| e.0)
+            .chain(self.adj[lo..hi].iter().copied());
+        let len = grid
+            .iter()
+            .map(|e| e.1)
+            .chain(self.len[lo..hi].iter().copied());
+        (adj.collect(), len.collect())
     }
 
     /// Builds the neighbour lists of the nodes with `want(v)` that are not built yet, in
@@ -389,5 +435,75 @@ impl TimeGraph {
     /// Number of neighbour entries (edges, waiting included) built so far.
     pub fn edge_count(&self) -> usize {
         self.adj.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Node i's whole neighbour list as the graph defines it, written out plainly: for a grid
+    /// node every stencil cell that is a node, in the stencil's order, in reach and clear, then
+    /// the start and the goal; for the start and the goal every node in reach and clear.
+    fn plain_list(g: &TimeGraph, i: usize) -> Vec<(u32, f32)> {
+        let p = g.nodes[i];
+        let listed = |j: usize, l: f64| {
+            l <= g.step_reach_m + 1e-12 && (i == j || g.clear(p, g.nodes[j], g.near[i]))
+        };
+        let mut out = Vec::new();
+        if i < g.n_grid {
+            for (j, l) in g.stencil_cells(i) {
+                if listed(j as usize, l) {
+                    out.push((j, l as f32));
+                }
+            }
+            for e in [g.start, g.goal] {
+                let l = (g.nodes[e] - p).norm();
+                if listed(e, l) {
+                    out.push((e as u32, l as f32));
+                }
+            }
+        } else {
+            for j in 0..g.nodes.len() {
+                let l = (g.nodes[j] - p).norm();
+                if listed(j, l) {
+                    out.push((j as u32, l as f32));
+                }
+            }
+        }
+        out
+    }
+
+    /// Every node's list, its grid part implied where it holds the whole stencil and stored
+    /// otherwise, is the plain list, entry for entry; the implied ones are most of them (what
+    /// they save), and nodes near an obstacle are among them too.
+    #[test]
+    fn the_lists_with_implied_grid_parts_are_the_plain_lists() {
+        for world in ["paper", "factory", "shadow"] {
+            let file = format!("{}/worlds/{world}.toml", env!("CARGO_MANIFEST_DIR"));
+            let w = crate::world::World::from_file(&file).expect("world");
+            let mut g = TimeGraph::build(&Problem::from_world(&w)).expect("graph");
+            g.build_all_edges();
+            let (mut implied, mut implied_near) = (0, 0);
+            for v in 0..g.nodes.len() {
+                let (adj, len) = g.full_list(v);
+                let got: Vec<(u32, f32)> = adj.into_iter().zip(len).collect();
+                assert_eq!(got, plain_list(&g, v), "{world}: node {v}");
+                if g.grid_entries[v] != NONE {
+                    implied += 1;
+                    implied_near += usize::from(g.near[v] != 0);
+                }
+            }
+            assert!(implied * 2 > g.n_grid, "{world}: {implied} of {}", g.n_grid);
+            assert!(
+                implied_near > 0,
+                "{world}: no node near an obstacle holds the whole stencil"
+            );
+            let stored: usize = g.edge_count();
+            assert!(
+                stored * 4 < implied * g.stencil.len(),
+                "{world}: {stored} entries stored for {implied} implied lists"
+            );
+        }
     }
 }

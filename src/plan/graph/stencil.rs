@@ -256,10 +256,9 @@ mod tests {
                     let mut base = vec![0.0; r];
                     st.max_tail(&grid, st.cell_of[v], &costs, &mut base, 0);
                     for i in 0..r {
-                        let (lo, _) = g.rows[v + i];
-                        let hi = lo as usize + g.grid_entries[v + i] as usize;
-                        let lo = lo as usize;
-                        let want = max_candidate(&prev, &g.adj[lo..hi], &g.len[lo..hi], a, b);
+                        let (adj, len) = g.full_list(v + i);
+                        let grid = g.grid_entries[v + i] as usize;
+                        let want = max_candidate(&prev, &adj[..grid], &len[..grid], a, b);
                         assert_eq!(got[i].to_bits(), want.to_bits(), "{world}: node {}", v + i);
                         assert_eq!(base[i].to_bits(), want.to_bits(), "{world}: node {}", v + i);
                     }

@@ -109,13 +109,12 @@ impl TimeGraph {
         let mut v = self.goal;
         for j in (1..=kg).rev() {
             let aj = a / self.step_slots[j - 1] as f64;
-            let (lo, cnt) = self.rows[v];
-            let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
-            let (adj, len, prev) = (&self.adj[lo..hi], &self.len[lo..hi], &vals[j - 1]);
-            let best = max_candidate(prev, adj, len, aj, b);
+            let (adj, len) = self.full_list(v);
+            let prev = &vals[j - 1];
+            let best = max_candidate(prev, &adj, &len, aj, b);
             let u = adj
                 .iter()
-                .zip(len)
+                .zip(&len)
                 .find(|&(&u, &l)| candidate(prev, u, l, aj, b) == best)
                 .map(|(&u, _)| u)?;
             v = u as usize;
@@ -136,11 +135,12 @@ impl TimeGraph {
     ) {
         let st = &self.stencil_grid;
         let (prev, a, b) = (layer.prev, layer.a, layer.b);
-        let list_max = |v: usize, from: u32| {
+        // The max over node v's stored list: its whole list, or the tail of one holding the
+        // whole stencil.
+        let list_max = |v: usize| {
             let (lo, cnt) = self.rows[v];
             let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
-            let from = lo + from as usize;
-            max_candidate(prev, &self.adj[from..hi], &self.len[from..hi], a, b)
+            max_candidate(prev, &self.adj[lo..hi], &self.len[lo..hi], a, b)
         };
         let n_out = out.len();
         let mut set = |o: usize, best: f64| {
@@ -162,7 +162,7 @@ impl TimeGraph {
                 continue;
             }
             if self.grid_entries[v] == NONE {
-                set(o, list_max(v, 0));
+                set(o, list_max(v));
                 o += 1;
                 continue;
             }
@@ -182,7 +182,8 @@ impl TimeGraph {
             }
             st.max_run(layer.grid, cell0, layer.costs, &mut run_max[..r]);
             for (i, &grid_max) in run_max[..r].iter().enumerate() {
-                let tail = list_max(v + i, self.grid_entries[v + i]);
+                // The stored list is the tail (the grid part is implied).
+                let tail = list_max(v + i);
                 set(o + i, if tail > grid_max { tail } else { grid_max });
             }
             o += r;
@@ -433,11 +434,13 @@ mod tests {
                 if !keep(j, v) {
                     continue;
                 }
-                let (lo, cnt) = g.rows[v];
-                let (lo, hi) = (lo as usize, lo as usize + cnt as usize);
+                if g.rows[v].1 == NONE {
+                    continue;
+                }
+                let (adj, len) = g.full_list(v);
                 let mut best = f64::NEG_INFINITY;
                 let mut arg = NONE;
-                for (&u, &l) in g.adj[lo..hi].iter().zip(&g.len[lo..hi]) {
+                for (&u, &l) in adj.iter().zip(&len) {
                     let l = f64::from(l);
                     let cand = val[u as usize] - (aj * l + b) * l;
                     if cand > best {
