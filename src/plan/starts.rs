@@ -45,7 +45,8 @@ fn final_path((run, polished): &(Run, Option<Polished>)) -> &[Vec2] {
 /// slots (obstacles ignored) is below r_min. ME follows that line where the obstacles allow,
 /// so its promise is usually close (0.5445 against ME's 0.5514 Gbit/s on the paper world). A
 /// guess that only decides what runs beside ME: a wrong one costs time, never a different
-/// plan.
+/// plan. It reads the promise only, not the chance value the planner also judges ME by: where
+/// the promise holds and the chance value does not, MR runs after ME, as it did before.
 fn me_likely_misses(problem: &Problem, promise: &super::Promise) -> bool {
     let k = problem.mission.timeslots;
     let (s, g) = (problem.robot.start_m, problem.robot.goal_m);

@@ -85,6 +85,21 @@ fn me_beside_mr_finds_the_walks_found_one_after_the_other() {
             "{}: MR",
             w.name
         );
+        // The Lagrangian search from both graphs (it reads ME's walk and MR's cache): a
+        // feasibility halfway between ME and MR in summed distance from the start.
+        let spread = |p: &[irsbot::internals::geometry::Vec2]| -> f64 {
+            p.iter().map(|q| (q - p[0]).norm()).sum()
+        };
+        let half = 0.5 * (spread(&me) + spread(&mr));
+        let lag_one = one_by_one.lagrangian_start(&problem, &node_rate, |p| spread(p) >= half, 4);
+        let lag_beside = beside.lagrangian_start(&problem, &found, |p| spread(p) >= half, 4);
+        assert!(lag_one.is_some(), "{}: the search found a start", w.name);
+        assert_eq!(
+            lag_one.map(|(p, l)| (bits(&p), l.to_bits())),
+            lag_beside.map(|(p, l)| (bits(&p), l.to_bits())),
+            "{}: the Lagrangian start",
+            w.name
+        );
 
         let mut given_up = TimeGraph::build(&problem).expect("graph");
         let (me_alone, (), none) = given_up

@@ -100,7 +100,11 @@ impl TimeGraph {
             let this = &*self;
             rayon::join(
                 || {
-                    let walk = this.min_energy_walk_built(problem)?;
+                    let Some(walk) = this.min_energy_walk_built(problem) else {
+                        // No walk at all: MR finds none either.
+                        not_needed.cancel();
+                        return None;
+                    };
                     let pts = this.waypoints(&walk);
                     let (verdict, mr_needed) = judge(&pts);
                     if !mr_needed {
@@ -109,6 +113,9 @@ impl TimeGraph {
                     Some((walk, pts, verdict))
                 },
                 || {
+                    if not_needed.is_cancelled() {
+                        return None;
+                    }
                     let rates = node_rate(&this.nodes);
                     let walk = this
                         .best_walk_until(|_, _| true, Some(&rates), 0.0, MR_TIE_BREAK, &not_needed)

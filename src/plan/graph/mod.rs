@@ -58,10 +58,13 @@ pub struct TimeGraph {
     pub start: usize,
     /// Index of the goal node.
     pub goal: usize,
-    /// Per node, (offset, count) of its neighbour list in `adj`/`len`; count = `NONE` until
-    /// the list is built (lists are built on demand: ME needs only the nodes it can use).
+    /// Per node, (offset, count) of the stored part of its neighbour list in `adj`/`len`:
+    /// the whole list, or only its tail (the start, the goal) where the list holds the whole
+    /// stencil and its grid part is implied (`grid_entries`, [`TimeGraph::grid_part`]);
+    /// count = `NONE` until the list is built (lists are built on demand: ME needs only the
+    /// nodes it can use).
     rows: Vec<(u32, u32)>,
-    /// Neighbour indices, each node itself included (waiting).
+    /// Stored neighbour indices (a node itself is in its own list: waiting).
     adj: Vec<u32>,
     /// Edge lengths (m), parallel to `adj`.
     len: Vec<f32>,
@@ -383,7 +386,8 @@ impl TimeGraph {
             .par_chunks(512)
             .map(|ids| {
                 let mut counts = Vec::with_capacity(ids.len());
-                let mut out = Vec::with_capacity(ids.len() * this.stencil.len());
+                // Most lists store only their tail (`edges_of`): a few entries each.
+                let mut out = Vec::with_capacity(ids.len() * 4);
                 for &i in ids {
                     let whole = this.edges_of(i, &mut out);
                     counts.push((out.len() as u32, whole));
@@ -432,8 +436,19 @@ impl TimeGraph {
         self.step_slots.len()
     }
 
-    /// Number of neighbour entries (edges, waiting included) built so far.
+    /// Number of neighbour entries (edges, waiting included) in the lists built so far, their
+    /// implied grid parts included: what [`MAX_EDGE_ENTRIES`] bounds.
     pub fn edge_count(&self) -> usize {
+        let implied: usize = (0..self.nodes.len())
+            .filter(|&v| self.rows[v].1 != NONE && self.grid_entries[v] != NONE)
+            .map(|v| self.grid_entries[v] as usize)
+            .sum();
+        implied + self.adj.len()
+    }
+
+    /// Number of neighbour entries stored ([`TimeGraph::edge_count`] without the implied grid
+    /// parts).
+    pub fn stored_edge_count(&self) -> usize {
         self.adj.len()
     }
 }
@@ -482,7 +497,13 @@ mod tests {
         for world in ["paper", "factory", "shadow"] {
             let file = format!("{}/worlds/{world}.toml", env!("CARGO_MANIFEST_DIR"));
             let w = crate::world::World::from_file(&file).expect("world");
-            let mut g = TimeGraph::build(&Problem::from_world(&w)).expect("graph");
+            let problem = Problem::from_world(&w);
+            let mut g = TimeGraph::build(&problem).expect("graph");
+            // ME's lazy passes build some lists first, then the rest are built: lists built in
+            // several calls.
+            g.min_energy(&problem).expect("ME");
+            let lazy = g.rows.iter().filter(|r| r.1 != NONE).count();
+            assert!(lazy < g.nodes.len(), "{world}: ME built every list");
             g.build_all_edges();
             let (mut implied, mut implied_near) = (0, 0);
             for v in 0..g.nodes.len() {
@@ -499,11 +520,13 @@ mod tests {
                 implied_near > 0,
                 "{world}: no node near an obstacle holds the whole stencil"
             );
-            let stored: usize = g.edge_count();
+            let stored = g.stored_edge_count();
             assert!(
                 stored * 4 < implied * g.stencil.len(),
                 "{world}: {stored} entries stored for {implied} implied lists"
             );
+            let whole: usize = (0..g.nodes.len()).map(|v| g.full_list(v).0.len()).sum();
+            assert_eq!(g.edge_count(), whole, "{world}: the entries counted");
         }
     }
 }
