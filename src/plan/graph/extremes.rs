@@ -159,8 +159,6 @@ impl TimeGraph {
             }
         }
         self.build_all_edges();
-        // Rates are ~1e9 bit/s; a tiny length penalty (far below one bit/s per metre) breaks
-        // ties between equal-rate walks towards the shorter one.
         let (walk, _) = self.best_walk(|_, _| true, Some(node_rate), 0.0, MR_TIE_BREAK)?;
         self.mr_cache = Some((key, walk.clone()));
         Some(walk)
